@@ -1,0 +1,228 @@
+"""`drivelake` command line: a thin layer over the packages (see DESIGN.md command contract)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+def _err(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr)
+
+
+def _lake(args: argparse.Namespace):
+    from warehouse import Lake
+
+    return Lake(args.lake)
+
+
+def cmd_ingest(args: argparse.Namespace) -> int:
+    from ingest.pipeline import ingest
+
+    if not Path(args.src).is_dir():
+        _err(f"{args.src}: not a folder")
+        return EXIT_FAIL
+    report = ingest(args.src, _lake(args), progress=not args.quiet,
+                    echo=lambda line: print(line, file=sys.stderr))
+    print(f"ingested {len(report.ingested)} drive(s), {len(report.failed)} failed, "
+          f"{len(report.problems)} warning(s) -> {_lake(args).root}")
+    return EXIT_OK if report.ingested else EXIT_FAIL
+
+
+def _print_relation(rows: list[tuple], columns: list[str], fmt: str) -> None:
+    if fmt == "json":
+        for row in rows:
+            print(json.dumps(dict(zip(columns, row, strict=True)), default=str))
+    elif fmt == "csv":
+        import csv
+
+        writer = csv.writer(sys.stdout)
+        writer.writerow(columns)
+        writer.writerows(rows)
+    else:
+        cells = [[("NULL" if v is None else str(v)) for v in row] for row in rows]
+        widths = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(columns)]
+        print("  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
+        print("  ".join("-" * w for w in widths))
+        for r in cells:
+            print("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)))
+        print(f"({len(rows)} row{'s' if len(rows) != 1 else ''})")
+
+
+def cmd_sql(args: argparse.Namespace) -> int:
+    import duckdb
+
+    from warehouse import connect
+
+    con = connect(_lake(args))
+    try:
+        relation = con.execute(args.query)
+    except duckdb.Error as exc:
+        _err(f"query failed: {str(exc).splitlines()[0]}")
+        return EXIT_FAIL
+    columns = [d[0] for d in relation.description or []]
+    _print_relation(relation.fetchall() if columns else [], columns, args.format)
+    return EXIT_OK
+
+
+def cmd_catalog(args: argparse.Namespace) -> int:
+    from warehouse import export_catalog
+
+    out = export_catalog(_lake(args), args.file)
+    print(f"wrote {out} (views over {_lake(args).root}); open with: duckdb {out}")
+    return EXIT_OK
+
+
+def cmd_mark(args: argparse.Namespace) -> int:
+    from ingest.marks import MarksError, import_marks
+
+    lake = _lake(args)
+    try:
+        with lake.writer():
+            n = import_marks(args.file, lake)
+    except MarksError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    print(f"imported {n} mark(s) from {args.file} -> {lake.root}")
+    return EXIT_OK
+
+
+def _overlay_camera(args: argparse.Namespace):
+    from ingest.overlay.per_file import proposed_camera
+    from ingest.profile import load_profile
+
+    if args.profile:
+        profile = load_profile(args.profile)
+        if args.camera not in profile.cameras or profile.cameras[args.camera].overlay is None:
+            raise ValueError(f"{args.profile}: [{args.camera}.overlay] missing")
+        return profile.cameras[args.camera], None
+    return proposed_camera(args.file)
+
+
+def cmd_overlay(args: argparse.Namespace) -> int:
+    from ingest.overlay.per_file import read_file
+    from ingest.profile import ProfileError
+    from media.video import VideoError
+
+    try:
+        if args.action == "detect":
+            from ingest.overlay.per_file import proposed_camera
+
+            _, proposal = proposed_camera(args.file)
+            if args.json:
+                spec = proposal.spec
+                print(json.dumps({"size_px": proposal.size_px, "notes": proposal.notes,
+                                  "overlay": spec.__dict__ if spec else None}))
+            else:
+                print(proposal.to_toml(args.camera), end="")
+            return EXIT_OK
+        camera, _ = _overlay_camera(args)
+        for record in read_file(args.file, camera):
+            if args.json:
+                print(json.dumps(record))
+            else:
+                speed = "---" if record["speed_mps"] is None else f"{record['speed_mps']:.2f} m/s"
+                print(f"{record['frame']:>6}  {record['time'] or 'unreadable'}  {speed}")
+    except (ValueError, ProfileError, VideoError) as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    return EXIT_OK
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from sim.cli import run_sim
+
+    return run_sim(args)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from drivelake.demo import run_demo
+
+    return run_demo(args)
+
+
+def _not_yet(issue: int) -> Callable[[argparse.Namespace], int]:
+    def run(args: argparse.Namespace) -> int:
+        _err(f"'drivelake {args.command}' is not implemented yet (tracked in issue {issue})")
+        return EXIT_USAGE
+
+    return run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drivelake", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, func: Callable, help_text: str, lake: bool = True) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if lake:
+            p.add_argument("--lake", help="lake folder (default: $DRIVELAKE_LAKE or ./drivelake_lake)")
+        p.set_defaults(func=func)
+        return p
+
+    p = add("demo", cmd_demo, "simulate a small cohort, ingest it and summarise (embedded default)")
+    p.add_argument("--out", default="demo_out", help="folder for the simulated raw drives")
+    p = add("sim", cmd_sim, "render synthetic drives with exact truth", lake=False)
+    p.add_argument("out")
+    p.add_argument("--participants", type=int, default=1)
+    p.add_argument("--drives", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", default="960x540", help="scene frame size WxH")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--duration", type=float, default=20.0, help="seconds per drive")
+    p.add_argument("--preset", choices=["easy", "default", "hard"], default="default")
+    p = add("ingest", cmd_ingest, "ingest raw drives (see README: input layout) into the lake")
+    p.add_argument("src")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p = add("sql", cmd_sql, "run a SQL query over the lake's tables and views")
+    p.add_argument("query")
+    p.add_argument("--format", choices=["table", "csv", "json"], default="table")
+    p = add("catalog", cmd_catalog, "export a DuckDB catalog file of views over the lake")
+    p.add_argument("action", choices=["export"])
+    p.add_argument("file")
+    p = add("mark", cmd_mark, "import intersection marks (CSV or GeoJSON)")
+    p.add_argument("action", choices=["import"])
+    p.add_argument("file")
+    p = add("overlay", cmd_overlay, "what a video's or image's overlay says", lake=False)
+    p.add_argument("action", choices=["detect", "read"])
+    p.add_argument("file")
+    p.add_argument("--profile", help="vehicle profile TOML (default: propose one from the file)")
+    p.add_argument("--camera", choices=["scene", "cabin"], default="scene")
+    p.add_argument("--json", action="store_true", help="one JSON object per frame")
+    for name, issue, help_text in [
+        ("process", 4, "run the frame processors over the lake"),
+        ("evaluate", 8, "compare visits against ground truth"),
+        ("view", 7, "write or show a Rerun recording of a visit"),
+        ("headpose", 5, "head pose per frame of an image or video"),
+        ("detect", 4, "traffic objects per frame of an image or video"),
+    ]:
+        p = add(name, _not_yet(issue), help_text + " (not implemented yet)")
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        _err("interrupted; the lake keeps its previous complete files")
+        return 130
+    except Exception as exc:  # the one-line contract: no traceback for expected failures
+        from warehouse import LakeLocked
+
+        if isinstance(exc, LakeLocked | FileNotFoundError | PermissionError):
+            _err(str(exc))
+            return EXIT_FAIL
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

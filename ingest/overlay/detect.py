@@ -1,0 +1,212 @@
+"""Propose a camera's overlay boxes and format by finding date, time and speed text on frames.
+
+Text is detected (with word boxes) in the top and bottom bands of a few frames, where
+dashcams burn their overlay. Words that parse as a time, a date and a speed with its unit
+become the clock, date and speed boxes (median over frames), padded so that wider values
+(more speed digits, a two-digit hour) still fit.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from statistics import median
+from typing import Final
+
+import numpy as np
+
+from ingest.overlay import ocr
+from ingest.overlay.ocr import Word
+from ingest.overlay.parse import _UNIT_RE, _unit_of, parse_clock, parse_date, parse_speed
+from ingest.profile import OverlaySpec
+from media.video import is_image, iter_frames, probe
+
+BAND_SHARE: Final = 0.2  # top and bottom fifth of the frame
+SAMPLE_FRAMES: Final = 3
+SAMPLE_SPAN_FRAMES: Final = 120
+SAME_LINE_OVERLAP: Final = 0.5
+JOIN_GAP_HEIGHTS: Final = 1.5  # date and time closer than this many text heights share a box
+PAD_HEIGHTS: Final = 0.5
+SPEED_PAD_HEIGHTS: Final = 1.5
+
+_TIME_TOKEN = re.compile(r"\d{1,2}\s?[:.]\s?\d{2}\s?[:.]\s?\d{2}")
+_DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
+_NUMBERISH = re.compile(r"^[\d.,\-]+$|^-{2,}$")
+
+
+@dataclass
+class Proposal:
+    """A proposed overlay spec for one frame size, with what could not be decided."""
+
+    size_px: tuple[int, int]
+    spec: OverlaySpec | None
+    notes: list[str] = field(default_factory=list)
+    words: list[str] = field(default_factory=list)
+
+    def to_toml(self, camera: str = "scene") -> str:
+        lines = [f"[{camera}]", f"size_px = [{self.size_px[0]}, {self.size_px[1]}]"]
+        if self.spec is None:
+            return "\n".join(lines + ["# no overlay text found"]) + "\n"
+        lines.append(f"[{camera}.overlay]")
+        for name in ("clock_box_px", "date_box_px", "speed_box_px"):
+            box = getattr(self.spec, name)
+            if box is not None:
+                lines.append(f"{name} = [{', '.join(str(int(v)) for v in box)}]")
+        lines += [f'date_order = "{self.spec.date_order}"', f'speed_unit = "{self.spec.speed_unit}"']
+        lines += [f"# {note}" for note in self.notes]
+        return "\n".join(lines) + "\n"
+
+
+def sample_frames(path: str | Path) -> list[np.ndarray]:
+    """A few BGR frames spread over the first seconds of a video (or the image itself)."""
+    import cv2
+
+    if is_image(path):
+        image = cv2.imread(str(path))
+        if image is None:
+            raise ValueError(f"{path}: cannot read as an image")
+        return [image]
+    span = min(SAMPLE_SPAN_FRAMES, probe(path).n_frames or SAMPLE_SPAN_FRAMES)
+    wanted = set(np.linspace(0, span - 1, SAMPLE_FRAMES).astype(int).tolist())
+    frames = []
+    for frame in iter_frames([path]):
+        if frame.index in wanted:
+            frames.append(frame.bgr())
+        if frame.index >= span - 1:
+            break
+    return frames
+
+
+def _band_words(image: np.ndarray) -> list[Word]:
+    height = image.shape[0]
+    band = int(height * BAND_SHARE)
+    words = []
+    for y0 in (0, height - band):
+        for w in ocr.detect_words(image[y0:y0 + band]):
+            words.append(Word(w.text, w.score, w.x0_px, w.y0_px + y0, w.x1_px, w.y1_px + y0))
+    return words
+
+
+def _same_line(a: Word, b: Word) -> bool:
+    overlap = min(a.y1_px, b.y1_px) - max(a.y0_px, b.y0_px)
+    return overlap >= SAME_LINE_OVERLAP * min(a.y1_px - a.y0_px, b.y1_px - b.y0_px)
+
+
+def _union(*words: Word) -> tuple[float, float, float, float]:
+    return (min(w.x0_px for w in words), min(w.y0_px for w in words),
+            max(w.x1_px for w in words), max(w.y1_px for w in words))
+
+
+def _neighbours(members: list[Word], words: Iterable[Word]) -> tuple[float, float]:
+    """x of the nearest other word's right edge to the left and left edge to the right."""
+    x0, _, x1, _ = _union(*members)
+    left, right = 0.0, float("inf")
+    for other in words:
+        if any(other is m for m in members) or not _same_line(members[0], other):
+            continue
+        if other.x1_px <= x0:
+            left = max(left, other.x1_px)
+        elif other.x0_px >= x1:
+            right = min(right, other.x0_px)
+    return left, right
+
+
+def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
+    """The words that make up each overlay field (clock, date, speed) on one frame."""
+    found: dict[str, list[Word]] = {}
+    for w in words:
+        upper = w.text.upper()
+        if "clock" not in found and _TIME_TOKEN.search(upper):
+            found["clock"] = [w]
+        if "date" not in found and _DATE_TOKEN.search(_TIME_TOKEN.sub(" ", upper)):
+            found["date"] = [w]
+        if "speed" not in found and _UNIT_RE.search(upper):
+            number = None
+            if not _NUMBERISH.match(_UNIT_RE.split(upper)[0].strip() or "x"):
+                candidates = [o for o in words if o is not w and _same_line(o, w)
+                              and o.x1_px <= w.x0_px and _NUMBERISH.match(o.text.strip())]
+                number = max(candidates, key=lambda o: o.x1_px, default=None)
+            found["speed"] = [number, w] if number else [w]
+    return found
+
+
+def _date_order(date_texts: list[str]) -> tuple[str, str | None]:
+    firsts, seconds = [], []
+    for text in date_texts:
+        match = re.search(r"(\d{1,4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{2,4})", text)
+        if not match:
+            continue
+        if len(match.group(1)) == 4:
+            return "YMD", None
+        firsts.append(int(match.group(1)))
+        seconds.append(int(match.group(2)))
+    if any(v > 12 for v in firsts):
+        return "DMY", None
+    if any(v > 12 for v in seconds):
+        return "MDY", None
+    return "DMY", "date order is ambiguous on these frames (day and month both <= 12): " \
+                  "check date_order"
+
+
+def propose(frames: list[np.ndarray]) -> Proposal:
+    """Overlay spec proposed from `frames` (BGR, one size)."""
+    if not frames:
+        raise ValueError("no frames to look at")
+    height, width = frames[0].shape[:2]
+    per_field: dict[str, list[tuple[float, float, float, float]]] = {}
+    texts: dict[str, list[str]] = {}
+    all_words: list[str] = []
+    for image in frames:
+        words = _band_words(image)
+        all_words += [w.text for w in words]
+        for name, members in _find_fields(words).items():
+            box = _union(*members)
+            left, right = _neighbours(members, words)
+            pad = (SPEED_PAD_HEIGHTS if name == "speed" else PAD_HEIGHTS) * (box[3] - box[1])
+            x0 = max(box[0] - pad, left + 1)
+            x1 = min(box[2] + pad, right - 1, width)
+            y_pad = 0.2 * (box[3] - box[1])
+            per_field.setdefault(name, []).append(
+                (max(0.0, x0), max(0.0, box[1] - y_pad), x1, min(height, box[3] + y_pad)))
+            texts.setdefault(name, []).append(" ".join(m.text for m in members))
+    proposal = Proposal((width, height), None, words=all_words)
+    if "clock" not in per_field:
+        proposal.notes.append("no time of day (HH:MM:SS) found in the top or bottom band")
+        return proposal
+    boxes = {n: tuple(median(b[i] for b in bs) for i in range(4)) for n, bs in per_field.items()}
+    clock = boxes["clock"]
+    date = boxes.get("date")
+    if date is not None and date != clock:
+        gap = max(date[0] - clock[2], clock[0] - date[2])
+        if gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]) and abs(date[1] - clock[1]) < clock[3] - clock[1]:
+            clock, date = tuple(min(a, b) if i < 2 else max(a, b)
+                                for i, (a, b) in enumerate(zip(clock, date, strict=True))), None
+    elif date == clock:
+        date = None
+    order, note = _date_order(texts.get("date", []))
+    if note:
+        proposal.notes.append(note)
+    if "date" not in boxes:
+        proposal.notes.append("no date found; times will carry no date")
+    unit = "km/h"
+    if "speed" in texts:
+        unit_match = _UNIT_RE.search(texts["speed"][0].upper())
+        unit = _unit_of(unit_match.group(1)) if unit_match else unit
+    else:
+        proposal.notes.append("no speed with a unit found")
+    proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
+                                speed_box_px=_int_box(boxes.get("speed")), date_order=order,
+                                speed_unit=unit)
+    return proposal
+
+
+def _int_box(box) -> tuple[float, float, float, float] | None:
+    if box is None:
+        return None
+    return (float(int(box[0])), float(int(box[1])), float(int(np.ceil(box[2]))),
+            float(int(np.ceil(box[3]))))
+
+
+__all__ = ["Proposal", "propose", "sample_frames", "parse_clock", "parse_date", "parse_speed"]

@@ -1,0 +1,70 @@
+"""The bundled, offline OCR model (PP-OCR via RapidOCR on onnxruntime), loaded once per process.
+
+Reading a fixed overlay crop uses recognition only (~10-20 ms a field); proposing overlay boxes
+uses text detection with word boxes on a few frames.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Final
+
+import numpy as np
+
+MIN_CROP_HEIGHT_PX: Final = 32  # PP-OCR recognises at 48 px line height; tiny crops are upscaled
+
+
+@dataclass(frozen=True)
+class Word:
+    text: str
+    score: float
+    x0_px: int
+    y0_px: int
+    x1_px: int
+    y1_px: int
+
+
+@lru_cache(maxsize=1)
+def _engine():
+    from rapidocr import RapidOCR
+
+    engine = RapidOCR(params={"Global.log_level": "error", "Global.text_score": 0.0,
+                              "EngineConfig.onnxruntime.intra_op_num_threads": 1})
+    logging.getLogger("RapidOCR").setLevel(logging.ERROR)
+    return engine
+
+
+def _as_bgr(image: np.ndarray) -> np.ndarray:
+    if image.ndim == 2:
+        image = np.repeat(image[:, :, None], 3, axis=2)
+    height = image.shape[0]
+    if height < MIN_CROP_HEIGHT_PX:
+        import cv2
+
+        scale = MIN_CROP_HEIGHT_PX / height
+        image = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+    return np.ascontiguousarray(image)
+
+
+def recognise(crop: np.ndarray) -> tuple[str, float]:
+    """Text and confidence of a one-line crop (gray or BGR); ('', 0.0) when nothing is read."""
+    result = _engine()(_as_bgr(crop), use_det=False, use_cls=False)
+    if not result.txts:
+        return "", 0.0
+    return " ".join(result.txts).strip(), float(min(result.scores))
+
+
+def detect_words(image: np.ndarray) -> list[Word]:
+    """Every word the detector finds in `image`, with its box in `image` pixels."""
+    result = _engine()(_as_bgr(image), return_word_box=True)
+    words: list[Word] = []
+    if not result.txts:  # nothing found comes back as a flat ('', 1.0, None)
+        return words
+    for line in result.word_results:
+        for text, score, box in line:
+            pts = np.asarray(box, dtype=float)
+            words.append(Word(str(text), float(score), int(pts[:, 0].min()), int(pts[:, 1].min()),
+                              int(np.ceil(pts[:, 0].max())), int(np.ceil(pts[:, 1].max()))))
+    return words

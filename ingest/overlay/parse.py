@@ -1,0 +1,143 @@
+"""Turn overlay OCR text into a wall-clock time and a speed.
+
+Dashcams differ in date order (Y-M-D, D/M/Y, M/D/Y, month names), 12/24 h clocks, speed units
+(km/h, mph, m/s), decimal commas and placeholder dashes; these parsers accept all of them and
+say why when they cannot.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import re
+from dataclasses import dataclass
+from typing import Final
+
+DATE_ORDERS: Final = ("YMD", "DMY", "MDY")
+SPEED_UNITS_MPS: Final[dict[str, float]] = {"km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0,
+                                             "m/s": 1.0}
+_MONTHS: Final = {m: i + 1 for i, m in enumerate(
+    ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"])}
+
+_TIME_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[:.]\s?(\d{2})\s?[:.]\s?(\d{2})(?!\d)(?:\s*([AP])\.?M\b)?")
+_YMD_RE = re.compile(r"(?<!\d)(\d{4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{1,2})(?!\d)")
+_XXY_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{4}|\d{2})(?![\d:])")
+_NAMED_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/ ]?\s?([A-Z]{3})[A-Z]*\s?[-/ ,]?\s?(\d{4})(?!\d)")
+_UNIT_RE = re.compile(r"(KM\s?/?\s?H|KPH|MPH|M\s?/\s?S)")
+_NUMBER_RE = re.compile(r"(?<![\d.,])(\d{1,3}(?:[.,]\d{1,2})?)(?![\d])")
+_DASHES_RE = re.compile(r"(?<![\d])[-_\u2013\u2014]{2,}")
+_CONFUSABLE = str.maketrans({"O": "0", "Q": "0", "D": "0", "I": "1", "L": "1", "|": "1",
+                             "S": "5", "B": "8", "Z": "2"})
+_DIGITISH_RUN = re.compile(r"[0-9OQDIL|SBZ:./\-]{3,}")  # applied after upper-casing
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One field's parse: a value (or None) and a flag saying what happened."""
+
+    value: object
+    flag: str  # ok | unreadable | dashes
+
+
+def _digitise(text: str) -> str:
+    """Replace letters OCR confuses with digits inside mostly-digit runs (e.g. 'l0:2S:55')."""
+
+    def fix(match: re.Match[str]) -> str:
+        run = match.group(0)
+        digits = sum(c.isdigit() for c in run)
+        return run.translate(_CONFUSABLE) if digits * 2 >= len(run) - run.count(":") else run
+
+    return _DIGITISH_RUN.sub(fix, text)
+
+
+def _normalise(text: str) -> str:
+    return text.upper().replace("\u2236", ":").replace("\uff1a", ":").replace(";", ":")
+
+
+def _find_time(text: str) -> dt.time | None:
+    match = _TIME_RE.search(text)
+    if not match:
+        return None
+    hour, minute, second = (int(g) for g in match.groups()[:3])
+    meridiem = match.group(4)
+    if meridiem:
+        if not 1 <= hour <= 12:
+            return None
+        hour = hour % 12 + (12 if meridiem == "P" else 0)
+    if hour > 23 or minute > 59 or second > 59:
+        return None
+    return dt.time(hour, minute, second)
+
+
+def _find_date(text: str, date_order: str) -> dt.date | None:
+    candidates: list[tuple[int, int, int]] = []
+    if match := _YMD_RE.search(text):
+        candidates.append(tuple(int(g) for g in match.groups()))  # type: ignore[arg-type]
+    elif match := _NAMED_RE.search(text):
+        month = _MONTHS.get(match.group(2)[:3])
+        if month:
+            candidates.append((int(match.group(3)), month, int(match.group(1))))
+    elif match := _XXY_RE.search(text):
+        a, b, year = (int(g) for g in match.groups())
+        year += 2000 if year < 100 else 0
+        candidates.append((year, b, a) if date_order == "DMY" else (year, a, b))
+    for year, month, day in candidates:
+        try:
+            return dt.date(year, month, day)
+        except ValueError:
+            return None
+    return None
+
+
+def _text_variants(text: str) -> tuple[str, str]:
+    norm = _normalise(text)
+    return norm, _digitise(norm)
+
+
+def parse_clock(text: str, date_order: str = "YMD",
+                fallback_date: dt.date | None = None) -> Reading:
+    """Wall-clock datetime shown in `text`; the date may come from a separate field."""
+    for variant in _text_variants(text):
+        clock = _find_time(variant)
+        if clock is None:
+            continue
+        date = _find_date(_TIME_RE.sub(" ", variant), date_order) or fallback_date
+        if date is not None:
+            return Reading(dt.datetime.combine(date, clock), "ok")
+    return Reading(None, "unreadable")
+
+
+def parse_date(text: str, date_order: str = "YMD") -> Reading:
+    for variant in _text_variants(text):
+        date = _find_date(variant, date_order)
+        if date is not None:
+            return Reading(date, "ok")
+    return Reading(None, "unreadable")
+
+
+def _unit_of(token: str) -> str:
+    token = token.replace(" ", "").replace("/", "")
+    return {"KMH": "km/h", "KPH": "km/h", "MPH": "mph", "MS": "m/s"}[token]
+
+
+def parse_speed(text: str, unit: str = "km/h") -> tuple[Reading, str]:
+    """Speed as shown (in its unit) and that unit; '---' gives flag `dashes` and no value.
+
+    With a unit in the text, the number just before it is taken (other numbers such as
+    coordinates may share the crop); otherwise the crop's only number.
+    """
+    for variant in _text_variants(text):
+        unit_match = _UNIT_RE.search(variant)
+        head = variant[: unit_match.start()] if unit_match else variant
+        found_unit = _unit_of(unit_match.group(1)) if unit_match else unit
+        if unit_match and _DASHES_RE.search(head[-6:]):
+            return Reading(None, "dashes"), found_unit
+        numbers = _NUMBER_RE.findall(head)
+        if numbers and (unit_match or len(numbers) == 1):
+            return Reading(float(numbers[-1].replace(",", ".")), "ok"), found_unit
+        if not unit_match and _DASHES_RE.search(variant):
+            return Reading(None, "dashes"), found_unit
+    return Reading(None, "unreadable"), unit
+
+
+def to_mps(value: float, unit: str) -> float:
+    return value * SPEED_UNITS_MPS[unit]

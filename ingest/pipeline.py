@@ -1,0 +1,262 @@
+"""Ingest raw drives into the lake: discover, read overlays, fit the clock, write base tables.
+
+Each drive is independent: one that cannot be read is reported (one line naming the file and
+the problem) and the others go on. A drive's files are replaced atomically, `drives` last, so
+a crash leaves the previous state readable.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import time
+import zoneinfo
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+import pyarrow as pa
+from tqdm import tqdm
+
+from ingest.clock import ClockFit, fit_clock
+from ingest.discover import DriveSource, camera_files, discover
+from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
+from ingest.overlay.reader import OverlayRead, read_overlay
+from ingest.profile import Profile, ProfileError, load_profile
+from ingest.speed import SpeedTrack, speed_track
+from media.video import VideoError, VideoInfo, fingerprint, iter_frames, probe
+from warehouse import Lake, RunLog, params_hash
+from warehouse.schemas import UTC_TS, WAYPOINTS
+
+INGEST_VERSION: Final = "ingest-1"
+
+
+class DriveError(RuntimeError):
+    """A drive that cannot be ingested; the message names the file and the problem."""
+
+
+@dataclass
+class CameraResult:
+    files: list[Path]
+    info: VideoInfo
+    read: OverlayRead | None  # None: no overlay on this camera
+    clock: ClockFit
+    speed: SpeedTrack
+
+
+@dataclass
+class IngestReport:
+    ingested: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)  # one line each
+    problems: list[str] = field(default_factory=list)  # drive ingested, but with this caveat
+
+
+def _utc_array(utc_s: np.ndarray) -> pa.Array:
+    micros = np.where(np.isnan(utc_s), 0, np.round(utc_s * 1e6)).astype(np.int64)
+    return pa.array(micros, type=pa.int64(), mask=np.isnan(utc_s)).cast(UTC_TS)
+
+
+def _local_array(shown: list[dt.datetime | None]) -> pa.Array:
+    return pa.array(shown, type=pa.timestamp("us"))
+
+
+def _read_camera(files: list[Path], profile: Profile, camera: str,
+                 bar: tqdm, scene_clock: ClockFit | None = None,
+                 scene_pts: np.ndarray | None = None) -> CameraResult:
+    spec = profile.cameras[camera]
+    info = probe(files[0])
+    bar.reset(total=sum(probe(f).n_frames for f in files) or None)
+    bar.set_description(f"{camera}")
+    if spec.overlay is None:
+        pts, seg = [], []
+        for frame in iter_frames(files):
+            pts.append(frame.pts_s)
+            seg.append(frame.segment)
+            bar.update()
+        pts_a = np.asarray(pts)
+        assert scene_clock is not None and scene_pts is not None
+        utc = np.interp(pts_a, scene_pts, scene_clock.utc_s)  # same start assumed: flagged
+        clock = ClockFit(np.interp(pts_a, scene_pts, scene_clock.local_s), utc,
+                         ["no_overlay"] * len(pts_a), 0, 0, 0)
+        read = None
+        speed = speed_track(None, utc, profile.max_speed_mps, profile.max_accel_mps2)
+        return CameraResult(files, info, read, clock, speed)
+    read = read_overlay(files, spec, on_frame=lambda _f: bar.update())
+    clock = fit_clock(read.overlay_times(), read.pts_s, read.segment, profile.time_zone)
+    speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps, profile.max_accel_mps2)
+    return CameraResult(files, info, read, clock, speed)
+
+
+def _frames_table(camera: str, result: CameraResult, keys: dict[str, str],
+                  dist_m: np.ndarray) -> pa.Table:
+    n = len(result.clock.utc_s)
+    pts = result.read.pts_s if result.read else np.full(n, np.nan)
+    shown = result.read.overlay_times() if result.read else [None] * n
+    segment = result.read.segment if result.read else np.zeros(n, np.int16)
+    return pa.table({
+        "participant_id": [keys["participant_id"]] * n, "drive_id": [keys["drive_id"]] * n,
+        "camera": [camera] * n, "frame": np.arange(n, dtype=np.int64),
+        "segment": segment, "pts_s": pts, "overlay_time": _local_array(shown),
+        "time_flag": result.clock.time_flag, "ts_utc": _utc_array(result.clock.utc_s),
+        "overlay_speed": pa.array(result.speed.overlay_speed, mask=np.isnan(result.speed.overlay_speed),
+                                  type=pa.float32()),
+        "speed_mps": pa.array(result.speed.speed_mps, mask=np.isnan(result.speed.speed_mps),
+                              type=pa.float32()),
+        "speed_flag": result.speed.speed_flag,
+        "dist_m": pa.array(dist_m, mask=np.isnan(dist_m), type=pa.float64()),
+    })
+
+
+def _waypoints_table(log: DriveLog | None, keys: dict[str, str]) -> pa.Table:
+    rows = [] if log is None else [
+        {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg, "lon_deg": w.lon_deg,
+         "log_speed_mps": w.log_speed_mps, "flag": w.flag, "usable": w.usable}
+        for w in log.waypoints]
+    return pa.Table.from_pylist(rows, schema=WAYPOINTS.schema) if rows else WAYPOINTS.schema.empty_table()
+
+
+def _camera_columns(prefix: str, result: CameraResult | None) -> dict[str, object]:
+    if result is None:
+        return {}
+    return {f"{prefix}_files": [str(f) for f in result.files],
+            f"{prefix}_fingerprints": [fingerprint(f) for f in result.files],
+            f"{prefix}_codec": result.info.codec, f"{prefix}_fps": result.info.fps,
+            f"{prefix}_width_px": result.info.width_px, f"{prefix}_height_px": result.info.height_px,
+            f"{prefix}_frames": len(result.clock.utc_s)}
+
+
+def _camera_problems(camera: str, result: CameraResult) -> list[str]:
+    out = []
+    if result.read and result.read.decode_error:
+        out.append(result.read.decode_error)
+    files = result.files[0] if len(result.files) == 1 else result.files[0].parent
+    clock = result.clock
+    n = len(clock.time_flag)
+    unreadable = sum(f == "unreadable" for f in clock.time_flag)
+    if result.read and unreadable:
+        out.append(f"{files}: {camera} overlay time unreadable on {unreadable}/{n} frames "
+                   f"(clock bridged by the fit)")
+    if clock.n_rejected_frames:
+        out.append(f"{files}: {camera} overlay time rejected on {clock.n_rejected_frames} frames "
+                   f"(off the fitted clock)")
+    bad_speed = sum(f in ("out_of_range", "accel") for f in result.speed.speed_flag)
+    if bad_speed:
+        out.append(f"{files}: {camera} overlay speed rejected on {bad_speed}/{n} frames")
+    return out
+
+
+def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[str, list[str]]:
+    """Ingest one drive; returns its drive_id and the problems it was ingested with."""
+    try:
+        profile = load_profile(src.profile_file)
+    except ProfileError as exc:
+        raise DriveError(str(exc)) from None
+    problems: list[str] = []
+    scene_files = camera_files(src.videos, profile.cameras["scene"].file_glob)
+    if not scene_files:
+        raise DriveError(f"{src.folder}: no scene video matching "
+                         f"{profile.cameras['scene'].file_glob!r}")
+    log: DriveLog | None = None
+    if src.log_file is None:
+        problems.append(f"{src.folder}: no drive log (*.csv or *.gpx); waypoints left empty")
+    else:
+        try:
+            log = read_drive_log(src.log_file, profile.max_speed_mps)
+            problems += log.problems()
+        except DriveLogError as exc:
+            problems.append(f"{exc}; waypoints left empty")
+    with tqdm(total=None, unit="frame", leave=False, disable=not progress) as bar:
+        try:
+            scene = _read_camera(scene_files, profile, "scene", bar)
+        except VideoError as exc:
+            raise DriveError(str(exc)) from None
+        if np.isnan(scene.clock.utc_s).all():
+            raise DriveError(f"{scene_files[0]}: scene overlay time unreadable on every frame "
+                             f"(check [scene.overlay] clock_box_px)")
+        cabin = None
+        if "cabin" in profile.cameras:
+            cabin_files = camera_files(src.videos, profile.cameras["cabin"].file_glob)
+            if not cabin_files:
+                problems.append(f"{src.folder}: no cabin video matching "
+                                f"{profile.cameras['cabin'].file_glob!r}")
+            else:
+                try:
+                    cabin = _read_camera(cabin_files, profile, "cabin", bar, scene.clock,
+                                         scene.read.pts_s if scene.read else None)
+                except VideoError as exc:
+                    problems.append(f"{exc} (cabin left out)")
+    problems += _camera_problems("scene", scene)
+    if cabin is not None:
+        problems += _camera_problems("cabin", cabin)
+    valid = np.flatnonzero(~np.isnan(scene.clock.utc_s))
+    start_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[0]]), dt.UTC)
+    end_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[-1]]), dt.UTC)
+    drive_id = f"{src.participant_id}_{start_utc.strftime('%Y%m%dT%H%M%S')}"
+    drive_date = start_utc.astimezone(zoneinfo.ZoneInfo(profile.time_zone)).date()
+    keys = {"participant_id": src.participant_id, "drive_id": drive_id}
+    scene_dist = scene.speed.dist_m
+    tables = {"waypoints": _waypoints_table(log, keys),
+              "frames": _frames_table("scene", scene, keys, scene_dist)}
+    if cabin is not None:
+        ok = ~np.isnan(scene.clock.utc_s) & ~np.isnan(scene_dist)
+        cabin_dist = (np.interp(cabin.clock.utc_s, scene.clock.utc_s[ok], scene_dist[ok])
+                      if ok.any() else np.full(len(cabin.clock.utc_s), np.nan))
+        cabin_dist[np.isnan(cabin.clock.utc_s)] = np.nan
+        tables["frames"] = pa.concat_tables(
+            [tables["frames"], _frames_table("cabin", cabin, keys, cabin_dist)])
+    drive_row = {
+        **keys, "drive_date": drive_date, "start_utc": start_utc, "end_utc": end_utc,
+        "duration_s": (end_utc - start_utc).total_seconds(), "time_zone": profile.time_zone,
+        "source_dir": str(src.folder.resolve()), "profile_file": str(Path(profile.path).resolve()),
+        "profile_fingerprint": fingerprint(profile.path),
+        "log_file": str(src.log_file.resolve()) if src.log_file else None,
+        "log_fingerprint": fingerprint(src.log_file) if log else None,
+        **_camera_columns("scene", scene), **_camera_columns("cabin", cabin),
+        "n_waypoints": len(log.waypoints) if log else 0,
+        "dist_m": float(np.nanmax(scene_dist)) if not np.isnan(scene_dist).all() else None,
+        "problems": problems,
+    }
+    for name, table in tables.items():
+        lake.write_drive(name, table, src.participant_id, drive_date, drive_id)
+    lake.write_drive("drives", pa.Table.from_pylist([drive_row]), src.participant_id,
+                     drive_date, drive_id)
+    return drive_id, problems
+
+
+def ingest(src: str | Path, lake: Lake, progress: bool = True,
+           echo: Callable[[str], None] = print) -> IngestReport:
+    """Ingest every drive under `src`; the lake's writer lock is held throughout."""
+    report = IngestReport()
+    drives, notes = discover(src)
+    for note in notes:
+        echo(f"note: {note}")
+    if not drives:
+        report.failed.append(f"{src}: no drive folders found (see README: input layout)")
+        echo(f"error: {report.failed[-1]}")
+        return report
+    with lake.writer():
+        runs = RunLog(lake)
+        for source in tqdm(drives, desc="drives", unit="drive", disable=not progress):
+            t0 = time.perf_counter()
+            started = dt.datetime.now(dt.UTC)
+            try:
+                drive_id, problems = ingest_drive(source, lake, progress)
+            except (DriveError, OSError) as exc:
+                line = str(exc)
+                report.failed.append(line)
+                echo(f"error: {line}")
+                runs.add(step="ingest", status="failed", participant_id=source.participant_id,
+                         code_version=INGEST_VERSION, source=str(source.folder),
+                         started_utc=started, duration_s=time.perf_counter() - t0, message=line)
+                continue
+            report.ingested.append(drive_id)
+            report.problems += problems
+            for problem in problems:
+                echo(f"warning: {problem}")
+            runs.add(step="ingest", status="ok", participant_id=source.participant_id,
+                     drive_id=drive_id, code_version=INGEST_VERSION,
+                     params=params_hash({"profile": fingerprint(source.profile_file)}),
+                     source=str(source.folder), started_utc=started,
+                     duration_s=time.perf_counter() - t0, message="; ".join(problems))
+    return report

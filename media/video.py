@@ -1,0 +1,142 @@
+"""Video decoding shared by ingest, processors and the explorer (PyAV, threaded decode).
+
+A camera's recording may be split into ordered segment files; `iter_frames` walks them as one
+stream with a continuous frame index and container time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import av
+import numpy as np
+
+FINGERPRINT_CHUNK_B: Final = 1 << 20
+IMAGE_SUFFIXES: Final = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"})
+
+
+class VideoError(RuntimeError):
+    """A video file that cannot be opened or decoded; the message names the file."""
+
+    def __init__(self, path: os.PathLike | str, problem: str):
+        super().__init__(f"{path}: {problem}")
+        self.path, self.problem = str(path), problem
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    path: str
+    codec: str
+    width_px: int
+    height_px: int
+    fps: float
+    n_frames: int  # from the container header; 0 when it does not say
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One decoded frame: its index over all segments, its segment and container time."""
+
+    index: int
+    segment: int
+    pts_s: float
+    _frame: av.VideoFrame
+
+    def gray(self) -> np.ndarray:
+        """The luma plane as a (H, W) uint8 view (no colour conversion)."""
+        plane = self._frame.planes[0]
+        if self._frame.format.name in ("yuv420p", "yuvj420p", "yuv422p", "yuvj422p",
+                                       "yuv444p", "yuvj444p", "nv12", "gray"):
+            buf = np.frombuffer(plane, np.uint8).reshape(plane.height, plane.line_size)
+            return buf[:, : plane.width]
+        return self._frame.to_ndarray(format="gray")
+
+    def bgr(self) -> np.ndarray:
+        return np.ascontiguousarray(self._frame.to_ndarray(format="bgr24"))
+
+
+def fingerprint(path: os.PathLike | str) -> str:
+    """A content fingerprint that is cheap on multi-GB videos: size + sha256 of 3 sampled MiB."""
+    size = os.path.getsize(path)
+    digest = hashlib.sha256(str(size).encode())
+    with open(path, "rb") as fh:
+        for offset in sorted({0, max(0, size // 2 - FINGERPRINT_CHUNK_B // 2),
+                              max(0, size - FINGERPRINT_CHUNK_B)}):
+            fh.seek(offset)
+            digest.update(fh.read(FINGERPRINT_CHUNK_B))
+    return f"fp1:{size}:{digest.hexdigest()[:32]}"
+
+
+def _open(path: Path) -> av.container.InputContainer:
+    if not path.exists():
+        raise VideoError(path, "file not found")
+    if path.stat().st_size == 0:
+        raise VideoError(path, "empty file (0 bytes)")
+    try:
+        container = av.open(str(path))
+    except av.error.FFmpegError as exc:
+        raise VideoError(path, f"cannot open as video ({exc.strerror or exc})") from None
+    if not container.streams.video:
+        container.close()
+        raise VideoError(path, "no video stream")
+    return container
+
+
+def probe(path: os.PathLike | str) -> VideoInfo:
+    """Codec, size, rate and frame count from the container header."""
+    path = Path(path)
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        rate = stream.average_rate or stream.guessed_rate
+        fps = float(rate) if rate else 0.0
+        duration_s = float(stream.duration * stream.time_base) if stream.duration else (
+            container.duration / 1e6 if container.duration else 0.0)
+        return VideoInfo(str(path), stream.codec_context.name, stream.codec_context.width,
+                         stream.codec_context.height, fps, int(stream.frames or 0), duration_s)
+    finally:
+        container.close()
+
+
+def iter_frames(paths: Sequence[os.PathLike | str]) -> Iterator[Frame]:
+    """Decode ordered segment files as one stream.
+
+    Container time is continuous: each segment starts where the previous one ended (its last
+    frame time plus one frame). A decode error mid-file raises VideoError after the frames
+    decoded so far have been yielded.
+    """
+    index, offset_s = 0, 0.0
+    for segment, raw_path in enumerate(paths):
+        path = Path(raw_path)
+        container = _open(path)
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            rate = stream.average_rate or stream.guessed_rate
+            frame_dt_s = 1.0 / float(rate) if rate else 0.0
+            first_s, last_s = None, None
+            try:
+                for frame in container.decode(stream):
+                    t = frame.time if frame.time is not None else (index * frame_dt_s)
+                    first_s = t if first_s is None else first_s
+                    last_s = t
+                    yield Frame(index, segment, offset_s + (t - first_s), frame)
+                    index += 1
+            except av.error.FFmpegError as exc:
+                raise VideoError(path, f"decode failed after frame {index} "
+                                 f"({exc.strerror or exc})") from None
+            if first_s is None:
+                raise VideoError(path, "no decodable frames (truncated or corrupt)")
+            offset_s += (last_s - first_s) + frame_dt_s
+        finally:
+            container.close()
+
+
+def is_image(path: os.PathLike | str) -> bool:
+    return Path(path).suffix.lower() in IMAGE_SUFFIXES

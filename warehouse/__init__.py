@@ -1,0 +1,9 @@
+"""The lake: table specs, partitioned Parquet I/O, runs, catalog and DuckDB connection."""
+
+from warehouse.connect import connect, export_catalog
+from warehouse.lake import Lake, LakeLocked, resolve_root
+from warehouse.runs import RunLog, params_hash
+from warehouse.schemas import TABLES, TableSpec, spec
+
+__all__ = ["connect", "export_catalog", "Lake", "LakeLocked", "resolve_root", "RunLog",
+           "params_hash", "TABLES", "TableSpec", "spec"]

@@ -1,0 +1,164 @@
+"""The lake on disk: where each table's files live and how they are written.
+
+One table = one folder. Per-drive tables are hive-partitioned
+(`participant_id=…/drive_date=…/<drive_id>.parquet`); study-level tables (marks, runs) hold
+one file per batch. Every write is atomic (temp file, fsync, rename), so a reader or a crash
+only ever sees the previous file or the new one.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import fcntl
+import os
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Final
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from warehouse.schemas import TableSpec, spec
+
+LAKE_ENV: Final = "DRIVELAKE_LAKE"
+DEFAULT_LAKE_DIR: Final = "drivelake_lake"
+ROW_GROUP_ROWS: Final = 64_000
+LOCK_WAIT_S: Final = 30.0
+
+
+class LakeLocked(RuntimeError):
+    """Another writer holds the lake."""
+
+
+def resolve_root(lake: str | os.PathLike | None = None) -> Path:
+    """`--lake PATH`, else `$DRIVELAKE_LAKE`, else `./drivelake_lake`."""
+    chosen = lake or os.environ.get(LAKE_ENV) or DEFAULT_LAKE_DIR
+    return Path(chosen).expanduser().resolve()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _conform(table: pa.Table, table_spec: TableSpec) -> pa.Table:
+    """Columns in declared order and type; missing nullable columns become nulls."""
+    unknown = set(table.column_names) - set(table_spec.columns)
+    if unknown:
+        raise ValueError(f"{table_spec.name}: undeclared columns {sorted(unknown)}")
+    arrays = []
+    for field in table_spec.schema:
+        if field.name in table.column_names:
+            arrays.append(table[field.name].cast(field.type))
+        elif field.nullable:
+            arrays.append(pa.nulls(table.num_rows, field.type))
+        else:
+            raise ValueError(f"{table_spec.name}: required column {field.name!r} missing")
+    out = pa.Table.from_arrays(arrays, schema=table_spec.schema)
+    meta = {b"drivelake.table": table_spec.name.encode(),
+            b"drivelake.schema_version": str(table_spec.version).encode()}
+    return out.replace_schema_metadata(meta)
+
+
+def write_parquet_atomic(table: pa.Table, path: Path) -> None:
+    """Write `table` to `path` so that `path` is either the old file or the complete new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        with open(tmp, "wb") as fh:
+            pq.write_table(table, fh, row_group_size=ROW_GROUP_ROWS, compression="zstd",
+                           write_statistics=True)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    _fsync_dir(path.parent)
+
+
+class Lake:
+    """A lake rooted at one folder; the only code that knows paths and partitions."""
+
+    def __init__(self, root: str | os.PathLike | None = None):
+        self.root = resolve_root(root)
+
+    def table_dir(self, name: str) -> Path:
+        return self.root / spec(name).name
+
+    def table_glob(self, name: str) -> str:
+        depth = "*/*/*.parquet" if spec(name).per_drive else "*.parquet"
+        return str(self.table_dir(name) / depth)
+
+    def files(self, name: str) -> list[Path]:
+        base = self.table_dir(name)
+        pattern = "*/*/*.parquet" if spec(name).per_drive else "*.parquet"
+        return sorted(base.glob(pattern)) if base.exists() else []
+
+    def drive_path(self, name: str, participant_id: str, drive_date: dt.date, drive_id: str) -> Path:
+        return (self.table_dir(name) / f"participant_id={participant_id}"
+                / f"drive_date={drive_date.isoformat()}" / f"{drive_id}.parquet")
+
+    def write_drive(self, name: str, table: pa.Table, participant_id: str,
+                    drive_date: dt.date, drive_id: str) -> Path:
+        """Replace drive `drive_id`'s file of table `name` (sorted by key), atomically."""
+        table_spec = spec(name)
+        if not table_spec.per_drive:
+            raise ValueError(f"{name} is not a per-drive table")
+        conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
+        path = self.drive_path(name, participant_id, drive_date, drive_id)
+        write_parquet_atomic(conformed, path)
+        for stale in self.table_dir(name).glob(f"participant_id={participant_id}/*/{drive_id}.parquet"):
+            if stale != path:  # the drive moved partition (e.g. a corrected time zone)
+                stale.unlink()
+        return path
+
+    def write_batch(self, name: str, table: pa.Table, file_stem: str) -> Path:
+        """Write one file of a study-level table (marks, runs), atomically."""
+        table_spec = spec(name)
+        if table_spec.per_drive:
+            raise ValueError(f"{name} is a per-drive table")
+        conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
+        path = self.table_dir(name) / f"{file_stem}.parquet"
+        write_parquet_atomic(conformed, path)
+        return path
+
+    def read(self, name: str) -> pa.Table:
+        """Every file of table `name` as one Arrow table in the declared schema (small tables)."""
+        table_spec = spec(name)
+        parts = [_conform(pq.read_table(p, partitioning=None), table_spec) for p in self.files(name)]
+        return pa.concat_tables(parts) if parts else table_spec.schema.empty_table()
+
+    @contextmanager
+    def writer(self, wait_s: float = LOCK_WAIT_S) -> Iterator["Lake"]:
+        """Hold the lake's single-writer lock; raise LakeLocked after `wait_s`."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        lock_path = self.root / ".writer.lock"
+        with open(lock_path, "a+") as fh:
+            deadline = time.monotonic() + wait_s
+            while True:
+                try:
+                    fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:
+                    if time.monotonic() >= deadline:
+                        fh.seek(0)
+                        holder = fh.read().strip() or "another process"
+                        raise LakeLocked(f"{self.root}: lake is being written by {holder}") from None
+                    time.sleep(0.2)
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"pid {os.getpid()}")
+            fh.flush()
+            try:
+                yield self
+            finally:
+                fh.seek(0)
+                fh.truncate()
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

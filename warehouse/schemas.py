@@ -1,0 +1,162 @@
+"""Declared, versioned Arrow schemas of every lake table.
+
+Keys come first and are named the same in every table (`participant_id, drive_id`, then the
+table's own key); values carry their unit in the name. A schema change bumps `version`; new
+columns are nullable so old files still read (`union_by_name`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import pyarrow as pa
+
+UTC_TS: Final = pa.timestamp("us", tz="UTC")
+LOCAL_TS: Final = pa.timestamp("us")
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """One lake table: its schema, its sort key and how it is laid out on disk."""
+
+    name: str
+    version: int
+    schema: pa.Schema
+    sort_keys: tuple[str, ...]
+    per_drive: bool = True  # hive-partitioned, one file per drive; else one file per batch
+
+    @property
+    def columns(self) -> list[str]:
+        return self.schema.names
+
+
+def _fields(*pairs: tuple[str, pa.DataType], required: tuple[str, ...] = ()) -> pa.Schema:
+    return pa.schema([pa.field(n, t, nullable=n not in required) for n, t in pairs])
+
+
+DRIVE_KEYS: Final = ("participant_id", "drive_id")
+
+DRIVES = TableSpec(
+    name="drives",
+    version=1,
+    sort_keys=DRIVE_KEYS,
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("drive_date", pa.date32()),
+        ("start_utc", UTC_TS),
+        ("end_utc", UTC_TS),
+        ("duration_s", pa.float64()),
+        ("time_zone", pa.string()),
+        ("source_dir", pa.string()),
+        ("profile_file", pa.string()),
+        ("profile_fingerprint", pa.string()),
+        ("log_file", pa.string()),
+        ("log_fingerprint", pa.string()),
+        ("scene_files", pa.list_(pa.string())),
+        ("scene_fingerprints", pa.list_(pa.string())),
+        ("scene_codec", pa.string()),
+        ("scene_fps", pa.float64()),
+        ("scene_width_px", pa.int32()),
+        ("scene_height_px", pa.int32()),
+        ("scene_frames", pa.int64()),
+        ("cabin_files", pa.list_(pa.string())),
+        ("cabin_fingerprints", pa.list_(pa.string())),
+        ("cabin_codec", pa.string()),
+        ("cabin_fps", pa.float64()),
+        ("cabin_width_px", pa.int32()),
+        ("cabin_height_px", pa.int32()),
+        ("cabin_frames", pa.int64()),
+        ("n_waypoints", pa.int64()),
+        ("dist_m", pa.float64()),
+        ("problems", pa.list_(pa.string())),
+        required=DRIVE_KEYS + ("drive_date",),
+    ),
+)
+
+WAYPOINTS = TableSpec(
+    name="waypoints",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("seq",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("seq", pa.int32()),  # line order in the drive log
+        ("ts_utc", UTC_TS),
+        ("lat_deg", pa.float64()),
+        ("lon_deg", pa.float64()),
+        ("log_speed_mps", pa.float32()),
+        ("flag", pa.string()),  # ok | duplicate | out_of_order | jump
+        ("usable", pa.bool_()),
+        required=DRIVE_KEYS + ("seq",),
+    ),
+)
+
+FRAMES = TableSpec(
+    name="frames",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("camera", "frame"),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("camera", pa.string()),  # scene | cabin
+        ("frame", pa.int64()),  # 0-based over the drive's ordered segments
+        ("segment", pa.int16()),
+        ("pts_s", pa.float64()),  # container time, continuous across segments
+        ("overlay_time", LOCAL_TS),  # what the overlay shows, local wall time
+        ("time_flag", pa.string()),  # ok | unreadable | rejected | no_overlay
+        ("ts_utc", UTC_TS),  # fitted drive clock, frame-accurate
+        ("overlay_speed", pa.float32()),  # as shown, in the profile's unit
+        ("speed_mps", pa.float32()),  # accepted speed; null when unreadable, '---' or rejected
+        ("speed_flag", pa.string()),  # ok | dashes | unreadable | out_of_range | accel | no_overlay
+        ("dist_m", pa.float64()),  # integral of speed over ts_utc from the drive start
+        required=DRIVE_KEYS + ("camera", "frame"),
+    ),
+)
+
+MARKS = TableSpec(
+    name="marks",
+    version=1,
+    sort_keys=("mark_id",),
+    per_drive=False,
+    schema=_fields(
+        ("mark_id", pa.string()),
+        ("lat_deg", pa.float64()),
+        ("lon_deg", pa.float64()),
+        ("label", pa.string()),
+        ("source_file", pa.string()),
+        required=("mark_id", "lat_deg", "lon_deg"),
+    ),
+)
+
+RUNS = TableSpec(
+    name="runs",
+    version=1,
+    sort_keys=("run_id", "participant_id", "drive_id", "step"),
+    per_drive=False,
+    schema=_fields(
+        ("run_id", pa.string()),
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("step", pa.string()),  # ingest, or a processor name
+        ("code_version", pa.string()),
+        ("params_hash", pa.string()),
+        ("source", pa.string()),
+        ("started_utc", UTC_TS),
+        ("duration_s", pa.float64()),
+        ("status", pa.string()),  # ok | failed | skipped
+        ("message", pa.string()),
+        required=("run_id", "step", "status"),
+    ),
+)
+
+TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS)}
+
+
+def spec(name: str) -> TableSpec:
+    """The declared spec of table `name`; KeyError names the known tables."""
+    try:
+        return TABLES[name]
+    except KeyError:
+        raise KeyError(f"unknown table {name!r}; known: {', '.join(TABLES)}") from None
