@@ -84,7 +84,8 @@ def _read_camera(files: list[Path], profile: Profile, camera: str,
         return CameraResult(files, info, read, clock, speed)
     read = read_overlay(files, spec, on_frame=lambda _f: bar.update())
     clock = fit_clock(read.overlay_times(), read.pts_s, read.segment, profile.time_zone)
-    speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps, profile.max_accel_mps2)
+    speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps,
+                        profile.max_accel_mps2, spec.overlay.speed_lag_s)
     return CameraResult(files, info, read, clock, speed)
 
 

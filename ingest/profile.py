@@ -33,6 +33,7 @@ class OverlaySpec:
     speed_box_px: Box | None = None
     date_order: str = "YMD"
     speed_unit: str = "km/h"
+    speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,8 @@ def _box(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> Box:
 def _overlay(path: Path | str, key: str, table: Any, size: tuple[int, int]) -> OverlaySpec:
     if not isinstance(table, dict):
         raise _fail(path, key, "must be a table")
-    known = {"clock_box_px", "date_box_px", "speed_box_px", "date_order", "speed_unit"}
+    known = {"clock_box_px", "date_box_px", "speed_box_px", "date_order", "speed_unit",
+             "speed_lag_s"}
     if unknown := set(table) - known:
         raise _fail(path, f"{key}.{sorted(unknown)[0]}", f"unknown key; known: {sorted(known)}")
     date_order = str(table.get("date_order", "YMD")).upper()
@@ -87,11 +89,14 @@ def _overlay(path: Path | str, key: str, table: Any, size: tuple[int, int]) -> O
     unit = str(table.get("speed_unit", "km/h")).lower()
     if unit not in SPEED_UNITS_MPS:
         raise _fail(path, f"{key}.speed_unit", f"must be one of {list(SPEED_UNITS_MPS)}, got {unit!r}")
+    lag = table.get("speed_lag_s", 0.0)
+    if not isinstance(lag, int | float) or not 0 <= lag <= 5:
+        raise _fail(path, f"{key}.speed_lag_s", f"must be seconds in [0, 5], got {lag!r}")
     boxes = {name: _box(path, f"{key}.{name}", table[name], size)
              for name in ("clock_box_px", "date_box_px", "speed_box_px") if name in table}
     if "clock_box_px" not in boxes:
         raise _fail(path, f"{key}.clock_box_px", "missing (the overlay must show the time)")
-    return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit)
+    return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=float(lag))
 
 
 def _camera(path: Path | str, name: str, table: Any) -> CameraSpec:

@@ -3,7 +3,11 @@
 The overlay speed is a step signal that updates about once a second. A reading outside
 [0, max_speed] or implying more than `max_accel` from the last accepted reading is rejected,
 unless the next readings agree with it (then the earlier reading was the odd one out and the
-filter restarts). `dist_m` integrates the accepted speed, linearly bridged over gaps.
+filter restarts).
+
+`dist_m` integrates a reconstruction of the true speed: each accepted reading is the speed
+`lag_s` before it appeared (the profile's `speed_lag_s`), held while the overlay holds it and
+ramped over one update interval to the next reading; gaps are bridged linearly.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from ingest.overlay.parse import to_mps
 from ingest.overlay.track import Run, value_per_frame
 
 AGREE_TO_RESTART: Final = 3
+UPDATE_INTERVAL_S: Final = 1.0  # overlay speed refresh period
 
 
 @dataclass
@@ -52,23 +57,34 @@ def _accept(readings: list[tuple[float, float]], max_speed_mps: float,
     return flags
 
 
-def integrate_distance(t_s: np.ndarray, speed_mps: np.ndarray) -> np.ndarray:
-    """Trapezoid integral of speed over time from the first timed frame; gaps bridged linearly."""
+def speed_samples(runs: list[tuple[float, float, float]], lag_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(t_s, v_mps) knots of the reconstructed speed from (shown_from_s, shown_until_s, v) runs."""
+    times, values = [], []
+    for start_s, until_s, v in runs:
+        times.append(start_s - lag_s)
+        values.append(v)
+        if until_s - start_s > 1.5 * UPDATE_INTERVAL_S:
+            times.append(until_s - lag_s - UPDATE_INTERVAL_S)
+            values.append(v)
+    return np.asarray(times), np.asarray(values)
+
+
+def integrate_distance(t_s: np.ndarray, knot_t_s: np.ndarray, knot_v_mps: np.ndarray) -> np.ndarray:
+    """Trapezoid integral over frame times of speed interpolated from knots; NaN if none."""
     out = np.full(len(t_s), np.nan)
     timed = ~np.isnan(t_s)
-    known = timed & ~np.isnan(speed_mps)
-    if not known.any():
+    if not len(knot_t_s) or not timed.any():
         return out
     idx = np.flatnonzero(timed)
     t = t_s[idx]
-    v = np.interp(t, t_s[known], speed_mps[known])
+    v = np.interp(t, knot_t_s, knot_v_mps)
     steps = 0.5 * (v[1:] + v[:-1]) * np.clip(np.diff(t), 0.0, None)
     out[idx] = np.concatenate([[0.0], np.cumsum(steps)])
     return out
 
 
 def speed_track(runs: list[Run] | None, utc_s: np.ndarray, max_speed_mps: float,
-                max_accel_mps2: float) -> SpeedTrack:
+                max_accel_mps2: float, lag_s: float = 0.0) -> SpeedTrack:
     n = len(utc_s)
     shown = np.full(n, np.nan)
     speed = np.full(n, np.nan)
@@ -90,4 +106,9 @@ def speed_track(runs: list[Run] | None, utc_s: np.ndarray, max_speed_mps: float,
         flags[i] = verdict[id(run)]
         if flags[i] == "ok":
             speed[i] = to_mps(run.value[0], run.value[1])
-    return SpeedTrack(shown, speed, flags, integrate_distance(utc_s, speed))
+    frame_s = float(np.nanmedian(np.diff(utc_s))) if n > 1 else 0.0
+    shown_runs = [(utc_s[r.start], utc_s[r.end] + frame_s, to_mps(*r.value)) for r in numeric
+                  if verdict[id(r)] == "ok" and not np.isnan(utc_s[r.start])
+                  and not np.isnan(utc_s[r.end])]
+    knots = speed_samples(shown_runs, lag_s)
+    return SpeedTrack(shown, speed, flags, integrate_distance(utc_s, *knots))

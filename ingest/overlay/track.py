@@ -1,7 +1,8 @@
 """Follow one overlay field through a video, reading it only when its crop changes.
 
-Frames are grouped into runs of unchanged crop (mean absolute difference to the previous frame
-below a noise-adaptive threshold); one settled frame per run is recognised and neighbouring
+Frames are grouped into runs of unchanged crop (the mean absolute difference to the previous
+frame over the most-changed character-sized block stays below a noise-adaptive threshold, so
+one changed digit in a long field still counts); one settled frame per run is recognised and neighbouring
 runs that read the same are merged. Where the reading changes, the boundary is refined to the
 first frame whose crop has moved noticeably from the old text toward the new one: video
 encoders often show the new digits as a faint ghost over the old ones for a frame, and that
@@ -20,7 +21,7 @@ from typing import Final
 import cv2
 import numpy as np
 
-MIN_CHANGE_GRAY: Final = 1.0  # mean |diff| that always counts as a change
+MIN_CHANGE_GRAY: Final = 3.0  # block-mean |diff| that always counts as a change
 NOISE_FACTOR: Final = 4.0  # ... or this many times the recent median frame-to-frame diff
 NOISE_WINDOW: Final = 31
 SETTLE_FRAMES: Final = 2  # recognise the frame this far into a run (past any ghost)
@@ -45,6 +46,14 @@ class Run:
     @property
     def n_frames(self) -> int:
         return self.end - self.start + 1
+
+
+def block_change(crop: np.ndarray, prev: np.ndarray) -> float:
+    """Largest mean |difference| over a character-wide column block (width = half the height)."""
+    column = cv2.absdiff(crop, prev).mean(axis=0)
+    width = max(2, min(len(column), crop.shape[0] // 2))
+    sums = np.cumsum(np.concatenate([[0.0], column]))
+    return float((sums[width:] - sums[:-width]).max() / width)
 
 
 def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray) -> float:
@@ -75,7 +84,7 @@ class FieldTracker:
             self._open = Run(index, index, sample=crop, tail=[(index, crop)])
             self._prev = crop
             return
-        diff = float(cv2.absdiff(crop, self._prev).mean())
+        diff = block_change(crop, self._prev)
         noise = float(np.median(self._diffs)) if self._diffs else 0.0
         self._prev = crop
         if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * noise):

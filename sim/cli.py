@@ -1,0 +1,33 @@
+"""`drivelake sim`: argument handling around sim.cohort.simulate."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from tqdm import tqdm
+
+from sim.cohort import simulate
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    width, _, height = text.lower().partition("x")
+    size = (int(width), int(height))
+    if size[0] < 160 or size[1] < 90 or size[0] % 2 or size[1] % 2:
+        raise ValueError(f"--size {text}: need even WxH of at least 160x90")
+    return size
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    try:
+        size = parse_size(args.size)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    total = args.participants * args.drives
+    with tqdm(total=total, desc="sim", unit="drive") as bar:
+        simulate(args.out, args.participants, args.drives, args.seed, size, args.fps,
+                 args.duration, on_drive=lambda _d: bar.update())
+    print(f"wrote {total} drive(s) to {args.out} (truth in {args.out}/truth, marks in "
+          f"{args.out}/marks.csv)")
+    return 0

@@ -1,0 +1,72 @@
+"""Simulate a cohort: participants x drives, with the truth tables beside the raw data."""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+from collections.abc import Callable
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from sim.drive import DriveSpec, profile_toml, write_drive
+from sim.overlay import OverlayStyle
+from sim.world import M_PER_DEG_LAT, Route
+
+# Overlay styles and home regions by participant, so the cohort spans real-world variety.
+STYLES: Final = (
+    (OverlayStyle("YMD", False, "km/h"), "America/New_York", (42.3601, -71.0589)),
+    (OverlayStyle("MDY", True, "mph"), "America/Los_Angeles", (37.7749, -122.4194)),
+    (OverlayStyle("DMY", False, "km/h"), "Europe/London", (51.5072, -0.1276)),
+)
+MARK_ERROR_M: Final = 3.0
+
+
+def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int = 0,
+             size: tuple[int, int] = (960, 540), fps: float = 30.0, duration_s: float = 20.0,
+             segment_s: float | None = None,
+             on_drive: Callable[[str], None] | None = None) -> dict[str, list[dict[str, object]]]:
+    """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows."""
+    out = Path(out)
+    rng = np.random.default_rng(seed)
+    truth: dict[str, list[dict[str, object]]] = {}
+    for p in range(participants):
+        style, zone, (lat0, lon0) = STYLES[p % len(STYLES)]
+        pid = f"P{p + 1:02d}"
+        day = dt.datetime(2026, 5, 4, 7, 30) + dt.timedelta(days=int(rng.integers(0, 20)))
+        for d in range(drives):
+            start = (day + dt.timedelta(days=d * 3, hours=float(rng.uniform(0, 9)))).replace(
+                microsecond=int(rng.uniform(0.2, 0.8) * 1e6))
+            route = Route(lat0 + rng.uniform(-0.02, 0.02), lon0 + rng.uniform(-0.02, 0.02),
+                          float(rng.uniform(0, 360)))
+            spec = DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
+                             style, route, int(rng.integers(0, 2**31)), segment_s)
+            if d == 0:
+                (out / pid).mkdir(parents=True, exist_ok=True)
+                (out / pid / "profile.toml").write_text(profile_toml(spec))
+            for table, rows in write_drive(out, spec).items():
+                truth.setdefault(table, []).extend(rows)
+            if on_drive:
+                on_drive(spec.drive_id)
+    _write_truth(out, truth, rng)
+    return truth
+
+
+def _write_truth(out: Path, truth: dict[str, list[dict[str, object]]],
+                 rng: np.random.Generator) -> None:
+    folder = out / "truth"
+    folder.mkdir(parents=True, exist_ok=True)
+    for table, rows in truth.items():
+        if rows:
+            pq.write_table(pa.Table.from_pylist(rows), folder / f"{table}.parquet")
+    with open(out / "marks.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["mark_id", "lat", "lon", "label"])
+        for mark in truth.get("marks", []):
+            err = rng.normal(0, MARK_ERROR_M / 2, 2)
+            lat = float(mark["lat"]) + err[0] / M_PER_DEG_LAT
+            lon = float(mark["lon"]) + err[1] / (M_PER_DEG_LAT * np.cos(np.radians(float(mark["lat"]))))
+            writer.writerow([mark["mark_id"], f"{lat:.7f}", f"{lon:.7f}", "simulated"])

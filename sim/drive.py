@@ -1,0 +1,197 @@
+"""Write one simulated drive in the ingest input layout, and its truth rows.
+
+    OUT/<participant>/profile.toml
+    OUT/<participant>/<drive>/scene.mp4 | scene_000.mp4 ...   (segments when asked)
+    OUT/<participant>/<drive>/cabin.mp4 | cabin_000.mp4 ...
+    OUT/<participant>/<drive>/drive_log.csv
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import zoneinfo
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from media.encode import H264Writer
+from sim import overlay
+from sim.cabin import CabinRenderer
+from sim.scene import SceneCamera, SceneRenderer
+from sim.world import Motion, Route, gps_fixes, simulate_motion
+
+
+@dataclass(frozen=True)
+class DriveSpec:
+    participant_id: str
+    folder: str
+    start_local: dt.datetime  # wall time of frame 0 (naive, in `time_zone`)
+    time_zone: str
+    duration_s: float
+    fps: float
+    scene_size: tuple[int, int]
+    style: overlay.OverlayStyle
+    route: Route
+    seed: int
+    segment_s: float | None = None
+
+    @property
+    def cabin_size(self) -> tuple[int, int]:
+        w, h = self.scene_size
+        return (int(w * 2 / 3) // 2 * 2, int(h * 2 / 3) // 2 * 2)
+
+    @property
+    def start_utc(self) -> dt.datetime:
+        return self.start_local.replace(tzinfo=zoneinfo.ZoneInfo(self.time_zone)).astimezone(dt.UTC)
+
+    @property
+    def drive_id(self) -> str:
+        return f"{self.participant_id}_{self.start_utc.strftime('%Y%m%dT%H%M%S')}"
+
+
+class _SegmentedWriter:
+    """Start a new segment file every `segment_frames` frames (None: one file)."""
+
+    def __init__(self, folder: Path, stem: str, spec: DriveSpec, size: tuple[int, int]):
+        self.folder, self.stem, self.spec, self.size = folder, stem, spec, size
+        self.segment_frames = int(round(spec.segment_s * spec.fps)) if spec.segment_s else None
+        self._writer: H264Writer | None = None
+        self._count = 0
+
+    def write(self, bgr: np.ndarray) -> None:
+        if self._writer is None or (self.segment_frames and self._count % self.segment_frames == 0):
+            if self._writer is not None:
+                self._writer.close()
+            name = (f"{self.stem}_{self._count // self.segment_frames:03d}.mp4"
+                    if self.segment_frames else f"{self.stem}.mp4")
+            self._writer = H264Writer(self.folder / name, self.spec.fps, *self.size)
+        self._writer.write(bgr)
+        self._count += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+
+
+def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
+    """Speed the overlay shows per frame: sampled lagged at each overlay tick, held a second."""
+    frac = spec.start_local.microsecond / 1e6
+    tick_of_frame = np.floor(frac + motion.t_s)  # overlay second index of each frame
+    sample_t = np.clip(tick_of_frame - frac - spec.style.speed_lag_s, 0.0, None)
+    true_at_tick = np.interp(sample_t, motion.t_s, motion.speed_mps)
+    return np.array([spec.style.shown_speed(v) for v in true_at_tick])
+
+
+def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]]:
+    """Render and write one drive; returns its truth rows by table."""
+    rng = np.random.default_rng(spec.seed)
+    motion = simulate_motion(rng, spec.duration_s, spec.fps, prefix=f"{spec.folder}_x")
+    folder = out / spec.participant_id / spec.folder
+    folder.mkdir(parents=True, exist_ok=True)
+    camera = SceneCamera(*spec.scene_size)
+    scene_r = SceneRenderer(camera, rng)
+    cabin_r = CabinRenderer(*spec.cabin_size, rng)
+    scene_lay = overlay.layout(*spec.scene_size, spec.style)
+    cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
+    speeds = shown_speeds(motion, spec)
+    keys = {"participant_id": spec.participant_id, "drive_id": spec.drive_id}
+    frames: list[dict[str, object]] = []
+    scene_w = _SegmentedWriter(folder, "scene", spec, spec.scene_size)
+    cabin_w = _SegmentedWriter(folder, "cabin", spec, spec.cabin_size)
+    try:
+        for k in range(motion.n_frames):
+            t = dt.timedelta(seconds=float(motion.t_s[k]))
+            wall = (spec.start_local + t).replace(microsecond=0)
+            clock_text = spec.style.clock_text(wall)
+            speed_text = spec.style.speed_text(float(speeds[k]))
+            scene = scene_r.render(float(motion.odometer_m[k]), motion.intersections)
+            overlay.draw(scene, scene_lay, clock_text, speed_text)
+            scene_w.write(scene)
+            cabin = cabin_r.render(float(motion.yaw_deg[k]))
+            overlay.draw(cabin, cabin_lay, clock_text, speed_text)
+            cabin_w.write(cabin)
+            for cam in ("scene", "cabin"):
+                frames.append({**keys, "camera": cam, "frame": k, "ts_utc": spec.start_utc + t,
+                               "shown_time": wall, "shown_speed_mps": float(speeds[k]),
+                               "speed_mps": float(motion.speed_mps[k]),
+                               "odometer_m": float(motion.odometer_m[k]),
+                               "yaw_deg": float(motion.yaw_deg[k]) if cam == "cabin" else None})
+    finally:
+        scene_w.close()
+        cabin_w.close()
+    fixes = gps_fixes(rng, motion, spec.route, spec.start_utc)
+    with open(folder / "drive_log.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["ts_utc", "lat", "lon"])
+        for fix in fixes:
+            writer.writerow([fix["ts_utc"].strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z",
+                             f"{fix['lat']:.7f}", f"{fix['lon']:.7f}"])
+    stoplines = []
+    for x in motion.intersections:
+        crossing = int(np.searchsorted(motion.odometer_m, x.stop_line_m))
+        if crossing < motion.n_frames:
+            stoplines.append({**keys, "mark_id": x.mark_id, "stop_line_m": x.stop_line_m,
+                              "contrast": x.stop_line_contrast, "crossing_frame": crossing,
+                              "halts": x.halts})
+    lat, lon = spec.route.lat_lon(np.array([x.centre_m for x in motion.intersections]))
+    marks = [{"mark_id": x.mark_id, "lat": float(la), "lon": float(lo),
+              "centre_odometer_m": x.centre_m, **keys}
+             for x, la, lo in zip(motion.intersections, lat, lon, strict=True)
+             if x.centre_m < motion.odometer_m[-1]]
+    drive = {**keys, "folder": spec.folder, "start_utc": spec.start_utc, "fps": spec.fps,
+             "n_frames": motion.n_frames, "time_zone": spec.time_zone,
+             "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
+             "speed_unit": spec.style.speed_unit, "scene_clock_box_px": list(scene_lay.clock_box_px),
+             "scene_speed_box_px": list(scene_lay.speed_box_px)}
+    return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
+            "waypoints": [{**keys, **f} for f in fixes]}
+
+
+def profile_toml(spec: DriveSpec) -> str:
+    """The participant's vehicle profile, matching what the simulator renders."""
+    scene_lay = overlay.layout(*spec.scene_size, spec.style)
+    cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
+    camera = SceneCamera(*spec.scene_size)
+    sw, sh = spec.scene_size
+    roi_h = round(100 * sh / 1080)
+    roi_w = round(500 * sw / 1920)
+    roi = [sw // 2 - roi_w // 2, camera.hood_row_px - roi_h - 2, sw // 2 + roi_w // 2,
+           camera.hood_row_px - 2]
+    cw, ch = spec.cabin_size
+
+    def fmt(box) -> str:
+        return "[" + ", ".join(str(int(v)) for v in box) + "]"
+
+    return f"""# drivelake vehicle profile (written by drivelake sim)
+vehicle = "sim {spec.participant_id}"
+time_zone = "{spec.time_zone}"
+
+[scene]
+size_px = [{sw}, {sh}]
+file_glob = "scene*"
+[scene.overlay]
+clock_box_px = {fmt(scene_lay.clock_box_px)}
+speed_box_px = {fmt(scene_lay.speed_box_px)}
+date_order = "{spec.style.date_order}"
+speed_unit = "{spec.style.speed_unit}"
+speed_lag_s = {spec.style.speed_lag_s}
+[scene.stopline]
+box_px = {fmt(roi)}
+[scene.camera]
+height_m = {camera.height_m}
+hfov_deg = {camera.hfov_deg}
+horizon_row_px = {camera.horizon_px:.1f}
+
+[cabin]
+size_px = [{cw}, {ch}]
+file_glob = "cabin*"
+[cabin.overlay]
+clock_box_px = {fmt(cabin_lay.clock_box_px)}
+speed_box_px = {fmt(cabin_lay.speed_box_px)}
+date_order = "{spec.style.date_order}"
+speed_unit = "{spec.style.speed_unit}"
+[cabin.head_crop]
+box_px = [{int(cw * 0.42 - ch * 0.28)}, {int(ch * 0.42 - ch * 0.21)}, {int(cw * 0.42 + ch * 0.28)}, {int(ch * 0.42 + ch * 0.21)}]
+"""

@@ -1,0 +1,122 @@
+"""Render the road-facing camera: a pinhole camera at a known height over a textured road.
+
+Each ground pixel is mapped to its point on the road (distance ahead and lateral offset), so
+paint (lane lines, stop lines) and asphalt texture move exactly as the odometer says, and a
+stop line lands on the image row the geometry predicts (`row_of_distance`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from sim.world import Intersection
+
+ROAD_HALF_WIDTH_M: Final = 3.6
+LANE_LINE_HALF_WIDTH_M: Final = 0.06
+DASH_PERIOD_M: Final = 9.0
+DASH_LENGTH_M: Final = 3.0
+STOP_LINE_DEPTH_M: Final = 0.45
+POLE_SPACING_M: Final = 18.0
+POLE_OFFSET_M: Final = 5.5
+POLE_HEIGHT_M: Final = 4.0
+TEXTURE_PX: Final = 512
+TEXTURE_PER_M: Final = 6.0
+
+
+@dataclass(frozen=True)
+class SceneCamera:
+    width_px: int
+    height_px: int
+    height_m: float = 1.3
+    hfov_deg: float = 100.0
+    horizon_share: float = 0.45  # horizon row as a share of the frame height
+    hood_share: float = 0.86  # the hood starts at this share of the frame height
+
+    @property
+    def focal_px(self) -> float:
+        return (self.width_px / 2) / math.tan(math.radians(self.hfov_deg / 2))
+
+    @property
+    def horizon_px(self) -> float:
+        return self.height_px * self.horizon_share
+
+    @property
+    def hood_row_px(self) -> int:
+        return int(self.height_px * self.hood_share)
+
+    def row_of_distance(self, dist_m: float) -> float:
+        """Image row of a ground point `dist_m` ahead of the camera."""
+        return self.horizon_px + self.focal_px * self.height_m / dist_m
+
+    def distance_of_row(self, row_px: float) -> float:
+        return self.focal_px * self.height_m / (row_px - self.horizon_px)
+
+
+class SceneRenderer:
+    def __init__(self, camera: SceneCamera, rng: np.random.Generator):
+        self.camera = camera
+        h, w = camera.height_px, camera.width_px
+        first_row = int(math.floor(camera.horizon_px)) + 2
+        self._rows = np.arange(first_row, camera.hood_row_px)
+        z = camera.distance_of_row(self._rows.astype(float))[:, None]
+        self._z_m = np.broadcast_to(z, (len(self._rows), w))
+        self._x_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px
+        self._tx = (np.floor((self._x_m + 50) * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
+        self._texture = rng.normal(0, 1, (TEXTURE_PX, TEXTURE_PX)).astype(np.float32)
+        sky = np.linspace(235, 170, int(camera.horizon_px) + 2)[:, None, None]
+        self._sky = (sky * np.array([1.0, 0.93, 0.85])[None, None, :]).astype(np.uint8)
+        self._sky = np.broadcast_to(self._sky, (len(sky), w, 3)).copy()
+        hood_h = h - camera.hood_row_px
+        shade = np.linspace(70, 35, hood_h)[:, None, None]
+        self._hood = np.broadcast_to(shade, (hood_h, w, 1)).repeat(3, axis=2).astype(np.uint8)
+        self._road_mask = np.abs(self._x_m) < ROAD_HALF_WIDTH_M
+        self._road_tint = rng.uniform(75, 105)
+
+    def render(self, odometer_m: float, intersections: list[Intersection]) -> np.ndarray:
+        cam = self.camera
+        frame = np.empty((cam.height_px, cam.width_px, 3), np.uint8)
+        frame[: len(self._sky)] = self._sky
+        s = odometer_m + self._z_m
+        ts = (np.floor(s * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
+        noise = self._texture[ts, self._tx]
+        road = self._road_tint + 9.0 * noise
+        grass = 95 + 22.0 * noise
+        gray = np.where(self._road_mask, road, grass)
+        ax = np.abs(self._x_m)
+        paint = (ax < LANE_LINE_HALF_WIDTH_M) & ((s % DASH_PERIOD_M) < DASH_LENGTH_M)
+        paint |= np.abs(ax - (ROAD_HALF_WIDTH_M - 0.15)) < LANE_LINE_HALF_WIDTH_M
+        gray = np.where(paint, 215.0, gray)
+        for x in intersections:
+            if x.stop_line_contrast <= 0 or not -2 < x.stop_line_m - odometer_m < 80:
+                continue
+            line = (s >= x.stop_line_m) & (s < x.stop_line_m + STOP_LINE_DEPTH_M)
+            line &= (self._x_m > -LANE_LINE_HALF_WIDTH_M) & (self._x_m < ROAD_HALF_WIDTH_M)
+            gray = np.where(line, gray + x.stop_line_contrast * (225.0 - gray), gray)
+        ground = np.clip(gray, 0, 255).astype(np.uint8)
+        colour = np.stack([ground, ground, ground], axis=2)
+        colour[~self._road_mask] = (colour[~self._road_mask] * np.array([0.55, 0.9, 0.6])).astype(np.uint8)
+        frame[self._rows[0] - 2: self._rows[0]] = colour[:1]
+        frame[self._rows[0]: cam.hood_row_px] = colour
+        self._draw_poles(frame, odometer_m)
+        frame[cam.hood_row_px:] = self._hood
+        return frame
+
+    def _draw_poles(self, frame: np.ndarray, odometer_m: float) -> None:
+        cam = self.camera
+        first = math.ceil((odometer_m + 3.0) / POLE_SPACING_M)
+        for k in range(first, first + 8):
+            z = k * POLE_SPACING_M - odometer_m
+            for side in (-1, 1):
+                u = cam.width_px / 2 + cam.focal_px * side * POLE_OFFSET_M / z
+                half_w = max(1, int(cam.focal_px * 0.12 / z))
+                top = int(cam.horizon_px - cam.focal_px * (POLE_HEIGHT_M - cam.height_m) / z)
+                bottom = min(cam.hood_row_px, int(cam.row_of_distance(z)))
+                x0, x1 = int(u) - half_w, int(u) + half_w
+                if x1 < 0 or x0 >= cam.width_px:
+                    continue
+                shade = 60 + (k * 37 % 50)
+                frame[max(0, top):bottom, max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)

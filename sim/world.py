@@ -1,0 +1,142 @@
+"""A simulated drive's world and motion: a straight road with controlled intersections.
+
+Everything here is exact truth: the ego's odometer and speed per frame, where each stop line
+lies, when it is crossed, when the ego halts, and where the GPS receiver really was.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+
+M_PER_DEG_LAT: Final = 111_320.0
+CRUISE_MPS: Final = (9.0, 14.0)
+ACCEL_MPS2: Final = 1.5
+DECEL_MPS2: Final = 2.0
+HALT_S: Final = (1.5, 3.5)
+INTERSECTION_SPACING_M: Final = (120.0, 220.0)
+STOP_SHARE: Final = 0.5  # of intersections where the ego halts at the line
+HALT_BEFORE_LINE_M: Final = 1.0
+
+
+@dataclass(frozen=True)
+class Intersection:
+    mark_id: str
+    stop_line_m: float  # odometer position of the stop line
+    centre_m: float  # odometer position of the intersection centre
+    halts: bool
+    stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
+
+
+@dataclass
+class Motion:
+    """Per-frame truth of one drive."""
+
+    fps: float
+    t_s: np.ndarray  # since the first frame
+    odometer_m: np.ndarray
+    speed_mps: np.ndarray
+    yaw_deg: np.ndarray  # driver head yaw, positive to the driver's left
+    intersections: list[Intersection] = field(default_factory=list)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.t_s)
+
+
+@dataclass(frozen=True)
+class Route:
+    """Where the straight road lies on Earth."""
+
+    lat0_deg: float
+    lon0_deg: float
+    heading_deg: float  # clockwise from north
+
+    def lat_lon(self, odometer_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        heading = math.radians(self.heading_deg)
+        north = np.asarray(odometer_m) * math.cos(heading)
+        east = np.asarray(odometer_m) * math.sin(heading)
+        lat = self.lat0_deg + north / M_PER_DEG_LAT
+        lon = self.lon0_deg + east / (M_PER_DEG_LAT * math.cos(math.radians(self.lat0_deg)))
+        return lat, lon
+
+
+def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str) -> list[Intersection]:
+    out, pos = [], rng.uniform(*INTERSECTION_SPACING_M) * 0.6
+    while pos < length_m:
+        out.append(Intersection(f"{prefix}{len(out):02d}", pos, pos + rng.uniform(6.0, 10.0),
+                                bool(rng.random() < STOP_SHARE),
+                                float(rng.choice([0.0, 0.35, 0.7, 1.0], p=[0.1, 0.2, 0.3, 0.4]))))
+        pos += rng.uniform(*INTERSECTION_SPACING_M)
+    return out
+
+
+def _head_yaw(t_s: np.ndarray, scan_times_s: list[tuple[float, float]]) -> np.ndarray:
+    """Looks ahead, with a smooth scan of given amplitude around each (time, amplitude)."""
+    yaw = np.zeros_like(t_s)
+    for centre_s, amplitude_deg in scan_times_s:
+        yaw += amplitude_deg * np.exp(-0.5 * ((t_s - centre_s) / 0.45) ** 2)
+    return yaw
+
+
+def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
+                    prefix: str) -> Motion:
+    """Integrate the ego's speed frame by frame, halting at the planned stop lines."""
+    n = int(round(duration_s * fps))
+    dt_s = 1.0 / fps
+    cruise = rng.uniform(*CRUISE_MPS)
+    intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix)
+    halts = [x for x in intersections if x.halts]
+    odo, v = np.zeros(n), np.zeros(n)
+    s, speed, hold_s, next_halt = 0.0, rng.uniform(0.0, cruise), 0.0, 0
+    for k in range(n):
+        odo[k], v[k] = s, speed
+        if hold_s > 0:
+            hold_s -= dt_s
+            if hold_s <= 0:
+                next_halt += 1
+            continue
+        target = cruise
+        if next_halt < len(halts):
+            to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - s
+            target = min(cruise, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))
+            if to_stop <= 0.05 and speed < 0.3:
+                speed, hold_s = 0.0, rng.uniform(*HALT_S)
+                continue
+        rate = ACCEL_MPS2 if target > speed else DECEL_MPS2 * 1.5
+        speed = float(np.clip(target, speed - rate * dt_s, speed + rate * dt_s))
+        s += speed * dt_s
+    t = np.arange(n) * dt_s
+    scans = []
+    for x in intersections:
+        crossing = np.searchsorted(odo, x.stop_line_m)
+        if 0 < crossing < n:
+            side = 1 if rng.random() < 0.5 else -1
+            scans += [(t[crossing] - 2.0, side * rng.uniform(30, 70)),
+                      (t[crossing] - 0.8, -side * rng.uniform(25, 60))]
+    return Motion(fps, t, odo, v, _head_yaw(t, scans), intersections)
+
+
+def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc: dt.datetime,
+              interval_s: float = 2.0, noise_m: float = 2.5,
+              outlier_share: float = 0.03) -> list[dict[str, object]]:
+    """Waypoints every ~`interval_s` with jitter, metre-level noise and rare 15-30 m outliers."""
+    fixes, t = [], rng.uniform(0.0, interval_s)
+    end_s = motion.t_s[-1] if motion.n_frames else 0.0
+    while t <= end_s:
+        odo = float(np.interp(t, motion.t_s, motion.odometer_m))
+        lat, lon = route.lat_lon(odo)
+        err_m = rng.normal(0.0, noise_m, 2)
+        if rng.random() < outlier_share:
+            angle = rng.uniform(0, 2 * math.pi)
+            err_m = rng.uniform(15.0, 30.0) * np.array([math.cos(angle), math.sin(angle)])
+        lat += err_m[0] / M_PER_DEG_LAT
+        lon += err_m[1] / (M_PER_DEG_LAT * math.cos(math.radians(route.lat0_deg)))
+        fixes.append({"ts_utc": start_utc + dt.timedelta(seconds=t), "lat": float(lat),
+                      "lon": float(lon), "true_odometer_m": odo})
+        t += interval_s + rng.uniform(-0.3, 0.3)
+    return fixes
