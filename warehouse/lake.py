@@ -156,6 +156,8 @@ class Lake:
             fh.truncate()
             fh.write(f"pid {os.getpid()}")
             fh.flush()
+            for stale in self.root.rglob(".*.tmp"):  # left by a writer that was killed
+                stale.unlink(missing_ok=True)
             try:
                 yield self
             finally:

@@ -49,6 +49,19 @@ def _digitise(text: str) -> str:
     return _DIGITISH_RUN.sub(fix, text)
 
 
+_SHORT_NUMBERISH = re.compile(r"(?<![A-Z0-9])([0-9OQDILSBZ]{1,3}(?:[.,][0-9OQDILSBZ]{1,2})?)(?=\s*(?:KM|KPH|MPH|M\s?/|$))")
+
+
+def _digitise_speed(text: str) -> str:
+    """Fix letter/digit confusions in the short number just before a unit ('S5 MPH' -> '55')."""
+
+    def fix(match: re.Match[str]) -> str:
+        token = match.group(1)
+        return token.translate(_CONFUSABLE) if any(c.isdigit() for c in token) else token
+
+    return _SHORT_NUMBERISH.sub(fix, text)
+
+
 def _normalise(text: str) -> str:
     return text.upper().replace("\u2236", ":").replace("\uff1a", ":").replace(";", ":")
 
@@ -125,7 +138,7 @@ def parse_speed(text: str, unit: str = "km/h") -> tuple[Reading, str]:
     With a unit in the text, the number just before it is taken (other numbers such as
     coordinates may share the crop); otherwise the crop's only number.
     """
-    for variant in _text_variants(text):
+    for variant in (_digitise_speed(_normalise(text)), _normalise(text)):
         unit_match = _UNIT_RE.search(variant)
         head = variant[: unit_match.start()] if unit_match else variant
         found_unit = _unit_of(unit_match.group(1)) if unit_match else unit

@@ -1,0 +1,48 @@
+"""Shared fixtures: the real samples in ../shared/realdata and a small simulated cohort."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+REALDATA = REPO.parent / "shared" / "realdata"
+GARMIN_MP4 = REALDATA / "garmin-overlay-video/spec/fixtures/files/example_video.mp4"
+NEXTBASE_JPG = REALDATA / "nextbase-overlay/sample-frame.jpg"
+
+
+def need_real(path: Path) -> Path:
+    if not path.exists():
+        pytest.skip(f"real sample {path} absent (../shared/realdata not beside the repo)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def cohort(tmp_path_factory) -> Path:
+    """2 participants x 1 drive, 6 s at 640x360: two overlay styles (24 h km/h, 12 h mph)."""
+    from sim.cohort import simulate
+
+    out = tmp_path_factory.mktemp("cohort")
+    simulate(out, participants=2, drives=1, seed=7, size=(640, 360), duration_s=6.0)
+    return out
+
+
+@pytest.fixture(scope="session")
+def ingested(cohort, tmp_path_factory) -> Path:
+    """The cohort ingested once into a lake (read-only for tests: copy before changing)."""
+    from ingest.pipeline import ingest
+    from warehouse import Lake
+
+    lake = Lake(tmp_path_factory.mktemp("lake"))
+    report = ingest(cohort, lake, progress=False, echo=lambda _l: None)
+    assert len(report.ingested) == 2, report
+    return lake.root
+
+
+@pytest.fixture
+def cohort_copy(cohort, tmp_path) -> Path:
+    dst = tmp_path / "src"
+    shutil.copytree(cohort, dst)
+    return dst

@@ -1,0 +1,65 @@
+"""Overlay speed: plausibility checks and distance along the drive clock."""
+
+import numpy as np
+import pytest
+
+from ingest.overlay.track import Run
+from ingest.speed import speed_track
+
+
+def _runs(values_kmh, frames_each=30):
+    return [Run(i * frames_each, (i + 1) * frames_each - 1, v if v is None or v == "dashes"
+                else (float(v), "km/h"))
+            for i, v in enumerate(values_kmh)]
+
+
+def _clean(runs):
+    for r in runs:
+        if r.value == "dashes":
+            r.value = ("dashes", "km/h")
+    return runs
+
+
+def test_constant_speed_integrates_to_speed_times_time():
+    runs = _runs([36] * 10)
+    t = np.arange(300) / 30.0
+    track = speed_track(runs, t, 70, 8)
+    assert track.dist_m[-1] == pytest.approx(10.0 * t[-1], rel=1e-6)
+    assert set(track.speed_flag) == {"ok"}
+
+
+def test_out_of_range_and_implausible_jumps_are_rejected():
+    runs = _runs([36, 36, 300, 36, 36, 36])  # 300 km/h = 83 m/s, beyond 70 m/s
+    track = speed_track(runs, np.arange(180) / 30.0, 70, 8)
+    assert set(track.speed_flag[60:90]) == {"out_of_range"}
+    runs = _runs([36, 36, 90, 36, 36])
+    track = speed_track(runs, np.arange(150) / 30.0, 70, 8)
+    assert set(track.speed_flag[60:90]) == {"accel"} and np.isnan(track.speed_mps[60:90]).all()
+    assert set(track.speed_flag[90:]) == {"ok"}
+
+
+def test_dashes_and_unreadable_give_no_speed_and_distance_is_bridged():
+    runs = _clean(_runs([36, "dashes", None, 36]))
+    track = speed_track(runs, np.arange(120) / 30.0, 70, 8)
+    assert track.speed_flag[30] == "dashes" and track.speed_flag[60] == "unreadable"
+    assert np.isnan(track.speed_mps[30:90]).all()
+    assert track.dist_m[-1] == pytest.approx(10.0 * 119 / 30.0, rel=1e-6)
+
+
+def test_speed_lag_shifts_the_reconstruction_earlier():
+    runs = _runs([0, 0, 36, 36, 36])
+    t = np.arange(150) / 30.0
+    late = speed_track(runs, t, 70, 20, lag_s=0.0).dist_m[-1]
+    early = speed_track(runs, t, 70, 20, lag_s=0.5).dist_m[-1]
+    assert early == pytest.approx(late + 10.0 * 0.5, rel=1e-3)
+
+
+def test_no_overlay_means_no_speed_and_no_distance():
+    track = speed_track(None, np.arange(10) / 30.0, 70, 8)
+    assert set(track.speed_flag) == {"no_overlay"} and np.isnan(track.dist_m).all()
+
+
+def test_readings_that_agree_with_each_other_restart_the_filter_after_a_bad_first_one():
+    runs = _runs([120, 30, 30, 30, 30, 30])  # a misread first value must not poison the rest
+    track = speed_track(runs, np.arange(180) / 30.0, 70, 8)
+    assert set(track.speed_flag[30:]) == {"ok"}

@@ -1,0 +1,82 @@
+"""Run tracking of one overlay field: OCR only on change, ghost frames go to the new second."""
+
+import numpy as np
+
+from ingest.overlay.track import FieldTracker, block_change, ghost_alpha
+
+H, W = 20, 120
+
+
+def _glyph(value: int) -> np.ndarray:
+    """A crop whose 'text' is a bright block at a value-dependent place."""
+    crop = np.full((H, W), 40, np.uint8)
+    x = 10 + 12 * (value % 8)
+    crop[4:16, x:x + 8] = 220
+    return crop
+
+
+def _reader(calls):
+    def read(crop):
+        calls.append(1)
+        x = int(np.argmax(crop[10] > 128))
+        value = (x - 10) // 12 if crop.max() > 128 else None
+        return value, str(value), 1.0
+    return read
+
+
+def _feed(crops):
+    calls = []
+    tracker = FieldTracker(_reader(calls))
+    for i, crop in enumerate(crops):
+        tracker.push(i, crop)
+    return tracker.finish(), calls
+
+
+def test_runs_split_where_the_value_changes_and_recognition_runs_once_per_run():
+    crops = [_glyph(0)] * 10 + [_glyph(1)] * 10 + [_glyph(2)] * 5
+    runs, calls = _feed(crops)
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, 9, 0), (10, 19, 1), (20, 24, 2)]
+    assert len(calls) == 3
+
+
+def test_a_ghost_frame_belongs_to_the_new_value():
+    old, new = _glyph(3).astype(float), _glyph(4).astype(float)
+    ghost = (0.6 * old + 0.4 * new).astype(np.uint8)  # old digits still showing, new ones fading in
+    runs, _ = _feed([_glyph(3)] * 8 + [ghost] + [_glyph(4)] * 8)
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, 7, 3), (8, 16, 4)]
+
+
+def test_faint_pre_echo_below_threshold_stays_with_the_old_value():
+    old, new = _glyph(3).astype(float), _glyph(4).astype(float)
+    faint = (0.9 * old + 0.1 * new).astype(np.uint8)
+    runs, _ = _feed([_glyph(3)] * 8 + [faint] + [_glyph(4)] * 8)
+    assert [(r.start, r.end) for r in runs] == [(0, 8), (9, 16)]
+
+
+def test_compression_noise_does_not_trigger_recognition():
+    rng = np.random.default_rng(0)
+    crops = [np.clip(_glyph(5) + rng.normal(0, 1.0, (H, W)), 0, 255).astype(np.uint8)
+             for _ in range(60)]
+    runs, calls = _feed(crops)
+    assert len(runs) == 1 and len(calls) <= 2
+
+
+def test_an_unreadable_stretch_is_its_own_run():
+    blank = np.full((H, W), 40, np.uint8)
+    runs, _ = _feed([_glyph(1)] * 5 + [blank] * 5 + [_glyph(2)] * 5)
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, 4, 1), (5, 9, None), (10, 14, 2)]
+
+
+def test_one_changed_digit_in_a_long_field_counts_as_change():
+    a = np.full((H, 600), 40, np.uint8)
+    b = a.copy()
+    b[4:16, 300:308] = 220
+    assert block_change(b, a) > 20 and float(np.abs(b.astype(int) - a).mean()) < 2
+
+
+def test_ghost_alpha_measures_progress_from_old_to_new():
+    old, new = _glyph(0), _glyph(1)
+    mid = ((old.astype(float) + new) / 2).astype(np.uint8)
+    assert ghost_alpha(old, old, new) == 0.0
+    assert abs(ghost_alpha(new, old, new) - 1.0) < 1e-6
+    assert 0.4 < ghost_alpha(mid, old, new) < 0.6
