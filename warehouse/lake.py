@@ -136,8 +136,9 @@ class Lake:
         return pa.concat_tables(parts) if parts else table_spec.schema.empty_table()
 
     @contextmanager
-    def writer(self, wait_s: float = LOCK_WAIT_S) -> Iterator["Lake"]:
-        """Hold the lake's single-writer lock; raise LakeLocked after `wait_s`."""
+    def writer(self, wait_s: float | None = None) -> Iterator["Lake"]:
+        """Hold the lake's single-writer lock; raise LakeLocked after `wait_s` (default 30 s)."""
+        wait_s = LOCK_WAIT_S if wait_s is None else wait_s
         self.root.mkdir(parents=True, exist_ok=True)
         lock_path = self.root / ".writer.lock"
         with open(lock_path, "a+") as fh:

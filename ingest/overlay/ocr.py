@@ -58,7 +58,8 @@ def recognise(crop: np.ndarray) -> tuple[str, float]:
 
 def detect_words(image: np.ndarray) -> list[Word]:
     """Every word the detector finds in `image`, with its box in `image` pixels."""
-    result = _engine()(_as_bgr(image), return_word_box=True)
+    result = _engine()(_as_bgr(image), use_det=True, use_cls=True, use_rec=True,
+                       return_word_box=True)  # rapidocr keeps flags from the last call
     words: list[Word] = []
     if not result.txts:  # nothing found comes back as a flat ('', 1.0, None)
         return words

@@ -1,0 +1,241 @@
+"""`ingest` end to end on simulated drives: truth, idempotence, crashes and bad input."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ingest.pipeline import ingest
+from media.encode import H264Writer
+from sim import overlay
+from warehouse import Lake, connect
+
+TABLES = ("drives", "frames", "waypoints")
+
+
+def _digests(root: Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for table in TABLES for p in sorted((root / table).rglob("*.parquet"))}
+
+
+def _truth(cohort: Path, table: str) -> str:
+    return f"'{cohort / 'truth' / f'{table}.parquet'}'"
+
+
+def _run(src: Path, lake_root: Path) -> tuple[int, str, str]:
+    proc = subprocess.run([sys.executable, "-m", "drivelake.cli", "ingest", str(src), "--lake",
+                           str(lake_root), "--quiet"], capture_output=True, text=True)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def test_drive_ids_and_clock_match_truth(ingested, cohort):
+    con = connect(ingested)
+    truth = con.execute(f"SELECT drive_id FROM {_truth(cohort, 'drives')} ORDER BY 1").fetchall()
+    assert con.execute("SELECT drive_id FROM drives ORDER BY 1").fetchall() == truth
+    err_s, n = con.execute(f"""
+        SELECT max(abs(epoch(f.ts_utc) - epoch(t.ts_utc))), count(*)
+        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
+    assert n == 2 * 2 * 180 and err_s < 0.5 / 30  # frame-accurate: within half a frame
+
+
+def test_overlay_time_and_speed_read_back_exactly(ingested, cohort):
+    con = connect(ingested)
+    same_time, same_speed, n = con.execute(f"""
+        SELECT sum((f.overlay_time = t.shown_time)::INT),
+               sum((abs(f.speed_mps - t.shown_speed_mps) < 1e-3)::INT), count(*)
+        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
+    assert same_time == n and same_speed == n
+
+
+def test_distance_follows_the_true_odometer(ingested, cohort):
+    con = connect(ingested)
+    worst_m, total_m = con.execute(f"""
+        SELECT max(abs(f.dist_m - t.odometer_m)), max(t.odometer_m)
+        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
+    assert worst_m < 0.02 * total_m + 0.5
+
+
+def test_waypoints_and_drive_metadata(ingested, cohort):
+    con = connect(ingested)
+    n_truth = con.execute(f"SELECT count(*) FROM {_truth(cohort, 'waypoints')}").fetchone()[0]
+    assert con.execute("SELECT count(*) FROM waypoints").fetchone()[0] == n_truth
+    row = con.execute("""SELECT scene_codec, scene_frames, cabin_frames, scene_width_px,
+                                len(scene_fingerprints), time_zone IS NOT NULL FROM drives
+                         WHERE participant_id = 'P01'""").fetchone()
+    assert row == ("h264", 180, 180, 640, 1, True)
+    status = con.execute("SELECT status, count(*) FROM runs GROUP BY 1").fetchall()
+    assert status == [("ok", 2)]
+
+
+def test_reingest_leaves_byte_identical_tables(ingested, cohort, tmp_path):
+    root = tmp_path / "lake"
+    shutil.copytree(ingested, root)
+    before = _digests(root)
+    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None)
+    assert len(report.ingested) == 2
+    assert _digests(root) == before
+
+
+def test_killed_reingest_leaves_previous_state_readable(ingested, cohort, tmp_path):
+    root = tmp_path / "lake"
+    shutil.copytree(ingested, root)
+    before = _digests(root)
+    proc = subprocess.Popen([sys.executable, "-m", "drivelake.cli", "ingest", str(cohort),
+                             "--lake", str(root), "--quiet"], stderr=subprocess.DEVNULL)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert _digests(root) == before  # every file is the old one or the identical new one
+    con = connect(root)
+    assert con.execute("SELECT count(*) FROM frames").fetchone()[0] == 720
+    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None)  # lock released
+    assert len(report.ingested) == 2 and not list(root.rglob("*.tmp"))
+
+
+def test_segmented_recording_is_one_drive_with_continuous_frames(tmp_path):
+    from sim.cohort import simulate
+
+    src = tmp_path / "src"
+    simulate(src, participants=1, drives=1, seed=3, size=(480, 270), duration_s=5.0, segment_s=2.0)
+    assert len(list((src / "P01" / "drive_01").glob("scene_*.mp4"))) == 3
+    lake = Lake(tmp_path / "lake")
+    assert len(ingest(src, lake, progress=False, echo=lambda _l: None).ingested) == 1
+    con = connect(lake)
+    frames, segments, gaps = con.execute("""
+        SELECT count(*), count(DISTINCT segment), max(step_s) FROM (
+            SELECT segment, epoch(ts_utc) - epoch(lag(ts_utc) OVER (ORDER BY frame)) AS step_s
+            FROM frames WHERE camera = 'scene')""").fetchone()
+    assert (frames, segments) == (150, 3) and gaps < 1.5 / 30
+
+
+# --- bad input: one line naming the file, the other drives still ingest -------------------
+
+
+def _break(src: Path, how: str) -> Path:
+    drive = src / "P01" / "drive_01"
+    scene = drive / "scene.mp4"
+    if how == "truncated_mp4":
+        data = scene.read_bytes()
+        scene.write_bytes(data[: len(data) // 3])
+        return scene
+    if how == "zero_byte":
+        scene.write_bytes(b"")
+        return scene
+    if how == "missing_cabin":
+        (drive / "cabin.mp4").unlink()
+        return drive
+    if how == "junk_log":
+        log = drive / "drive_log.csv"
+        lines = log.read_text().splitlines()
+        lines.insert(2, "%%% corrupted line %%%")
+        lines.append("2026-99-99T00:00:00Z,1,2")
+        log.write_text("\n".join(lines) + "\n")
+        return log
+    if how == "broken_profile":
+        profile = src / "P01" / "profile.toml"
+        profile.write_text(profile.read_text().replace("clock_box_px", "clock_box"))
+        return profile
+    raise ValueError(how)
+
+
+@pytest.mark.parametrize("how, fatal, expect", [
+    ("truncated_mp4", None, None),  # decided below: either fails or keeps the readable frames
+    ("zero_byte", True, "empty file (0 bytes)"),
+    ("missing_cabin", False, "no cabin video"),
+    ("junk_log", False, "unparseable line(s)"),
+    ("broken_profile", True, "[scene.overlay"),
+])
+def test_bad_input_is_one_line_naming_the_file_and_others_still_ingest(cohort_copy, tmp_path,
+                                                                       how, fatal, expect):
+    broken = _break(cohort_copy, how)
+    code, out, err = _run(cohort_copy, tmp_path / "lake")
+    lines = [line for line in err.splitlines() if str(broken) in line]
+    assert lines, err
+    assert all(line.startswith(("error: ", "warning: ")) for line in lines)
+    if expect:
+        assert any(expect in line for line in lines), lines
+    con = connect(tmp_path / "lake")
+    ingested = {r[0] for r in con.execute("SELECT participant_id FROM drives").fetchall()}
+    assert "P02" in ingested and code == 0
+    if fatal is True:
+        assert "P01" not in ingested and any(line.startswith("error: ") for line in lines)
+    if fatal is False:
+        assert "P01" in ingested
+
+
+def test_truncated_video_keeps_what_decodes_and_says_so(cohort_copy, tmp_path):
+    scene = _break(cohort_copy, "truncated_mp4")
+    code, _, err = _run(cohort_copy, tmp_path / "lake")
+    assert code == 0 and str(scene) in err
+    con = connect(tmp_path / "lake")
+    rows = con.execute("SELECT scene_frames FROM drives WHERE participant_id = 'P01'").fetchall()
+    assert rows == [] or rows[0][0] < 180  # either refused or only the decodable frames
+
+
+def test_nothing_ingestable_exits_non_zero(tmp_path):
+    src = tmp_path / "src" / "P01"
+    (src / "d1").mkdir(parents=True)
+    (src / "profile.toml").write_text("this is not toml [")
+    (src / "d1" / "scene.mp4").write_bytes(b"")
+    code, _, err = _run(tmp_path / "src", tmp_path / "lake")
+    assert code == 1 and "profile.toml: not valid TOML" in err
+
+
+def _overlay_video(path: Path, n: int, blank: range) -> None:
+    style = overlay.OverlayStyle()
+    lay = overlay.layout(480, 270, style)
+    import datetime as dt
+
+    start = dt.datetime(2026, 5, 4, 9, 0, 0, 400000)
+    rng = np.random.default_rng(0)
+    background = np.clip(rng.normal(90, 20, (270, 480, 3)), 0, 255)
+    with H264Writer(path, 30, 480, 270) as writer:
+        for k in range(n):
+            frame = np.clip(background + rng.normal(0, 3, background.shape), 0, 255).astype(np.uint8)
+            wall = (start + dt.timedelta(seconds=k / 30)).replace(microsecond=0)
+            if k not in blank:
+                overlay.draw(frame, lay, style.clock_text(wall), style.speed_text(10.0))
+            writer.write(frame)
+    return lay
+
+
+def test_unreadable_overlay_stretch_is_flagged_and_the_clock_bridges_it(tmp_path):
+    drive = tmp_path / "src" / "P01" / "d1"
+    drive.mkdir(parents=True)
+    lay = _overlay_video(drive / "scene.mp4", 150, range(40, 100))
+    box = lambda b: "[" + ", ".join(map(str, b)) + "]"  # noqa: E731
+    (tmp_path / "src" / "P01" / "profile.toml").write_text(f"""time_zone = "UTC"
+[scene]
+size_px = [480, 270]
+[scene.overlay]
+clock_box_px = {box(lay.clock_box_px)}
+speed_box_px = {box(lay.speed_box_px)}
+""")
+    code, _, err = _run(tmp_path / "src", tmp_path / "lake")
+    assert code == 0 and "overlay time unreadable on 60/150 frames" in err
+    con = connect(tmp_path / "lake")
+    flags = con.execute("SELECT time_flag, count(*) FROM frames GROUP BY 1 ORDER BY 1").fetchall()
+    assert flags == [("ok", 90), ("unreadable", 60)]
+    steps = np.diff([r[0] for r in con.execute(
+        "SELECT epoch(ts_utc) FROM frames ORDER BY frame").fetchall()])
+    assert np.allclose(steps, 1 / 30, atol=1e-4)
+    assert con.execute("SELECT count(*) FROM frames WHERE speed_mps IS NULL").fetchone()[0] == 60
+
+
+def test_lake_locked_by_another_writer_is_a_clear_error(cohort, tmp_path):
+    lake = Lake(tmp_path / "lake")
+    with lake.writer():
+        proc = subprocess.run([sys.executable, "-c",
+                               "import sys; from drivelake.cli import main; "
+                               "import warehouse.lake as l; l.LOCK_WAIT_S = 0.2; "
+                               f"sys.exit(main(['ingest', '{cohort}', '--lake', '{lake.root}', '--quiet']))"],
+                              capture_output=True, text=True)
+    assert proc.returncode == 1 and "lake is being written by pid" in proc.stderr

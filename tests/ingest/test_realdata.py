@@ -1,0 +1,49 @@
+"""Overlay OCR on real dashcam footage, against the transcriptions in each SOURCE.md."""
+
+import datetime as dt
+
+import numpy as np
+import pytest
+
+from ingest.clock import EPOCH, fit_clock
+from ingest.overlay.per_file import proposed_camera, read_file
+from ingest.overlay.reader import read_overlay
+from tests.conftest import GARMIN_MP4, NEXTBASE_JPG, need_real
+
+
+@pytest.fixture(scope="module")
+def garmin_camera():
+    camera, proposal = proposed_camera(need_real(GARMIN_MP4))
+    return camera
+
+
+def test_overlay_detect_finds_garmin_layout(garmin_camera):
+    spec = garmin_camera.overlay
+    assert spec.date_order == "YMD" and spec.speed_unit == "km/h"
+    x0, y0, x1, y1 = spec.clock_box_px
+    assert y0 > 1000 and x1 - x0 > 300  # bottom strip, date + time together
+
+
+def test_garmin_every_frame_reads_as_transcribed(garmin_camera):
+    records = read_file(GARMIN_MP4, garmin_camera)
+    assert len(records) == 48
+    for r in records:
+        second, kmh = (55, 7) if r["frame"] <= 22 else (56, 6)
+        assert r["time"] == f"2023-02-05T10:24:{second}", r
+        assert r["speed_mps"] == pytest.approx(kmh / 3.6, abs=1e-3), r
+
+
+def test_garmin_fitted_clock_ticks_between_frames_22_and_23(garmin_camera):
+    read = read_overlay([GARMIN_MP4], garmin_camera)
+    fit = fit_clock(read.overlay_times(), read.pts_s, read.segment, "America/Bogota")
+    seconds = [(EPOCH + dt.timedelta(seconds=float(s))).second for s in np.floor(fit.local_s)]
+    assert seconds[:23] == [55] * 23 and seconds[23:] == [56] * 25
+    assert read.n_recognised <= 20  # recognised on change only, not on all 48 x 2 crops
+
+
+def test_nextbase_frame_time_date_and_speed():
+    camera, proposal = proposed_camera(need_real(NEXTBASE_JPG))
+    assert camera.overlay.speed_unit == "mph"
+    [record] = read_file(NEXTBASE_JPG, camera)
+    assert record["time"] == "2021-06-06T12:42:30"
+    assert record["speed_mps"] == pytest.approx(50 * 0.44704, abs=1e-3)
