@@ -29,10 +29,10 @@ def cmd_ingest(args: argparse.Namespace) -> int:
         _err(f"{args.src}: not a folder")
         return EXIT_FAIL
     report = ingest(args.src, _lake(args), progress=not args.quiet,
-                    echo=lambda line: print(line, file=sys.stderr))
-    print(f"ingested {len(report.ingested)} drive(s), {len(report.failed)} failed, "
-          f"{len(report.problems)} warning(s) -> {_lake(args).root}")
-    return EXIT_OK if report.ingested else EXIT_FAIL
+                    echo=lambda line: print(line, file=sys.stderr), force=args.force)
+    print(f"ingested {len(report.ingested)} drive(s), {len(report.current)} already current, "
+          f"{len(report.failed)} failed, {len(report.problems)} warning(s) -> {_lake(args).root}")
+    return EXIT_OK if report.ingested or report.current else EXIT_FAIL
 
 
 def _print_relation(rows: list[tuple], columns: list[str], fmt: str) -> None:
@@ -180,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("ingest", cmd_ingest, "ingest raw drives (see README: input layout) into the lake")
     p.add_argument("src")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--force", action="store_true", help="re-ingest drives that are current")
     p = add("sql", cmd_sql, "run a SQL query over the lake's tables and views")
     p.add_argument("query")
     p.add_argument("--format", choices=["table", "csv", "json"], default="table")

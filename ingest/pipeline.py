@@ -48,6 +48,7 @@ class CameraResult:
 @dataclass
 class IngestReport:
     ingested: list[str] = field(default_factory=list)
+    current: list[str] = field(default_factory=list)  # skipped: already ingested from these bytes
     failed: list[str] = field(default_factory=list)  # one line each
     problems: list[str] = field(default_factory=list)  # drive ingested, but with this caveat
 
@@ -147,6 +148,19 @@ def _camera_problems(camera: str, result: CameraResult) -> list[str]:
     return out
 
 
+def source_hash(src: DriveSource) -> str:
+    """What a drive's ingest depends on: code version and the fingerprint of every input file."""
+    files = [src.profile_file, *src.videos] + ([src.log_file] if src.log_file else [])
+    return params_hash({"version": INGEST_VERSION,
+                        "files": {f.name: fingerprint(f) if f.exists() else None for f in files}})
+
+
+def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
+    """source_dir -> (source_hash, drive_id) of the drives already in the lake."""
+    drives = lake.read("drives").select(["source_dir", "source_hash", "drive_id"]).to_pylist()
+    return {d["source_dir"]: (d["source_hash"], d["drive_id"]) for d in drives}
+
+
 def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[str, list[str]]:
     """Ingest one drive; returns its drive_id and the problems it was ingested with."""
     try:
@@ -209,7 +223,8 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[s
     drive_row = {
         **keys, "drive_date": drive_date, "start_utc": start_utc, "end_utc": end_utc,
         "duration_s": (end_utc - start_utc).total_seconds(), "time_zone": profile.time_zone,
-        "source_dir": str(src.folder.resolve()), "profile_file": str(Path(profile.path).resolve()),
+        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(src),
+        "profile_file": str(Path(profile.path).resolve()),
         "profile_fingerprint": fingerprint(profile.path),
         "log_file": str(src.log_file.resolve()) if src.log_file else None,
         "log_fingerprint": fingerprint(src.log_file) if log else None,
@@ -226,8 +241,11 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[s
 
 
 def ingest(src: str | Path, lake: Lake, progress: bool = True,
-           echo: Callable[[str], None] = print) -> IngestReport:
-    """Ingest every drive under `src`; the lake's writer lock is held throughout."""
+           echo: Callable[[str], None] = print, force: bool = False) -> IngestReport:
+    """Ingest every drive under `src` that is new or changed (all with `force`).
+
+    The lake's writer lock is held throughout.
+    """
     report = IngestReport()
     drives, notes = discover(src)
     for note in notes:
@@ -238,9 +256,18 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
         return report
     with lake.writer():
         runs = RunLog(lake)
+        current = {} if force else _current_sources(lake)
         for source in tqdm(drives, desc="drives", unit="drive", disable=not progress):
             t0 = time.perf_counter()
             started = dt.datetime.now(dt.UTC)
+            known = current.get(str(source.folder.resolve()))
+            if known and known[0] == source_hash(source):
+                report.current.append(known[1])
+                runs.add(step="ingest", status="skipped", participant_id=source.participant_id,
+                         drive_id=known[1], code_version=INGEST_VERSION, params=known[0],
+                         source=str(source.folder), started_utc=started,
+                         duration_s=time.perf_counter() - t0, message="current")
+                continue
             try:
                 drive_id, problems = ingest_drive(source, lake, progress)
             except (DriveError, OSError) as exc:
@@ -256,8 +283,7 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
             for problem in problems:
                 echo(f"warning: {problem}")
             runs.add(step="ingest", status="ok", participant_id=source.participant_id,
-                     drive_id=drive_id, code_version=INGEST_VERSION,
-                     params=params_hash({"profile": fingerprint(source.profile_file)}),
+                     drive_id=drive_id, code_version=INGEST_VERSION, params=source_hash(source),
                      source=str(source.folder), started_utc=started,
                      duration_s=time.perf_counter() - t0, message="; ".join(problems))
     return report

@@ -20,7 +20,7 @@ from media.encode import H264Writer
 from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
-from sim.world import Motion, Route, gps_fixes, simulate_motion
+from sim.world import Motion, Route, crossing_frame, gps_fixes, halt_intervals, simulate_motion
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,8 @@ def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
 def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]]:
     """Render and write one drive; returns its truth rows by table."""
     rng = np.random.default_rng(spec.seed)
-    motion = simulate_motion(rng, spec.duration_s, spec.fps, prefix=f"{spec.folder}_x")
+    motion = simulate_motion(rng, spec.duration_s, spec.fps,
+                             prefix=f"{spec.participant_id}_{spec.folder}_i")
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
@@ -130,7 +131,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
                              f"{fix['lat']:.7f}", f"{fix['lon']:.7f}"])
     stoplines = []
     for x in motion.intersections:
-        crossing = int(np.searchsorted(motion.odometer_m, x.stop_line_m))
+        crossing = crossing_frame(motion, x.stop_line_m)
         if crossing < motion.n_frames:
             stoplines.append({**keys, "mark_id": x.mark_id, "stop_line_m": x.stop_line_m,
                               "contrast": x.stop_line_contrast, "crossing_frame": crossing,
@@ -145,7 +146,9 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
              "speed_unit": spec.style.speed_unit, "scene_clock_box_px": list(scene_lay.clock_box_px),
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
+    halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
+            "halts": halts,
             "waypoints": [{**keys, **f} for f in fixes]}
 
 
@@ -173,6 +176,7 @@ size_px = [{sw}, {sh}]
 file_glob = "scene*"
 [scene.overlay]
 clock_box_px = {fmt(scene_lay.clock_box_px)}
+date_box_px = {fmt(scene_lay.date_box_px)}
 speed_box_px = {fmt(scene_lay.speed_box_px)}
 date_order = "{spec.style.date_order}"
 speed_unit = "{spec.style.speed_unit}"
@@ -189,6 +193,7 @@ size_px = [{cw}, {ch}]
 file_glob = "cabin*"
 [cabin.overlay]
 clock_box_px = {fmt(cabin_lay.clock_box_px)}
+date_box_px = {fmt(cabin_lay.date_box_px)}
 speed_box_px = {fmt(cabin_lay.speed_box_px)}
 date_order = "{spec.style.date_order}"
 speed_unit = "{spec.style.speed_unit}"

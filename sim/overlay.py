@@ -26,10 +26,14 @@ class OverlayStyle:
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.6
 
+    def date_text(self, when: dt.datetime) -> str:
+        return when.strftime({"YMD": "%Y-%m-%d", "DMY": "%d/%m/%Y", "MDY": "%m/%d/%Y"}[self.date_order])
+
+    def time_text(self, when: dt.datetime) -> str:
+        return when.strftime("%I:%M:%S %p" if self.twelve_hour else "%H:%M:%S")
+
     def clock_text(self, when: dt.datetime) -> str:
-        date = {"YMD": "%Y-%m-%d", "DMY": "%d/%m/%Y", "MDY": "%m/%d/%Y"}[self.date_order]
-        clock = "%I:%M:%S %p" if self.twelve_hour else "%H:%M:%S"
-        return when.strftime(f"{date} {clock}")
+        return f"{self.date_text(when)} {self.time_text(when)}"
 
     def speed_text(self, speed_mps: float | None) -> str:
         label = {"km/h": "KM/H", "mph": "MPH"}[self.speed_unit]
@@ -52,15 +56,17 @@ class OverlayLayout:
     thickness: int
     clock_org: tuple[int, int]
     speed_org: tuple[int, int]
-    clock_box_px: tuple[int, int, int, int]
+    clock_box_px: tuple[int, int, int, int]  # the time of day
+    date_box_px: tuple[int, int, int, int]
     speed_box_px: tuple[int, int, int, int]
 
 
 def layout(width_px: int, height_px: int, style: OverlayStyle) -> OverlayLayout:
     scale = cv2.getFontScaleFromHeight(FONT, max(8, int(height_px * TEXT_HEIGHT_SHARE)), 1)
     thickness = max(1, round(scale * 1.6))
-    widest_clock = style.clock_text(dt.datetime(2028, 12, 28, 12, 58, 58))
-    (cw, ch), base = cv2.getTextSize(widest_clock, FONT, scale, thickness)
+    widest = dt.datetime(2028, 12, 28, 12, 58, 58)
+    (cw, ch), base = cv2.getTextSize(style.clock_text(widest), FONT, scale, thickness)
+    (dw, _), _ = cv2.getTextSize(style.date_text(widest) + " ", FONT, scale, thickness)
     (sw, _), _ = cv2.getTextSize(style.speed_text(88.0), FONT, scale, thickness)
     margin = int(height_px * 0.02)
     y = height_px - margin - base
@@ -72,8 +78,10 @@ def layout(width_px: int, height_px: int, style: OverlayStyle) -> OverlayLayout:
         return (max(0, x - pad), max(0, y - ch - pad), min(width_px, x + w + pad),
                 min(height_px, y + base + pad))
 
+    date_w = dw - pad  # the box ends in the gap before the time
     return OverlayLayout(width_px, height_px, scale, thickness, clock_org, speed_org,
-                         box(clock_org[0], cw), box(speed_org[0] - sw // 2, sw + sw // 2))
+                         box(clock_org[0] + dw, cw - dw), box(clock_org[0], date_w),
+                         box(speed_org[0] - sw // 2, sw + sw // 2))
 
 
 def draw(frame: np.ndarray, lay: OverlayLayout, clock_text: str, speed_text: str) -> None:

@@ -20,7 +20,8 @@ DECEL_MPS2: Final = 2.0
 HALT_S: Final = (1.5, 3.5)
 INTERSECTION_SPACING_M: Final = (120.0, 220.0)
 STOP_SHARE: Final = 0.5  # of intersections where the ego halts at the line
-HALT_BEFORE_LINE_M: Final = 1.0
+HALT_BEFORE_LINE_M: Final = 1.0  # the front bumper stops this far before the line
+BUMPER_AHEAD_M: Final = 2.0  # the front bumper is this far ahead of the scene camera
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class Intersection:
 
 @dataclass
 class Motion:
-    """Per-frame truth of one drive."""
+    """Per-frame truth of one drive (odometer: the scene camera's position along the road)."""
 
     fps: float
     t_s: np.ndarray  # since the first frame
@@ -102,7 +103,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
             continue
         target = cruise
         if next_halt < len(halts):
-            to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - s
+            to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - BUMPER_AHEAD_M - s
             target = min(cruise, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))
             if to_stop <= 0.05 and speed < 0.3:
                 speed, hold_s = 0.0, rng.uniform(*HALT_S)
@@ -113,7 +114,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
     t = np.arange(n) * dt_s
     scans = []
     for x in intersections:
-        crossing = np.searchsorted(odo, x.stop_line_m)
+        crossing = np.searchsorted(odo + BUMPER_AHEAD_M, x.stop_line_m)
         if 0 < crossing < n:
             side = 1 if rng.random() < 0.5 else -1
             scans += [(t[crossing] - 2.0, side * rng.uniform(30, 70)),
@@ -140,3 +141,15 @@ def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc:
                       "lon": float(lon), "true_odometer_m": odo})
         t += interval_s + rng.uniform(-0.3, 0.3)
     return fixes
+
+
+def crossing_frame(motion: Motion, stop_line_m: float) -> int:
+    """First frame at which the front bumper is at or past the stop line."""
+    return int(np.searchsorted(motion.odometer_m + BUMPER_AHEAD_M, stop_line_m))
+
+
+def halt_intervals(motion: Motion, still_mps: float = 0.05) -> list[tuple[int, int]]:
+    """(first, last) frames of each interval the ego stands still."""
+    still = np.concatenate([[False], motion.speed_mps <= still_mps, [False]])
+    edges = np.flatnonzero(np.diff(still.astype(np.int8)))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]

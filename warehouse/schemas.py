@@ -50,6 +50,7 @@ DRIVES = TableSpec(
         ("duration_s", pa.float64()),
         ("time_zone", pa.string()),
         ("source_dir", pa.string()),
+        ("source_hash", pa.string()),  # ingest version + fingerprints of every input file
         ("profile_file", pa.string()),
         ("profile_fingerprint", pa.string()),
         ("log_file", pa.string()),

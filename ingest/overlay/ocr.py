@@ -7,6 +7,7 @@ uses text detection with word boxes on a few frames.
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Final
@@ -34,6 +35,12 @@ def _engine():
                               "EngineConfig.onnxruntime.intra_op_num_threads": 1})
     logging.getLogger("RapidOCR").setLevel(logging.ERROR)
     return engine
+
+
+@lru_cache(maxsize=1)
+def executor() -> ThreadPoolExecutor:
+    """The one thread that runs recognition beside decoding (onnxruntime releases the GIL)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="ocr")
 
 
 def _as_bgr(image: np.ndarray) -> np.ndarray:

@@ -100,7 +100,7 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
     spec = camera.overlay
     assert spec is not None
     fields = _fields(spec)
-    trackers = {name: FieldTracker(reader) for name, (_, reader) in fields.items()}
+    trackers = {name: FieldTracker(reader, ocr.executor()) for name, (_, reader) in fields.items()}
     pts: list[float] = []
     segments: list[int] = []
     boxes: dict[str, tuple[int, int, int, int]] = {}

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Hashable
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from typing import Final
 
@@ -25,6 +26,7 @@ MIN_CHANGE_GRAY: Final = 3.0  # block-mean |diff| that always counts as a change
 NOISE_FACTOR: Final = 4.0  # ... or this many times the recent median frame-to-frame diff
 NOISE_WINDOW: Final = 31
 SETTLE_FRAMES: Final = 2  # recognise the frame this far into a run (past any ghost)
+PIPELINE_DEPTH: Final = 3  # closed runs whose recognition may still be running
 GHOST_ALPHA: Final = 0.25  # share of the old->new change that moves a frame to the new run
 CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this decide alpha
 
@@ -42,6 +44,7 @@ class Run:
     score: float = 0.0
     sample: np.ndarray | None = field(default=None, repr=False)
     tail: list[tuple[int, np.ndarray]] = field(default_factory=list, repr=False)
+    reading: Future | None = field(default=None, repr=False)
 
     @property
     def n_frames(self) -> int:
@@ -68,14 +71,21 @@ def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray) -> float:
 
 
 class FieldTracker:
-    """Feed crops of one field frame by frame; `finish()` returns the merged runs."""
+    """Feed crops of one field frame by frame; `finish()` returns the merged runs.
 
-    def __init__(self, read: ReadFn):
+    With an `executor`, recognition of a closed run runs beside decoding; runs are merged in
+    order once their reading is back, at most PIPELINE_DEPTH runs behind.
+    """
+
+    def __init__(self, read: ReadFn, executor: Executor | None = None):
         self._read = read
+        self._executor = executor
+        self._pending: deque[Run] = deque()
         self._runs: list[Run] = []
         self._open: Run | None = None
         self._prev: np.ndarray | None = None
         self._diffs: deque[float] = deque(maxlen=NOISE_WINDOW)
+        self._noise = 0.0  # median of recent unchanged-frame diffs, refreshed every few frames
         self.n_recognised = 0
 
     def push(self, index: int, crop: np.ndarray) -> None:
@@ -85,9 +95,10 @@ class FieldTracker:
             self._prev = crop
             return
         diff = block_change(crop, self._prev)
-        noise = float(np.median(self._diffs)) if self._diffs else 0.0
         self._prev = crop
-        if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * noise):
+        if index % 8 == 0 and self._diffs:
+            self._noise = float(np.median(self._diffs))
+        if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise):
             self._close()
             self._open = Run(index, index, sample=crop, tail=[(index, crop)])
             return
@@ -100,6 +111,7 @@ class FieldTracker:
 
     def finish(self) -> list[Run]:
         self._close()
+        self._drain(keep=0)
         for run in self._runs:
             run.sample, run.tail = None, []
         return self._runs
@@ -108,8 +120,24 @@ class FieldTracker:
         run, self._open = self._open, None
         if run is None:
             return
-        run.value, run.text, run.score = self._read(run.sample)
         self.n_recognised += 1
+        if self._executor is None:
+            run.value, run.text, run.score = self._read(run.sample)
+            self._settle(run)
+            return
+        run.reading = self._executor.submit(self._read, run.sample)
+        self._pending.append(run)
+        self._drain(keep=PIPELINE_DEPTH)
+
+    def _drain(self, keep: int) -> None:
+        while len(self._pending) > keep:
+            run = self._pending.popleft()
+            run.value, run.text, run.score = run.reading.result()
+            run.reading = None
+            self._settle(run)
+
+    def _settle(self, run: Run) -> None:
+        """Merge a recognised run into the run list (or refine the boundary before it)."""
         runs = self._runs
         if runs and runs[-1].value == run.value:
             self._merge_into_last(run)

@@ -79,9 +79,24 @@ def test_reingest_leaves_byte_identical_tables(ingested, cohort, tmp_path):
     root = tmp_path / "lake"
     shutil.copytree(ingested, root)
     before = _digests(root)
-    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None)
+    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None, force=True)
     assert len(report.ingested) == 2
     assert _digests(root) == before
+
+
+def test_reingest_skips_current_drives_and_redoes_changed_ones(ingested, cohort_copy, tmp_path):
+    root = tmp_path / "lake"
+    shutil.copytree(ingested, root)
+    first = ingest(cohort_copy, Lake(root), progress=False, echo=lambda _l: None)
+    assert len(first.ingested) == 2  # a new source folder: not current
+    again = ingest(cohort_copy, Lake(root), progress=False, echo=lambda _l: None)
+    assert (len(again.ingested), len(again.current)) == (0, 2)
+    log = cohort_copy / "P02" / "drive_01" / "drive_log.csv"
+    log.write_text(log.read_text() + "\n")
+    changed = ingest(cohort_copy, Lake(root), progress=False, echo=lambda _l: None)
+    assert (len(changed.ingested), len(changed.current)) == (1, 1)
+    statuses = connect(root).execute("SELECT status, count(*) FROM runs GROUP BY 1 ORDER BY 1").fetchall()
+    assert dict(statuses)["skipped"] == 3
 
 
 def test_killed_reingest_leaves_previous_state_readable(ingested, cohort, tmp_path):
@@ -89,15 +104,15 @@ def test_killed_reingest_leaves_previous_state_readable(ingested, cohort, tmp_pa
     shutil.copytree(ingested, root)
     before = _digests(root)
     proc = subprocess.Popen([sys.executable, "-m", "drivelake.cli", "ingest", str(cohort),
-                             "--lake", str(root), "--quiet"], stderr=subprocess.DEVNULL)
+                             "--lake", str(root), "--quiet", "--force"], stderr=subprocess.DEVNULL)
     time.sleep(3.0)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert _digests(root) == before  # every file is the old one or the identical new one
     con = connect(root)
     assert con.execute("SELECT count(*) FROM frames").fetchone()[0] == 720
-    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None)  # lock released
-    assert len(report.ingested) == 2 and not list(root.rglob("*.tmp"))
+    report = ingest(cohort, Lake(root), progress=False, echo=lambda _l: None, force=True)
+    assert len(report.ingested) == 2 and not list(root.rglob("*.tmp"))  # lock released
 
 
 def test_segmented_recording_is_one_drive_with_continuous_frames(tmp_path):

@@ -1,0 +1,6 @@
+"""Run every benchmark in turn: `python -m benchmarks`."""
+
+from benchmarks import ingest_throughput
+
+if __name__ == "__main__":
+    ingest_throughput.main()

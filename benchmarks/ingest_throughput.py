@@ -1,0 +1,80 @@
+"""Ingest throughput on a 1080p30 clip, as a ratio to decode-only on the same clip.
+
+    python -m benchmarks.ingest_throughput [--seconds 20] [--size 1920x1080]
+
+Renders a simulated drive once (cached under the temp dir), then times, on its scene video:
+decode-only (every frame decoded, luma plane touched) and the ingest overlay pass (decode,
+per-field change tracking, OCR on change). Ratio = ingest frames/s / decode frames/s. Then the
+whole `ingest` of the drive (both cameras, drive log, clock fit, Parquet writes) against
+decode-only of both videos.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from ingest.overlay.reader import read_overlay
+from ingest.pipeline import ingest
+from ingest.profile import load_profile
+from media.video import iter_frames
+from sim.cli import parse_size
+from sim.cohort import simulate
+from warehouse import Lake
+
+
+def clip(seconds: float, size: tuple[int, int]) -> Path:
+    root = Path(tempfile.gettempdir()) / f"drivelake_bench_{size[0]}x{size[1]}_{seconds:g}s"
+    if not (root / "truth").exists():
+        simulate(root, participants=1, drives=1, seed=1, size=size, duration_s=seconds)
+    return root / "P01"
+
+
+def decode_only(paths: list[Path]) -> tuple[int, float]:
+    t0 = time.perf_counter()
+    n = 0
+    for frame in iter_frames(paths):
+        frame.gray()
+        n += 1
+    return n, time.perf_counter() - t0
+
+
+def overlay_pass(paths: list[Path], profile_path: Path) -> tuple[int, float, int]:
+    camera = load_profile(profile_path).cameras["scene"]
+    t0 = time.perf_counter()
+    read = read_overlay(paths, camera)
+    return read.n_frames, time.perf_counter() - t0, read.n_recognised
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--size", default="1920x1080")
+    args = parser.parse_args()
+    participant = clip(args.seconds, parse_size(args.size))
+    video = [participant / "drive_01" / "scene.mp4"]
+    overlay_pass(video, participant / "profile.toml")  # warm the OCR model and file cache
+    n_dec, t_dec = decode_only(video)
+    n_ing, t_ing, n_ocr = overlay_pass(video, participant / "profile.toml")
+    fps_dec, fps_ing = n_dec / t_dec, n_ing / t_ing
+    print(f"clip: {args.size} {n_dec} frames ({args.seconds:g} s at 30 fps)")
+    print(f"decode-only      {fps_dec:7.1f} frames/s")
+    print(f"ingest overlay   {fps_ing:7.1f} frames/s  ({n_ocr} OCR calls, "
+          f"{n_ocr / (n_ing / 30):.1f} per video second)")
+    print(f"ratio ingest/decode = {fps_ing / fps_dec:.2f}  (target >= 0.8)")
+    both = [participant / "drive_01" / "scene.mp4"], [participant / "drive_01" / "cabin.mp4"]
+    t_both = sum(decode_only(v)[1] for v in both)
+    lake_root = Path(tempfile.mkdtemp(prefix="drivelake_bench_lake_"))
+    t0 = time.perf_counter()
+    ingest(participant.parent, Lake(lake_root), progress=False, echo=lambda _l: None)
+    t_full = time.perf_counter() - t0
+    shutil.rmtree(lake_root)
+    print(f"whole drive (scene + cabin): decode-only {t_both:.2f} s, ingest {t_full:.2f} s, "
+          f"ratio {t_both / t_full:.2f}; {args.seconds / t_full:.1f}x real time")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""`drivelake demo`: the main job on the embedded default cohort.
+
+Simulates 2 participants x 2 drives (skipped when the same cohort is already on disk),
+ingests them (drives already current are reused), imports the annotator's marks, and prints
+what the lake now holds and how the fitted clock and overlay readings compare with truth.
+Processing, evaluation and the Rerun recording join as their issues land.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Final
+
+from warehouse import Lake, connect
+
+COHORT: Final = {"participants": 2, "drives": 2, "seed": 2026, "size": (960, 540),
+                 "duration_s": 30.0}
+STAMP: Final = "demo.json"
+
+
+def _simulate_if_needed(out: Path) -> None:
+    from tqdm import tqdm
+
+    from sim.cohort import simulate
+
+    stamp = out / STAMP
+    wanted = json.dumps(COHORT, sort_keys=True)
+    if stamp.exists() and stamp.read_text() == wanted and (out / "truth").exists():
+        print(f"[1/3] simulated cohort in {out} is current")
+        return
+    print(f"[1/3] simulating {COHORT['participants']} participants x {COHORT['drives']} drives "
+          f"({COHORT['duration_s']:.0f} s each) into {out}")
+    with tqdm(total=COHORT["participants"] * COHORT["drives"], unit="drive") as bar:
+        simulate(out, COHORT["participants"], COHORT["drives"], COHORT["seed"], COHORT["size"],
+                 duration_s=COHORT["duration_s"], on_drive=lambda _d: bar.update())
+    stamp.write_text(wanted)
+
+
+def _print(con, title: str, query: str) -> None:
+    relation = con.execute(query)
+    columns = [d[0] for d in relation.description]
+    rows = relation.fetchall()
+    widths = [max([len(c)] + [len(str(r[i])) for r in rows]) for i, c in enumerate(columns)]
+    print(f"\n{title}")
+    print("  " + "  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
+    for row in rows:
+        print("  " + "  ".join(str(v).ljust(w) for v, w in zip(row, widths, strict=True)))
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    from ingest.marks import import_marks
+    from ingest.pipeline import ingest
+
+    out = Path(args.out)
+    lake = Lake(args.lake)
+    _simulate_if_needed(out)
+    print(f"[2/3] ingesting into {lake.root}")
+    report = ingest(out, lake, echo=lambda line: print(line, file=sys.stderr))
+    print(f"      {len(report.ingested)} ingested, {len(report.current)} already current, "
+          f"{len(report.failed)} failed")
+    if report.failed:
+        return 1
+    with lake.writer():
+        n_marks = import_marks(out / "marks.csv", lake)
+    print(f"[3/3] imported {n_marks} intersection marks; summary:")
+    con = connect(lake)
+    truth = out / "truth" / "frames.parquet"
+    _print(con, "drives", """
+        SELECT participant_id, drive_id, drive_date, time_zone, scene_frames, cabin_frames,
+               n_waypoints, round(dist_m, 1) AS dist_m FROM drives ORDER BY 1, 2""")
+    _print(con, "overlay readings per camera (flags)", """
+        SELECT camera, time_flag, speed_flag, count(*) AS frames FROM frames
+        GROUP BY ALL ORDER BY ALL""")
+    _print(con, "fitted clock and distance against truth", f"""
+        SELECT f.camera, count(*) AS frames,
+               round(1000 * max(abs(epoch(f.ts_utc) - epoch(t.ts_utc))), 1) AS max_clock_err_ms,
+               round(avg((f.overlay_time = t.shown_time)::INT), 4) AS time_read_ok,
+               round(avg((abs(f.speed_mps - t.shown_speed_mps) < 1e-3)::INT), 4) AS speed_read_ok,
+               round(max(abs(f.dist_m - t.odometer_m)), 2) AS max_dist_err_m
+        FROM frames f JOIN '{truth}' t USING (drive_id, camera, frame)
+        GROUP BY 1 ORDER BY 1""")
+    _print(con, "waypoint repairs", """
+        SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
+    print("\nnot yet in the demo: processors (issue 4, 5), SQL visit views (6), "
+          "evaluation (8), Rerun recording (7)")
+    print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
+    return 0

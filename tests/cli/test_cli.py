@@ -1,0 +1,92 @@
+"""The command contract: sql formats, catalog export, marks, overlay read, unimplemented stubs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import duckdb
+import pytest
+
+from drivelake.cli import main
+
+
+def test_sql_formats(ingested, capsys):
+    q = "SELECT participant_id, scene_frames FROM drives ORDER BY 1"
+    assert main(["sql", q, "--lake", str(ingested), "--format", "json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert rows == [{"participant_id": "P01", "scene_frames": 180},
+                    {"participant_id": "P02", "scene_frames": 180}]
+    assert main(["sql", q, "--lake", str(ingested), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["participant_id,scene_frames", "P01,180", "P02,180"]
+    assert main(["sql", q, "--lake", str(ingested)]) == 0
+    assert "(2 rows)" in capsys.readouterr().out
+
+
+def test_bad_query_is_one_line_error(ingested, capsys):
+    assert main(["sql", "SELECT nope FROM drives", "--lake", str(ingested)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: query failed") and "\n" not in err
+
+
+def test_lake_from_environment(ingested, monkeypatch, capsys):
+    monkeypatch.setenv("DRIVELAKE_LAKE", str(ingested))
+    assert main(["sql", "SELECT count(*) AS n FROM drives", "--format", "csv"]) == 0
+    assert capsys.readouterr().out.splitlines()[1] == "2"
+
+
+def test_catalog_export_opens_in_duckdb(ingested, tmp_path, capsys):
+    out = tmp_path / "study.duckdb"
+    assert main(["catalog", "export", str(out), "--lake", str(ingested)]) == 0
+    con = duckdb.connect(str(out), read_only=True)
+    assert con.execute("SELECT count(*) FROM frame_pairs").fetchone()[0] == 360
+
+
+def test_mark_import_and_bad_marks(tmp_path, capsys):
+    lake = tmp_path / "lake"
+    good = tmp_path / "good.csv"
+    good.write_text("mark_id,lat,lon\nA,42.1,-71.1\n")
+    assert main(["mark", "import", str(good), "--lake", str(lake)]) == 0
+    bad = tmp_path / "bad.csv"
+    bad.write_text("mark_id,lat,lon\nA,x,1\n")
+    assert main(["mark", "import", str(bad), "--lake", str(lake)]) == 1
+    assert capsys.readouterr().err.strip().startswith(f"error: {bad}: line 2")
+
+
+def test_overlay_read_json_on_a_simulated_video(cohort, capsys):
+    video = cohort / "P01" / "drive_01" / "scene.mp4"
+    profile = cohort / "P01" / "profile.toml"
+    assert main(["overlay", "read", str(video), "--profile", str(profile), "--json"]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert len(records) == 180 and set(records[0]) == {"frame", "time", "speed_mps"}
+    assert all(r["time"] and r["speed_mps"] is not None for r in records)
+
+
+def test_overlay_detect_proposes_a_profile_section_that_reads(cohort, tmp_path, capsys):
+    video = cohort / "P02" / "drive_01" / "scene.mp4"  # 12 h clock, M/D/Y, mph
+    assert main(["overlay", "detect", str(video)]) == 0
+    proposed = capsys.readouterr().out
+    assert 'speed_unit = "mph"' in proposed and 'date_order = "MDY"' in proposed
+    profile = tmp_path / "p.toml"
+    profile.write_text('time_zone = "UTC"\n' + proposed)
+    assert main(["overlay", "read", str(video), "--profile", str(profile), "--json"]) == 0
+    assert all(json.loads(line)["time"] for line in capsys.readouterr().out.splitlines())
+
+
+def test_overlay_read_of_a_missing_file_is_one_line(tmp_path, capsys):
+    assert main(["overlay", "read", str(tmp_path / "nope.mp4"), "--profile",
+                 str(tmp_path / "p.toml")]) == 1
+    assert "\n" not in capsys.readouterr().err.strip()
+
+
+@pytest.mark.parametrize("command", ["process", "evaluate", "view", "headpose", "detect"])
+def test_unimplemented_commands_say_so(command, capsys):
+    assert main([command]) == 2
+    assert "not implemented yet" in capsys.readouterr().err
+
+
+def test_console_script_help():
+    proc = subprocess.run([sys.executable, "-m", "drivelake.cli", "--help"], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0 and "ingest" in proc.stdout
