@@ -22,6 +22,7 @@ from tqdm import tqdm
 from ingest.clock import ClockFit, fit_clock
 from ingest.discover import DriveSource, camera_files, discover
 from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
+from ingest.overlay.parse import parse_clock
 from ingest.overlay.reader import OverlayRead, read_overlay
 from ingest.profile import Profile, ProfileError, load_profile
 from ingest.speed import SpeedTrack, speed_track
@@ -128,6 +129,15 @@ def _camera_columns(prefix: str, result: CameraResult | None) -> dict[str, objec
             f"{prefix}_frames": len(result.clock.utc_s)}
 
 
+def _clock_hint(read: OverlayRead | None) -> str:
+    """What to fix in the profile when no frame gave a usable time."""
+    texts = [r.text for r in read.clock_runs] if read else []
+    if any(parse_clock(t, fallback_date=dt.date(2000, 1, 1)).flag == "ok" for t in texts):
+        return "the clock box shows a time but no date: add [scene.overlay] date_box_px"
+    shown = f"; it reads {texts[0]!r}" if texts and texts[0] else ""
+    return f"check [scene.overlay] clock_box_px{shown}"
+
+
 def _camera_problems(camera: str, result: CameraResult) -> list[str]:
     out = []
     if result.read and result.read.decode_error:
@@ -188,7 +198,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[s
             raise DriveError(str(exc)) from None
         if np.isnan(scene.clock.utc_s).all():
             raise DriveError(f"{scene_files[0]}: scene overlay time unreadable on every frame "
-                             f"(check [scene.overlay] clock_box_px)")
+                             f"({_clock_hint(scene.read)})")
         cabin = None
         if "cabin" in profile.cameras:
             cabin_files = camera_files(src.videos, profile.cameras["cabin"].file_glob)

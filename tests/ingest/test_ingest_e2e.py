@@ -234,6 +234,10 @@ size_px = [480, 270]
 clock_box_px = {box(lay.clock_box_px)}
 speed_box_px = {box(lay.speed_box_px)}
 """)
+    code, _, err = _run(tmp_path / "src", tmp_path / "lake")  # the date box is missing
+    assert code == 1 and "shows a time but no date: add [scene.overlay] date_box_px" in err
+    profile = tmp_path / "src" / "P01" / "profile.toml"
+    profile.write_text(profile.read_text() + f"date_box_px = {box(lay.date_box_px)}\n")
     code, _, err = _run(tmp_path / "src", tmp_path / "lake")
     assert code == 0 and "overlay time unreadable on 60/150 frames" in err
     con = connect(tmp_path / "lake")
