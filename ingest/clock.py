@@ -11,6 +11,7 @@ unreadable stretches.
 from __future__ import annotations
 
 import datetime as dt
+import itertools
 import zoneinfo
 from dataclasses import dataclass
 from typing import Final
@@ -63,7 +64,7 @@ def _fit_segment(shown_s: np.ndarray, pts_s: np.ndarray) -> tuple[float, float, 
     for s, e in good:
         accepted[s:e + 1] = True
     ticks_pts, ticks_s = [], []
-    for (s0, e0), (s1, _) in zip(good, good[1:], strict=False):
+    for (s0, e0), (s1, _) in itertools.pairwise(good):
         if s1 == e0 + 1 and shown_s[s1] - shown_s[s0] == 1.0:
             ticks_pts.append(0.5 * (pts_s[e0] + pts_s[s1]))
             ticks_s.append(shown_s[s1])

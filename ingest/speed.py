@@ -12,6 +12,7 @@ ramped over one update interval to the next reading; gaps are bridged linearly.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Final
 
@@ -50,7 +51,7 @@ def _accept(readings: list[tuple[float, float]], max_speed_mps: float,
         chain = [readings[j] for j in pending]
         if len(chain) >= AGREE_TO_RESTART and all(
                 abs(b[1] - a[1]) <= max_accel_mps2 * max(b[0] - a[0], 0.5)
-                for a, b in zip(chain, chain[1:], strict=False)):
+                for a, b in itertools.pairwise(chain)):
             for j in pending:
                 flags[j] = "ok"
             last, pending = readings[pending[-1]], []

@@ -45,7 +45,7 @@ class H264Writer:
             self._container.mux(packet)
         self._container.close()
 
-    def __enter__(self) -> "H264Writer":
+    def __enter__(self) -> H264Writer:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

@@ -152,51 +152,46 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             "waypoints": [{**keys, **f} for f in fixes]}
 
 
+def _box(box) -> str:
+    return "[" + ", ".join(str(int(v)) for v in box) + "]"
+
+
+def _camera_toml(name: str, size: tuple[int, int], style: overlay.OverlayStyle) -> str:
+    """A camera's size, file pattern and overlay section, as the simulator draws them."""
+    lay = overlay.layout(*size, style)
+    return f"""[{name}]
+size_px = [{size[0]}, {size[1]}]
+file_glob = "{name}*"
+[{name}.overlay]
+clock_box_px = {_box(lay.clock_box_px)}
+date_box_px = {_box(lay.date_box_px)}
+speed_box_px = {_box(lay.speed_box_px)}
+date_order = "{style.date_order}"
+speed_unit = "{style.speed_unit}"
+speed_lag_s = {style.speed_lag_s}
+"""
+
+
 def profile_toml(spec: DriveSpec) -> str:
     """The participant's vehicle profile, matching what the simulator renders."""
-    scene_lay = overlay.layout(*spec.scene_size, spec.style)
-    cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
     camera = SceneCamera(*spec.scene_size)
     sw, sh = spec.scene_size
-    roi_h = round(100 * sh / 1080)
-    roi_w = round(500 * sw / 1920)
+    roi_h, roi_w = round(100 * sh / 1080), round(500 * sw / 1920)  # the paper's ROI at 1080p
     roi = [sw // 2 - roi_w // 2, camera.hood_row_px - roi_h - 2, sw // 2 + roi_w // 2,
            camera.hood_row_px - 2]
     cw, ch = spec.cabin_size
-
-    def fmt(box) -> str:
-        return "[" + ", ".join(str(int(v)) for v in box) + "]"
-
+    head = [cw * 0.42 - ch * 0.28, ch * 0.42 - ch * 0.21, cw * 0.42 + ch * 0.28, ch * 0.42 + ch * 0.21]
     return f"""# drivelake vehicle profile (written by drivelake sim)
 vehicle = "sim {spec.participant_id}"
 time_zone = "{spec.time_zone}"
 
-[scene]
-size_px = [{sw}, {sh}]
-file_glob = "scene*"
-[scene.overlay]
-clock_box_px = {fmt(scene_lay.clock_box_px)}
-date_box_px = {fmt(scene_lay.date_box_px)}
-speed_box_px = {fmt(scene_lay.speed_box_px)}
-date_order = "{spec.style.date_order}"
-speed_unit = "{spec.style.speed_unit}"
-speed_lag_s = {spec.style.speed_lag_s}
-[scene.stopline]
-box_px = {fmt(roi)}
+{_camera_toml("scene", spec.scene_size, spec.style)}[scene.stopline]
+box_px = {_box(roi)}
 [scene.camera]
 height_m = {camera.height_m}
 hfov_deg = {camera.hfov_deg}
 horizon_row_px = {camera.horizon_px:.1f}
 
-[cabin]
-size_px = [{cw}, {ch}]
-file_glob = "cabin*"
-[cabin.overlay]
-clock_box_px = {fmt(cabin_lay.clock_box_px)}
-date_box_px = {fmt(cabin_lay.date_box_px)}
-speed_box_px = {fmt(cabin_lay.speed_box_px)}
-date_order = "{spec.style.date_order}"
-speed_unit = "{spec.style.speed_unit}"
-[cabin.head_crop]
-box_px = [{int(cw * 0.42 - ch * 0.28)}, {int(ch * 0.42 - ch * 0.21)}, {int(cw * 0.42 + ch * 0.28)}, {int(ch * 0.42 + ch * 0.21)}]
+{_camera_toml("cabin", spec.cabin_size, spec.style)}[cabin.head_crop]
+box_px = {_box(head)}
 """

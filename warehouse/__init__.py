@@ -5,5 +5,15 @@ from warehouse.lake import Lake, LakeLocked, resolve_root
 from warehouse.runs import RunLog, params_hash
 from warehouse.schemas import TABLES, TableSpec, spec
 
-__all__ = ["connect", "export_catalog", "Lake", "LakeLocked", "resolve_root", "RunLog",
-           "params_hash", "TABLES", "TableSpec", "spec"]
+__all__ = [
+           "TABLES",
+           "Lake",
+           "LakeLocked",
+           "RunLog",
+           "TableSpec",
+           "connect",
+           "export_catalog",
+           "params_hash",
+           "resolve_root",
+           "spec",
+]

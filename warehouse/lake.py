@@ -136,7 +136,7 @@ class Lake:
         return pa.concat_tables(parts) if parts else table_spec.schema.empty_table()
 
     @contextmanager
-    def writer(self, wait_s: float | None = None) -> Iterator["Lake"]:
+    def writer(self, wait_s: float | None = None) -> Iterator[Lake]:
         """Hold the lake's single-writer lock; raise LakeLocked after `wait_s` (default 30 s)."""
         wait_s = LOCK_WAIT_S if wait_s is None else wait_s
         self.root.mkdir(parents=True, exist_ok=True)

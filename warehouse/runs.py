@@ -40,11 +40,11 @@ class RunLog:
             drive_id: str | None = None, code_version: str = "", params: str = "",
             source: str = "", started_utc: dt.datetime | None = None,
             duration_s: float | None = None, message: str = "") -> None:
-        self.records.append(dict(
-            run_id=self.run_id, participant_id=participant_id, drive_id=drive_id, step=step,
-            code_version=code_version, params_hash=params, source=source,
-            started_utc=started_utc or dt.datetime.now(dt.UTC), duration_s=duration_s,
-            status=status, message=message))
+        self.records.append({
+            "run_id": self.run_id, "participant_id": participant_id, "drive_id": drive_id,
+            "step": step, "code_version": code_version, "params_hash": params, "source": source,
+            "started_utc": started_utc or dt.datetime.now(dt.UTC), "duration_s": duration_s,
+            "status": status, "message": message})
         self.lake.write_batch("runs", pa.Table.from_pylist(self.records), self.run_id)
 
     @contextmanager

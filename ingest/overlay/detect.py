@@ -209,4 +209,4 @@ def _int_box(box) -> tuple[float, float, float, float] | None:
             float(int(np.ceil(box[3]))))
 
 
-__all__ = ["Proposal", "propose", "sample_frames", "parse_clock", "parse_date", "parse_speed"]
+__all__ = ["Proposal", "parse_clock", "parse_date", "parse_speed", "propose", "sample_frames"]

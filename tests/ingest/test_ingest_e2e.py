@@ -171,7 +171,7 @@ def _break(src: Path, how: str) -> Path:
 def test_bad_input_is_one_line_naming_the_file_and_others_still_ingest(cohort_copy, tmp_path,
                                                                        how, fatal, expect):
     broken = _break(cohort_copy, how)
-    code, out, err = _run(cohort_copy, tmp_path / "lake")
+    code, _, err = _run(cohort_copy, tmp_path / "lake")
     lines = [line for line in err.splitlines() if str(broken) in line]
     assert lines, err
     assert all(line.startswith(("error: ", "warning: ")) for line in lines)
@@ -226,7 +226,7 @@ def test_unreadable_overlay_stretch_is_flagged_and_the_clock_bridges_it(tmp_path
     drive = tmp_path / "src" / "P01" / "d1"
     drive.mkdir(parents=True)
     lay = _overlay_video(drive / "scene.mp4", 150, range(40, 100))
-    box = lambda b: "[" + ", ".join(map(str, b)) + "]"  # noqa: E731
+    box = lambda b: "[" + ", ".join(map(str, b)) + "]"
     (tmp_path / "src" / "P01" / "profile.toml").write_text(f"""time_zone = "UTC"
 [scene]
 size_px = [480, 270]

@@ -13,14 +13,14 @@ from tests.conftest import GARMIN_MP4, NEXTBASE_JPG, need_real
 
 @pytest.fixture(scope="module")
 def garmin_camera():
-    camera, proposal = proposed_camera(need_real(GARMIN_MP4))
+    camera, _ = proposed_camera(need_real(GARMIN_MP4))
     return camera
 
 
 def test_overlay_detect_finds_garmin_layout(garmin_camera):
     spec = garmin_camera.overlay
     assert spec.date_order == "YMD" and spec.speed_unit == "km/h"
-    x0, y0, x1, y1 = spec.clock_box_px
+    x0, y0, x1, _ = spec.clock_box_px
     assert y0 > 1000 and x1 - x0 > 300  # bottom strip, date + time together
 
 
@@ -42,7 +42,7 @@ def test_garmin_fitted_clock_ticks_between_frames_22_and_23(garmin_camera):
 
 
 def test_nextbase_frame_time_date_and_speed():
-    camera, proposal = proposed_camera(need_real(NEXTBASE_JPG))
+    camera, _ = proposed_camera(need_real(NEXTBASE_JPG))
     assert camera.overlay.speed_unit == "mph"
     [record] = read_file(NEXTBASE_JPG, camera)
     assert record["time"] == "2021-06-06T12:42:30"

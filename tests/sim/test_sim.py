@@ -13,8 +13,15 @@ from ingest.profile import load_profile
 from sim.drive import DriveSpec, profile_toml
 from sim.overlay import OverlayStyle
 from sim.scene import STOP_LINE_DEPTH_M, SceneCamera, SceneRenderer
-from sim.world import (BUMPER_AHEAD_M, Intersection, Route, crossing_frame, gps_fixes,
-                       halt_intervals, simulate_motion)
+from sim.world import (
+    BUMPER_AHEAD_M,
+    Intersection,
+    Route,
+    crossing_frame,
+    gps_fixes,
+    halt_intervals,
+    simulate_motion,
+)
 
 SIM = Path(__file__).resolve().parents[2] / "sim"
 

@@ -74,10 +74,9 @@ def test_files_carry_table_name_and_schema_version(tmp_path):
 
 def test_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path):
     lake = Lake(tmp_path)
-    with lake.writer():
-        with pytest.raises(LakeLocked, match="being written by pid"):
-            with Lake(tmp_path).writer(wait_s=0.3):
-                pass
+    with lake.writer(), pytest.raises(LakeLocked, match="being written by pid"):
+        with Lake(tmp_path).writer(wait_s=0.3):
+            pass
     with Lake(tmp_path).writer(wait_s=0.3):  # released afterwards
         pass
 
@@ -96,9 +95,8 @@ def test_runs_record_ok_and_failed_steps(tmp_path):
     log = RunLog(lake)
     with log.timed(step="ingest", code_version="t1") as outcome:
         outcome["drive_id"] = "P01_x"
-    with pytest.raises(RuntimeError):
-        with log.timed(step="ingest", code_version="t1"):
-            raise RuntimeError("bad video")
+    with pytest.raises(RuntimeError), log.timed(step="ingest", code_version="t1"):
+        raise RuntimeError("bad video")
     rows = lake.read("runs").to_pylist()
     assert [(r["status"], r["drive_id"]) for r in rows] == [("ok", "P01_x"), ("failed", None)]
     assert "bad video" in rows[1]["message"] and rows[0]["duration_s"] >= 0
