@@ -59,8 +59,13 @@ def cmd_sql(args: argparse.Namespace) -> int:
     import duckdb
 
     from warehouse import connect
+    from warehouse.params import ParamsError
 
-    con = connect(_lake(args))
+    try:
+        con = connect(_lake(args), params=args.params)
+    except ParamsError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
     try:
         relation = con.execute(args.query)
     except duckdb.Error as exc:
@@ -73,8 +78,13 @@ def cmd_sql(args: argparse.Namespace) -> int:
 
 def cmd_catalog(args: argparse.Namespace) -> int:
     from warehouse import export_catalog
+    from warehouse.params import ParamsError
 
-    out = export_catalog(_lake(args), args.file)
+    try:
+        out = export_catalog(_lake(args), args.file, params=args.params)
+    except ParamsError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
     print(f"wrote {out} (views over {_lake(args).root}); open with: duckdb {out}")
     return EXIT_OK
 
@@ -184,9 +194,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("sql", cmd_sql, "run a SQL query over the lake's tables and views")
     p.add_argument("query")
     p.add_argument("--format", choices=["table", "csv", "json"], default="table")
+    p.add_argument("--params", help="TOML of parameter overrides (default: $DRIVELAKE_PARAMS or "
+                                    "<lake>/params.toml)")
     p = add("catalog", cmd_catalog, "export a DuckDB catalog file of views over the lake")
     p.add_argument("action", choices=["export"])
     p.add_argument("file")
+    p.add_argument("--params", help="TOML of parameter overrides")
     p = add("mark", cmd_mark, "import intersection marks (CSV or GeoJSON)")
     p.add_argument("action", choices=["import"])
     p.add_argument("file")

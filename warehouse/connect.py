@@ -10,6 +10,7 @@ import duckdb
 import pyarrow as pa
 
 from warehouse.lake import Lake
+from warehouse.params import Param, load_params, params_file
 from warehouse.schemas import TABLES, TableSpec
 
 _DUCK_TYPES = {
@@ -53,8 +54,19 @@ def sql_files() -> list[tuple[str, str]]:
     return [(n, folder.joinpath(n).read_text()) for n in names]
 
 
-def define_views(con: duckdb.DuckDBPyConnection, lake: Lake) -> None:
-    """Create the table views and then the layered SQL views on `con`."""
+def define_params(con: duckdb.DuckDBPyConnection, params: list[Param]) -> None:
+    """The `params` table and the `param(name)` macro the SQL views read."""
+    con.execute("CREATE OR REPLACE TABLE params (name VARCHAR PRIMARY KEY, value DOUBLE, "
+                "unit VARCHAR, description VARCHAR, source VARCHAR)")
+    con.executemany("INSERT INTO params VALUES (?, ?, ?, ?, ?)",
+                    [(p.name, p.value, p.unit, p.description, p.source) for p in params])
+    con.execute("CREATE OR REPLACE MACRO param(n) AS (SELECT value FROM params WHERE name = n)")
+
+
+def define_views(con: duckdb.DuckDBPyConnection, lake: Lake,
+                 params: str | os.PathLike | None = None) -> None:
+    """Create the params, the table views and then the layered SQL views on `con`."""
+    define_params(con, load_params(params_file(lake.root, params)))
     for table_spec in TABLES.values():
         con.execute(f"CREATE OR REPLACE VIEW {table_spec.name} AS "
                     f"{_table_view_sql(lake, table_spec, con)}")
@@ -65,16 +77,22 @@ def define_views(con: duckdb.DuckDBPyConnection, lake: Lake) -> None:
             raise RuntimeError(f"sql/{name}: {exc}") from exc
 
 
-def connect(lake: str | os.PathLike | Lake | None = None) -> duckdb.DuckDBPyConnection:
-    """An in-memory DuckDB connection over the lake's Parquet files with every view defined."""
+def connect(lake: str | os.PathLike | Lake | None = None,
+            params: str | os.PathLike | None = None) -> duckdb.DuckDBPyConnection:
+    """An in-memory DuckDB connection over the lake's Parquet files with every view defined.
+
+    `params`: a TOML file of parameter overrides (else $DRIVELAKE_PARAMS, else
+    <lake>/params.toml, else the paper's defaults).
+    """
     lake = lake if isinstance(lake, Lake) else Lake(lake)
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")
-    define_views(con, lake)
+    define_views(con, lake, params)
     return con
 
 
-def export_catalog(lake: str | os.PathLike | Lake | None, out_file: str | os.PathLike) -> Path:
+def export_catalog(lake: str | os.PathLike | Lake | None, out_file: str | os.PathLike,
+                   params: str | os.PathLike | None = None) -> Path:
     """Write a DuckDB database file holding only views over the lake (absolute paths).
 
     The duckdb CLI, DBeaver or R can open it; re-export after new tables first get data.
@@ -86,7 +104,7 @@ def export_catalog(lake: str | os.PathLike | Lake | None, out_file: str | os.Pat
         stale.unlink(missing_ok=True)
     con = duckdb.connect(str(tmp))
     try:
-        define_views(con, lake)
+        define_views(con, lake, params)
     finally:
         con.close()
     os.replace(tmp, out)

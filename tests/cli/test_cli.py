@@ -90,3 +90,15 @@ def test_console_script_help():
     proc = subprocess.run([sys.executable, "-m", "drivelake.cli", "--help"], capture_output=True,
                           text=True)
     assert proc.returncode == 0 and "ingest" in proc.stdout
+
+
+def test_sql_with_a_parameter_file_and_a_broken_one(ingested, tmp_path, capsys):
+    good = tmp_path / "region.toml"
+    good.write_text("approach_zone_m = 25\n")
+    assert main(["sql", "SELECT param('approach_zone_m') AS v", "--lake", str(ingested),
+                 "--params", str(good), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.splitlines()[1] == "25.0"
+    bad = tmp_path / "bad.toml"
+    bad.write_text("approach_zone = 25\n")
+    assert main(["sql", "SELECT 1", "--lake", str(ingested), "--params", str(bad)]) == 1
+    assert "[approach_zone] unknown parameter" in capsys.readouterr().err

@@ -1,0 +1,131 @@
+-- visits: one pass of one drive past one intersection mark, with its +-100 m window.
+--
+-- 1. Waypoints within visit_search_radius_m of a mark form passes (gaps-and-islands over the
+--    drive's usable waypoints in time order): leaving the radius ends a pass.
+-- 2. The closest approach of each pass is found on the segments between consecutive waypoints
+--    (the mark projected onto each segment, in metres east/north of the mark), so a pass whose
+--    nearest fix is 30 m off but whose track runs through the mark is still found.
+-- 3. The approach point's position along the segment is carried onto the odometer (`dist_m`
+--    of the scene frames at the two fixes), which is steadier than GPS time when speed varies;
+--    the window is the scene frames within visit_half_window_m of that odometer value.
+-- 4. Passes that come no nearer than visit_max_approach_m, or whose nearest segment spans a
+--    GPS gap, or whose drive has no odometer, are kept with a `reason` and no window.
+
+CREATE OR REPLACE MACRO east_m(lon, mark_lat, mark_lon) AS
+    6371008.8 * radians(lon - mark_lon) * cos(radians(mark_lat));
+CREATE OR REPLACE MACRO north_m(lat, mark_lat) AS 6371008.8 * radians(lat - mark_lat);
+
+CREATE OR REPLACE VIEW stg_track AS
+SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg,
+       row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS fix_no
+FROM waypoints
+WHERE usable;
+
+-- Segments between consecutive fixes, positioned relative to each nearby mark.
+CREATE OR REPLACE VIEW stg_mark_segments AS
+WITH seg AS (
+    SELECT participant_id, drive_id, fix_no,
+           ts_utc AS a_ts, lat_deg AS a_lat, lon_deg AS a_lon,
+           lead(ts_utc) OVER w AS b_ts, lead(lat_deg) OVER w AS b_lat, lead(lon_deg) OVER w AS b_lon
+    FROM stg_track
+    WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY fix_no)
+), rel AS (
+    SELECT s.*, m.mark_id,
+           east_m(s.a_lon, m.lat_deg, m.lon_deg) AS a_e, north_m(s.a_lat, m.lat_deg) AS a_n,
+           east_m(coalesce(s.b_lon, s.a_lon), m.lat_deg, m.lon_deg) AS b_e,
+           north_m(coalesce(s.b_lat, s.a_lat), m.lat_deg) AS b_n
+    FROM seg s JOIN marks m
+      ON abs(s.a_lat - m.lat_deg) * 111000 < param('visit_search_radius_m') + 100
+     AND abs(s.a_lon - m.lon_deg) * 111000 * cos(radians(m.lat_deg))
+         < param('visit_search_radius_m') + 100
+), proj AS (
+    SELECT *,
+           greatest(0.0, least(1.0, CASE WHEN (b_e - a_e) ^ 2 + (b_n - a_n) ^ 2 > 0
+               THEN -(a_e * (b_e - a_e) + a_n * (b_n - a_n)) / ((b_e - a_e) ^ 2 + (b_n - a_n) ^ 2)
+               ELSE 0.0 END)) AS frac
+    FROM rel
+)
+SELECT participant_id, drive_id, mark_id, fix_no, a_ts, b_ts, frac,
+       sqrt(a_e ^ 2 + a_n ^ 2) AS a_dist_m,
+       sqrt((a_e + frac * (b_e - a_e)) ^ 2 + (a_n + frac * (b_n - a_n)) ^ 2) AS approach_m,
+       epoch(coalesce(b_ts, a_ts)) - epoch(a_ts) AS span_s
+FROM proj;
+
+-- Passes: runs of consecutive fixes inside the search radius.
+CREATE OR REPLACE VIEW stg_passes AS
+WITH inside AS (
+    SELECT *, fix_no - row_number() OVER (PARTITION BY participant_id, drive_id, mark_id
+                                          ORDER BY fix_no) AS island
+    FROM stg_mark_segments
+    WHERE a_dist_m <= param('visit_search_radius_m')
+), numbered AS (
+    SELECT *, dense_rank() OVER (PARTITION BY participant_id, drive_id, mark_id ORDER BY island)
+              AS pass_no
+    FROM inside
+)
+SELECT participant_id, drive_id, mark_id, pass_no,
+       arg_min(a_ts, approach_m) AS a_ts, arg_min(b_ts, approach_m) AS b_ts,
+       arg_min(frac, approach_m) AS frac, min(approach_m) AS approach_m,
+       arg_min(span_s, approach_m) AS span_s
+FROM numbered
+GROUP BY ALL;
+
+CREATE OR REPLACE VIEW stg_scene_odometer AS
+SELECT participant_id, drive_id, frame, ts_utc, dist_m
+FROM frames
+WHERE camera = 'scene' AND ts_utc IS NOT NULL AND dist_m IS NOT NULL;
+
+CREATE OR REPLACE VIEW visits AS
+WITH at_fix AS (
+    SELECT p.*, coalesce(fa.dist_m, d.first_odo_m) AS a_odo_m,
+           coalesce(fb.dist_m, d.first_odo_m) AS b_odo_m
+    FROM stg_passes p
+    LEFT JOIN (SELECT participant_id, drive_id, min(dist_m) AS first_odo_m
+               FROM stg_scene_odometer GROUP BY ALL) d USING (participant_id, drive_id)
+    ASOF LEFT JOIN stg_scene_odometer fa
+      ON p.participant_id = fa.participant_id AND p.drive_id = fa.drive_id AND p.a_ts >= fa.ts_utc
+    ASOF LEFT JOIN stg_scene_odometer fb
+      ON p.participant_id = fb.participant_id AND p.drive_id = fb.drive_id
+     AND coalesce(p.b_ts, p.a_ts) >= fb.ts_utc
+), closest AS (
+    SELECT *, a_odo_m + frac * (coalesce(b_odo_m, a_odo_m) - a_odo_m) AS closest_dist_m,
+           CASE
+               WHEN approach_m > param('visit_max_approach_m') THEN 'too_far'
+               WHEN span_s > param('visit_max_gps_gap_s') THEN 'gps_gap'
+               WHEN a_odo_m IS NULL THEN 'no_odometer'
+           END AS reason
+    FROM at_fix
+), bounds AS (
+    SELECT c.*,
+           (SELECT min(frame) FROM stg_scene_odometer o
+             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
+               AND o.dist_m >= c.closest_dist_m - param('visit_half_window_m')) AS start_frame,
+           (SELECT max(frame) FROM stg_scene_odometer o
+             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
+               AND o.dist_m <= c.closest_dist_m + param('visit_half_window_m')) AS end_frame,
+           (SELECT min(frame) FROM stg_scene_odometer o
+             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
+               AND o.dist_m >= c.closest_dist_m) AS closest_frame,
+           (SELECT max(dist_m) FROM stg_scene_odometer o
+             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id) AS drive_dist_m
+    FROM closest c
+    WHERE c.reason IS NULL
+)
+SELECT c.participant_id, c.drive_id,
+       c.drive_id || '_' || c.mark_id || '_' || c.pass_no AS visit_id,
+       c.mark_id, c.pass_no, round(c.approach_m, 2) AS approach_m,
+       b.closest_frame, cf.ts_utc AS closest_ts_utc, b.closest_dist_m,
+       b.start_frame, sf.ts_utc AS start_ts_utc, sf.dist_m AS start_dist_m,
+       b.end_frame, ef.ts_utc AS end_ts_utc, ef.dist_m AS end_dist_m,
+       coalesce(b.closest_dist_m - param('visit_half_window_m') < 0, false) AS clipped_start,
+       coalesce(b.closest_dist_m + param('visit_half_window_m') > b.drive_dist_m, false)
+           AS clipped_end,
+       c.reason
+FROM closest c
+LEFT JOIN bounds b USING (participant_id, drive_id, mark_id, pass_no)
+LEFT JOIN stg_scene_odometer sf
+  ON sf.participant_id = c.participant_id AND sf.drive_id = c.drive_id AND sf.frame = b.start_frame
+LEFT JOIN stg_scene_odometer ef
+  ON ef.participant_id = c.participant_id AND ef.drive_id = c.drive_id AND ef.frame = b.end_frame
+LEFT JOIN stg_scene_odometer cf
+  ON cf.participant_id = c.participant_id AND cf.drive_id = c.drive_id AND cf.frame = b.closest_frame;
