@@ -145,6 +145,19 @@ def cmd_overlay(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_process(args: argparse.Namespace) -> int:
+    from processors.engine import run
+
+    only = [n.strip() for n in args.only.split(",")] if args.only else None
+    try:
+        failures = run(_lake(args), only, args.full, args.workers, args.force,
+                       echo=lambda line: print(line, file=sys.stderr), progress=not args.quiet)
+    except ValueError as exc:
+        _err(str(exc))
+        return EXIT_USAGE
+    return EXIT_OK if not failures else EXIT_FAIL
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.cli import run_sim
 
@@ -209,8 +222,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", help="vehicle profile TOML (default: propose one from the file)")
     p.add_argument("--camera", choices=["scene", "cabin"], default="scene")
     p.add_argument("--json", action="store_true", help="one JSON object per frame")
+    p = add("process", cmd_process, "run the frame processors (stoplines, motion) over the lake")
+    p.add_argument("--only", help="comma-separated processor names")
+    p.add_argument("--full", action="store_true", help="whole drives, not just the visits")
+    p.add_argument("--workers", type=int, default=1, help="processes (spawn pool)")
+    p.add_argument("--force", action="store_true", help="redo work that is current")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     for name, issue, help_text in [
-        ("process", 4, "run the frame processors over the lake"),
         ("evaluate", 8, "compare visits against ground truth"),
         ("view", 7, "write or show a Rerun recording of a visit"),
         ("headpose", 5, "head pose per frame of an image or video"),

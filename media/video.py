@@ -140,3 +140,46 @@ def iter_frames(paths: Sequence[os.PathLike | str]) -> Iterator[Frame]:
 
 def is_image(path: os.PathLike | str) -> bool:
     return Path(path).suffix.lower() in IMAGE_SUFFIXES
+
+
+def iter_window(paths: Sequence[os.PathLike | str], pts_s: np.ndarray, segment: np.ndarray,
+                first: int, last: int) -> Iterator[Frame]:
+    """Frames `first..last` (indices over all segments, as ingest numbered them), seeking to the
+    keyframe before `first` instead of decoding from the start.
+
+    `pts_s`/`segment` are the camera's per-frame container times and segment numbers from the
+    lake; decoded frames are matched to indices by their time within the segment.
+    """
+    index = first
+    while index <= last:
+        seg = int(segment[index])
+        seg_idx = np.flatnonzero(segment == seg)
+        seg_rel_s = pts_s[seg_idx] - pts_s[seg_idx[0]]
+        path = Path(paths[seg])
+        container = _open(path)
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            start_s = float(stream.start_time * stream.time_base) if stream.start_time else 0.0
+            target_s = start_s + float(seg_rel_s[index - seg_idx[0]])
+            container.seek(max(0, int(target_s / stream.time_base) - 1), stream=stream,
+                           backward=True, any_frame=False)
+            try:
+                for frame in container.decode(stream):
+                    rel = (frame.time if frame.time is not None else target_s) - start_s
+                    k = int(seg_idx[0] + np.argmin(np.abs(seg_rel_s - rel)))
+                    if k < index:
+                        continue
+                    if k > last:
+                        return
+                    yield Frame(k, seg, float(pts_s[k]), frame)
+                    index = k + 1
+                    if k == seg_idx[-1]:
+                        break
+            except av.error.FFmpegError as exc:
+                raise VideoError(path, f"decode failed near frame {index} "
+                                 f"({exc.strerror or exc})") from None
+        finally:
+            container.close()
+        if index <= last and index <= seg_idx[-1]:
+            raise VideoError(path, f"frames {index}..{min(last, seg_idx[-1])} not decodable")

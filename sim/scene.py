@@ -16,10 +16,11 @@ import numpy as np
 from sim.world import Intersection
 
 ROAD_HALF_WIDTH_M: Final = 3.6
+EGO_LATERAL_M: Final = 1.8  # the ego drives in the middle of the right lane
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
 DASH_PERIOD_M: Final = 9.0
 DASH_LENGTH_M: Final = 3.0
-STOP_LINE_DEPTH_M: Final = 0.45
+STOP_LINE_DEPTH_M: Final = 0.3
 POLE_SPACING_M: Final = 18.0
 POLE_OFFSET_M: Final = 5.5
 POLE_HEIGHT_M: Final = 4.0
@@ -32,9 +33,9 @@ class SceneCamera:
     width_px: int
     height_px: int
     height_m: float = 1.3
-    hfov_deg: float = 100.0
-    horizon_share: float = 0.45  # horizon row as a share of the frame height
-    hood_share: float = 0.86  # the hood starts at this share of the frame height
+    hfov_deg: float = 120.0
+    horizon_share: float = 0.42  # horizon row as a share of the frame height
+    hood_share: float = 0.60  # the hood starts here: the ground 3.7 m ahead and nearer is hidden
 
     @property
     def focal_px(self) -> float:
@@ -64,7 +65,7 @@ class SceneRenderer:
         self._rows = np.arange(first_row, camera.hood_row_px)
         z = camera.distance_of_row(self._rows.astype(float))[:, None]
         self._z_m = np.broadcast_to(z, (len(self._rows), w))
-        self._x_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px
+        self._x_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px + EGO_LATERAL_M
         self._tx = (np.floor((self._x_m + 50) * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
         self._texture = rng.normal(0, 1, (TEXTURE_PX, TEXTURE_PX)).astype(np.float32)
         sky = np.linspace(235, 170, int(camera.horizon_px) + 2)[:, None, None]
@@ -111,7 +112,7 @@ class SceneRenderer:
         for k in range(first, first + 8):
             z = k * POLE_SPACING_M - odometer_m
             for side in (-1, 1):
-                u = cam.width_px / 2 + cam.focal_px * side * POLE_OFFSET_M / z
+                u = cam.width_px / 2 + cam.focal_px * (side * POLE_OFFSET_M - EGO_LATERAL_M) / z
                 half_w = max(1, int(cam.focal_px * 0.12 / z))
                 top = int(cam.horizon_px - cam.focal_px * (POLE_HEIGHT_M - cam.height_m) / z)
                 bottom = min(cam.hood_row_px, int(cam.row_of_distance(z)))

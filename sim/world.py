@@ -21,7 +21,7 @@ HALT_S: Final = (1.5, 3.5)
 INTERSECTION_SPACING_M: Final = (120.0, 220.0)
 STOP_SHARE: Final = 0.5  # of intersections where the ego halts at the line
 HALT_BEFORE_LINE_M: Final = 1.0  # the front bumper stops this far before the line
-BUMPER_AHEAD_M: Final = 2.0  # the front bumper is this far ahead of the scene camera
+BUMPER_AHEAD_M: Final = 2.8  # the front bumper is this far ahead of the scene camera
 
 
 @dataclass(frozen=True)

@@ -152,7 +152,91 @@ RUNS = TableSpec(
     ),
 )
 
-TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS)}
+# Derived tables: every row traces to the processor (name:version) and its parameter hash.
+PROVENANCE: Final = (("processor", pa.string()), ("params_hash", pa.string()))
+
+STOPLINE_PEAKS = TableSpec(
+    name="stopline_peaks",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("frame", "row_px"),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("frame", pa.int64()),  # scene frame
+        ("row_px", pa.float32()),  # peak row inside the ROI, 0 = ROI top, in frame pixels
+        ("roi_height_px", pa.float32()),
+        ("angle_deg", pa.float32()),  # ROI rotation that gave the sharpest profile
+        ("height", pa.float32()),  # normalised profile value at the peak (0..1)
+        ("prominence", pa.float32()),
+        ("width_px", pa.float32()),
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("frame",),
+    ),
+)
+
+STOPLINE_CROSSINGS = TableSpec(
+    name="stopline_crossings",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("crossing_no",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("crossing_no", pa.int32()),
+        ("first_frame", pa.int64()),  # the line first seen (top half of the ROI)
+        ("last_frame", pa.int64()),  # the line last seen (bottom half)
+        ("crossing_frame", pa.int64()),  # last frame + the crossing buffer (1 m) travelled
+        ("crossing_ts_utc", UTC_TS),
+        ("crossing_dist_m", pa.float64()),
+        ("n_frames", pa.int32()),
+        ("travel_m", pa.float64()),  # distance travelled while the line was tracked
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("crossing_no",),
+    ),
+)
+
+MOTION = TableSpec(
+    name="motion",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("frame",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("frame", pa.int64()),
+        ("m1_px", pa.float32()),  # median horizontal flow of the 2 central block columns
+        ("m2_px", pa.float32()),  # median of |col i| + |col 13-i| over the 5 outer pairs
+        ("m1_smooth_px", pa.float32()),  # moving median (15 frames)
+        ("m2_smooth_px", pa.float32()),
+        ("yaw_rate_dps", pa.float32()),  # m1_smooth as camera yaw rate, + = left
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("frame",),
+    ),
+)
+
+TURNS = TableSpec(
+    name="turns",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("turn_no",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("turn_no", pa.int32()),
+        ("direction", pa.string()),  # left | right
+        ("start_frame", pa.int64()),
+        ("peak_frame", pa.int64()),
+        ("end_frame", pa.int64()),
+        ("start_ts_utc", UTC_TS),
+        ("peak_ts_utc", UTC_TS),
+        ("end_ts_utc", UTC_TS),
+        ("peak_height", pa.float32()),  # normalised |M1| at the peak
+        ("span_m", pa.float64()),  # distance travelled from start to end
+        ("peak_speed_mps", pa.float32()),
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("turn_no",),
+    ),
+)
+
+TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
+    DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS)}
 
 
 def spec(name: str) -> TableSpec:

@@ -1,0 +1,90 @@
+"""What a processor is: a named, versioned per-frame analyser of one camera with parameters.
+
+The engine decodes each window once and calls `frame()` of every processor of that camera
+with the same gray frame; `finish()` turns what was gathered into the processor's tables.
+Parameters have the paper's defaults and may be overridden by the vehicle profile's
+`[processors.<name>]` table; the hash of the parameters in force is stored on every row.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import pyarrow as pa
+
+from warehouse import params_hash
+
+
+def utc(unix_s: float) -> dt.datetime | None:
+    """Unix seconds -> aware UTC datetime; None for NaN (an unfitted frame)."""
+    return None if math.isnan(unix_s) else dt.datetime.fromtimestamp(unix_s, dt.UTC)
+
+
+@dataclass(frozen=True)
+class DriveContext:
+    """What a processor may know about the drive: keys, frame clock and odometer, profile."""
+
+    participant_id: str
+    drive_id: str
+    camera: str
+    fps: float
+    width_px: int
+    height_px: int
+    frame_ts_s: np.ndarray  # Unix seconds per frame of this camera (NaN where unfitted)
+    frame_dist_m: np.ndarray  # odometer per frame (NaN where unknown)
+    frame_speed_mps: np.ndarray
+    camera_profile: dict[str, Any]  # the profile's [scene] / [cabin] table (raw)
+
+    @property
+    def keys(self) -> dict[str, str]:
+        return {"participant_id": self.participant_id, "drive_id": self.drive_id}
+
+
+class Processor(ABC):
+    """Subclasses set name, version, camera, tables and defaults, and implement the hooks."""
+
+    name: ClassVar[str]
+    version: ClassVar[int]
+    camera: ClassVar[str]  # scene | cabin
+    tables: ClassVar[tuple[str, ...]]
+    defaults: ClassVar[dict[str, float]]
+
+    def __init__(self, ctx: DriveContext, overrides: dict[str, Any] | None = None):
+        unknown = set(overrides or {}) - set(self.defaults)
+        if unknown:
+            raise ValueError(f"[processors.{self.name}] unknown parameter(s) {sorted(unknown)}; "
+                             f"known: {sorted(self.defaults)}")
+        self.ctx = ctx
+        self.params = {**self.defaults, **(overrides or {})}
+
+    @classmethod
+    def params_hash_for(cls, overrides: dict[str, Any] | None) -> str:
+        return params_hash({**cls.defaults, **(overrides or {}), "_version": cls.version})
+
+    @property
+    def provenance(self) -> dict[str, str]:
+        return {"processor": f"{self.name}:{self.version}",
+                "params_hash": self.params_hash_for(
+                    {k: v for k, v in self.params.items() if self.defaults.get(k) != v})}
+
+    @abstractmethod
+    def frame(self, index: int, gray: np.ndarray) -> None:
+        """Look at one frame (full-size luma, read-only)."""
+
+    @abstractmethod
+    def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
+        """The processor's tables for everything seen in `windows` ([first, last] frames)."""
+
+    def rows_table(self, table: str, rows: list[dict[str, Any]]) -> pa.Table:
+        """Rows (without keys or provenance) as a table in `table`'s declared schema."""
+        from warehouse.schemas import spec
+
+        full = [{**self.ctx.keys, **r, **self.provenance} for r in rows]
+        schema = spec(table).schema
+        return pa.Table.from_pylist(full, schema=schema) if full else schema.empty_table()
+

@@ -1,0 +1,239 @@
+"""`drivelake process`: plan windows, decode each once, feed every processor, write atomically.
+
+Windows are the visits (merged where they overlap) when marks exist, else whole drives;
+`--full` takes whole drives. Work fans out over drives on an executor (a spawn-based process
+pool by default); results come back to this process, which alone writes the lake (one file per
+drive per table) and records each processor run in `runs`. A processor whose code version,
+parameters and windows are unchanged since its last successful run on a drive is skipped.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import time
+import tomllib
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from typing import Any, Protocol
+
+import numpy as np
+import pyarrow as pa
+from tqdm import tqdm
+
+from media.video import VideoError, iter_window
+from processors.base import DriveContext, Processor
+from processors.motion import Motion
+from processors.stoplines import StopLines
+from warehouse import Lake, RunLog, connect, params_hash
+
+PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion)}
+
+
+@dataclass
+class CameraFrames:
+    files: list[str]
+    fps: float
+    width_px: int
+    height_px: int
+    pts_s: np.ndarray
+    segment: np.ndarray
+    ts_s: np.ndarray
+    dist_m: np.ndarray
+    speed_mps: np.ndarray
+
+
+@dataclass
+class DriveJob:
+    participant_id: str
+    drive_id: str
+    drive_date: dt.date
+    profile: dict[str, Any]
+    cameras: dict[str, CameraFrames]
+    windows: list[tuple[int, int]]  # scene frame ranges
+    processors: list[str]
+    stamps: dict[str, str] = field(default_factory=dict)  # processor -> params hash in force
+
+
+@dataclass
+class ProcessorResult:
+    name: str
+    status: str  # ok | failed
+    message: str = ""
+    tables: dict[str, pa.Table] = field(default_factory=dict)
+    duration_s: float = 0.0
+
+
+class Executor(Protocol):
+    """Runs `fn` over jobs and yields results as they finish (local pool now, dask later)."""
+
+    def map_unordered(self, fn: Callable[[DriveJob], tuple[str, list[ProcessorResult]]],
+                      jobs: list[DriveJob]) -> Iterator[tuple[str, list[ProcessorResult]]]: ...
+
+
+class SerialExecutor:
+    def map_unordered(self, fn, jobs):
+        for job in jobs:
+            yield fn(job)
+
+
+class LocalPoolExecutor:
+    """A spawn-based process pool (fork hangs once PyAV/OpenCV threads exist)."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+
+    def map_unordered(self, fn, jobs):
+        with ProcessPoolExecutor(self.workers, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(fn, job) for job in jobs]
+            for future in as_completed(futures):
+                yield future.result()
+
+
+def merge_windows(ranges: Iterable[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Union of [first, last] frame ranges, sorted and non-overlapping."""
+    merged: list[list[int]] = []
+    for first, last in sorted(ranges):
+        if merged and first <= merged[-1][1] + 1:
+            merged[-1][1] = max(merged[-1][1], last)
+        else:
+            merged.append([first, last])
+    return [(a, b) for a, b in merged]
+
+
+def _camera_frames(con, drive_id: str, camera: str, row: dict[str, Any]) -> CameraFrames | None:
+    data = con.execute("""SELECT pts_s, segment, epoch(ts_utc), dist_m, speed_mps FROM frames
+                          WHERE drive_id = ? AND camera = ? ORDER BY frame""",
+                       [drive_id, camera]).fetchnumpy()
+    files = row.get(f"{camera}_files")
+    if not files or not len(data["pts_s"]):
+        return None
+    as_float = {k: np.asarray(v, dtype=np.float64) for k, v in data.items() if k != "segment"}
+    return CameraFrames(list(files), float(row[f"{camera}_fps"]), int(row[f"{camera}_width_px"]),
+                        int(row[f"{camera}_height_px"]), as_float["pts_s"],
+                        np.asarray(data["segment"], dtype=np.int64), as_float["epoch(ts_utc)"],
+                        as_float["dist_m"], as_float["speed_mps"])
+
+
+def plan(lake: Lake, only: list[str] | None = None, full: bool = False,
+         force: bool = False) -> tuple[list[DriveJob], list[str]]:
+    """Jobs for every drive with something to do, and one line per drive that was skipped."""
+    names = only or list(PROCESSORS)
+    for name in names:
+        if name not in PROCESSORS:
+            raise ValueError(f"--only: unknown processor {name!r}; known: {', '.join(PROCESSORS)}")
+    con = connect(lake)
+    drives = con.sql("SELECT * FROM drives ORDER BY participant_id, drive_id").to_arrow_table()
+    visits = con.execute("""SELECT drive_id, start_frame, end_frame FROM visits
+                            WHERE reason IS NULL""").fetchall()
+    done = {(r[0], r[1]): (r[2], r[3]) for r in con.execute("""
+        SELECT drive_id, step, arg_max(params_hash, started_utc), arg_max(code_version, started_utc)
+        FROM runs WHERE status = 'ok' AND drive_id IS NOT NULL GROUP BY 1, 2""").fetchall()}
+    jobs, notes = [], []
+    for row in drives.to_pylist():
+        drive_id = row["drive_id"]
+        try:
+            profile = tomllib.loads(open(row["profile_file"]).read())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            notes.append(f"{row['profile_file']}: profile unreadable ({exc}); {drive_id} skipped")
+            continue
+        cameras = {c: f for c in ("scene", "cabin") if (f := _camera_frames(con, drive_id, c, row))}
+        if "scene" not in cameras:
+            notes.append(f"{drive_id}: no scene frames in the lake; skipped")
+            continue
+        n = len(cameras["scene"].pts_s)
+        windows = [(0, n - 1)] if full else merge_windows(
+            (max(0, a), min(n - 1, b)) for d, a, b in visits if d == drive_id) or [(0, n - 1)]
+        job = DriveJob(row["participant_id"], drive_id, row["drive_date"], profile, cameras,
+                       windows, [])
+        for name in names:
+            cls = PROCESSORS[name]
+            overrides = (profile.get("processors") or {}).get(name, {})
+            stamp = params_hash({"params": cls.params_hash_for(overrides), "windows": windows,
+                                 "source": row["source_hash"]})
+            if not force and done.get((drive_id, name)) == (stamp, f"{name}:{cls.version}"):
+                continue
+            job.processors.append(name)
+            job.stamps[name] = stamp
+        if job.processors:
+            jobs.append(job)
+        else:
+            notes.append(f"{drive_id}: current")
+    return jobs, notes
+
+
+def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
+    """Decode each window once per camera and run the job's processors over it."""
+    results = []
+    for camera in ("scene", "cabin"):
+        names = [n for n in job.processors if PROCESSORS[n].camera == camera]
+        frames = job.cameras.get(camera)
+        if not names:
+            continue
+        if frames is None:
+            results += [ProcessorResult(n, "failed", f"{job.drive_id}: no {camera} video") for n in names]
+            continue
+        ctx = DriveContext(job.participant_id, job.drive_id, camera, frames.fps, frames.width_px,
+                           frames.height_px, frames.ts_s, frames.dist_m, frames.speed_mps,
+                           job.profile.get(camera, {}))
+        live: dict[str, Processor] = {}
+        for name in names:
+            try:
+                live[name] = PROCESSORS[name](ctx, (job.profile.get("processors") or {}).get(name))
+            except ValueError as exc:
+                results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc}"))
+        t0 = time.perf_counter()
+        problems = []
+        windows = job.windows if camera == "scene" else [(0, len(frames.pts_s) - 1)]
+        for first, last in windows:
+            try:
+                for frame in iter_window(frames.files, frames.pts_s, frames.segment, first, last):
+                    gray = frame.gray()
+                    for proc in live.values():
+                        proc.frame(frame.index, gray)
+            except VideoError as exc:
+                problems.append(f"window {first}-{last}: {exc}")
+        elapsed = time.perf_counter() - t0
+        for name, proc in live.items():
+            try:
+                tables = proc.finish(windows)
+                results.append(ProcessorResult(name, "ok", "; ".join(problems), tables, elapsed))
+            except Exception as exc:  # one processor's bug must not lose the others' work
+                results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc!r} "
+                                               f"{traceback.format_exc(limit=2)}", {}, elapsed))
+    return job.drive_id, results
+
+
+def run(lake: Lake, only: list[str] | None = None, full: bool = False, workers: int = 1,
+        force: bool = False, echo: Callable[[str], None] = print, progress: bool = True) -> int:
+    """Process the lake; returns the number of failed processor runs."""
+    jobs, notes = plan(lake, only, full, force)
+    for note in notes:
+        echo(f"note: {note}")
+    executor: Executor = SerialExecutor() if workers <= 1 or len(jobs) <= 1 else LocalPoolExecutor(workers)
+    failures = 0
+    by_id = {j.drive_id: j for j in jobs}
+    with lake.writer():
+        runs = RunLog(lake)
+        results = executor.map_unordered(process_drive, jobs)
+        for drive_id, job_results in tqdm(results, total=len(jobs), desc="process", unit="drive",
+                                          disable=not progress):
+            job = by_id[drive_id]
+            for result in job_results:
+                if result.status == "ok":
+                    for table, data in result.tables.items():
+                        lake.write_drive(table, data, job.participant_id, job.drive_date, drive_id)
+                else:
+                    failures += 1
+                    echo(f"error: {result.message.splitlines()[0]}")
+                if result.message and result.status == "ok":
+                    echo(f"warning: {drive_id}: {result.name}: {result.message}")
+                cls = PROCESSORS[result.name]
+                runs.add(step=result.name, status=result.status, participant_id=job.participant_id,
+                         drive_id=drive_id, code_version=f"{cls.name}:{cls.version}",
+                         params=job.stamps[result.name], source=",".join(job.cameras["scene"].files),
+                         duration_s=result.duration_s, message=result.message[:2000])
+    return failures
+

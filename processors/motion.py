@@ -1,0 +1,139 @@
+"""Vehicle self-motion and turns [paper 4.3] from horizontal optical flow.
+
+The scene band above the hood (1920x640 at 1080p) is downscaled 4x and DIS optical flow
+(ultrafast preset: ~1 ms at 480x160) gives the horizontal image motion, averaged in 12x4
+blocks. M1 = median of the 2 central block columns (a turn: the whole view slides sideways);
+M2 = median of the mirrored sums of the 5 outer column pairs, in magnitude (|col1| + |col12|,
+...): large while moving (radial expansion) or turning, its absolute minimum when stopped. Both are smoothed by a 15-frame moving median.
+
+Turns: M1 is converted to the camera's yaw rate (deg/s, + = left) through the focal length
+and normalised by `ref_yaw_rate_dps`, so the paper's peak criteria (height 0.25, prominence
+0.175, > 3 s apart) mean the same at any resolution or frame rate. A peak is a turn when the
+vehicle travels >= 4.5 m between its start and end and moves >= 5 mph at the peak; start and
+end are where the peak falls back to its base (`extent_rel_height` of its prominence).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Final
+
+import cv2
+import numpy as np
+import pyarrow as pa
+from scipy.ndimage import median_filter
+from scipy.signal import find_peaks, peak_widths
+
+from processors.base import DriveContext, Processor, utc
+
+DOWNSCALE: Final = 4
+GRID_COLS, GRID_ROWS = 12, 4
+MPH: Final = 0.44704
+
+
+def motion_band(ctx: DriveContext) -> tuple[int, int]:
+    """Rows of the flow band: `[scene.motion] rows_px` if given, else 640/1080 of the height
+    ending at the stop-line ROI's bottom (the hood line), else at 5/6 of the height."""
+    ref_h = ctx.camera_profile.get("size_px", [1920, 1080])[1]
+    sy = ctx.height_px / ref_h
+    if "motion" in ctx.camera_profile and "rows_px" in ctx.camera_profile["motion"]:
+        top, bottom = (round(v * sy) for v in ctx.camera_profile["motion"]["rows_px"])
+        if not 0 <= top < bottom - GRID_ROWS * DOWNSCALE <= ctx.height_px:
+            raise ValueError(f"[scene.motion] rows_px {ctx.camera_profile['motion']['rows_px']} "
+                             f"is not a band inside the {ctx.height_px}-row frame")
+        return top, bottom
+    box = (ctx.camera_profile.get("stopline") or {}).get("box_px")
+    bottom = round(box[3] * sy) if box else round(ctx.height_px * 5 / 6)
+    bottom = min(max(bottom, ctx.height_px // 2), ctx.height_px)
+    return max(0, bottom - round(ctx.height_px * 640 / 1080)), bottom
+
+
+def block_signals(flow_x: np.ndarray) -> tuple[float, float]:
+    """(M1, M2) from a horizontal flow field split into 12x4 blocks."""
+    h, w = flow_x.shape
+    bh, bw = h // GRID_ROWS, w // GRID_COLS
+    blocks = flow_x[: bh * GRID_ROWS, : bw * GRID_COLS].reshape(GRID_ROWS, bh, GRID_COLS, bw)
+    grid = blocks.mean(axis=(1, 3))  # (4, 12)
+    m1 = float(np.median(grid[:, 5:7]))
+    mirrored = np.abs(grid[:, :5]) + np.abs(grid[:, ::-1][:, :5])  # |col1|+|col12|, ...
+    return m1, float(np.median(mirrored))
+
+
+class Motion(Processor):
+    name: ClassVar[str] = "motion"
+    version: ClassVar[int] = 1
+    camera: ClassVar[str] = "scene"
+    tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
+    defaults: ClassVar[dict[str, float]] = {
+        "smooth_frames": 15, "ref_yaw_rate_dps": 20.0,
+        "min_peak_height": 0.25, "min_peak_prominence": 0.175, "min_peak_spacing_s": 3.0,
+        "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
+        "hfov_deg": 120.0,  # used when the profile's [scene.camera] does not give hfov_deg
+    }
+
+    def __init__(self, ctx: DriveContext, overrides=None):
+        super().__init__(ctx, overrides)
+        self.band = motion_band(ctx)
+        hfov = float((ctx.camera_profile.get("camera") or {}).get("hfov_deg", self.params["hfov_deg"]))
+        self.focal_px = (ctx.width_px / 2) / math.tan(math.radians(hfov / 2))
+        self._flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+        self._prev: tuple[int, np.ndarray] | None = None
+        self.m1: dict[int, float] = {}
+        self.m2: dict[int, float] = {}
+
+    def frame(self, index: int, gray: np.ndarray) -> None:
+        top, bottom = self.band
+        small = cv2.resize(gray[top:bottom], None, fx=1 / DOWNSCALE, fy=1 / DOWNSCALE,
+                           interpolation=cv2.INTER_AREA)
+        small = np.ascontiguousarray(small)
+        if self._prev is not None and self._prev[0] == index - 1:
+            flow = self._flow.calc(self._prev[1], small, None)
+            m1, m2 = block_signals(flow[:, :, 0] * DOWNSCALE)
+            self.m1[index], self.m2[index] = m1, m2
+        self._prev = (index, small)
+
+    def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
+        rows, turns = [], []
+        for first, last in windows:
+            frames = np.arange(first, last + 1)
+            m1 = np.array([self.m1.get(int(k), np.nan) for k in frames])
+            m2 = np.array([self.m2.get(int(k), np.nan) for k in frames])
+            m1s, m2s = self._smooth(m1), self._smooth(m2)
+            yaw_dps = np.degrees(np.arctan(m1s / self.focal_px)) * self.ctx.fps
+            for k, a, b, c, d, y in zip(frames, m1, m2, m1s, m2s, yaw_dps, strict=True):
+                if not np.isnan(a):
+                    rows.append({"frame": int(k), "m1_px": a, "m2_px": b, "m1_smooth_px": c,
+                                 "m2_smooth_px": d, "yaw_rate_dps": y})
+            turns += self._turns(frames, yaw_dps)
+        for n, turn in enumerate(turns, start=1):
+            turn["turn_no"] = n
+        return {"motion": self.rows_table("motion", rows), "turns": self.rows_table("turns", turns)}
+
+    def _smooth(self, values: np.ndarray) -> np.ndarray:
+        filled = np.where(np.isnan(values), 0.0, values)
+        return median_filter(filled, size=int(self.params["smooth_frames"]), mode="nearest")
+
+    def _turns(self, frames: np.ndarray, yaw_dps: np.ndarray) -> list[dict[str, object]]:
+        p, ctx = self.params, self.ctx
+        strength = np.abs(yaw_dps) / p["ref_yaw_rate_dps"]
+        peaks, _ = find_peaks(strength, height=p["min_peak_height"],
+                              prominence=p["min_peak_prominence"],
+                              distance=max(1, int(p["min_peak_spacing_s"] * ctx.fps)))
+        if not len(peaks):
+            return []
+        _, _, left, right = peak_widths(strength, peaks, rel_height=p["extent_rel_height"])
+        out = []
+        for peak, lo, hi in zip(peaks, left, right, strict=True):
+            start, end, top = int(frames[int(math.floor(lo))]), int(frames[int(math.ceil(hi))]), int(frames[peak])
+            span = float(ctx.frame_dist_m[end] - ctx.frame_dist_m[start])
+            speed = float(ctx.frame_speed_mps[top])
+            if not (span >= p["min_span_m"] and speed >= p["min_peak_speed_mps"]):
+                continue
+            out.append({"direction": "left" if yaw_dps[peak] > 0 else "right",
+                        "start_frame": start, "peak_frame": top, "end_frame": end,
+                        "start_ts_utc": utc(ctx.frame_ts_s[start]),
+                        "peak_ts_utc": utc(ctx.frame_ts_s[top]),
+                        "end_ts_utc": utc(ctx.frame_ts_s[end]),
+                        "peak_height": float(strength[peak]), "span_m": span,
+                        "peak_speed_mps": speed})
+        return out

@@ -1,0 +1,144 @@
+"""Stop-line detection [paper 4.2]: an intensity profile across a ROI above the hood.
+
+Per frame, the ROI (500x100 at 1920x1080, from the profile, scaled) is read in gray, tilted
+from -4 to +8 deg in 1 deg steps (a shear per column: the angles are small), and averaged
+along each row; the tilt whose profile peaks highest is kept. Peaks of that normalised
+profile (0..1 of full white) with height >= 0.5, prominence >= 0.17 and width 2.5-12 px (at
+1080p) are line candidates. A real stop line appears in >= 5 consecutive frames, first in the
+top half of the ROI, moving down into the bottom half while the vehicle travels >= 1 m; the
+vehicle crosses it 1 m after its last frame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Final
+
+import numpy as np
+import pyarrow as pa
+from scipy.signal import find_peaks
+
+from processors.base import DriveContext, Processor, utc
+
+REFERENCE_HEIGHT_PX: Final = 1080.0
+COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
+
+
+def roi_box(ctx: DriveContext) -> tuple[int, int, int, int]:
+    """The profile's stop-line ROI in this video's pixels; ValueError if unusable."""
+    table = ctx.camera_profile.get("stopline") or {}
+    if "box_px" not in table:
+        raise ValueError("profile has no [scene.stopline] box_px")
+    ref_w, ref_h = ctx.camera_profile.get("size_px", [1920, 1080])
+    sx, sy = ctx.width_px / ref_w, ctx.height_px / ref_h
+    x0, y0, x1, y1 = table["box_px"]
+    box = (round(x0 * sx), round(y0 * sy), round(x1 * sx), round(y1 * sy))
+    if not (0 <= box[0] < box[2] <= ctx.width_px and 0 <= box[1] < box[3] <= ctx.height_px):
+        raise ValueError(f"[scene.stopline] box_px {table['box_px']} lies outside the "
+                         f"{ctx.width_px}x{ctx.height_px} frame")
+    return box
+
+
+class TiltedProfiles:
+    """Row means of a ROI sheared to each tilt angle, by precomputed gather indices."""
+
+    def __init__(self, box: tuple[int, int, int, int], frame_height_px: int, angles_deg: np.ndarray):
+        x0, y0, x1, y1 = box
+        cols = np.arange(x0, x1, COLUMN_STEP)
+        offsets = (cols - (x0 + x1) / 2)[None, :] * np.tan(np.radians(angles_deg))[:, None]
+        rows = np.arange(y0, y1)
+        self.angles_deg = angles_deg
+        # [angle, row, col] -> frame row; a positive angle lifts the line's right end
+        self._rows = np.clip(np.rint(rows[None, :, None] - offsets[:, None, :]), 0,
+                             frame_height_px - 1).astype(np.intp)
+        self._cols = np.broadcast_to(cols[None, None, :], self._rows.shape)
+
+    def profiles(self, gray: np.ndarray) -> np.ndarray:
+        """(angles, rows) normalised profiles (0 = black, 1 = white)."""
+        return gray[self._rows, self._cols].mean(axis=2, dtype=np.float32) / 255.0
+
+
+class StopLines(Processor):
+    name: ClassVar[str] = "stoplines"
+    version: ClassVar[int] = 1
+    camera: ClassVar[str] = "scene"
+    tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
+    defaults: ClassVar[dict[str, float]] = {
+        "angle_min_deg": -4.0, "angle_max_deg": 8.0, "angle_step_deg": 1.0,
+        "min_height": 0.5, "min_prominence": 0.17,
+        "min_width_px": 2.5, "max_width_px": 12.0,  # at 1080p, scaled with the frame
+        "min_frames": 5, "min_travel_m": 1.0, "crossing_buffer_m": 1.0,
+        "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
+    }
+
+    def __init__(self, ctx: DriveContext, overrides=None):
+        super().__init__(ctx, overrides)
+        p = self.params
+        self.box = roi_box(ctx)
+        self.scale = ctx.height_px / REFERENCE_HEIGHT_PX
+        n = int(round((p["angle_max_deg"] - p["angle_min_deg"]) / p["angle_step_deg"])) + 1
+        self._tilts = TiltedProfiles(self.box, ctx.height_px,
+                                     np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
+        self.peaks: list[dict[str, float]] = []
+
+    def frame(self, index: int, gray: np.ndarray) -> None:
+        profiles = self._tilts.profiles(gray)
+        best = int(np.argmax(profiles.max(axis=1)))
+        profile = profiles[best]
+        p = self.params
+        rows, props = find_peaks(profile, height=p["min_height"], prominence=p["min_prominence"],
+                                 width=(p["min_width_px"] * self.scale, p["max_width_px"] * self.scale))
+        for i, row in enumerate(rows):
+            self.peaks.append({"frame": index, "row_px": float(row),
+                               "roi_height_px": float(len(profile)),
+                               "angle_deg": float(self._tilts.angles_deg[best]),
+                               "height": float(props["peak_heights"][i]),
+                               "prominence": float(props["prominences"][i]),
+                               "width_px": float(props["widths"][i])})
+
+    def _sequences(self) -> list[list[dict[str, float]]]:
+        """Chains of peaks in consecutive frames whose row does not move up."""
+        by_frame: dict[int, list[dict[str, float]]] = {}
+        for peak in self.peaks:
+            by_frame.setdefault(int(peak["frame"]), []).append(peak)
+        rise = self.params["max_rise_px"] * self.scale
+        done, active = [], []
+        for frame in sorted(by_frame):
+            still = []
+            candidates = sorted(by_frame[frame], key=lambda q: q["row_px"])
+            for chain in active:
+                last = chain[-1]
+                if last["frame"] != frame - 1:
+                    done.append(chain)
+                    continue
+                nxt = next((q for q in candidates if q["row_px"] >= last["row_px"] - rise), None)
+                if nxt is None:
+                    done.append(chain)
+                    continue
+                candidates.remove(nxt)
+                chain.append(nxt)
+                still.append(chain)
+            active = still + [[q] for q in candidates]
+        return done + active
+
+    def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
+        p, ctx = self.params, self.ctx
+        dist = ctx.frame_dist_m
+        half = (self.box[3] - self.box[1]) / 2
+        crossings = []
+        for chain in sorted(self._sequences(), key=lambda c: c[0]["frame"]):
+            first, last = int(chain[0]["frame"]), int(chain[-1]["frame"])
+            travel = float(dist[last] - dist[first]) if last < len(dist) else math.nan
+            if (len(chain) < p["min_frames"] or not travel >= p["min_travel_m"]
+                    or chain[0]["row_px"] >= half or chain[-1]["row_px"] < half):
+                continue
+            beyond = np.flatnonzero(dist[last:] >= dist[last] + p["crossing_buffer_m"])
+            crossing = last + int(beyond[0]) if len(beyond) else len(dist) - 1
+            crossings.append({"crossing_no": len(crossings) + 1, "first_frame": first,
+                              "last_frame": last, "crossing_frame": crossing,
+                              "crossing_ts_utc": utc(ctx.frame_ts_s[crossing]),
+                              "crossing_dist_m": float(dist[crossing]), "n_frames": len(chain),
+                              "travel_m": travel})
+        return {"stopline_peaks": self.rows_table("stopline_peaks", self.peaks),
+                "stopline_crossings": self.rows_table("stopline_crossings", crossings)}
+

@@ -1,0 +1,71 @@
+"""`process` end to end: one decode feeds every processor, runs are recorded, current is skipped."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from processors.engine import merge_windows, plan, run
+from warehouse import Lake, connect
+
+
+@pytest.fixture
+def lake(ingested, tmp_path) -> Lake:
+    root = tmp_path / "lake"
+    shutil.copytree(ingested, root)
+    return Lake(root)
+
+
+def test_windows_merge_where_they_overlap():
+    assert merge_windows([(50, 80), (0, 10), (70, 120), (121, 130), (200, 210)]) == \
+        [(0, 10), (50, 130), (200, 210)]
+
+
+def test_process_writes_every_processor_table_and_records_runs(lake):
+    assert run(lake, workers=2, echo=lambda _l: None, progress=False) == 0
+    con = connect(lake)
+    motion = con.execute("SELECT drive_id, count(*), min(frame), max(frame) FROM motion "
+                         "GROUP BY 1 ORDER BY 1").fetchall()
+    assert [(m[1], m[2], m[3]) for m in motion] == [(179, 1, 179)] * 2  # no marks: whole drives
+    runs = con.execute("SELECT step, status, count(*) FROM runs WHERE step != 'ingest' "
+                       "GROUP BY ALL ORDER BY ALL").fetchall()
+    assert runs == [("motion", "ok", 2), ("stoplines", "ok", 2)]
+    prov = con.execute("SELECT DISTINCT processor FROM motion").fetchall()
+    assert prov == [("motion:1",)]
+
+
+def test_a_second_run_skips_what_is_current_and_force_redoes_it(lake):
+    run(lake, only=["motion"], echo=lambda _l: None, progress=False)
+    jobs, notes = plan(lake, only=["motion"])
+    assert jobs == [] and all(n.endswith("current") for n in notes)
+    assert len(plan(lake, only=["motion"], force=True)[0]) == 2
+    assert len(plan(lake, only=["motion", "stoplines"])[0]) == 2  # stoplines never ran
+
+
+def test_a_broken_roi_fails_that_processor_only(lake, cohort):
+    profile = lake.read("drives").to_pylist()[0]["profile_file"]
+    broken = lake.root / "broken.toml"
+    text = open(profile).read()
+    start = text.index("[scene.stopline]")
+    end = text.index("\n", text.index("box_px", start))
+    broken.write_text(text[:start] + "[scene.stopline]\nbox_px = [0, 9000, 10, 9100]" + text[end:])
+    # point one drive at the broken profile (as if the profile had been edited)
+    import pyarrow.parquet as pq
+
+    path = next(p for p in lake.files("drives") if "P01" in str(p))
+    table = pq.read_table(path, partitioning=None)
+    table = table.set_column(table.schema.get_field_index("profile_file"), "profile_file",
+                             [[str(broken)]])
+    pq.write_table(table, path)
+    lines = []
+    assert run(lake, echo=lines.append, progress=False) == 1
+    assert any("stoplines" in line and "box_px" in line for line in lines)
+    con = connect(lake)
+    assert con.execute("SELECT count(DISTINCT drive_id) FROM motion").fetchone() == (2,)
+    assert con.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone() == (1,)
+
+
+def test_unknown_processor_name_is_refused(lake):
+    with pytest.raises(ValueError, match="unknown processor 'flow'"):
+        plan(lake, only=["flow"])

@@ -1,0 +1,80 @@
+"""Self-motion signals and turns on synthetic flow with exact answers [paper 4.3]."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from processors.base import DriveContext
+from processors.motion import Motion, block_signals
+
+W, H = 960, 540
+FPS = 30.0
+
+
+def _ctx(n: int, speed_mps: float = 8.0) -> DriveContext:
+    return DriveContext("P01", "P01_x", "scene", FPS, W, H,
+                        frame_ts_s=1.7e9 + np.arange(n) / FPS,
+                        frame_dist_m=np.arange(n) * speed_mps / FPS,
+                        frame_speed_mps=np.full(n, speed_mps),
+                        camera_profile={"size_px": [W, H], "motion": {"rows_px": [100, 420]},
+                                        "camera": {"hfov_deg": 120.0}})
+
+
+def _texture(seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    import cv2
+
+    noise = rng.uniform(0, 255, (H // 8, (W + 4000) // 8)).astype(np.uint8)
+    return cv2.resize(noise, ((W + 4000), H), interpolation=cv2.INTER_CUBIC)
+
+
+def test_block_signals_of_a_uniform_pan_and_of_an_expansion():
+    pan = np.full((160, 480), 3.0)
+    assert block_signals(pan) == pytest.approx((3.0, 6.0))
+    x = np.linspace(-1, 1, 480)[None, :].repeat(160, axis=0)
+    m1, m2 = block_signals(4.0 * x)  # radial: left flows left, right flows right
+    assert abs(m1) < 0.2 and m2 > 4.0
+    assert block_signals(np.zeros((160, 480))) == (0.0, 0.0)
+
+
+def test_a_sideways_sliding_view_gives_m1_equal_to_the_shift_and_left_is_positive():
+    tex = _texture()
+    proc = Motion(_ctx(20))
+    for k in range(20):
+        proc.frame(k, np.ascontiguousarray(tex[:, 2000 - 6 * k: 2000 - 6 * k + W]))  # view moves right
+    m1 = np.array([proc.m1[k] for k in range(1, 20)])
+    assert np.median(m1) == pytest.approx(6.0, abs=0.6)
+    table = proc.finish([(0, 19)])["motion"].to_pylist()
+    assert table[5]["yaw_rate_dps"] > 0  # scene sliding right = turning left
+
+
+def _turn_motion(n: int, peak_dps: float, speed_mps: float = 8.0, width_s: float = 1.2) -> Motion:
+    proc = Motion(_ctx(n, speed_mps))
+    t = np.arange(n) / FPS
+    yaw_dps = peak_dps * np.exp(-0.5 * ((t - t[n // 2]) / width_s) ** 2)
+    m1 = np.tan(np.radians(yaw_dps / FPS)) * proc.focal_px
+    proc.m1 = {k: float(v) for k, v in enumerate(m1)}
+    proc.m2 = {k: abs(float(v)) for k, v in enumerate(m1)}
+    return proc
+
+
+def test_a_left_turn_peak_is_one_turn_with_start_peak_end():
+    n = 300
+    [turn] = _turn_motion(n, 25.0).finish([(0, n - 1)])["turns"].to_pylist()
+    assert turn["direction"] == "left" and abs(turn["peak_frame"] - n // 2) <= 2
+    assert turn["start_frame"] < n // 2 - 30 and turn["end_frame"] > n // 2 + 30
+    assert turn["span_m"] >= 4.5
+
+
+def test_right_turns_are_negative_and_gentle_curves_or_crawling_are_not_turns():
+    n = 300
+    [turn] = _turn_motion(n, -25.0).finish([(0, n - 1)])["turns"].to_pylist()
+    assert turn["direction"] == "right"
+    assert _turn_motion(n, 3.0).finish([(0, n - 1)])["turns"].num_rows == 0  # a road curve
+    assert _turn_motion(n, 25.0, speed_mps=1.0).finish([(0, n - 1)])["turns"].num_rows == 0
+
+
+def test_unknown_parameter_in_profile_is_refused():
+    with pytest.raises(ValueError, match=r"\[processors.motion\] unknown parameter"):
+        Motion(_ctx(2), {"smooth_frame": 9})

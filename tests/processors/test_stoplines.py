@@ -1,0 +1,92 @@
+"""Stop-line detection on synthetic frames with exact answers [paper 4.2]."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from processors.base import DriveContext
+from processors.stoplines import StopLines, TiltedProfiles
+
+W, H = 960, 540
+ROI = [355, 300, 605, 350]  # 250x50 at 960x540 = the paper's 500x100 at 1080p
+ROAD = 90
+
+
+def _ctx(n: int, step_m: float = 0.2, roi=ROI) -> DriveContext:
+    return DriveContext("P01", "P01_x", "scene", 30.0, W, H,
+                        frame_ts_s=1.7e9 + np.arange(n) / 30.0, frame_dist_m=np.arange(n) * step_m,
+                        frame_speed_mps=np.full(n, step_m * 30),
+                        camera_profile={"size_px": [W, H], "stopline": {"box_px": roi}})
+
+
+def _frame(rows=(), thickness=3, angle_deg=0.0, paint=220, cols=None) -> np.ndarray:
+    gray = np.full((H, W), ROAD, np.uint8)
+    x = np.arange(W)
+    for row in rows:
+        centre = ROI[1] + row - (x - (ROI[0] + ROI[2]) / 2) * np.tan(np.radians(angle_deg))
+        for c in (range(W) if cols is None else cols):
+            top = int(round(centre[c] - thickness / 2))
+            gray[max(0, top):max(0, top + thickness), c] = paint
+    return gray
+
+
+def _run(frames, ctx=None):
+    proc = StopLines(ctx or _ctx(len(frames)))
+    for k, gray in enumerate(frames):
+        proc.frame(k, gray)
+    return proc, proc.finish([(0, len(frames) - 1)])
+
+
+def test_a_line_moving_down_the_roi_is_one_crossing_one_metre_after_its_last_frame():
+    frames = [_frame()] * 5 + [_frame([r]) for r in range(4, 48, 4)] + [_frame()] * 15
+    proc, tables = _run(frames)
+    [crossing] = tables["stopline_crossings"].to_pylist()
+    last = 5 + len(range(4, 48, 4)) - 1
+    assert (crossing["first_frame"], crossing["last_frame"]) == (5, last)
+    assert crossing["crossing_frame"] == last + 5  # 1 m at 0.2 m per frame
+    assert crossing["crossing_dist_m"] == pytest.approx((last + 5) * 0.2)
+    assert all(0.6 < p["height"] <= 0.9 and 2.5 <= p["width_px"] <= 6 for p in proc.peaks)
+
+
+def test_tilted_line_is_found_at_its_angle():
+    proc, _ = _run([_frame([25], angle_deg=5.0)])
+    assert proc.peaks and proc.peaks[0]["angle_deg"] == pytest.approx(5.0, abs=1.0)
+
+
+def test_line_moving_up_or_too_short_or_standing_still_is_not_a_crossing():
+    up = [_frame([r]) for r in range(46, 2, -4)]
+    short = [_frame([r]) for r in (10, 20, 30, 40)]  # 4 frames
+    assert _run(up)[1]["stopline_crossings"].num_rows == 0
+    assert _run(short)[1]["stopline_crossings"].num_rows == 0
+    still = [_frame([r]) for r in range(4, 48, 4)]
+    ctx = _ctx(len(still), step_m=0.05)  # 0.5 m travelled in all: under the 1 m rule
+    assert _run(still, ctx)[1]["stopline_crossings"].num_rows == 0
+
+
+def test_arrows_text_and_zebra_stripes_are_rejected():
+    arrow = [_frame([r], thickness=3, cols=range(470, 490)) for r in range(4, 48, 4)]  # narrow
+    zebra = np.full((H, W), ROAD, np.uint8)
+    for c0 in range(355, 605, 40):
+        zebra[:, c0:c0 + 20] = 220  # stripes along the driving direction: no row peak
+    text = [_frame([r], thickness=18) for r in range(10, 48, 4)]  # letters: too tall a band
+    for frames in (arrow, [zebra] * 12, text):
+        proc, tables = _run(frames)
+        assert tables["stopline_crossings"].num_rows == 0
+
+
+def test_faint_line_below_the_height_criterion_is_ignored():
+    faint = [_frame([r], paint=ROAD + 30) for r in range(4, 48, 4)]
+    proc, _ = _run(faint)
+    assert proc.peaks == []
+
+
+def test_roi_outside_the_frame_is_a_clear_error():
+    with pytest.raises(ValueError, match="outside the 960x540 frame"):
+        StopLines(_ctx(1, roi=[355, 500, 605, 600]))
+
+
+def test_sheared_profiles_match_a_rotation_for_small_angles():
+    tilts = TiltedProfiles((355, 300, 605, 350), H, np.array([0.0, 4.0]))
+    profiles = tilts.profiles(_frame([20], angle_deg=4.0))
+    assert abs(int(np.argmax(profiles[1])) - 20) <= 1 and profiles[1].max() > profiles[0].max()
