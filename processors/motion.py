@@ -1,8 +1,8 @@
 """Vehicle self-motion and turns [paper 4.3] from horizontal optical flow.
 
-The scene band above the hood (1920x640 at 1080p) is downscaled 4x and DIS optical flow
-(ultrafast preset: ~1 ms at 480x160) gives the horizontal image motion, averaged in 12x4
-blocks. M1 = median of the 2 central block columns (a turn: the whole view slides sideways);
+The scene band above the hood (1920x640 at 1080p) is resized to 480 px wide (4x down at
+1080p) and DIS optical flow (ultrafast preset: ~1 ms at 480x160) gives the horizontal image
+motion, in full-frame pixels, averaged in 12x4 blocks. M1 = median of the 2 central block columns (a turn: the whole view slides sideways);
 M2 = median of the mirrored sums of the 5 outer column pairs, in magnitude (|col1| + |col12|,
 ...): large while moving (radial expansion) or turning, its absolute minimum when stopped. Both are smoothed by a 15-frame moving median.
 
@@ -10,7 +10,8 @@ Turns: M1 is converted to the camera's yaw rate (deg/s, + = left) through the fo
 and normalised by `ref_yaw_rate_dps`, so the paper's peak criteria (height 0.25, prominence
 0.175, > 3 s apart) mean the same at any resolution or frame rate. A peak is a turn when the
 vehicle travels >= 4.5 m between its start and end and moves >= 5 mph at the peak; start and
-end are where the peak falls back to its base (`extent_rel_height` of its prominence).
+end are where the peak falls back to its base (`extent_rel_height` of its prominence). Peaks
+within one smoothing length of a window's edge are not complete turns and are dropped.
 """
 
 from __future__ import annotations
@@ -26,26 +27,31 @@ from scipy.signal import find_peaks, peak_widths
 
 from processors.base import DriveContext, Processor, utc
 
-DOWNSCALE: Final = 4
+FLOW_WIDTH_PX: Final = 480
 GRID_COLS, GRID_ROWS = 12, 4
 MPH: Final = 0.44704
 
 
 def motion_band(ctx: DriveContext) -> tuple[int, int]:
-    """Rows of the flow band: `[scene.motion] rows_px` if given, else 640/1080 of the height
-    ending at the stop-line ROI's bottom (the hood line), else at 5/6 of the height."""
+    """Rows of the flow band: `[scene.motion] rows_px` if given, else a band ending at the hood
+    line (the stop-line ROI's bottom, else 5/6 of the height), 640/1080 of the height tall but
+    reaching no higher above the horizon than 0.6x the horizon-to-hood span (the sky and
+    rooftops carry no usable flow)."""
     ref_h = ctx.camera_profile.get("size_px", [1920, 1080])[1]
     sy = ctx.height_px / ref_h
     if "motion" in ctx.camera_profile and "rows_px" in ctx.camera_profile["motion"]:
         top, bottom = (round(v * sy) for v in ctx.camera_profile["motion"]["rows_px"])
-        if not 0 <= top < bottom - GRID_ROWS * DOWNSCALE <= ctx.height_px:
+        if not 0 <= top < bottom - 4 * GRID_ROWS <= ctx.height_px:
             raise ValueError(f"[scene.motion] rows_px {ctx.camera_profile['motion']['rows_px']} "
                              f"is not a band inside the {ctx.height_px}-row frame")
         return top, bottom
     box = (ctx.camera_profile.get("stopline") or {}).get("box_px")
     bottom = round(box[3] * sy) if box else round(ctx.height_px * 5 / 6)
     bottom = min(max(bottom, ctx.height_px // 2), ctx.height_px)
-    return max(0, bottom - round(ctx.height_px * 640 / 1080)), bottom
+    camera = ctx.camera_profile.get("camera") or {}
+    horizon = camera["horizon_row_px"] * sy if "horizon_row_px" in camera else 0.45 * ctx.height_px
+    top = max(bottom - ctx.height_px * 640 / 1080, horizon - 0.6 * max(bottom - horizon, 0.0))
+    return max(0, round(top)), bottom
 
 
 def block_signals(flow_x: np.ndarray) -> tuple[float, float]:
@@ -76,6 +82,7 @@ class Motion(Processor):
         self.band = motion_band(ctx)
         hfov = float((ctx.camera_profile.get("camera") or {}).get("hfov_deg", self.params["hfov_deg"]))
         self.focal_px = (ctx.width_px / 2) / math.tan(math.radians(hfov / 2))
+        self.scale = FLOW_WIDTH_PX / ctx.width_px
         self._flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
         self._prev: tuple[int, np.ndarray] | None = None
         self.m1: dict[int, float] = {}
@@ -83,12 +90,12 @@ class Motion(Processor):
 
     def frame(self, index: int, gray: np.ndarray) -> None:
         top, bottom = self.band
-        small = cv2.resize(gray[top:bottom], None, fx=1 / DOWNSCALE, fy=1 / DOWNSCALE,
+        small = cv2.resize(gray[top:bottom], None, fx=self.scale, fy=self.scale,
                            interpolation=cv2.INTER_AREA)
         small = np.ascontiguousarray(small)
         if self._prev is not None and self._prev[0] == index - 1:
             flow = self._flow.calc(self._prev[1], small, None)
-            m1, m2 = block_signals(flow[:, :, 0] * DOWNSCALE)
+            m1, m2 = block_signals(flow[:, :, 0] / self.scale)
             self.m1[index], self.m2[index] = m1, m2
         self._prev = (index, small)
 
@@ -122,8 +129,11 @@ class Motion(Processor):
         if not len(peaks):
             return []
         _, _, left, right = peak_widths(strength, peaks, rel_height=p["extent_rel_height"])
+        edge = int(p["smooth_frames"])  # the smoothing is one-sided there: no complete turn
         out = []
         for peak, lo, hi in zip(peaks, left, right, strict=True):
+            if peak < edge or peak >= len(frames) - edge:
+                continue
             start, end, top = int(frames[int(math.floor(lo))]), int(frames[int(math.ceil(hi))]), int(frames[peak])
             span = float(ctx.frame_dist_m[end] - ctx.frame_dist_m[start])
             speed = float(ctx.frame_speed_mps[top])

@@ -26,6 +26,11 @@ POLE_OFFSET_M: Final = 5.5
 POLE_HEIGHT_M: Final = 4.0
 TEXTURE_PX: Final = 512
 TEXTURE_PER_M: Final = 6.0
+FACADE_OFFSET_M: Final = 9.0  # building fronts this far either side of the road centre
+FACADE_MAX_HEIGHT_M: Final = 14.0
+BUILDING_LENGTH_M: Final = 14.0
+CROSS_STREET_HALF_M: Final = 10.0  # no buildings this close to an intersection centre
+FACADE_TEXTURE_PER_M: Final = 3.0
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,31 @@ class SceneRenderer:
         self._hood = np.broadcast_to(shade, (hood_h, w, 1)).repeat(3, axis=2).astype(np.uint8)
         self._road_mask = np.abs(self._x_m) < ROAD_HALF_WIDTH_M
         self._road_tint = rng.uniform(75, 105)
+        # texture fades where a cell is smaller than a pixel (no aliasing shimmer far away)
+        self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0)
+        self._init_facades(rng)
+
+    def _init_facades(self, rng: np.random.Generator) -> None:
+        """Pixels whose ray meets a building front (either side) before the ground."""
+        cam = self.camera
+        v, u = np.mgrid[0:cam.hood_row_px, 0:cam.width_px].astype(np.float64)
+        dx = (u - cam.width_px / 2) / cam.focal_px
+        dy = (v - cam.horizon_px) / cam.focal_px
+        side_x = np.where(dx < 0, -FACADE_OFFSET_M - EGO_LATERAL_M, FACADE_OFFSET_M - EGO_LATERAL_M)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = side_x / dx
+            height = cam.height_m - dy * z
+        ground_z = np.where(dy > 0, cam.height_m / np.maximum(dy, 1e-9), np.inf)
+        hit = (z > 1.0) & (z < ground_z) & (height >= 0) & (height <= FACADE_MAX_HEIGHT_M)
+        self._f_rows, self._f_cols = np.nonzero(hit)
+        self._f_z = z[hit]
+        self._f_h = height[hit]
+        self._f_left = dx[hit] < 0
+        self._f_th = (np.floor(self._f_h * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
+        self._f_gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * self._f_z), 0.0, 1.0)
+        self._building_h = rng.uniform(4.0, FACADE_MAX_HEIGHT_M, 512)
+        self._building_tone = rng.uniform(70, 170, (512, 3))
+        self._building_gap = rng.random(512) < 0.15
 
     def render(self, odometer_m: float, intersections: list[Intersection]) -> np.ndarray:
         cam = self.camera
@@ -83,7 +113,7 @@ class SceneRenderer:
         frame[: len(self._sky)] = self._sky
         s = odometer_m + self._z_m
         ts = (np.floor(s * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
-        noise = self._texture[ts, self._tx]
+        noise = self._texture[ts, self._tx] * self._gain
         road = self._road_tint + 9.0 * noise
         grass = 95 + 22.0 * noise
         gray = np.where(self._road_mask, road, grass)
@@ -102,9 +132,23 @@ class SceneRenderer:
         colour[~self._road_mask] = (colour[~self._road_mask] * np.array([0.55, 0.9, 0.6])).astype(np.uint8)
         frame[self._rows[0] - 2: self._rows[0]] = colour[:1]
         frame[self._rows[0]: cam.hood_row_px] = colour
+        self._draw_facades(frame, odometer_m, intersections)
         self._draw_poles(frame, odometer_m)
         frame[cam.hood_row_px:] = self._hood
         return frame
+
+    def _draw_facades(self, frame: np.ndarray, odometer_m: float,
+                      intersections: list[Intersection]) -> None:
+        s = odometer_m + self._f_z
+        building = (np.floor(s / BUILDING_LENGTH_M).astype(np.int64) + 7 * self._f_left) % 512
+        show = (self._f_h <= self._building_h[building]) & ~self._building_gap[building]
+        for x in intersections:
+            show &= np.abs(s - x.centre_m) > CROSS_STREET_HALF_M
+        ts = (np.floor(s * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
+        window = ((s * 0.8) % 1.0 < 0.45) & ((self._f_h % 3.0) > 1.2)  # window grid
+        shade = 1.0 + 0.12 * self._texture[ts, self._f_th] * self._f_gain - 0.35 * window
+        colour = np.clip(self._building_tone[building] * shade[:, None], 0, 255).astype(np.uint8)
+        frame[self._f_rows[show], self._f_cols[show]] = colour[show]
 
     def _draw_poles(self, frame: np.ndarray, odometer_m: float) -> None:
         cam = self.camera

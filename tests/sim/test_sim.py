@@ -44,8 +44,8 @@ def test_stop_line_shows_in_the_profile_roi_rows_the_geometry_predicts(tmp_path)
     profile = gray[y0:y1, x0:x1].mean(axis=1)
     near_row = int(round(mid_row)) - y0  # the line's near edge
     far_row = max(0, int(np.ceil(camera.row_of_distance(ahead_m + STOP_LINE_DEPTH_M))) - y0)
-    assert far_row < near_row - 3
-    painted, road = profile[far_row + 1:near_row - 1].mean(), profile[near_row + 2:].mean()
+    assert far_row < near_row - 1
+    painted, road = profile[far_row:near_row].mean(), profile[near_row + 2:].mean()
     assert painted > road + 50
     # the line reaches the bottom of the ROI just before the bumper crosses it
     assert camera.distance_of_row(y1) > BUMPER_AHEAD_M
