@@ -1,6 +1,7 @@
 """Run every benchmark in turn: `python -m benchmarks`."""
 
-from benchmarks import ingest_throughput
+from benchmarks import ingest_throughput, process_throughput
 
 if __name__ == "__main__":
     ingest_throughput.main()
+    process_throughput.main()
