@@ -1,9 +1,10 @@
 """`drivelake demo`: the main job on the embedded default cohort.
 
 Simulates 2 participants x 2 drives (skipped when the same cohort is already on disk),
-ingests them (drives already current are reused), imports the annotator's marks, and prints
-what the lake now holds and how the fitted clock and overlay readings compare with truth.
-Processing, evaluation and the Rerun recording join as their issues land.
+ingests them (drives already current are reused), imports the annotator's marks, runs the
+processors over the visits, and prints what the lake now holds and how the clock, the visits
+and the stop-line crossings compare with truth. Evaluation and the Rerun recording join as
+their issues land.
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ def _simulate_if_needed(out: Path) -> None:
     stamp = out / STAMP
     wanted = json.dumps(COHORT, sort_keys=True)
     if stamp.exists() and stamp.read_text() == wanted and (out / "truth").exists():
-        print(f"[1/3] simulated cohort in {out} is current")
+        print(f"[1/4] simulated cohort in {out} is current")
         return
-    print(f"[1/3] simulating {COHORT['participants']} participants x {COHORT['drives']} drives "
+    print(f"[1/4] simulating {COHORT['participants']} participants x {COHORT['drives']} drives "
           f"({COHORT['duration_s']:.0f} s each) into {out}")
     with tqdm(total=COHORT["participants"] * COHORT["drives"], unit="drive") as bar:
         simulate(out, COHORT["participants"], COHORT["drives"], COHORT["seed"], COHORT["size"],
@@ -53,11 +54,12 @@ def _print(con, title: str, query: str) -> None:
 def run_demo(args: argparse.Namespace) -> int:
     from ingest.marks import import_marks
     from ingest.pipeline import ingest
+    from processors.engine import run
 
     out = Path(args.out)
     lake = Lake(args.lake)
     _simulate_if_needed(out)
-    print(f"[2/3] ingesting into {lake.root}")
+    print(f"[2/4] ingesting into {lake.root}")
     report = ingest(out, lake, echo=lambda line: print(line, file=sys.stderr))
     print(f"      {len(report.ingested)} ingested, {len(report.current)} already current, "
           f"{len(report.failed)} failed")
@@ -65,7 +67,9 @@ def run_demo(args: argparse.Namespace) -> int:
         return 1
     with lake.writer():
         n_marks = import_marks(out / "marks.csv", lake)
-    print(f"[3/3] imported {n_marks} intersection marks; summary:")
+    print(f"[3/4] imported {n_marks} intersection marks; processing the visits")
+    failures = run(lake, workers=2, echo=lambda line: print(line, file=sys.stderr))
+    print(f"[4/4] processed ({failures} failed processor runs); summary:")
     con = connect(lake)
     truth = out / "truth" / "frames.parquet"
     _print(con, "drives", """
@@ -82,9 +86,21 @@ def run_demo(args: argparse.Namespace) -> int:
                round(max(abs(f.dist_m - t.odometer_m)), 2) AS max_dist_err_m
         FROM frames f JOIN '{truth}' t USING (drive_id, camera, frame)
         GROUP BY 1 ORDER BY 1""")
+    _print(con, "visits (closest approach vs the simulated intersection centre)", f"""
+        SELECT v.visit_id, v.approach_m, round(v.closest_dist_m, 1) AS closest_dist_m,
+               round(m.centre_odometer_m, 1) AS true_centre_m, v.start_frame, v.end_frame, v.reason
+        FROM visits v LEFT JOIN '{out / "truth" / "marks.parquet"}' m USING (drive_id, mark_id)
+        ORDER BY 1""")
+    _print(con, "stop-line crossings vs truth (frames)", f"""
+        SELECT t.drive_id, t.mark_id, t.contrast, t.halts, t.crossing_frame AS true_frame,
+               (SELECT arg_min(c.crossing_frame, abs(c.crossing_frame - t.crossing_frame))
+                FROM stopline_crossings c WHERE c.drive_id = t.drive_id) AS found_frame
+        FROM '{out / "truth" / "stoplines.parquet"}' t ORDER BY 1, 2""")
+    _print(con, "turns found (the simulated roads are straight: expect none)", """
+        SELECT count(*) AS turns FROM turns""")
     _print(con, "waypoint repairs", """
         SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
-    print("\nnot yet in the demo: processors (issue 4, 5), SQL visit views (6), "
-          "evaluation (8), Rerun recording (7)")
+    print("\nnot yet in the demo: objects and head pose (issues 4, 5), signage/bounds/scans "
+          "views (6), evaluation (8), Rerun recording (7)")
     print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
     return 0

@@ -30,7 +30,7 @@ from media.video import VideoError, VideoInfo, fingerprint, iter_frames, probe
 from warehouse import Lake, RunLog, params_hash
 from warehouse.schemas import UTC_TS, WAYPOINTS
 
-INGEST_VERSION: Final = "ingest-1"
+INGEST_VERSION: Final = "ingest-2"  # bump when the same input would give other rows
 
 
 class DriveError(RuntimeError):

@@ -1,5 +1,7 @@
 -- visits: one pass of one drive past one intersection mark, with its +-100 m window.
 --
+-- 0. A fix further than visit_outlier_m from where its two neighbours put it (interpolated in
+--    time) is a GPS outlier and takes no part (the 15-30 m spikes of phone-grade receivers).
 -- 1. Waypoints within visit_search_radius_m of a mark form passes (gaps-and-islands over the
 --    drive's usable waypoints in time order): leaving the radius ends a pass.
 -- 2. The closest approach of each pass is found on the segments between consecutive waypoints
@@ -15,11 +17,34 @@ CREATE OR REPLACE MACRO east_m(lon, mark_lat, mark_lon) AS
     6371008.8 * radians(lon - mark_lon) * cos(radians(mark_lat));
 CREATE OR REPLACE MACRO north_m(lat, mark_lat) AS 6371008.8 * radians(lat - mark_lat);
 
+CREATE OR REPLACE MACRO haversine_m(lat1, lon1, lat2, lon2) AS
+    2 * 6371008.8 * asin(sqrt(
+        sin(radians(lat2 - lat1) / 2) ^ 2
+        + cos(radians(lat1)) * cos(radians(lat2)) * sin(radians(lon2 - lon1) / 2) ^ 2));
+
+-- Usable fixes with their distance from the neighbours' interpolation (NaN at the ends).
+CREATE OR REPLACE VIEW stg_fixes AS
+WITH nb AS (
+    SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg,
+           lag(ts_utc) OVER w AS p_ts, lag(lat_deg) OVER w AS p_lat, lag(lon_deg) OVER w AS p_lon,
+           lead(ts_utc) OVER w AS n_ts, lead(lat_deg) OVER w AS n_lat, lead(lon_deg) OVER w AS n_lon
+    FROM waypoints
+    WHERE usable
+    WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq)
+), frac AS (
+    SELECT *, (epoch(ts_utc) - epoch(p_ts)) / nullif(epoch(n_ts) - epoch(p_ts), 0) AS f
+    FROM nb
+)
+SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg,
+       haversine_m(lat_deg, lon_deg, p_lat + f * (n_lat - p_lat), p_lon + f * (n_lon - p_lon))
+           AS off_track_m
+FROM frac;
+
 CREATE OR REPLACE VIEW stg_track AS
 SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS fix_no
-FROM waypoints
-WHERE usable;
+FROM stg_fixes
+WHERE coalesce(off_track_m, 0) <= param('visit_outlier_m');
 
 -- Segments between consecutive fixes, positioned relative to each nearby mark.
 CREATE OR REPLACE VIEW stg_mark_segments AS

@@ -33,6 +33,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
           "drivelake"),
     Param("visit_max_approach_m", 50.0, "m", "closest approach beyond this: not a plausible pass",
           "drivelake"),
+    Param("visit_outlier_m", 12.0, "m", "a fix this far off the line through its neighbours is "
+          "a GPS outlier", "drivelake"),
     Param("visit_max_gps_gap_s", 10.0, "s", "waypoints this far apart around the closest approach: "
           "GPS gap", "drivelake"),
     # signage (4.4)

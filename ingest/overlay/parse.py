@@ -57,7 +57,10 @@ def _digitise_speed(text: str) -> str:
 
     def fix(match: re.Match[str]) -> str:
         token = match.group(1)
-        return token.translate(_CONFUSABLE) if any(c.isdigit() for c in token) else token
+        before_unit = bool(_UNIT_RE.match(text[match.end():].lstrip()))
+        if any(c.isdigit() for c in token) or before_unit:  # 'O MPH' is a stopped car
+            return token.translate(_CONFUSABLE)
+        return token
 
     return _SHORT_NUMBERISH.sub(fix, text)
 

@@ -39,7 +39,8 @@ def test_time_without_date_uses_the_separate_date_field():
 @pytest.mark.parametrize("text, value, unit", [
     ("7 KM/H", 7.0, "km/h"), ("50MPH", 50.0, "mph"), ("12,5 km/h", 12.5, "km/h"),
     ("6.23771 -75.03802 7 KM/H", 7.0, "km/h"), ("88", 88.0, "km/h"), ("104 kph", 104.0, "km/h"),
-    ("3.5 m/s", 3.5, "m/s"), ("S5 MPH", 55.0, "mph"),
+    ("3.5 m/s", 3.5, "m/s"), ("S5 MPH", 55.0, "mph"), ("O MPH", 0.0, "mph"),
+    ("O KM/H", 0.0, "km/h"), ("GARMIN 7 KM/H", 7.0, "km/h"),
 ])
 def test_speed_formats(text, value, unit):
     reading, found = parse_speed(text, "km/h")

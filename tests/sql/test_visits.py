@@ -151,3 +151,19 @@ def test_params_view_lists_paper_defaults():
     rows = dict(con.execute("SELECT name, value FROM params").fetchall())
     assert rows["visit_half_window_m"] == 100 and rows["signage_min_frames"] == 20
     assert rows["traffic_light_max_height_px"] == 85 and rows["scan_yaw_threshold_deg"] == 20
+
+
+def test_a_gps_outlier_near_the_mark_does_not_move_the_visit(tmp_path):
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t)
+    path = lake.files("waypoints")[0]
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(path, partitioning=None).to_pylist()
+    spike = next(r for r in rows if r["seq"] == 8)  # the fix at 160 m, thrown 20 m east
+    spike["lon_deg"] += 20.0 / (M_PER_DEG * math.cos(math.radians(LAT0)))
+    lake.write_drive("waypoints", pa.Table.from_pylist(rows), "P01", DAY, DRIVE)
+    _marks(lake, ("A", 150.05, 0.0))
+    assert _visits(lake) == [("A", 1, 151, 51, 250, None)]
+    off = connect(lake).execute("SELECT round(off_track_m) FROM stg_fixes WHERE seq = 8").fetchone()
+    assert off == (20.0,)
