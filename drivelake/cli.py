@@ -158,6 +158,23 @@ def cmd_process(args: argparse.Namespace) -> int:
     return EXIT_OK if not failures else EXIT_FAIL
 
 
+def cmd_detect(args: argparse.Namespace) -> int:
+    from media.video import VideoError
+    from processors.per_file import detect_file
+
+    try:
+        for record in detect_file(args.file, args.profile, args.every):
+            if args.json:
+                print(json.dumps(record))
+            else:
+                found = ", ".join(f"{d['class']} {d['score']:.2f}" for d in record["detections"])
+                print(f"{record['frame']:>6}  {found or '-'}")
+    except (ValueError, FileNotFoundError, VideoError) as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    return EXIT_OK
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.cli import run_sim
 
@@ -222,7 +239,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", help="vehicle profile TOML (default: propose one from the file)")
     p.add_argument("--camera", choices=["scene", "cabin"], default="scene")
     p.add_argument("--json", action="store_true", help="one JSON object per frame")
-    p = add("process", cmd_process, "run the frame processors (stoplines, motion) over the lake")
+    p = add("detect", cmd_detect, "traffic objects per frame of an image or video", lake=False)
+    p.add_argument("file")
+    p.add_argument("--profile", help="vehicle profile whose [processors.objects] picks the model")
+    p.add_argument("--every", type=int, default=1, help="every Nth frame of a video")
+    p.add_argument("--json", action="store_true", help="one JSON object per frame")
+    p = add("process", cmd_process, "run the frame processors (stoplines, motion, objects)")
     p.add_argument("--only", help="comma-separated processor names")
     p.add_argument("--full", action="store_true", help="whole drives, not just the visits")
     p.add_argument("--workers", type=int, default=1, help="processes (spawn pool)")
@@ -232,7 +254,6 @@ def build_parser() -> argparse.ArgumentParser:
         ("evaluate", 8, "compare visits against ground truth"),
         ("view", 7, "write or show a Rerun recording of a visit"),
         ("headpose", 5, "head pose per frame of an image or video"),
-        ("detect", 4, "traffic objects per frame of an image or video"),
     ]:
         p = add(name, _not_yet(issue), help_text + " (not implemented yet)")
         p.add_argument("rest", nargs=argparse.REMAINDER)

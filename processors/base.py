@@ -52,7 +52,8 @@ class Processor(ABC):
     version: ClassVar[int]
     camera: ClassVar[str]  # scene | cabin
     tables: ClassVar[tuple[str, ...]]
-    defaults: ClassVar[dict[str, float]]
+    defaults: ClassVar[dict[str, Any]]
+    needs_colour: ClassVar[bool] = False  # the engine converts to BGR only when one asks
 
     def __init__(self, ctx: DriveContext, overrides: dict[str, Any] | None = None):
         unknown = set(overrides or {}) - set(self.defaults)
@@ -73,8 +74,8 @@ class Processor(ABC):
                     {k: v for k, v in self.params.items() if self.defaults.get(k) != v})}
 
     @abstractmethod
-    def frame(self, index: int, gray: np.ndarray) -> None:
-        """Look at one frame (full-size luma, read-only)."""
+    def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
+        """Look at one frame: full-size luma (read-only), and BGR if `needs_colour`."""
 
     @abstractmethod
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:

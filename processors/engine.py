@@ -26,10 +26,11 @@ from tqdm import tqdm
 from media.video import VideoError, iter_window
 from processors.base import DriveContext, Processor
 from processors.motion import Motion
+from processors.objects import Objects
 from processors.stoplines import StopLines
 from warehouse import Lake, RunLog, connect, params_hash
 
-PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion)}
+PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion, Objects)}
 
 
 @dataclass
@@ -182,17 +183,19 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
         for name in names:
             try:
                 live[name] = PROCESSORS[name](ctx, (job.profile.get("processors") or {}).get(name))
-            except ValueError as exc:
+            except (ValueError, FileNotFoundError) as exc:
                 results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc}"))
         t0 = time.perf_counter()
         problems = []
         windows = job.windows if camera == "scene" else [(0, len(frames.pts_s) - 1)]
         for first, last in windows:
             try:
+                colour = any(p.needs_colour for p in live.values())
                 for frame in iter_window(frames.files, frames.pts_s, frames.segment, first, last):
                     gray = frame.gray()
+                    bgr = frame.bgr() if colour else None
                     for proc in live.values():
-                        proc.frame(frame.index, gray)
+                        proc.frame(frame.index, gray, bgr)
             except VideoError as exc:
                 problems.append(f"window {first}-{last}: {exc}")
         elapsed = time.perf_counter() - t0

@@ -88,7 +88,7 @@ class Motion(Processor):
         self.m1: dict[int, float] = {}
         self.m2: dict[int, float] = {}
 
-    def frame(self, index: int, gray: np.ndarray) -> None:
+    def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         top, bottom = self.band
         small = cv2.resize(gray[top:bottom], None, fx=self.scale, fy=self.scale,
                            interpolation=cv2.INTER_AREA)

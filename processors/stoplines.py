@@ -81,7 +81,7 @@ class StopLines(Processor):
                                      np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
         self.peaks: list[dict[str, float]] = []
 
-    def frame(self, index: int, gray: np.ndarray) -> None:
+    def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         profiles = self._tilts.profiles(gray)
         best = int(np.argmax(profiles.max(axis=1)))
         profile = profiles[best]

@@ -235,8 +235,30 @@ TURNS = TableSpec(
     ),
 )
 
+OBJECTS = TableSpec(
+    name="objects",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("frame", "det_no"),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("frame", pa.int64()),  # scene frame (every Nth when so configured)
+        ("det_no", pa.int16()),
+        ("class", pa.string()),  # person bicycle car motorcycle bus truck 'traffic light' 'stop sign'
+        ("score", pa.float32()),
+        ("x0_px", pa.float32()),
+        ("y0_px", pa.float32()),
+        ("x1_px", pa.float32()),
+        ("y1_px", pa.float32()),
+        ("detector", pa.string()),
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("frame", "det_no"),
+    ),
+)
+
 TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
-    DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS)}
+    DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS,
+    OBJECTS)}
 
 
 def spec(name: str) -> TableSpec:

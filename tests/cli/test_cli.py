@@ -80,7 +80,7 @@ def test_overlay_read_of_a_missing_file_is_one_line(tmp_path, capsys):
     assert "\n" not in capsys.readouterr().err.strip()
 
 
-@pytest.mark.parametrize("command", ["evaluate", "view", "headpose", "detect"])
+@pytest.mark.parametrize("command", ["evaluate", "view", "headpose"])
 def test_unimplemented_commands_say_so(command, capsys):
     assert main([command]) == 2
     assert "not implemented yet" in capsys.readouterr().err
@@ -102,3 +102,20 @@ def test_sql_with_a_parameter_file_and_a_broken_one(ingested, tmp_path, capsys):
     bad.write_text("approach_zone = 25\n")
     assert main(["sql", "SELECT 1", "--lake", str(ingested), "--params", str(bad)]) == 1
     assert "[approach_zone] unknown parameter" in capsys.readouterr().err
+
+
+def test_detect_json_on_the_nextbase_frame(capsys):
+    from tests.conftest import NEXTBASE_JPG, need_real
+
+    assert main(["detect", str(need_real(NEXTBASE_JPG)), "--json"]) == 0
+    [record] = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert record["frame"] == 0 and any(d["class"] == "car" for d in record["detections"])
+    assert set(record["detections"][0]) == {"class", "score", "x0_px", "y0_px", "x1_px", "y1_px"}
+
+
+def test_detect_with_a_missing_user_model_is_one_line(tmp_path, cohort, capsys):
+    profile = tmp_path / "p.toml"
+    profile.write_text('[processors.objects]\nbackend = "yolo"\nmodel_path = "/nope/yolo.onnx"\n')
+    video = cohort / "P01" / "drive_01" / "scene.mp4"
+    assert main(["detect", str(video), "--profile", str(profile)]) == 1
+    assert capsys.readouterr().err.strip() == "error: /nope/yolo.onnx: YOLO model not found"

@@ -23,7 +23,8 @@ def test_windows_merge_where_they_overlap():
 
 
 def test_process_writes_every_processor_table_and_records_runs(lake):
-    assert run(lake, workers=2, echo=lambda _l: None, progress=False) == 0
+    assert run(lake, only=["stoplines", "motion"], workers=2, echo=lambda _l: None,
+               progress=False) == 0
     con = connect(lake)
     motion = con.execute("SELECT drive_id, count(*), min(frame), max(frame) FROM motion "
                          "GROUP BY 1 ORDER BY 1").fetchall()
@@ -59,7 +60,7 @@ def test_a_broken_roi_fails_that_processor_only(lake, cohort):
                              [[str(broken)]])
     pq.write_table(table, path)
     lines = []
-    assert run(lake, echo=lines.append, progress=False) == 1
+    assert run(lake, only=["stoplines", "motion"], echo=lines.append, progress=False) == 1
     assert any("stoplines" in line and "box_px" in line for line in lines)
     con = connect(lake)
     assert con.execute("SELECT count(DISTINCT drive_id) FROM motion").fetchone() == (2,)
@@ -69,3 +70,12 @@ def test_a_broken_roi_fails_that_processor_only(lake, cohort):
 def test_unknown_processor_name_is_refused(lake):
     with pytest.raises(ValueError, match="unknown processor 'flow'"):
         plan(lake, only=["flow"])
+
+
+def test_objects_processor_writes_detections_with_the_detector_named(lake):
+    assert run(lake, only=["objects"], echo=lambda _l: None, progress=False) == 0
+    con = connect(lake)
+    detectors = con.execute("SELECT DISTINCT detector FROM objects").fetchall()
+    assert detectors in ([], [("ssd-mobilenet-v2-coco",)])  # the sim has no cars yet
+    assert con.execute("SELECT count(*) FROM runs WHERE step = 'objects' AND status = 'ok'"
+                       ).fetchone() == (2,)

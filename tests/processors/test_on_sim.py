@@ -28,7 +28,7 @@ def processed(tmp_path_factory):
         truth += [{**row, "folder": folder} for row in write_drive(src, spec)["stoplines"]]
     lake = Lake(tmp_path_factory.mktemp("simlake"))
     assert len(ingest(src, lake, progress=False, echo=lambda _l: None).ingested) == 3
-    assert run(lake, echo=lambda _l: None, progress=False) == 0
+    assert run(lake, only=["stoplines", "motion"], echo=lambda _l: None, progress=False) == 0
     return lake, truth
 
 

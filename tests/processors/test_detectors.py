@@ -1,0 +1,75 @@
+"""Object detectors: the packaged SSD on real frames; YOLO ONNX decoding on a tiny built graph."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import onnx
+import pytest
+from onnx import TensorProto, helper, numpy_helper
+
+from processors.detectors import SsdMobileNet, YoloOnnx, decode_yolo, letterbox, nms, Detection
+from tests.conftest import NEXTBASE_JPG, need_real
+
+
+def _constant_model(path, output: np.ndarray, input_px: int = 64) -> None:
+    """An ONNX graph with an image input whose output is a fixed YOLO-layout tensor."""
+    const = helper.make_node("Constant", [], ["out"],
+                             value=numpy_helper.from_array(output.astype(np.float32)))
+    graph = helper.make_graph(
+        [const], "yolo_stub",
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, input_px, input_px])],
+        [helper.make_tensor_value_info("out", TensorProto.FLOAT, list(output.shape))])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 9
+    onnx.save(model, path)
+
+
+def test_v8_layout_boxes_map_back_through_the_letterbox(tmp_path):
+    out = np.zeros((1, 84, 3))
+    out[0, :4, 0] = [32, 32, 16, 8]  # cx, cy, w, h in the 64x64 input
+    out[0, 4 + 11, 0] = 0.9  # stop sign
+    out[0, :4, 1] = [10, 10, 4, 4]
+    out[0, 4 + 2, 1] = 0.1  # a car under the score threshold
+    out[0, :4, 2] = [50, 40, 6, 6]
+    out[0, 4 + 14, 2] = 0.95  # a bird: not a traffic class
+    _constant_model(tmp_path / "v8.onnx", out)
+    detector = YoloOnnx(tmp_path / "v8.onnx", min_score=0.3)
+    [det] = detector.detect(np.zeros((64, 128, 3), np.uint8))  # scale 0.5, pad_y 16
+    assert det.cls == "stop sign" and det.score == pytest.approx(0.9)
+    assert (det.x0_px, det.y0_px, det.x1_px, det.y1_px) == pytest.approx((48, 24, 80, 40))
+
+
+def test_v5_layout_multiplies_objectness():
+    pred = np.zeros((1, 2, 85))
+    pred[0, 0, :5] = [20, 20, 10, 10, 0.5]
+    pred[0, 0, 5 + 9] = 0.8  # traffic light, 0.4 after objectness
+    pred[0, 1, :5] = [40, 40, 10, 10, 0.2]
+    pred[0, 1, 5 + 0] = 0.9  # person, 0.18: dropped
+    [(cls_id, score, box)] = decode_yolo(pred, 0.3)
+    assert cls_id == 9 and score == pytest.approx(0.4) and list(box) == [20, 20, 10, 10]
+
+
+def test_letterbox_pads_the_short_side_evenly():
+    blob, scale, pad = letterbox(np.zeros((100, 200, 3), np.uint8), 64)
+    assert blob.shape == (1, 3, 64, 64) and scale == pytest.approx(0.32) and pad == (0, 16)
+
+
+def test_nms_keeps_the_best_of_overlapping_boxes_per_class():
+    a = Detection("car", 0.9, 0, 0, 10, 10)
+    b = Detection("car", 0.8, 1, 1, 11, 11)
+    c = Detection("person", 0.7, 1, 1, 11, 11)
+    assert nms([a, b, c]) == [a, c]
+
+
+def test_missing_yolo_model_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="YOLO model not found"):
+        YoloOnnx(tmp_path / "mine.onnx")
+
+
+def test_packaged_ssd_finds_the_cars_on_the_nextbase_frame():
+    image = cv2.imread(str(need_real(NEXTBASE_JPG)))
+    cars = [d for d in SsdMobileNet().detect(image) if d.cls == "car"]
+    assert cars, "no car found"
+    lead = max(cars, key=lambda d: (d.x1_px - d.x0_px) * (d.y1_px - d.y0_px))
+    assert 900 < (lead.x0_px + lead.x1_px) / 2 < 1150 and 650 < (lead.y0_px + lead.y1_px) / 2 < 780
