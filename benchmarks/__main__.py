@@ -1,7 +1,8 @@
 """Run every benchmark in turn: `python -m benchmarks`."""
 
-from benchmarks import ingest_throughput, process_throughput
+from benchmarks import ingest_throughput, objects_cost, process_throughput
 
 if __name__ == "__main__":
     ingest_throughput.main()
     process_throughput.main()
+    objects_cost.main()
