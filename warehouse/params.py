@@ -52,6 +52,10 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("stop_sign_exit_after_entry_m", 30.0, "m", "exit this far after entry at a stop sign, no turn"),
     Param("halt_max_speed_mps", 0.3, "m/s", "at or below this speed the vehicle is halted", "drivelake"),
     Param("halt_min_s", 1.0, "s", "shorter stand-stills are not halts", "drivelake"),
+    Param("halt_max_m2_px", 1.0, "px", "where motion ran, M2 (at reference_height_px) at or "
+          "below this confirms a halt", "drivelake"),
+    Param("halt_speed_slack_mps", 2.0, "m/s", "where M2 says still, the lagging overlay speed may "
+          "still show this much", "drivelake"),
     Param("halt_near_line_m", 10.0, "m", "a halt this close before the stop line counts for entry",
           "drivelake"),
     Param("association_max_m", 50.0, "m", "turns and stop lines further from the closest approach "

@@ -1,0 +1,129 @@
+-- evidence per visit: halts, the associated stop-line crossing and turn, signage detections.
+-- Reads the processor tables; a visit whose processors have not run gets NULL evidence and a
+-- `missing` note, never an error.
+
+-- Halts: runs of still scene frames lasting >= halt_min_s. Where motion ran, a frame is still
+-- when M2 (scaled to reference_height_px) is at most halt_max_m2_px and the overlay speed,
+-- which trails a stop by up to a second or two, is at most halt_speed_slack_mps; without
+-- motion, when the overlay speed is at most halt_max_speed_mps.
+CREATE OR REPLACE VIEW halts AS
+WITH f AS (
+    SELECT fr.participant_id, fr.drive_id, fr.frame, fr.ts_utc, fr.dist_m,
+           CASE WHEN mo.m2_smooth_px IS NULL THEN fr.speed_mps <= param('halt_max_speed_mps')
+                ELSE mo.m2_smooth_px * param('reference_height_px') / d.scene_height_px
+                         <= param('halt_max_m2_px')
+                     AND coalesce(fr.speed_mps <= param('halt_speed_slack_mps'), true)
+           END AS still
+    FROM frames fr
+    JOIN drives d USING (participant_id, drive_id)
+    LEFT JOIN motion mo USING (participant_id, drive_id, frame)
+    WHERE fr.camera = 'scene' AND (fr.speed_mps IS NOT NULL OR mo.m2_smooth_px IS NOT NULL)
+), islands AS (
+    SELECT *, frame - row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY frame)
+              AS island
+    FROM f WHERE still
+)
+SELECT participant_id, drive_id,
+       row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY min(frame)) AS halt_no,
+       min(frame) AS start_frame, max(frame) AS end_frame,
+       min(ts_utc) AS start_ts_utc, max(ts_utc) AS end_ts_utc,
+       epoch(max(ts_utc)) - epoch(min(ts_utc)) AS duration_s, avg(dist_m) AS dist_m
+FROM islands
+GROUP BY participant_id, drive_id, island
+HAVING epoch(max(ts_utc)) - epoch(min(ts_utc)) >= param('halt_min_s');
+
+CREATE OR REPLACE VIEW ok_visits AS
+SELECT * FROM visits WHERE reason IS NULL;
+
+-- The stop-line crossing of each visit: inside the window, nearest the closest approach,
+-- no further from it than association_max_m.
+CREATE OR REPLACE VIEW visit_stopline AS
+SELECT v.visit_id,
+       arg_min(c.crossing_frame, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_frame,
+       arg_min(c.crossing_ts_utc, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_ts_utc,
+       arg_min(c.crossing_dist_m, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_dist_m,
+       count(*) AS n_crossings_in_window
+FROM ok_visits v
+JOIN stopline_crossings c
+  ON c.participant_id = v.participant_id AND c.drive_id = v.drive_id
+ AND c.crossing_frame BETWEEN v.start_frame AND v.end_frame
+ AND abs(c.crossing_dist_m - v.closest_dist_m) <= param('association_max_m')
+GROUP BY v.visit_id;
+
+-- The turn of each visit: the turn whose peak is nearest the closest approach (by odometer),
+-- within association_max_m; none means straight.
+CREATE OR REPLACE VIEW visit_turn AS
+WITH t AS (
+    SELECT v.visit_id, tu.*, fp.dist_m AS peak_dist_m,
+           abs(fp.dist_m - v.closest_dist_m) AS off_m
+    FROM ok_visits v
+    JOIN turns tu ON tu.participant_id = v.participant_id AND tu.drive_id = v.drive_id
+     AND tu.peak_frame BETWEEN v.start_frame AND v.end_frame
+    JOIN frames fp ON fp.participant_id = tu.participant_id AND fp.drive_id = tu.drive_id
+     AND fp.camera = 'scene' AND fp.frame = tu.peak_frame
+    WHERE abs(fp.dist_m - v.closest_dist_m) <= param('association_max_m')
+)
+SELECT visit_id, arg_min(direction, off_m) AS direction,
+       arg_min(start_frame, off_m) AS turn_start_frame, arg_min(peak_frame, off_m) AS turn_peak_frame,
+       arg_min(end_frame, off_m) AS turn_end_frame
+FROM t GROUP BY visit_id;
+
+-- Signage detections inside each visit window with the paper's spatial filters [4.4]:
+-- stop signs right of stop_sign_min_x_share of the width and at most stop_sign_max_height_px
+-- tall; traffic lights centred in the central traffic_light_central_share and at most
+-- traffic_light_max_height_px tall (pixel limits refer to reference_height_px rows).
+CREATE OR REPLACE VIEW visit_sign_detections AS
+SELECT v.visit_id, o.frame, o."class", o.score, o.x0_px, o.y0_px, o.x1_px, o.y1_px,
+       (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px
+FROM ok_visits v
+JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
+JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
+ AND o.frame BETWEEN v.start_frame AND v.end_frame
+WHERE (o."class" = 'stop sign'
+       AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
+       AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
+           <= param('stop_sign_max_height_px'))
+   OR (o."class" = 'traffic light'
+       AND abs((o.x0_px + o.x1_px) / 2 - d.scene_width_px / 2)
+           <= param('traffic_light_central_share') * d.scene_width_px / 2
+       AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
+           <= param('traffic_light_max_height_px'));
+
+-- Signage by the > signage_min_frames rule; with both present, the one seen on more frames.
+CREATE OR REPLACE VIEW visit_signage AS
+WITH counts AS (
+    SELECT v.visit_id,
+           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_frames,
+           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'traffic light') AS traffic_light_frames,
+           min(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_first_frame,
+           max(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_last_frame
+    FROM ok_visits v LEFT JOIN visit_sign_detections s USING (visit_id)
+    GROUP BY v.visit_id
+), ran AS (
+    SELECT DISTINCT drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+)
+SELECT c.*,
+       CASE
+           WHEN ran.drive_id IS NULL THEN NULL
+           WHEN greatest(stop_sign_frames, traffic_light_frames) <= param('signage_min_frames')
+               THEN 'none'
+           WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
+           ELSE 'traffic_light'
+       END AS signage,
+       stop_sign_last_frame + 1 AS stop_sign_out_of_view_frame,
+       CASE WHEN ran.drive_id IS NULL THEN 'objects not run' END AS missing
+FROM counts c
+JOIN ok_visits v USING (visit_id)
+LEFT JOIN ran ON ran.drive_id = v.drive_id;
+
+-- Manoeuvre by proximity of a turn, else straight (NULL while motion has not run).
+CREATE OR REPLACE VIEW visit_maneuver AS
+SELECT v.visit_id,
+       CASE WHEN ran.drive_id IS NULL THEN NULL ELSE coalesce(t.direction, 'straight') END
+           AS maneuver,
+       t.turn_start_frame, t.turn_peak_frame, t.turn_end_frame,
+       CASE WHEN ran.drive_id IS NULL THEN 'motion not run' END AS missing
+FROM ok_visits v
+LEFT JOIN visit_turn t USING (visit_id)
+LEFT JOIN (SELECT DISTINCT drive_id FROM runs WHERE step = 'motion' AND status = 'ok') ran
+  ON ran.drive_id = v.drive_id;

@@ -1,0 +1,122 @@
+"""Evidence views (halts, stop-line and turn association, signage) on small hand-built tables."""
+
+from __future__ import annotations
+
+import pyarrow as pa
+import pytest
+
+from tests.sql.test_visits import DAY, DRIVE, _drive, _marks
+from warehouse import Lake, RunLog, connect
+
+KEYS = {"participant_id": "P01", "drive_id": DRIVE}
+
+
+def _lake(tmp_path, speed=lambda k: 10.0) -> Lake:
+    """A 40 s drive north at 10 Hz (dist_m = frame metres), a mark at 150 m, and a drives row."""
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t)
+    frames = lake.read("frames").to_pylist()
+    for f in frames:
+        f["speed_mps"] = speed(f["frame"])
+    lake.write_drive("frames", pa.Table.from_pylist(frames), "P01", DAY, DRIVE)
+    lake.write_drive("drives", pa.Table.from_pylist([{**KEYS, "drive_date": DAY,
+                                                      "scene_width_px": 1920,
+                                                      "scene_height_px": 1080}]),
+                     "P01", DAY, DRIVE)
+    _marks(lake, ("A", 150.05, 0.0))
+    return lake
+
+
+def _ran(lake: Lake, *steps: str) -> None:
+    log = RunLog(lake)
+    for step in steps:
+        log.add(step=step, status="ok", participant_id="P01", drive_id=DRIVE)
+
+
+def _write(lake: Lake, table: str, rows: list[dict]) -> None:
+    lake.write_drive(table, pa.Table.from_pylist([{**KEYS, **r} for r in rows]), "P01", DAY, DRIVE)
+
+
+def test_halts_from_speed_alone_and_with_motion(tmp_path):
+    lake = _lake(tmp_path, speed=lambda k: 0.0 if 100 <= k < 130 or 200 <= k < 205 else 5.0)
+    rows = connect(lake).execute("SELECT halt_no, start_frame, end_frame FROM halts").fetchall()
+    assert rows == [(1, 100, 129)]  # the 0.5 s stand-still is not a halt
+    # with motion: M2 says moving on frames 100-114 although the lagging overlay says 0
+    _write(lake, "motion", [{"frame": k, "m2_smooth_px": 5.0 if k < 115 or k >= 135 else 0.1}
+                            for k in range(401)])
+    rows = connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall()
+    assert rows == [(115, 129)]
+
+
+def test_lagging_overlay_speed_is_tolerated_when_m2_says_still(tmp_path):
+    lake = _lake(tmp_path, speed=lambda k: 1.5 if 100 <= k < 130 else 8.0)
+    _write(lake, "motion", [{"frame": k, "m2_smooth_px": 0.0 if 100 <= k < 130 else 6.0}
+                            for k in range(401)])
+    assert connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall() == [(100, 129)]
+
+
+def test_the_stop_line_crossing_nearest_the_approach_is_the_visits(tmp_path):
+    lake = _lake(tmp_path)
+    _write(lake, "stopline_crossings", [
+        {"crossing_no": 1, "crossing_frame": 60, "crossing_dist_m": 60.0},    # in window, 90 m off
+        {"crossing_no": 2, "crossing_frame": 140, "crossing_dist_m": 140.0},  # the one
+        {"crossing_no": 3, "crossing_frame": 300, "crossing_dist_m": 300.0}])  # outside the window
+    rows = connect(lake).execute("SELECT crossing_frame, n_crossings_in_window FROM visit_stopline"
+                                 ).fetchall()
+    assert rows == [(140, 1)]
+
+
+def test_maneuver_is_the_nearby_turn_else_straight_and_unknown_before_motion_ran(tmp_path):
+    lake = _lake(tmp_path)
+    con = connect(lake)
+    assert con.execute("SELECT maneuver, missing FROM visit_maneuver").fetchall() == \
+        [(None, "motion not run")]
+    _ran(lake, "motion")
+    assert connect(lake).execute("SELECT maneuver FROM visit_maneuver").fetchall() == [("straight",)]
+    _write(lake, "turns", [
+        {"turn_no": 1, "direction": "right", "start_frame": 60, "peak_frame": 70, "end_frame": 80},
+        {"turn_no": 2, "direction": "left", "start_frame": 140, "peak_frame": 155, "end_frame": 170}])
+    rows = connect(lake).execute("SELECT maneuver, turn_start_frame, turn_end_frame "
+                                 "FROM visit_maneuver").fetchall()
+    assert rows == [("left", 140, 170)]
+
+
+def _detections(cls: str, frames, x0, y0, x1, y1) -> list[dict]:
+    return [{"frame": k, "det_no": 0, "class": cls, "score": 0.8, "x0_px": x0, "y0_px": y0,
+             "x1_px": x1, "y1_px": y1} for k in frames]
+
+
+@pytest.mark.parametrize("rows, signage", [
+    (_detections("stop sign", range(100, 125), 1500, 400, 1560, 460), "stop_sign"),
+    (_detections("stop sign", range(100, 115), 1500, 400, 1560, 460), "none"),  # 15 frames
+    (_detections("stop sign", range(100, 125), 300, 400, 360, 460), "none"),  # left half
+    (_detections("stop sign", range(100, 125), 1500, 200, 1700, 400), "none"),  # 200 px tall
+    (_detections("traffic light", range(100, 130), 900, 100, 930, 170), "traffic_light"),
+    (_detections("traffic light", range(100, 130), 100, 100, 130, 170), "none"),  # off-centre
+    (_detections("traffic light", range(100, 130), 900, 100, 930, 200), "none"),  # 100 px tall
+    (_detections("traffic light", range(100, 140), 900, 100, 930, 170)
+     + _detections("stop sign", range(100, 125), 1500, 400, 1560, 460), "traffic_light"),
+])
+def test_signage_by_the_twenty_frame_rule_with_the_spatial_filters(tmp_path, rows, signage):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects")
+    for n, r in enumerate(rows):
+        r["det_no"] = n
+    _write(lake, "objects", rows)
+    assert connect(lake).execute("SELECT signage FROM visit_signage").fetchall() == [(signage,)]
+
+
+def test_signage_is_unknown_with_a_reason_before_objects_ran(tmp_path):
+    lake = _lake(tmp_path)
+    assert connect(lake).execute("SELECT signage, missing FROM visit_signage").fetchall() == \
+        [(None, "objects not run")]
+
+
+def test_stop_sign_leaves_the_view_after_its_last_detection(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects")
+    _write(lake, "objects", _detections("stop sign", range(100, 125), 1500, 400, 1560, 460))
+    row = connect(lake).execute("SELECT stop_sign_first_frame, stop_sign_out_of_view_frame "
+                                "FROM visit_signage").fetchone()
+    assert row == (100, 125)
+
