@@ -1,0 +1,110 @@
+-- bounds: entry and exit of each visit by the hierarchical rules of the paper's section 4.5,
+-- with the rule that decided each. Distances become frames through the scene odometer.
+--
+-- stop sign      entry: the sign leaves the view          exit: turn end, else entry + 30 m
+-- traffic light  entry: the stop-line crossing or the first movement after a halt near the
+--                line, whichever is later; without a line, 15 m before passing the array
+--                exit: turn end, else 15 m after passing the array
+-- none           entry: turn start                        exit: turn end
+--                going straight: no bounds (reason none_straight)
+-- Not yet: several light arrays (the local minimum between the first two density peaks and
+-- 2.5 m after the last array); all lights are treated as a single array for now.
+
+CREATE OR REPLACE MACRO frame_at_dist(p_id, d_id, target_m) AS (
+    SELECT min(frame) FROM stg_scene_odometer o
+    WHERE o.participant_id = p_id AND o.drive_id = d_id AND o.dist_m >= target_m);
+
+-- The frame after which no qualifying traffic light is seen (the vehicle passed the array).
+CREATE OR REPLACE VIEW visit_light_pass AS
+SELECT visit_id, max(frame) + 1 AS pass_frame
+FROM visit_sign_detections WHERE "class" = 'traffic light'
+GROUP BY visit_id;
+
+-- The first movement after a halt near the visit's stop line.
+CREATE OR REPLACE VIEW visit_halt_release AS
+SELECT v.visit_id, max(h.end_frame) + 1 AS release_frame
+FROM ok_visits v
+JOIN visit_stopline s USING (visit_id)
+JOIN halts h ON h.participant_id = v.participant_id AND h.drive_id = v.drive_id
+ AND h.end_frame BETWEEN v.start_frame AND v.end_frame
+ AND abs(h.dist_m - s.crossing_dist_m) <= param('halt_near_line_m')
+GROUP BY v.visit_id;
+
+CREATE OR REPLACE VIEW bounds AS
+WITH ev AS (
+    SELECT v.participant_id, v.drive_id, v.visit_id, g.signage, m.maneuver,
+           m.turn_start_frame, m.turn_end_frame, s.crossing_frame, r.release_frame,
+           lp.pass_frame, g.stop_sign_out_of_view_frame,
+           coalesce(g.missing, m.missing) AS missing
+    FROM ok_visits v
+    LEFT JOIN visit_signage g USING (visit_id)
+    LEFT JOIN visit_maneuver m USING (visit_id)
+    LEFT JOIN visit_stopline s USING (visit_id)
+    LEFT JOIN visit_halt_release r USING (visit_id)
+    LEFT JOIN visit_light_pass lp USING (visit_id)
+), entry AS (
+    SELECT ev.*,
+           CASE
+               WHEN signage = 'stop_sign' THEN stop_sign_out_of_view_frame
+               WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
+                   THEN greatest(crossing_frame, coalesce(release_frame, crossing_frame))
+               WHEN signage = 'traffic_light' AND pass_frame IS NOT NULL
+                   THEN frame_at_dist(participant_id, drive_id,
+                        (SELECT dist_m FROM stg_scene_odometer o WHERE o.drive_id = ev.drive_id
+                           AND o.participant_id = ev.participant_id AND o.frame = ev.pass_frame)
+                        - param('light_single_entry_before_m'))
+               WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN turn_start_frame
+           END AS entry_frame,
+           CASE
+               WHEN signage = 'stop_sign' THEN 'stop_sign_out_of_view'
+               WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
+                   THEN CASE WHEN release_frame > crossing_frame THEN 'movement_after_halt'
+                             ELSE 'stop_line_crossing' END
+               WHEN signage = 'traffic_light' AND pass_frame IS NOT NULL
+                   THEN 'single_array_minus_15m'
+               WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN 'turn_start'
+           END AS entry_rule
+    FROM ev
+), with_dist AS (
+    SELECT e.*, o.dist_m AS entry_dist_m, o.ts_utc AS entry_ts_utc,
+           (SELECT dist_m FROM stg_scene_odometer p WHERE p.drive_id = e.drive_id
+              AND p.participant_id = e.participant_id AND p.frame = e.pass_frame) AS pass_dist_m
+    FROM entry e
+    LEFT JOIN stg_scene_odometer o
+      ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id AND o.frame = e.entry_frame
+), exits AS (
+    SELECT w.*,
+           CASE
+               WHEN entry_frame IS NULL THEN NULL
+               WHEN maneuver IN ('left', 'right') AND turn_end_frame > entry_frame THEN turn_end_frame
+               WHEN signage = 'stop_sign'
+                   THEN frame_at_dist(participant_id, drive_id,
+                                      entry_dist_m + param('stop_sign_exit_after_entry_m'))
+               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL
+                   THEN frame_at_dist(participant_id, drive_id,
+                                      pass_dist_m + param('light_single_exit_after_m'))
+           END AS exit_frame,
+           CASE
+               WHEN entry_frame IS NULL THEN NULL
+               WHEN maneuver IN ('left', 'right') AND turn_end_frame > entry_frame THEN 'turn_end'
+               WHEN signage = 'stop_sign' THEN 'entry_plus_30m'
+               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL
+                   THEN 'single_array_plus_15m'
+           END AS exit_rule
+    FROM with_dist w
+)
+SELECT x.participant_id, x.drive_id, x.visit_id, x.signage, x.maneuver,
+       x.entry_frame, x.entry_ts_utc, x.entry_dist_m, x.entry_rule,
+       x.exit_frame, o.ts_utc AS exit_ts_utc, o.dist_m AS exit_dist_m, x.exit_rule,
+       CASE
+           WHEN x.missing IS NOT NULL THEN x.missing
+           WHEN x.signage = 'none' AND x.maneuver = 'straight' THEN 'none_straight'
+           WHEN x.entry_frame IS NULL AND x.signage = 'traffic_light'
+               THEN 'no stop line and no light passing'
+           WHEN x.entry_frame IS NULL THEN 'no entry evidence'
+           WHEN x.exit_frame IS NULL THEN 'no exit evidence'
+           WHEN x.exit_frame < x.entry_frame THEN 'exit before entry'
+       END AS reason
+FROM exits x
+LEFT JOIN stg_scene_odometer o
+  ON o.participant_id = x.participant_id AND o.drive_id = x.drive_id AND o.frame = x.exit_frame;

@@ -1,0 +1,67 @@
+"""`bounds`: the paper's entry/exit rules [4.5], one small table set per branch of the matrix."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.sql.test_evidence import _detections, _lake, _ran, _write
+from warehouse import connect
+
+STOP_SIGN = _detections("stop sign", range(100, 125), 1500, 400, 1560, 460)  # leaves view at 125
+LIGHT = _detections("traffic light", range(100, 130), 900, 100, 930, 170)  # passed at 130
+LEFT_TURN = [{"turn_no": 1, "direction": "left", "start_frame": 140, "peak_frame": 155,
+              "end_frame": 170}]
+LINE = [{"crossing_no": 1, "crossing_frame": 140, "crossing_dist_m": 140.0}]
+
+
+def _bounds(tmp_path, objects=(), turns=(), crossings=(), halt=None):
+    speed = (lambda k: 0.0 if halt[0] <= k <= halt[1] else 8.0) if halt else (lambda k: 8.0)
+    lake = _lake(tmp_path, speed=speed)
+    _ran(lake, "objects", "motion")
+    rows = [dict(r, det_no=n) for n, r in enumerate(objects)]
+    if rows:
+        _write(lake, "objects", rows)
+    if turns:
+        _write(lake, "turns", list(turns))
+    if crossings:
+        _write(lake, "stopline_crossings", list(crossings))
+    return connect(lake).execute("""SELECT signage, maneuver, entry_frame, entry_rule, exit_frame,
+                                           exit_rule, reason FROM bounds""").fetchone()
+
+
+@pytest.mark.parametrize("objects, turns, crossings, halt, expected", [
+    (STOP_SIGN, (), (), None,
+     ("stop_sign", "straight", 125, "stop_sign_out_of_view", 155, "entry_plus_30m", None)),
+    (STOP_SIGN, LEFT_TURN, (), None,
+     ("stop_sign", "left", 125, "stop_sign_out_of_view", 170, "turn_end", None)),
+    (LIGHT, (), LINE, None,
+     ("traffic_light", "straight", 140, "stop_line_crossing", 145, "single_array_plus_15m", None)),
+    (LIGHT, (), LINE, (141, 152),  # halted just past the line: entry when it moves again
+     ("traffic_light", "straight", 153, "movement_after_halt", 145, "single_array_plus_15m",
+      "exit before entry")),
+    (LIGHT, (), (), None,
+     ("traffic_light", "straight", 115, "single_array_minus_15m", 145, "single_array_plus_15m",
+      None)),
+    (LIGHT, LEFT_TURN, (), None,
+     ("traffic_light", "left", 115, "single_array_minus_15m", 170, "turn_end", None)),
+    ((), LEFT_TURN, (), None, ("none", "left", 140, "turn_start", 170, "turn_end", None)),
+    ((), (), (), None, ("none", "straight", None, None, None, None, "none_straight")),
+])
+def test_rule_matrix(tmp_path, objects, turns, crossings, halt, expected):
+    assert _bounds(tmp_path, objects, turns, crossings, halt) == expected
+
+
+def test_a_visit_whose_processors_have_not_run_has_a_reason_not_an_error(tmp_path):
+    lake = _lake(tmp_path)
+    row = connect(lake).execute("SELECT entry_frame, reason FROM bounds").fetchone()
+    assert row == (None, "objects not run")
+
+
+def test_entry_distance_parameter_changes_the_result_without_sql_edits(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(LIGHT)])
+    region = tmp_path / "region.toml"
+    region.write_text("light_single_entry_before_m = 25\n")
+    row = connect(lake, params=region).execute("SELECT entry_frame FROM bounds").fetchone()
+    assert row == (105,)
