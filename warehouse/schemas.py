@@ -256,9 +256,31 @@ OBJECTS = TableSpec(
     ),
 )
 
+HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so views bind
+    name="headpose",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("frame",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("frame", pa.int64()),  # cabin frame
+        ("yaw_deg", pa.float32()),  # relative to the driver's straight ahead, + = left
+        ("pitch_deg", pa.float32()),  # + = up
+        ("roll_deg", pa.float32()),
+        ("yaw_raw_deg", pa.float32()),  # as the model sees it, before the forward offset
+        ("score", pa.float32()),
+        ("x0_px", pa.float32()),
+        ("y0_px", pa.float32()),
+        ("x1_px", pa.float32()),
+        ("y1_px", pa.float32()),
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("frame",),
+    ),
+)
+
 TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
     DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS,
-    OBJECTS)}
+    OBJECTS, HEADPOSE)}
 
 
 def spec(name: str) -> TableSpec:

@@ -1,0 +1,52 @@
+-- head scans [4.6] and the scans of each visit by zone.
+
+-- A scan: |yaw| beyond scan_yaw_threshold_deg on >= scan_min_frames consecutive cabin frames
+-- on one side, until it returns inside the threshold. A compound scan (the head moves away
+-- again before coming back) is one scan whose magnitude is its peak.
+CREATE OR REPLACE VIEW head_scans AS
+WITH f AS (
+    SELECT h.participant_id, h.drive_id, h.frame, c.ts_utc, h.yaw_deg,
+           CASE WHEN h.yaw_deg > param('scan_yaw_threshold_deg') THEN 1
+                WHEN h.yaw_deg < -param('scan_yaw_threshold_deg') THEN -1 ELSE 0 END AS side
+    FROM headpose h
+    JOIN frames c ON c.participant_id = h.participant_id AND c.drive_id = h.drive_id
+     AND c.camera = 'cabin' AND c.frame = h.frame
+    WHERE h.yaw_deg IS NOT NULL
+), runs AS (
+    SELECT *, frame - row_number() OVER (PARTITION BY participant_id, drive_id, side
+                                         ORDER BY frame) AS island
+    FROM f WHERE side != 0
+), scans AS (
+    SELECT participant_id, drive_id, side, min(frame) AS start_frame, max(frame) AS end_frame,
+           min(ts_utc) AS start_ts_utc, max(ts_utc) AS end_ts_utc,
+           arg_max(frame, abs(yaw_deg)) AS peak_frame, arg_max(ts_utc, abs(yaw_deg)) AS peak_ts_utc,
+           arg_max(yaw_deg, abs(yaw_deg)) AS peak_yaw_deg, count(*) AS n_frames
+    FROM runs GROUP BY participant_id, drive_id, side, island
+    HAVING count(*) >= param('scan_min_frames')
+)
+SELECT participant_id, drive_id,
+       row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY start_frame) AS scan_id,
+       CASE WHEN side > 0 THEN 'left' ELSE 'right' END AS direction,
+       start_frame, peak_frame, end_frame, start_ts_utc, peak_ts_utc, end_ts_utc,
+       peak_yaw_deg, epoch(end_ts_utc) - epoch(start_ts_utc) AS duration_s
+FROM scans;
+
+-- Scans around each visit's entry, by the scan's peak: in the approach zone (approach_zone_m
+-- of travel before entry), inside the bounds (entry..exit), within +-entry_window_s of entry.
+CREATE OR REPLACE VIEW visit_scans AS
+WITH peaks AS (
+    SELECT s.*, o.dist_m AS peak_dist_m
+    FROM head_scans s
+    ASOF JOIN stg_scene_odometer o
+      ON o.participant_id = s.participant_id AND o.drive_id = s.drive_id AND s.peak_ts_utc >= o.ts_utc
+), zoned AS (
+    SELECT b.visit_id, p.scan_id, p.direction, p.peak_yaw_deg, p.duration_s,
+           p.peak_dist_m >= b.entry_dist_m - param('approach_zone_m')
+               AND p.peak_dist_m < b.entry_dist_m AS in_approach,
+           p.peak_ts_utc BETWEEN b.entry_ts_utc AND b.exit_ts_utc AS in_bounds,
+           abs(epoch(p.peak_ts_utc) - epoch(b.entry_ts_utc)) <= param('entry_window_s') AS near_entry
+    FROM bounds b
+    JOIN peaks p ON p.participant_id = b.participant_id AND p.drive_id = b.drive_id
+    WHERE b.entry_frame IS NOT NULL
+)
+SELECT * FROM zoned WHERE in_approach OR in_bounds OR near_entry;

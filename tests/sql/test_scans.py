@@ -1,0 +1,68 @@
+"""Head scans, visit scans by zone, and the marts, on small hand-built tables."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import pyarrow as pa
+
+from tests.sql.test_bounds import STOP_SIGN
+from tests.sql.test_evidence import KEYS, _lake, _ran, _write
+from tests.sql.test_visits import DAY, DRIVE, T0
+from warehouse import Lake, connect
+
+
+def _cabin(lake: Lake, yaw_by_frame: dict[int, float], n: int = 401) -> None:
+    """Cabin frames on the same 10 Hz clock as the scene, and head pose rows."""
+    scene = lake.read("frames").to_pylist()
+    cabin = [{**KEYS, "camera": "cabin", "frame": k, "ts_utc": T0 + dt.timedelta(seconds=k / 10)}
+             for k in range(n)]
+    lake.write_drive("frames", pa.Table.from_pylist(scene + cabin), "P01", DAY, DRIVE)
+    _write(lake, "headpose", [{"frame": k, "yaw_deg": yaw_by_frame.get(k, 0.0)} for k in range(n)])
+
+
+def _yaw(*spans: tuple[int, list[float]]) -> dict[int, float]:
+    out = {}
+    for start, values in spans:
+        out.update({start + i: v for i, v in enumerate(values)})
+    return out
+
+
+def test_scans_need_five_frames_past_threshold_and_compound_scans_keep_their_peak(tmp_path):
+    lake = _lake(tmp_path)
+    _cabin(lake, _yaw((10, [30.0] * 8),  # a left scan
+                      (30, [25, 40, 30, 45, 25, 22]),  # compound: one scan, peak 45
+                      (50, [-35.0] * 3),  # too short
+                      (60, [-35, -50, -35, -30, -25])))  # a right scan
+    rows = connect(lake).execute("""SELECT scan_id, direction, start_frame, peak_frame, end_frame,
+                                           peak_yaw_deg FROM head_scans""").fetchall()
+    assert rows == [(1, "left", 10, 10, 17, 30.0), (2, "left", 30, 33, 35, 45.0),
+                    (3, "right", 60, 61, 64, -50.0)]
+
+
+def test_visit_scans_by_zone_and_the_visit_summary(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(STOP_SIGN)])  # entry 125
+    _cabin(lake, _yaw((108, [30, 40, 60, 40, 30]),  # peak 110: approach zone and near entry
+                      (138, [-30, -45, -70, -45, -30]),  # peak 140: inside and near entry
+                      (300, [50] * 6)))  # far from the intersection
+    con = connect(lake)
+    zones = con.execute("""SELECT scan_id, in_approach, in_bounds, near_entry FROM visit_scans
+                           ORDER BY scan_id""").fetchall()
+    assert zones == [(1, True, False, True), (2, False, True, True)]
+    row = con.execute("""SELECT signage, maneuver, entry_frame, exit_frame, scans_approach,
+                                scans_inside, scans_near_entry, max_yaw_inside_deg,
+                                round(dist_inside_m, 1), reason
+                         FROM visit_summary""").fetchone()
+    assert row == ("stop_sign", "straight", 125, 155, 1, 1, 2, 70.0, 30.0, None)
+    month = con.execute("SELECT participant_id, month, visits, visits_with_bounds "
+                        "FROM participant_month").fetchall()
+    assert month == [("P01", "2026-05", 1, 1)]
+
+
+def test_summary_keeps_flagged_visits_with_their_reason(tmp_path):
+    lake = _lake(tmp_path)
+    row = connect(lake).execute("SELECT visit_id IS NOT NULL, entry_frame, reason "
+                                "FROM visit_summary").fetchone()
+    assert row == (True, None, "objects not run")
