@@ -54,15 +54,27 @@ WITH seg AS (
            lead(ts_utc) OVER w AS b_ts, lead(lat_deg) OVER w AS b_lat, lead(lon_deg) OVER w AS b_lon
     FROM stg_track
     WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY fix_no)
+), grid AS (  -- cells of one search reach: a mark meets only segments in its 3x3 cells
+    SELECT (param('visit_search_radius_m') + 100) / 111000.0 AS lat_cell_deg,
+           (param('visit_search_radius_m') + 100) / 111000.0
+               / cos(radians(least(80, coalesce(max(abs(lat_deg)), 0)))) AS lon_cell_deg
+    FROM marks
+), mark_cells AS (
+    SELECT m.mark_id, m.lat_deg, m.lon_deg,
+           floor(m.lat_deg / g.lat_cell_deg)::BIGINT + di AS cell_i,
+           floor(m.lon_deg / g.lon_cell_deg)::BIGINT + dj AS cell_j
+    FROM marks m, grid g, range(-1, 2) a(di), range(-1, 2) b(dj)
+), seg_cells AS (
+    SELECT s.*, floor(s.a_lat / g.lat_cell_deg)::BIGINT AS cell_i,
+           floor(s.a_lon / g.lon_cell_deg)::BIGINT AS cell_j
+    FROM seg s, grid g
 ), rel AS (
     SELECT s.*, m.mark_id,
            east_m(s.a_lon, m.lat_deg, m.lon_deg) AS a_e, north_m(s.a_lat, m.lat_deg) AS a_n,
            east_m(coalesce(s.b_lon, s.a_lon), m.lat_deg, m.lon_deg) AS b_e,
            north_m(coalesce(s.b_lat, s.a_lat), m.lat_deg) AS b_n
-    FROM seg s JOIN marks m
-      ON abs(s.a_lat - m.lat_deg) * 111000 < param('visit_search_radius_m') + 100
-     AND abs(s.a_lon - m.lon_deg) * 111000 * cos(radians(m.lat_deg))
-         < param('visit_search_radius_m') + 100
+    FROM seg_cells s
+    JOIN mark_cells m USING (cell_i, cell_j)
 ), proj AS (
     SELECT *,
            greatest(0.0, least(1.0, CASE WHEN (b_e - a_e) ^ 2 + (b_n - a_n) ^ 2 > 0
@@ -101,56 +113,73 @@ FROM frames
 WHERE camera = 'scene' AND ts_utc IS NOT NULL AND dist_m IS NOT NULL;
 
 CREATE OR REPLACE VIEW visits AS
-WITH at_fix AS (
-    SELECT p.*, coalesce(fa.dist_m, d.first_odo_m) AS a_odo_m,
-           coalesce(fb.dist_m, d.first_odo_m) AS b_odo_m
-    FROM stg_passes p
-    LEFT JOIN (SELECT participant_id, drive_id, min(dist_m) AS first_odo_m
-               FROM stg_scene_odometer GROUP BY ALL) d USING (participant_id, drive_id)
-    ASOF LEFT JOIN stg_scene_odometer fa
-      ON p.participant_id = fa.participant_id AND p.drive_id = fa.drive_id AND p.a_ts >= fa.ts_utc
-    ASOF LEFT JOIN stg_scene_odometer fb
-      ON p.participant_id = fb.participant_id AND p.drive_id = fb.drive_id
-     AND coalesce(p.b_ts, p.a_ts) >= fb.ts_utc
+WITH drive_odo AS (
+    SELECT participant_id, drive_id, min(dist_m) AS first_odo_m, max(dist_m) AS drive_dist_m
+    FROM stg_scene_odometer GROUP BY ALL
+), fix_probes AS (  -- the odometer at both fixes of the nearest segment, in one as-of pass
+    SELECT participant_id, drive_id, mark_id, pass_no, 'a' AS fix, a_ts AS ts FROM stg_passes
+    UNION ALL
+    SELECT participant_id, drive_id, mark_id, pass_no, 'b', coalesce(b_ts, a_ts) FROM stg_passes
+), fix_odo AS (
+    SELECT q.participant_id, q.drive_id, q.mark_id, q.pass_no,
+           max(o.dist_m) FILTER (WHERE q.fix = 'a') AS a_odo_m,
+           max(o.dist_m) FILTER (WHERE q.fix = 'b') AS b_odo_m
+    FROM fix_probes q
+    ASOF LEFT JOIN stg_scene_odometer o
+      ON q.participant_id = o.participant_id AND q.drive_id = o.drive_id AND q.ts >= o.ts_utc
+    GROUP BY ALL
 ), closest AS (
-    SELECT *, a_odo_m + frac * (coalesce(b_odo_m, a_odo_m) - a_odo_m) AS closest_dist_m,
+    SELECT p.*, d.drive_dist_m,
+           coalesce(f.a_odo_m, d.first_odo_m)
+           + p.frac * (coalesce(f.b_odo_m, d.first_odo_m) - coalesce(f.a_odo_m, d.first_odo_m))
+               AS closest_dist_m,
            CASE
-               WHEN approach_m > param('visit_max_approach_m') THEN 'too_far'
-               WHEN span_s > param('visit_max_gps_gap_s') THEN 'gps_gap'
-               WHEN a_odo_m IS NULL THEN 'no_odometer'
+               WHEN p.approach_m > param('visit_max_approach_m') THEN 'too_far'
+               WHEN p.span_s > param('visit_max_gps_gap_s') THEN 'gps_gap'
+               WHEN d.first_odo_m IS NULL THEN 'no_odometer'
            END AS reason
-    FROM at_fix
-), bounds AS (
-    SELECT c.*,
-           (SELECT min(frame) FROM stg_scene_odometer o
-             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
-               AND o.dist_m >= c.closest_dist_m - param('visit_half_window_m')) AS start_frame,
-           (SELECT max(frame) FROM stg_scene_odometer o
-             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
-               AND o.dist_m <= c.closest_dist_m + param('visit_half_window_m')) AS end_frame,
-           (SELECT min(frame) FROM stg_scene_odometer o
-             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id
-               AND o.dist_m >= c.closest_dist_m) AS closest_frame,
-           (SELECT max(dist_m) FROM stg_scene_odometer o
-             WHERE o.participant_id = c.participant_id AND o.drive_id = c.drive_id) AS drive_dist_m
+    FROM stg_passes p
+    LEFT JOIN fix_odo f USING (participant_id, drive_id, mark_id, pass_no)
+    LEFT JOIN drive_odo d USING (participant_id, drive_id)
+), ahead AS (  -- first frame at or past: the window start and the closest approach
+    SELECT participant_id, drive_id, mark_id, pass_no, 'start' AS what,
+           closest_dist_m - param('visit_half_window_m') AS target_m
+    FROM closest WHERE reason IS NULL
+    UNION ALL
+    SELECT participant_id, drive_id, mark_id, pass_no, 'closest', closest_dist_m
+    FROM closest WHERE reason IS NULL
+), ahead_hits AS (
+    SELECT a.participant_id, a.drive_id, a.mark_id, a.pass_no, a.what, o.frame, o.ts_utc, o.dist_m
+    FROM ahead a
+    ASOF LEFT JOIN stg_scene_odometer o
+      ON o.participant_id = a.participant_id AND o.drive_id = a.drive_id AND a.target_m <= o.dist_m
+), behind_hits AS (  -- last frame at or before the window end
+    SELECT c.participant_id, c.drive_id, c.mark_id, c.pass_no, o.frame AS end_frame,
+           o.ts_utc AS end_ts_utc, o.dist_m AS end_dist_m
     FROM closest c
+    ASOF LEFT JOIN stg_scene_odometer o
+      ON o.participant_id = c.participant_id AND o.drive_id = c.drive_id
+     AND c.closest_dist_m + param('visit_half_window_m') >= o.dist_m
     WHERE c.reason IS NULL
+), win AS (
+    SELECT h.participant_id, h.drive_id, h.mark_id, h.pass_no,
+           max(frame) FILTER (WHERE what = 'start') AS start_frame,
+           max(ts_utc) FILTER (WHERE what = 'start') AS start_ts_utc,
+           max(dist_m) FILTER (WHERE what = 'start') AS start_dist_m,
+           max(frame) FILTER (WHERE what = 'closest') AS closest_frame,
+           max(ts_utc) FILTER (WHERE what = 'closest') AS closest_ts_utc
+    FROM ahead_hits h GROUP BY ALL
 )
 SELECT c.participant_id, c.drive_id,
        c.drive_id || '_' || c.mark_id || '_' || c.pass_no AS visit_id,
        c.mark_id, c.pass_no, round(c.approach_m, 2) AS approach_m,
-       b.closest_frame, cf.ts_utc AS closest_ts_utc, b.closest_dist_m,
-       b.start_frame, sf.ts_utc AS start_ts_utc, sf.dist_m AS start_dist_m,
-       b.end_frame, ef.ts_utc AS end_ts_utc, ef.dist_m AS end_dist_m,
-       coalesce(b.closest_dist_m - param('visit_half_window_m') < 0, false) AS clipped_start,
-       coalesce(b.closest_dist_m + param('visit_half_window_m') > b.drive_dist_m, false)
+       w.closest_frame, w.closest_ts_utc, c.closest_dist_m,
+       w.start_frame, w.start_ts_utc, w.start_dist_m,
+       b.end_frame, b.end_ts_utc, b.end_dist_m,
+       coalesce(c.closest_dist_m - param('visit_half_window_m') < 0, false) AS clipped_start,
+       coalesce(c.closest_dist_m + param('visit_half_window_m') > c.drive_dist_m, false)
            AS clipped_end,
        c.reason
 FROM closest c
-LEFT JOIN bounds b USING (participant_id, drive_id, mark_id, pass_no)
-LEFT JOIN stg_scene_odometer sf
-  ON sf.participant_id = c.participant_id AND sf.drive_id = c.drive_id AND sf.frame = b.start_frame
-LEFT JOIN stg_scene_odometer ef
-  ON ef.participant_id = c.participant_id AND ef.drive_id = c.drive_id AND ef.frame = b.end_frame
-LEFT JOIN stg_scene_odometer cf
-  ON cf.participant_id = c.participant_id AND cf.drive_id = c.drive_id AND cf.frame = b.closest_frame;
+LEFT JOIN win w USING (participant_id, drive_id, mark_id, pass_no)
+LEFT JOIN behind_hits b USING (participant_id, drive_id, mark_id, pass_no);

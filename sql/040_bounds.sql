@@ -1,5 +1,6 @@
 -- bounds: entry and exit of each visit by the hierarchical rules of the paper's section 4.5,
--- with the rule that decided each. Distances become frames through the scene odometer.
+-- with the rule that decided each. Distances become frames through the scene odometer
+-- (as-of joins: the first frame at or past a distance).
 --
 -- stop sign      entry: the sign leaves the view          exit: turn end, else entry + 30 m
 -- traffic light  entry: the stop-line crossing or the first movement after a halt near the
@@ -9,10 +10,6 @@
 --                going straight: no bounds (reason none_straight)
 -- Not yet: several light arrays (the local minimum between the first two density peaks and
 -- 2.5 m after the last array); all lights are treated as a single array for now.
-
-CREATE OR REPLACE MACRO frame_at_dist(p_id, d_id, target_m) AS (
-    SELECT min(frame) FROM stg_scene_odometer o
-    WHERE o.participant_id = p_id AND o.drive_id = d_id AND o.dist_m >= target_m);
 
 -- The frame after which no qualifying traffic light is seen (the vehicle passed the array).
 CREATE OR REPLACE VIEW visit_light_pass AS
@@ -34,7 +31,7 @@ CREATE OR REPLACE VIEW bounds AS
 WITH ev AS (
     SELECT v.participant_id, v.drive_id, v.visit_id, g.signage, m.maneuver,
            m.turn_start_frame, m.turn_end_frame, s.crossing_frame, r.release_frame,
-           lp.pass_frame, g.stop_sign_out_of_view_frame,
+           lp.pass_frame, po.dist_m AS pass_dist_m, g.stop_sign_out_of_view_frame,
            coalesce(g.missing, m.missing) AS missing
     FROM ok_visits v
     LEFT JOIN visit_signage g USING (visit_id)
@@ -42,19 +39,11 @@ WITH ev AS (
     LEFT JOIN visit_stopline s USING (visit_id)
     LEFT JOIN visit_halt_release r USING (visit_id)
     LEFT JOIN visit_light_pass lp USING (visit_id)
-), entry AS (
-    SELECT ev.*,
-           CASE
-               WHEN signage = 'stop_sign' THEN stop_sign_out_of_view_frame
-               WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
-                   THEN greatest(crossing_frame, coalesce(release_frame, crossing_frame))
-               WHEN signage = 'traffic_light' AND pass_frame IS NOT NULL
-                   THEN frame_at_dist(participant_id, drive_id,
-                        (SELECT dist_m FROM stg_scene_odometer o WHERE o.drive_id = ev.drive_id
-                           AND o.participant_id = ev.participant_id AND o.frame = ev.pass_frame)
-                        - param('light_single_entry_before_m'))
-               WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN turn_start_frame
-           END AS entry_frame,
+    LEFT JOIN stg_scene_odometer po
+      ON po.participant_id = v.participant_id AND po.drive_id = v.drive_id
+     AND po.frame = lp.pass_frame
+), entry_rule AS (
+    SELECT *,
            CASE
                WHEN signage = 'stop_sign' THEN 'stop_sign_out_of_view'
                WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
@@ -63,35 +52,51 @@ WITH ev AS (
                WHEN signage = 'traffic_light' AND pass_frame IS NOT NULL
                    THEN 'single_array_minus_15m'
                WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN 'turn_start'
-           END AS entry_rule
+           END AS entry_rule,
+           CASE  -- rules that give a frame
+               WHEN signage = 'stop_sign' THEN stop_sign_out_of_view_frame
+               WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
+                   THEN greatest(crossing_frame, coalesce(release_frame, crossing_frame))
+               WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN turn_start_frame
+           END AS entry_direct_frame,
+           CASE  -- rules that give a distance
+               WHEN signage = 'traffic_light' AND crossing_frame IS NULL
+                   THEN pass_dist_m - param('light_single_entry_before_m')
+           END AS entry_target_m
     FROM ev
-), with_dist AS (
+), entry AS (
+    SELECT e.*, coalesce(e.entry_direct_frame, t.frame) AS entry_frame
+    FROM entry_rule e
+    ASOF LEFT JOIN stg_scene_odometer t
+      ON t.participant_id = e.participant_id AND t.drive_id = e.drive_id
+     AND e.entry_target_m <= t.dist_m
+), exit_rule AS (
     SELECT e.*, o.dist_m AS entry_dist_m, o.ts_utc AS entry_ts_utc,
-           (SELECT dist_m FROM stg_scene_odometer p WHERE p.drive_id = e.drive_id
-              AND p.participant_id = e.participant_id AND p.frame = e.pass_frame) AS pass_dist_m
+           CASE
+               WHEN e.entry_frame IS NULL THEN NULL
+               WHEN e.maneuver IN ('left', 'right') AND e.turn_end_frame > e.entry_frame
+                   THEN 'turn_end'
+               WHEN e.signage = 'stop_sign' THEN 'entry_plus_30m'
+               WHEN e.signage = 'traffic_light' AND e.pass_dist_m IS NOT NULL
+                   THEN 'single_array_plus_15m'
+           END AS exit_rule
     FROM entry e
     LEFT JOIN stg_scene_odometer o
       ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id AND o.frame = e.entry_frame
+), exit_target AS (
+    SELECT *,
+           CASE exit_rule
+               WHEN 'entry_plus_30m' THEN entry_dist_m + param('stop_sign_exit_after_entry_m')
+               WHEN 'single_array_plus_15m' THEN pass_dist_m + param('light_single_exit_after_m')
+           END AS exit_target_m
+    FROM exit_rule
 ), exits AS (
-    SELECT w.*,
-           CASE
-               WHEN entry_frame IS NULL THEN NULL
-               WHEN maneuver IN ('left', 'right') AND turn_end_frame > entry_frame THEN turn_end_frame
-               WHEN signage = 'stop_sign'
-                   THEN frame_at_dist(participant_id, drive_id,
-                                      entry_dist_m + param('stop_sign_exit_after_entry_m'))
-               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL
-                   THEN frame_at_dist(participant_id, drive_id,
-                                      pass_dist_m + param('light_single_exit_after_m'))
-           END AS exit_frame,
-           CASE
-               WHEN entry_frame IS NULL THEN NULL
-               WHEN maneuver IN ('left', 'right') AND turn_end_frame > entry_frame THEN 'turn_end'
-               WHEN signage = 'stop_sign' THEN 'entry_plus_30m'
-               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL
-                   THEN 'single_array_plus_15m'
-           END AS exit_rule
-    FROM with_dist w
+    SELECT x.*, CASE WHEN x.exit_rule = 'turn_end' THEN x.turn_end_frame ELSE t.frame END
+                    AS exit_frame
+    FROM exit_target x
+    ASOF LEFT JOIN stg_scene_odometer t
+      ON t.participant_id = x.participant_id AND t.drive_id = x.drive_id
+     AND x.exit_target_m <= t.dist_m
 )
 SELECT x.participant_id, x.drive_id, x.visit_id, x.signage, x.maneuver,
        x.entry_frame, x.entry_ts_utc, x.entry_dist_m, x.entry_rule,

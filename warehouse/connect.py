@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from importlib import resources
 from pathlib import Path
+from typing import Final
 
 import duckdb
 import pyarrow as pa
@@ -64,8 +65,12 @@ def define_params(con: duckdb.DuckDBPyConnection, params: list[Param]) -> None:
 
 
 def define_views(con: duckdb.DuckDBPyConnection, lake: Lake,
-                 params: str | os.PathLike | None = None) -> None:
-    """Create the params, the table views and then the layered SQL views on `con`."""
+                 params: str | os.PathLike | None = None, live: bool = True) -> None:
+    """Create the params, the table views and then the layered SQL views on `con`.
+
+    Unless `live`, each file's heavy views are materialized before the next file binds to them
+    (both the binding and the queries of later layers then stay cheap).
+    """
     define_params(con, load_params(params_file(lake.root, params)))
     for table_spec in TABLES.values():
         con.execute(f"CREATE OR REPLACE VIEW {table_spec.name} AS "
@@ -73,21 +78,45 @@ def define_views(con: duckdb.DuckDBPyConnection, lake: Lake,
     for name, text in sql_files():
         try:
             con.execute(text)
+            if not live:
+                materialize(con, [v for v in MATERIALIZED if _defines(text, v)])
         except duckdb.Error as exc:
             raise RuntimeError(f"sql/{name}: {exc}") from exc
 
 
+def _defines(sql_text: str, view: str) -> bool:
+    return f"CREATE OR REPLACE VIEW {view} AS" in sql_text
+
+
+# Intermediate views that later views read many times, in dependency order. DuckDB inlines a
+# view wherever it is named, so without this `visit_summary` recomputes `visits` ~8 times.
+MATERIALIZED: Final = ("stg_scene_odometer", "visits", "halts", "visit_sign_detections",
+                       "visit_signage", "visit_maneuver", "visit_stopline", "bounds",
+                       "head_scans", "visit_scans")
+
+
+def materialize(con: duckdb.DuckDBPyConnection, names: list[str]) -> None:
+    """Replace heavy intermediate views by snapshots of their rows under the same name."""
+    for name in names:
+        con.execute(f"CREATE TEMP TABLE _m_{name} AS SELECT * FROM {name}")
+        con.execute(f"DROP VIEW {name}")
+        con.execute(f"CREATE VIEW {name} AS SELECT * FROM _m_{name}")
+
+
 def connect(lake: str | os.PathLike | Lake | None = None,
-            params: str | os.PathLike | None = None) -> duckdb.DuckDBPyConnection:
+            params: str | os.PathLike | None = None,
+            live: bool = False) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB connection over the lake's Parquet files with every view defined.
 
     `params`: a TOML file of parameter overrides (else $DRIVELAKE_PARAMS, else
-    <lake>/params.toml, else the paper's defaults).
+    <lake>/params.toml, else the paper's defaults). The heavy intermediate views are computed
+    once at connect time (a snapshot of the lake and the parameters); `live=True` keeps every
+    view live instead (slower queries, but an UPDATE of `params` takes effect at once).
     """
     lake = lake if isinstance(lake, Lake) else Lake(lake)
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")
-    define_views(con, lake, params)
+    define_views(con, lake, params, live)
     return con
 
 
