@@ -49,12 +49,17 @@ def overlay_pass(paths: list[Path], profile_path: Path) -> tuple[int, float, int
     return read.n_frames, time.perf_counter() - t0, read.n_recognised
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def clip_from_args(description: str) -> tuple[argparse.Namespace, Path]:
+    """`--seconds` and `--size` of the benchmark clip, and the clip's participant folder."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--size", default="1920x1080")
     args = parser.parse_args()
-    participant = clip(args.seconds, parse_size(args.size))
+    return args, clip(args.seconds, parse_size(args.size))
+
+
+def main() -> None:
+    args, participant = clip_from_args(__doc__)
     video = [participant / "drive_01" / "scene.mp4"]
     overlay_pass(video, participant / "profile.toml")  # warm the OCR model and file cache
     n_dec, t_dec = decode_only(video)

@@ -9,30 +9,24 @@ feeding both processors frame by frame (the engine's inner loop, without the lak
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import tempfile
 import time
 import tomllib
 from pathlib import Path
 
-from benchmarks.ingest_throughput import clip, decode_only
+from benchmarks.ingest_throughput import clip_from_args, decode_only
 from ingest.pipeline import ingest
 from media.video import iter_frames
-from processors.engine import plan
 from processors.base import DriveContext
+from processors.engine import plan
 from processors.motion import Motion
 from processors.stoplines import StopLines
-from sim.cli import parse_size
 from warehouse import Lake
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seconds", type=float, default=20.0)
-    parser.add_argument("--size", default="1920x1080")
-    args = parser.parse_args()
-    participant = clip(args.seconds, parse_size(args.size))
+    args, participant = clip_from_args(__doc__)
     lake = Lake(tempfile.mkdtemp(prefix="drivelake_bench_lake_"))
     ingest(participant.parent, lake, progress=False, echo=lambda _l: None)
     [job], _ = plan(lake, full=True)

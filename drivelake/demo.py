@@ -98,9 +98,12 @@ def run_demo(args: argparse.Namespace) -> int:
         FROM '{out / "truth" / "stoplines.parquet"}' t ORDER BY 1, 2""")
     _print(con, "turns found (the simulated roads are straight: expect none)", """
         SELECT count(*) AS turns FROM turns""")
+    _print(con, "visit_summary", """
+        SELECT visit_id, signage, maneuver, entry_frame, entry_rule, exit_frame, exit_rule,
+               n_halts, scans_inside, reason FROM visit_summary ORDER BY visit_id""")
     _print(con, "waypoint repairs", """
         SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
-    print("\nnot yet in the demo: objects and head pose (issues 4, 5), signage/bounds/scans "
-          "views (6), evaluation (8), Rerun recording (7)")
+    print("\nnot yet in the demo: signs, lights and turns in the simulator (issue 3), head pose "
+          "(5), evaluation (8), Rerun recording (7)")
     print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
     return 0

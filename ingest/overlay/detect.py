@@ -19,7 +19,7 @@ import numpy as np
 
 from ingest.overlay import ocr
 from ingest.overlay.ocr import Word
-from ingest.overlay.parse import _UNIT_RE, _unit_of, parse_clock, parse_date, parse_speed
+from ingest.overlay.parse import UNIT_RE, unit_of
 from ingest.profile import OverlaySpec
 from media.video import is_image, iter_frames, probe
 
@@ -122,9 +122,9 @@ def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
             found["clock"] = [w]
         if "date" not in found and _DATE_TOKEN.search(_TIME_TOKEN.sub(" ", upper)):
             found["date"] = [w]
-        if "speed" not in found and _UNIT_RE.search(upper):
+        if "speed" not in found and UNIT_RE.search(upper):
             number = None
-            if not _NUMBERISH.match(_UNIT_RE.split(upper)[0].strip() or "x"):
+            if not _NUMBERISH.match(UNIT_RE.split(upper)[0].strip() or "x"):
                 candidates = [o for o in words if o is not w and _same_line(o, w)
                               and o.x1_px <= w.x0_px and _NUMBERISH.match(o.text.strip())]
                 number = max(candidates, key=lambda o: o.x1_px, default=None)
@@ -192,8 +192,8 @@ def propose(frames: list[np.ndarray]) -> Proposal:
         proposal.notes.append("no date found; times will carry no date")
     unit = "km/h"
     if "speed" in texts:
-        unit_match = _UNIT_RE.search(texts["speed"][0].upper())
-        unit = _unit_of(unit_match.group(1)) if unit_match else unit
+        unit_match = UNIT_RE.search(texts["speed"][0].upper())
+        unit = unit_of(unit_match.group(1)) if unit_match else unit
     else:
         proposal.notes.append("no speed with a unit found")
     proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
@@ -207,6 +207,3 @@ def _int_box(box) -> tuple[float, float, float, float] | None:
         return None
     return (float(int(box[0])), float(int(box[1])), float(int(np.ceil(box[2]))),
             float(int(np.ceil(box[3]))))
-
-
-__all__ = ["Proposal", "parse_clock", "parse_date", "parse_speed", "propose", "sample_frames"]

@@ -22,7 +22,7 @@ _TIME_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[:.]\s?(\d{2})\s?[:.]\s?(\d{2})(?!\d)
 _YMD_RE = re.compile(r"(?<!\d)(\d{4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{1,2})(?!\d)")
 _XXY_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{4}|\d{2})(?![\d:])")
 _NAMED_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/ ]?\s?([A-Z]{3})[A-Z]*\s?[-/ ,]?\s?(\d{4})(?!\d)")
-_UNIT_RE = re.compile(r"(KM\s?/?\s?H|KPH|MPH|M\s?/\s?S)")
+UNIT_RE = re.compile(r"(KM\s?/?\s?H|KPH|MPH|M\s?/\s?S)")
 _NUMBER_RE = re.compile(r"(?<![\d.,])(\d{1,3}(?:[.,]\d{1,2})?)(?![\d])")
 _DASHES_RE = re.compile(r"(?<![\d])[-_\u2013\u2014]{2,}")
 _CONFUSABLE = str.maketrans({"O": "0", "Q": "0", "D": "0", "I": "1", "L": "1", "|": "1",
@@ -57,7 +57,7 @@ def _digitise_speed(text: str) -> str:
 
     def fix(match: re.Match[str]) -> str:
         token = match.group(1)
-        before_unit = bool(_UNIT_RE.match(text[match.end():].lstrip()))
+        before_unit = bool(UNIT_RE.match(text[match.end():].lstrip()))
         if any(c.isdigit() for c in token) or before_unit:  # 'O MPH' is a stopped car
             return token.translate(_CONFUSABLE)
         return token
@@ -130,7 +130,7 @@ def parse_date(text: str, date_order: str = "YMD") -> Reading:
     return Reading(None, "unreadable")
 
 
-def _unit_of(token: str) -> str:
+def unit_of(token: str) -> str:
     token = token.replace(" ", "").replace("/", "")
     return {"KMH": "km/h", "KPH": "km/h", "MPH": "mph", "MS": "m/s"}[token]
 
@@ -142,9 +142,9 @@ def parse_speed(text: str, unit: str = "km/h") -> tuple[Reading, str]:
     coordinates may share the crop); otherwise the crop's only number.
     """
     for variant in (_digitise_speed(_normalise(text)), _normalise(text)):
-        unit_match = _UNIT_RE.search(variant)
+        unit_match = UNIT_RE.search(variant)
         head = variant[: unit_match.start()] if unit_match else variant
-        found_unit = _unit_of(unit_match.group(1)) if unit_match else unit
+        found_unit = unit_of(unit_match.group(1)) if unit_match else unit
         if unit_match and _DASHES_RE.search(head[-6:]):
             return Reading(None, "dashes"), found_unit
         numbers = _NUMBER_RE.findall(head)
