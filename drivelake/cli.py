@@ -63,8 +63,8 @@ def cmd_sql(args: argparse.Namespace) -> int:
 
     try:
         con = connect(_lake(args), params=args.params)
-    except ParamsError as exc:
-        _err(str(exc))
+    except (ParamsError, RuntimeError) as exc:  # a broken params file or SQL layer
+        _err(str(exc).splitlines()[0])
         return EXIT_FAIL
     try:
         relation = con.execute(args.query)
