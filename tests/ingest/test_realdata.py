@@ -47,3 +47,26 @@ def test_nextbase_frame_time_date_and_speed():
     [record] = read_file(NEXTBASE_JPG, camera)
     assert record["time"] == "2021-06-06T12:42:30"
     assert record["speed_mps"] == pytest.approx(50 * 0.44704, abs=1e-3)
+
+
+def test_garmin_clip_ingests_end_to_end_with_the_proposed_profile(tmp_path):
+    import shutil
+
+    from ingest.overlay.detect import propose, sample_frames
+    from ingest.pipeline import ingest
+    from warehouse import Lake, connect
+
+    drive = tmp_path / "src" / "G01" / "drive_a"
+    drive.mkdir(parents=True)
+    shutil.copy(need_real(GARMIN_MP4), drive / "scene.mp4")
+    proposal = propose(sample_frames(GARMIN_MP4))
+    (tmp_path / "src" / "G01" / "profile.toml").write_text(
+        'time_zone = "America/Bogota"\n' + proposal.to_toml("scene"))
+    lake = Lake(tmp_path / "lake")
+    report = ingest(tmp_path / "src", lake, progress=False, echo=lambda _l: None)
+    assert report.ingested == ["G01_20230205T152455"]  # 10:24:55 in Bogota (UTC-5)
+    seconds = connect(lake).execute("""
+        SELECT frame, second(ts_utc), speed_mps FROM frames WHERE frame IN (22, 23)
+        ORDER BY frame""").fetchall()
+    assert [(f, s) for f, s, _ in seconds] == [(22, 55), (23, 56)]
+    assert seconds[0][2] == pytest.approx(7 / 3.6, abs=1e-4)
