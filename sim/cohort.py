@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Final
 
@@ -13,6 +14,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sim.drive import DriveSpec, profile_toml, write_drive
+from sim.presets import PRESETS
 from sim.overlay import OverlayStyle
 from sim.world import M_PER_DEG_LAT, Route
 
@@ -27,10 +29,11 @@ MARK_ERROR_M: Final = 3.0
 
 def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int = 0,
              size: tuple[int, int] = (960, 540), fps: float = 30.0, duration_s: float = 20.0,
-             segment_s: float | None = None,
+             segment_s: float | None = None, preset: str = "default",
              on_drive: Callable[[str], None] | None = None) -> dict[str, list[dict[str, object]]]:
     """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows."""
     out = Path(out)
+    chosen = PRESETS[preset]
     rng = np.random.default_rng(seed)
     truth: dict[str, list[dict[str, object]]] = {}
     for p in range(participants):
@@ -43,7 +46,8 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
             route = Route(lat0 + rng.uniform(-0.02, 0.02), lon0 + rng.uniform(-0.02, 0.02),
                           float(rng.uniform(0, 360)))
             spec = DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
-                             style, route, int(rng.integers(0, 2**31)), segment_s)
+                             replace(style, speed_lag_s=chosen.speed_lag_s), route,
+                             int(rng.integers(0, 2**31)), segment_s, chosen)
             if d == 0:
                 (out / pid).mkdir(parents=True, exist_ok=True)
                 (out / pid / "profile.toml").write_text(profile_toml(spec))

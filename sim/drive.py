@@ -20,6 +20,7 @@ from media.encode import H264Writer
 from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
+from sim.presets import PRESETS, Preset
 from sim.world import Motion, Route, crossing_frame, gps_fixes, halt_intervals, simulate_motion
 
 
@@ -36,6 +37,7 @@ class DriveSpec:
     route: Route
     seed: int
     segment_s: float | None = None
+    preset: Preset = PRESETS["default"]
 
     @property
     def cabin_size(self) -> tuple[int, int]:
@@ -88,7 +90,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     """Render and write one drive; returns its truth rows by table."""
     rng = np.random.default_rng(spec.seed)
     motion = simulate_motion(rng, spec.duration_s, spec.fps,
-                             prefix=f"{spec.participant_id}_{spec.folder}_i")
+                             prefix=f"{spec.participant_id}_{spec.folder}_i", preset=spec.preset)
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
@@ -122,7 +124,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     finally:
         scene_w.close()
         cabin_w.close()
-    fixes = gps_fixes(rng, motion, spec.route, spec.start_utc)
+    fixes = gps_fixes(rng, motion, spec.route, spec.start_utc, noise_m=spec.preset.gps_noise_m,
+                      outlier_share=spec.preset.gps_outlier_share)
     with open(folder / "drive_log.csv", "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["ts_utc", "lat", "lon"])

@@ -13,13 +13,14 @@ from typing import Final
 
 import numpy as np
 
+from sim.presets import PRESETS, Preset
+
 M_PER_DEG_LAT: Final = 111_320.0
 CRUISE_MPS: Final = (9.0, 14.0)
 ACCEL_MPS2: Final = 1.5
 DECEL_MPS2: Final = 2.0
 HALT_S: Final = (1.5, 3.5)
 INTERSECTION_SPACING_M: Final = (120.0, 220.0)
-STOP_SHARE: Final = 0.5  # of intersections where the ego halts at the line
 HALT_BEFORE_LINE_M: Final = 1.0  # the front bumper stops this far before the line
 BUMPER_AHEAD_M: Final = 2.8  # the front bumper is this far ahead of the scene camera
 
@@ -66,12 +67,13 @@ class Route:
         return lat, lon
 
 
-def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str) -> list[Intersection]:
+def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
+                       preset: Preset = PRESETS["default"]) -> list[Intersection]:
     out, pos = [], rng.uniform(*INTERSECTION_SPACING_M) * 0.6
     while pos < length_m:
         out.append(Intersection(f"{prefix}{len(out):02d}", pos, pos + rng.uniform(6.0, 10.0),
-                                bool(rng.random() < STOP_SHARE),
-                                float(rng.choice([0.0, 0.35, 0.7, 1.0], p=[0.1, 0.2, 0.3, 0.4]))))
+                                bool(rng.random() < preset.halt_share),
+                                float(rng.choice(preset.line_contrasts, p=preset.line_weights))))
         pos += rng.uniform(*INTERSECTION_SPACING_M)
     return out
 
@@ -85,12 +87,12 @@ def _head_yaw(t_s: np.ndarray, scan_times_s: list[tuple[float, float]]) -> np.nd
 
 
 def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
-                    prefix: str) -> Motion:
+                    prefix: str, preset: Preset = PRESETS["default"]) -> Motion:
     """Integrate the ego's speed frame by frame, halting at the planned stop lines."""
     n = int(round(duration_s * fps))
     dt_s = 1.0 / fps
     cruise = rng.uniform(*CRUISE_MPS)
-    intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix)
+    intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix, preset)
     halts = [x for x in intersections if x.halts]
     odo, v = np.zeros(n), np.zeros(n)
     s, speed, hold_s, next_halt = 0.0, rng.uniform(0.0, cruise), 0.0, 0

@@ -102,3 +102,18 @@ def test_simulator_imports_no_processor_or_sql_code():
             for name in names:
                 assert not name.split(".")[0] in {"processors", "sql", "ingest", "explorer"}, \
                     f"{path.name} imports {name}"
+
+
+def test_presets_change_paint_and_gps_but_not_the_default():
+    from sim.presets import PRESETS
+    from sim.world import plan_intersections
+
+    def lines(name):
+        return [x.stop_line_contrast for x in
+                plan_intersections(np.random.default_rng(3), 40_000.0, "x", PRESETS[name])]
+
+    easy, default, hard = lines("easy"), lines("default"), lines("hard")
+    assert set(easy) == {1.0}
+    assert np.mean(hard) < np.mean(default) - 0.15 and 0.0 in hard
+    assert lines("default") == [x.stop_line_contrast for x in
+                                plan_intersections(np.random.default_rng(3), 40_000.0, "x")]

@@ -1,0 +1,27 @@
+"""Difficulty presets of the simulator: how faint the paint, how noisy the GPS, how laggy the
+speed overlay. `default` is the mix the rest of the simulator was tuned on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    line_contrasts: tuple[float, ...] = (0.0, 0.35, 0.7, 1.0)  # 0 = no line painted
+    line_weights: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4)
+    halt_share: float = 0.5  # of intersections where the ego halts at the line
+    gps_noise_m: float = 2.5
+    gps_outlier_share: float = 0.03  # fixes thrown 15-30 m
+    speed_lag_s: float = 0.6  # shown speed trails the true speed
+
+
+PRESETS: Final[dict[str, Preset]] = {
+    "easy": Preset("easy", line_contrasts=(1.0,), line_weights=(1.0,), gps_noise_m=1.0,
+                   gps_outlier_share=0.0, speed_lag_s=0.3),
+    "default": Preset("default"),
+    "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
+                   halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08, speed_lag_s=1.0),
+}
