@@ -170,8 +170,30 @@ class UpperCrop:
         return nms(self.inner.detect(bgr) + extra)
 
 
+class UpperTiles:
+    """Run a detector on the whole frame and on `cols` overlapping tiles of its upper part:
+    each tile reaches the detector at a higher scale, so small signs and lights survive its
+    fixed input size; merged by NMS."""
+
+    def __init__(self, inner: Detector, cols: int, share_h: float = 0.6, overlap: float = 0.15):
+        self.inner, self.cols, self.share_h, self.overlap = inner, cols, share_h, overlap
+        self.name = f"{inner.name}+{cols}-upper-tiles"
+
+    def detect(self, bgr: np.ndarray) -> list[Detection]:
+        h, w = bgr.shape[:2]
+        tile_w = w / (self.cols - (self.cols - 1) * self.overlap)
+        step = tile_w * (1 - self.overlap)
+        found = self.inner.detect(bgr)
+        for k in range(self.cols):
+            x0 = int(round(k * step))
+            tile = bgr[: int(h * self.share_h), x0: min(w, int(round(x0 + tile_w)))]
+            found += [Detection(d.cls, d.score, d.x0_px + x0, d.y0_px, d.x1_px + x0, d.y1_px)
+                      for d in self.inner.detect(tile)]
+        return nms(found)
+
+
 def build_detector(backend: str = "ssd", model_path: str | None = None, min_score: float = 0.3,
-                   upper_crop: bool = False) -> Detector:
+                   upper_crop: bool = False, upper_tiles: int = 0) -> Detector:
     """The detector a profile's `[processors.objects]` asks for."""
     if backend == "ssd":
         detector: Detector = SsdMobileNet(min_score)
@@ -181,4 +203,6 @@ def build_detector(backend: str = "ssd", model_path: str | None = None, min_scor
         detector = YoloOnnx(model_path, min_score)
     else:
         raise ValueError(f"[processors.objects] backend {backend!r}: use 'ssd' or 'yolo'")
+    if upper_tiles > 0:
+        return UpperTiles(detector, int(upper_tiles))
     return UpperCrop(detector) if upper_crop else detector

@@ -4,7 +4,8 @@ The default detector ships inside a registry package and runs offline (SSD-Mobil
 OpenCV DNN); `[processors.objects] backend = "yolo"` with `model_path` plugs in a user's
 Ultralytics ONNX export. `every_n_frames` thins the frames (the paper's > 20-frame signage rule
 then needs > 20/N detections), `upper_crop = 1` adds a pass on the upper-central part of the
-frame for small, distant traffic lights.
+frame for small, distant traffic lights, `upper_tiles = N` instead adds N overlapping tiles
+across the upper 60% (small stop signs at the right edge too).
 """
 
 from __future__ import annotations
@@ -25,13 +26,14 @@ class Objects(Processor):
     tables: ClassVar[tuple[str, ...]] = ("objects",)
     needs_colour: ClassVar[bool] = True
     defaults: ClassVar[dict[str, Any]] = {"backend": "ssd", "model_path": "", "min_score": 0.3,
-                                          "every_n_frames": 1, "upper_crop": 0}
+                                          "every_n_frames": 1, "upper_crop": 0, "upper_tiles": 0}
 
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
         p = self.params
         self.detector = build_detector(str(p["backend"]), str(p["model_path"]) or None,
-                                       float(p["min_score"]), bool(p["upper_crop"]))
+                                       float(p["min_score"]), bool(p["upper_crop"]),
+                                       int(p["upper_tiles"]))
         self.rows: list[dict[str, object]] = []
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:

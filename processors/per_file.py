@@ -24,7 +24,8 @@ def detector_from_profile(profile: str | Path | None):
             raise ValueError(f"{profile}: [processors.objects] unknown key(s) {sorted(unknown)}")
         settings.update(overrides)
     return build_detector(str(settings["backend"]), str(settings["model_path"]) or None,
-                          float(settings["min_score"]), bool(settings["upper_crop"]))
+                          float(settings["min_score"]), bool(settings["upper_crop"]),
+                          int(settings["upper_tiles"]))
 
 
 def detect_file(path: str | Path, profile: str | Path | None = None,

@@ -73,3 +73,29 @@ def test_packaged_ssd_finds_the_cars_on_the_nextbase_frame():
     assert cars, "no car found"
     lead = max(cars, key=lambda d: (d.x1_px - d.x0_px) * (d.y1_px - d.y0_px))
     assert 900 < (lead.x0_px + lead.x1_px) / 2 < 1150 and 650 < (lead.y0_px + lead.y1_px) / 2 < 780
+
+
+class _FixedSize:
+    """A stand-in detector that finds a 'stop sign' only when it is >= 40 px tall in its input
+    after a resize to 100 px high (as a fixed-input model would)."""
+
+    name = "stub"
+
+    def detect(self, bgr):
+        h, w = bgr.shape[:2]
+        scale = 100 / h
+        ys, xs = np.nonzero(bgr[:, :, 2] > 200)
+        if not len(ys) or (ys.max() - ys.min() + 1) * scale < 40:
+            return []
+        return [Detection("stop sign", 0.9, float(xs.min()), float(ys.min()), float(xs.max() + 1),
+                          float(ys.max() + 1))]
+
+
+def test_upper_tiles_find_what_the_full_frame_pass_misses_in_frame_pixels():
+    from processors.detectors import UpperTiles
+
+    image = np.zeros((400, 1200, 3), np.uint8)
+    image[50:150, 1000:1060, 2] = 255  # 100 px tall: 25 px after the full frame's resize
+    assert _FixedSize().detect(image) == []
+    [det] = UpperTiles(_FixedSize(), 3).detect(image)  # tiles 240 px tall: 42 px
+    assert (det.x0_px, det.y0_px, det.x1_px, det.y1_px) == (1000, 50, 1060, 150)
