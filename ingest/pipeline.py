@@ -67,8 +67,9 @@ def _read_camera(files: list[Path], profile: Profile, camera: str,
                  bar: tqdm, scene_clock: ClockFit | None = None,
                  scene_pts: np.ndarray | None = None) -> CameraResult:
     spec = profile.cameras[camera]
-    info = probe(files[0])
-    bar.reset(total=sum(probe(f).n_frames for f in files) or None)
+    infos = [probe(f) for f in files]
+    info = infos[0]
+    bar.reset(total=sum(i.n_frames for i in infos) or None)
     bar.set_description(f"{camera}")
     if spec.overlay is None:
         pts, seg = [], []
@@ -119,11 +120,12 @@ def _waypoints_table(log: DriveLog | None, keys: dict[str, str]) -> pa.Table:
     return pa.Table.from_pylist(rows, schema=WAYPOINTS.schema) if rows else WAYPOINTS.schema.empty_table()
 
 
-def _camera_columns(prefix: str, result: CameraResult | None) -> dict[str, object]:
+def _camera_columns(prefix: str, result: CameraResult | None,
+                    fingerprints: dict[Path, str | None]) -> dict[str, object]:
     if result is None:
         return {}
     return {f"{prefix}_files": [str(f) for f in result.files],
-            f"{prefix}_fingerprints": [fingerprint(f) for f in result.files],
+            f"{prefix}_fingerprints": [fingerprints[f] for f in result.files],
             f"{prefix}_codec": result.info.codec, f"{prefix}_fps": result.info.fps,
             f"{prefix}_width_px": result.info.width_px, f"{prefix}_height_px": result.info.height_px,
             f"{prefix}_frames": len(result.clock.utc_s)}
@@ -158,11 +160,16 @@ def _camera_problems(camera: str, result: CameraResult) -> list[str]:
     return out
 
 
-def source_hash(src: DriveSource) -> str:
-    """What a drive's ingest depends on: code version and the fingerprint of every input file."""
+def file_fingerprints(src: DriveSource) -> dict[Path, str | None]:
+    """The content fingerprint of every input file of a drive (read once per ingest)."""
     files = [src.profile_file, *src.videos] + ([src.log_file] if src.log_file else [])
+    return {f: fingerprint(f) if f.exists() else None for f in files}
+
+
+def source_hash(fingerprints: dict[Path, str | None]) -> str:
+    """What a drive's ingest depends on: code version and the fingerprint of every input file."""
     return params_hash({"version": INGEST_VERSION,
-                        "files": {f.name: fingerprint(f) if f.exists() else None for f in files}})
+                        "files": {f.name: fp for f, fp in fingerprints.items()}})
 
 
 def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
@@ -171,8 +178,10 @@ def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
     return {d["source_dir"]: (d["source_hash"], d["drive_id"]) for d in drives}
 
 
-def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[str, list[str]]:
+def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
+                 fingerprints: dict[Path, str | None] | None = None) -> tuple[str, list[str]]:
     """Ingest one drive; returns its drive_id and the problems it was ingested with."""
+    fingerprints = fingerprints if fingerprints is not None else file_fingerprints(src)
     try:
         profile = load_profile(src.profile_file)
     except ProfileError as exc:
@@ -233,12 +242,13 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True) -> tuple[s
     drive_row = {
         **keys, "drive_date": drive_date, "start_utc": start_utc, "end_utc": end_utc,
         "duration_s": (end_utc - start_utc).total_seconds(), "time_zone": profile.time_zone,
-        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(src),
+        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(fingerprints),
         "profile_file": str(Path(profile.path).resolve()),
-        "profile_fingerprint": fingerprint(profile.path),
+        "profile_fingerprint": fingerprints[src.profile_file],
         "log_file": str(src.log_file.resolve()) if src.log_file else None,
-        "log_fingerprint": fingerprint(src.log_file) if log else None,
-        **_camera_columns("scene", scene), **_camera_columns("cabin", cabin),
+        "log_fingerprint": fingerprints[src.log_file] if log else None,
+        **_camera_columns("scene", scene, fingerprints),
+        **_camera_columns("cabin", cabin, fingerprints),
         "n_waypoints": len(log.waypoints) if log else 0,
         "dist_m": float(np.nanmax(scene_dist)) if not np.isnan(scene_dist).all() else None,
         "problems": problems,
@@ -270,8 +280,10 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
         for source in tqdm(drives, desc="drives", unit="drive", disable=not progress):
             t0 = time.perf_counter()
             started = dt.datetime.now(dt.UTC)
+            fingerprints = file_fingerprints(source)
+            stamp = source_hash(fingerprints)
             known = current.get(str(source.folder.resolve()))
-            if known and known[0] == source_hash(source):
+            if known and known[0] == stamp:
                 report.current.append(known[1])
                 runs.add(step="ingest", status="skipped", participant_id=source.participant_id,
                          drive_id=known[1], code_version=INGEST_VERSION, params=known[0],
@@ -279,7 +291,7 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                          duration_s=time.perf_counter() - t0, message="current")
                 continue
             try:
-                drive_id, problems = ingest_drive(source, lake, progress)
+                drive_id, problems = ingest_drive(source, lake, progress, fingerprints)
             except (DriveError, OSError) as exc:
                 line = str(exc)
                 report.failed.append(line)
@@ -293,7 +305,7 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
             for problem in problems:
                 echo(f"warning: {problem}")
             runs.add(step="ingest", status="ok", participant_id=source.participant_id,
-                     drive_id=drive_id, code_version=INGEST_VERSION, params=source_hash(source),
+                     drive_id=drive_id, code_version=INGEST_VERSION, params=stamp,
                      source=str(source.folder), started_utc=started,
                      duration_s=time.perf_counter() - t0, message="; ".join(problems))
     return report

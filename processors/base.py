@@ -56,12 +56,17 @@ class Processor(ABC):
     needs_colour: ClassVar[bool] = False  # the engine converts to BGR only when one asks
 
     def __init__(self, ctx: DriveContext, overrides: dict[str, Any] | None = None):
-        unknown = set(overrides or {}) - set(self.defaults)
-        if unknown:
-            raise ValueError(f"[processors.{self.name}] unknown parameter(s) {sorted(unknown)}; "
-                             f"known: {sorted(self.defaults)}")
         self.ctx = ctx
-        self.params = {**self.defaults, **(overrides or {})}
+        self.params = self.merged_params(overrides)
+
+    @classmethod
+    def merged_params(cls, overrides: dict[str, Any] | None) -> dict[str, Any]:
+        """The defaults with a profile's `[processors.<name>]` overrides; unknown keys refused."""
+        unknown = set(overrides or {}) - set(cls.defaults)
+        if unknown:
+            raise ValueError(f"[processors.{cls.name}] unknown parameter(s) {sorted(unknown)}; "
+                             f"known: {sorted(cls.defaults)}")
+        return {**cls.defaults, **(overrides or {})}
 
     @classmethod
     def params_hash_for(cls, overrides: dict[str, Any] | None) -> str:

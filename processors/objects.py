@@ -16,7 +16,7 @@ import numpy as np
 import pyarrow as pa
 
 from processors.base import DriveContext, Processor
-from processors.detectors import build_detector
+from processors.detectors import Detector, build_detector
 
 
 class Objects(Processor):
@@ -30,10 +30,7 @@ class Objects(Processor):
 
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
-        p = self.params
-        self.detector = build_detector(str(p["backend"]), str(p["model_path"]) or None,
-                                       float(p["min_score"]), bool(p["upper_crop"]),
-                                       int(p["upper_tiles"]))
+        self.detector = detector_for(self.params)
         self.rows: list[dict[str, object]] = []
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
@@ -45,3 +42,10 @@ class Objects(Processor):
 
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         return {"objects": self.rows_table("objects", self.rows)}
+
+
+def detector_for(params: dict[str, Any]) -> Detector:
+    """The detector that merged `objects` parameters describe."""
+    return build_detector(str(params["backend"]), str(params["model_path"]) or None,
+                          float(params["min_score"]), bool(params["upper_crop"]),
+                          int(params["upper_tiles"]))

@@ -9,23 +9,19 @@ from pathlib import Path
 import cv2
 
 from media.video import is_image, iter_frames
-from processors.detectors import build_detector
-from processors.objects import Objects
+from processors.objects import Objects, detector_for
 
 
 def detector_from_profile(profile: str | Path | None):
     """The detector the profile's `[processors.objects]` configures (default: packaged SSD)."""
-    settings = dict(Objects.defaults)
+    overrides = {}
     if profile:
         data = tomllib.loads(Path(profile).read_text())
         overrides = (data.get("processors") or {}).get("objects", {})
-        unknown = set(overrides) - set(settings)
-        if unknown:
-            raise ValueError(f"{profile}: [processors.objects] unknown key(s) {sorted(unknown)}")
-        settings.update(overrides)
-    return build_detector(str(settings["backend"]), str(settings["model_path"]) or None,
-                          float(settings["min_score"]), bool(settings["upper_crop"]),
-                          int(settings["upper_tiles"]))
+    try:
+        return detector_for(Objects.merged_params(overrides))
+    except ValueError as exc:
+        raise ValueError(f"{profile}: {exc}") from None
 
 
 def detect_file(path: str | Path, profile: str | Path | None = None,

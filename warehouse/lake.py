@@ -92,14 +92,16 @@ class Lake:
     def table_dir(self, name: str) -> Path:
         return self.root / spec(name).name
 
+    @staticmethod
+    def _pattern(name: str) -> str:
+        return "*/*/*.parquet" if spec(name).per_drive else "*.parquet"
+
     def table_glob(self, name: str) -> str:
-        depth = "*/*/*.parquet" if spec(name).per_drive else "*.parquet"
-        return str(self.table_dir(name) / depth)
+        return str(self.table_dir(name) / self._pattern(name))
 
     def files(self, name: str) -> list[Path]:
         base = self.table_dir(name)
-        pattern = "*/*/*.parquet" if spec(name).per_drive else "*.parquet"
-        return sorted(base.glob(pattern)) if base.exists() else []
+        return sorted(base.glob(self._pattern(name))) if base.exists() else []
 
     def drive_path(self, name: str, participant_id: str, drive_date: dt.date, drive_id: str) -> Path:
         return (self.table_dir(name) / f"participant_id={participant_id}"
