@@ -20,6 +20,10 @@ import pyarrow as pa
 from warehouse import params_hash
 
 
+# the frame size a profile's boxes refer to when it names none (as ingest's profile reader)
+PROFILE_SIZES_PX = {"scene": (1920, 1080), "cabin": (1280, 720)}
+
+
 def utc(unix_s: float) -> dt.datetime | None:
     """Unix seconds -> aware UTC datetime; None for NaN (an unfitted frame)."""
     return None if math.isnan(unix_s) else dt.datetime.fromtimestamp(unix_s, dt.UTC)
@@ -43,6 +47,26 @@ class DriveContext:
     @property
     def keys(self) -> dict[str, str]:
         return {"participant_id": self.participant_id, "drive_id": self.drive_id}
+
+
+def profile_box(ctx: DriveContext, table_name: str) -> tuple[int, int, int, int]:
+    """The profile's `[<camera>.<table_name>] box_px` in this video's pixels.
+
+    Boxes are given in pixels of the profile's `size_px` and scaled to the video; a missing box
+    or one outside the frame is a ValueError naming it.
+    """
+    table = ctx.camera_profile.get(table_name) or {}
+    where = f"[{ctx.camera}.{table_name}] box_px"
+    if "box_px" not in table:
+        raise ValueError(f"profile has no {where}")
+    ref_w, ref_h = ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera])
+    sx, sy = ctx.width_px / ref_w, ctx.height_px / ref_h
+    x0, y0, x1, y1 = table["box_px"]
+    box = (round(x0 * sx), round(y0 * sy), round(x1 * sx), round(y1 * sy))
+    if not (0 <= box[0] < box[2] <= ctx.width_px and 0 <= box[1] < box[3] <= ctx.height_px):
+        raise ValueError(f"{where} {table['box_px']} lies outside the "
+                         f"{ctx.width_px}x{ctx.height_px} frame")
+    return box
 
 
 class Processor(ABC):

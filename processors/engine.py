@@ -25,12 +25,15 @@ from tqdm import tqdm
 
 from media.video import VideoError, iter_window
 from processors.base import DriveContext, Processor
+from processors.headpose import Headpose
+from processors.model_cache import ModelError
 from processors.motion import Motion
 from processors.objects import Objects
 from processors.stoplines import StopLines
 from warehouse import Lake, RunLog, connect, params_hash
 
-PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion, Objects)}
+PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion, Objects,
+                                                                   Headpose)}
 
 
 @dataclass
@@ -102,6 +105,26 @@ def merge_windows(ranges: Iterable[tuple[int, int]]) -> list[tuple[int, int]]:
         else:
             merged.append([first, last])
     return [(a, b) for a, b in merged]
+
+
+def cabin_windows(scene_windows: list[tuple[int, int]], scene_ts_s: np.ndarray,
+                  cabin_ts_s: np.ndarray) -> list[tuple[int, int]]:
+    """The cabin frames spanning the same drive-clock time as each scene window.
+
+    Whole drive where either clock is unfitted at a window's ends.
+    """
+    last = len(cabin_ts_s) - 1
+    ok = np.isfinite(cabin_ts_s)
+    if not ok.all() or not np.all(np.diff(cabin_ts_s) > 0):
+        return [(0, last)]
+    out = []
+    for first, end in scene_windows:
+        t0, t1 = scene_ts_s[first], scene_ts_s[end]
+        if not (np.isfinite(t0) and np.isfinite(t1)):
+            return [(0, last)]
+        out.append((int(np.clip(np.searchsorted(cabin_ts_s, t0, "left"), 0, last)),
+                    int(np.clip(np.searchsorted(cabin_ts_s, t1, "right") - 1, 0, last))))
+    return merge_windows(out)
 
 
 def _camera_frames(con, drive_id: str, camera: str, row: dict[str, Any]) -> CameraFrames | None:
@@ -183,11 +206,12 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
         for name in names:
             try:
                 live[name] = PROCESSORS[name](ctx, (job.profile.get("processors") or {}).get(name))
-            except (ValueError, FileNotFoundError) as exc:
+            except (ValueError, FileNotFoundError, ModelError) as exc:
                 results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc}"))
         t0 = time.perf_counter()
         problems = []
-        windows = job.windows if camera == "scene" else [(0, len(frames.pts_s) - 1)]
+        windows = job.windows if camera == "scene" else cabin_windows(
+            job.windows, job.cameras["scene"].ts_s, frames.ts_s)
         for first, last in windows:
             try:
                 colour = any(p.needs_colour for p in live.values())

@@ -1,4 +1,7 @@
-"""Traffic objects in one image or video with the configured detector (`drivelake detect`)."""
+"""One image or video through a processor's models: `drivelake detect` and `drivelake headpose`.
+
+A researcher checks a model on their own footage before ingesting months of it.
+"""
 
 from __future__ import annotations
 
@@ -8,34 +11,78 @@ from pathlib import Path
 
 import cv2
 
+import numpy as np
+
 from media.video import is_image, iter_frames
+from processors.base import DriveContext, Processor, profile_box
+from processors.headpose import Headpose, HeadposeEstimator
 from processors.objects import Objects, detector_for
+
+
+def _profile(profile: str | Path | None) -> dict:
+    if not profile:
+        return {}
+    try:
+        return tomllib.loads(Path(profile).read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{profile}: not valid TOML ({exc})") from None
+
+
+def _params(cls: type[Processor], profile: str | Path | None, data: dict) -> dict:
+    try:
+        return cls.merged_params((data.get("processors") or {}).get(cls.name, {}))
+    except ValueError as exc:
+        raise ValueError(f"{profile}: {exc}") from None
 
 
 def detector_from_profile(profile: str | Path | None):
     """The detector the profile's `[processors.objects]` configures (default: packaged SSD)."""
-    overrides = {}
-    if profile:
-        data = tomllib.loads(Path(profile).read_text())
-        overrides = (data.get("processors") or {}).get("objects", {})
-    try:
-        return detector_for(Objects.merged_params(overrides))
-    except ValueError as exc:
-        raise ValueError(f"{profile}: {exc}") from None
+    return detector_for(_params(Objects, profile, _profile(profile)))
+
+
+def _frames(path: Path, every_n: int) -> Iterator[tuple[int, np.ndarray]]:
+    """(frame number, BGR) of an image, or of every Nth frame of a video."""
+    if is_image(path):
+        image = cv2.imread(str(path))
+        if image is None:
+            raise ValueError(f"{path}: cannot read as an image")
+        yield 0, image
+        return
+    for frame in iter_frames([path]):
+        if frame.index % every_n == 0:
+            yield frame.index, frame.bgr()
+
+
+def headpose_file(path: str | Path, profile: str | Path | None = None,
+                  every_n: int = 1) -> Iterator[dict[str, object]]:
+    """One record per (every Nth) frame: `frame`, `yaw_deg`, `pitch_deg`, `roll_deg`, `score`,
+    the head box and whether the face was found. The crop is the profile's `[cabin.head_crop]`,
+    else the whole frame; yaw is as the model sees it (no per-drive forward offset)."""
+    path = Path(path)
+    data = _profile(profile)
+    params = _params(Headpose, profile, data)
+    estimator = None
+    for index, bgr in _frames(path, every_n):
+        if estimator is None:
+            h, w = bgr.shape[:2]
+            cabin = data.get("cabin") or {}
+            crop = (0, 0, w, h)
+            if "head_crop" in cabin:
+                ctx = DriveContext("", "", "cabin", 0.0, w, h, np.empty(0), np.empty(0),
+                                   np.empty(0), cabin)
+                try:
+                    crop = profile_box(ctx, "head_crop")
+                except ValueError as exc:
+                    raise ValueError(f"{profile}: {exc}") from None
+            estimator = HeadposeEstimator(params, crop)
+        est = estimator.estimate(bgr)
+        yield {"frame": index, "yaw_deg": round(est.pop("yaw_raw_deg"), 2),
+               **{k: round(v, 2) if isinstance(v, float) else v for k, v in est.items()}}
 
 
 def detect_file(path: str | Path, profile: str | Path | None = None,
                 every_n: int = 1) -> Iterator[dict[str, object]]:
     """One record per (every Nth) frame: `frame` and `detections`."""
     detector = detector_from_profile(profile)
-    path = Path(path)
-    if is_image(path):
-        image = cv2.imread(str(path))
-        if image is None:
-            raise ValueError(f"{path}: cannot read as an image")
-        yield {"frame": 0, "detections": [d.as_row() for d in detector.detect(image)]}
-        return
-    for frame in iter_frames([path]):
-        if frame.index % every_n == 0:
-            yield {"frame": frame.index,
-                   "detections": [d.as_row() for d in detector.detect(frame.bgr())]}
+    for index, bgr in _frames(Path(path), every_n):
+        yield {"frame": index, "detections": [d.as_row() for d in detector.detect(bgr)]}

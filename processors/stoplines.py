@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow as pa
 from scipy.signal import find_peaks
 
-from processors.base import DriveContext, Processor, utc
+from processors.base import DriveContext, Processor, profile_box, utc
 
 REFERENCE_HEIGHT_PX: Final = 1080.0
 COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
@@ -26,17 +26,7 @@ COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
 
 def roi_box(ctx: DriveContext) -> tuple[int, int, int, int]:
     """The profile's stop-line ROI in this video's pixels; ValueError if unusable."""
-    table = ctx.camera_profile.get("stopline") or {}
-    if "box_px" not in table:
-        raise ValueError("profile has no [scene.stopline] box_px")
-    ref_w, ref_h = ctx.camera_profile.get("size_px", [1920, 1080])
-    sx, sy = ctx.width_px / ref_w, ctx.height_px / ref_h
-    x0, y0, x1, y1 = table["box_px"]
-    box = (round(x0 * sx), round(y0 * sy), round(x1 * sx), round(y1 * sy))
-    if not (0 <= box[0] < box[2] <= ctx.width_px and 0 <= box[1] < box[3] <= ctx.height_px):
-        raise ValueError(f"[scene.stopline] box_px {table['box_px']} lies outside the "
-                         f"{ctx.width_px}x{ctx.height_px} frame")
-    return box
+    return profile_box(ctx, "stopline")
 
 
 class TiltedProfiles:

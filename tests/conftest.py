@@ -11,12 +11,22 @@ REPO = Path(__file__).resolve().parents[1]
 REALDATA = REPO.parent / "shared" / "realdata"
 GARMIN_MP4 = REALDATA / "garmin-overlay-video/spec/fixtures/files/example_video.mp4"
 NEXTBASE_JPG = REALDATA / "nextbase-overlay/sample-frame.jpg"
+DRIVER_FRAMES = REALDATA / "driver-headturn-fsanet-frames/demo/img"
 
 
 def need_real(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"real sample {path} absent (../shared/realdata not beside the repo)")
     return path
+
+
+def need_models() -> None:
+    """Skip unless `drivelake models fetch` has filled the model cache."""
+    from processors.model_cache import centerface_onnx_path, whenet_onnx_path
+
+    for path in (whenet_onnx_path(), centerface_onnx_path()):
+        if not path.is_file():
+            pytest.skip(f"{path} absent: run `drivelake models fetch` first")
 
 
 @pytest.fixture(scope="session")

@@ -258,7 +258,7 @@ OBJECTS = TableSpec(
 
 HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so views bind
     name="headpose",
-    version=1,
+    version=2,
     sort_keys=DRIVE_KEYS + ("frame",),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -268,11 +268,13 @@ HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so v
         ("pitch_deg", pa.float32()),  # + = up
         ("roll_deg", pa.float32()),
         ("yaw_raw_deg", pa.float32()),  # as the model sees it, before the forward offset
+        ("yaw_offset_deg", pa.float32()),  # the drive's forward offset: yaw_raw - yaw
         ("score", pa.float32()),
         ("x0_px", pa.float32()),
         ("y0_px", pa.float32()),
         ("x1_px", pa.float32()),
         ("y1_px", pa.float32()),
+        ("face_found", pa.bool_()),  # False: the box is carried from an earlier frame or the crop
         *PROVENANCE,
         required=DRIVE_KEYS + ("frame",),
     ),

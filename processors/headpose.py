@@ -1,0 +1,167 @@
+"""Driver head pose [paper 4.6]: head crop, CLAHE, face box tracking, wide-range pose model.
+
+Per cabin frame: the profile's `[cabin.head_crop]` box (the paper's 400x300 at 1280x720),
+CLAHE on the L channel of LAB (8x8 tiles, 256 bins; the paper's normalised clip limit 0.005 in
+OpenCV's units, which count in multiples of the mean bin: 1 + 0.005 * 255), a face detector
+inside the crop, and the pose model on a loose square around the face box. The box is tracked by overlap;
+when the detector loses the face (the head turned away) the last box is carried, else the
+whole crop is used, so the pose model still sees the head.
+
+Yaw is relative to the driver's straight-ahead: the camera is offset from it, so the drive's
+forward offset is the mode of raw yaw on frames driven at speed (drivers look ahead most of
+the time) and `yaw_deg = yaw_raw_deg - yaw_offset_deg`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Final
+
+import cv2
+import numpy as np
+import pyarrow as pa
+
+from processors.base import DriveContext, Processor, profile_box
+from processors.faces import CenterFace, FaceBox
+from processors.pose_models import PoseModel, build_pose_model
+
+PAPER_CLIP_LIMIT: Final = 0.005  # MATLAB adapthisteq's normalised ClipLimit
+CLAHE_CLIP: Final = 1.0 + PAPER_CLIP_LIMIT * 255
+CLAHE_TILES: Final = (8, 8)
+TRACK_MIN_IOU: Final = 0.1
+OFFSET_BIN_DEG: Final = 1.0
+OFFSET_SMOOTH_DEG: Final = 5.0
+OFFSET_SEARCH_DEG: Final = 60.0  # the forward offset is looked for within this of the camera
+
+
+def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
+    """CLAHE on the L channel of LAB, back to BGR."""
+    lab = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
+    lab[..., 0] = clahe.apply(np.ascontiguousarray(lab[..., 0]))
+    return cv2.cvtColor(lab, cv2.COLOR_LAB2BGR)
+
+
+def iou(a: FaceBox, b: FaceBox) -> float:
+    ix = max(0.0, min(a.x1_px, b.x1_px) - max(a.x0_px, b.x0_px))
+    iy = max(0.0, min(a.y1_px, b.y1_px) - max(a.y0_px, b.y0_px))
+    inter = ix * iy
+    union = a.width_px * a.height_px + b.width_px * b.height_px - inter
+    return inter / union if union > 0 else 0.0
+
+
+def pick_face(faces: list[FaceBox], last: FaceBox | None) -> FaceBox | None:
+    """The detection that continues the track (best overlap with the last box), else the best."""
+    if not faces:
+        return None
+    if last is not None:
+        best = max(faces, key=lambda f: iou(f, last))
+        if iou(best, last) >= TRACK_MIN_IOU:
+            return best
+    return faces[0]
+
+
+def square_box(box: FaceBox, scale: float, width_px: int,
+               height_px: int) -> tuple[int, int, int, int]:
+    """A square of `scale` times the face box's longer side on its centre, clipped.
+
+    Loose square crops are what wide-range pose models are trained on: the ears and hair
+    carry the yaw once the face has turned away.
+    """
+    cx, cy = (box.x0_px + box.x1_px) / 2, (box.y0_px + box.y1_px) / 2
+    half = max(box.width_px, box.height_px) * scale / 2
+    return (max(0, int(cx - half)), max(0, int(cy - half)),
+            min(width_px, int(cx + half)), min(height_px, int(cy + half)))
+
+
+def forward_offset_deg(yaw_raw_deg: np.ndarray, speed_mps: np.ndarray, min_speed_mps: float,
+                       min_frames: int) -> float:
+    """Mode of raw yaw while driving at speed (all frames if too few are), 0 if none."""
+    at_speed = yaw_raw_deg[(speed_mps >= min_speed_mps) & np.isfinite(yaw_raw_deg)]
+    sample = at_speed if at_speed.size >= min_frames else yaw_raw_deg[np.isfinite(yaw_raw_deg)]
+    sample = sample[np.abs(sample) <= OFFSET_SEARCH_DEG]
+    if sample.size == 0:
+        return 0.0
+    edges = np.arange(-OFFSET_SEARCH_DEG, OFFSET_SEARCH_DEG + OFFSET_BIN_DEG, OFFSET_BIN_DEG)
+    counts, _ = np.histogram(sample, edges)
+    width = int(OFFSET_SMOOTH_DEG / OFFSET_BIN_DEG)
+    smooth = np.convolve(counts, np.ones(width), mode="same")
+    peak = int(smooth.argmax())
+    in_peak = sample[np.abs(sample - (edges[peak] + OFFSET_BIN_DEG / 2)) <= OFFSET_SMOOTH_DEG]
+    return float(np.median(in_peak))
+
+
+class HeadTracker:
+    """Face box in crop pixels across frames: detected, else carried, else the whole crop."""
+
+    def __init__(self, detector: CenterFace, crop_w_px: int, crop_h_px: int):
+        self.detector = detector
+        self.last: FaceBox | None = None
+        self.whole = FaceBox(0.0, 0.0, float(crop_w_px), float(crop_h_px), 0.0)
+
+    def box(self, crop_bgr: np.ndarray) -> tuple[FaceBox, bool]:
+        found = pick_face(self.detector.detect(crop_bgr), self.last)
+        if found is not None:
+            self.last = found
+            return found, True
+        return (self.last or self.whole), False
+
+
+class HeadposeEstimator:
+    """One frame's pose from the cabin image: what the processor and `drivelake headpose` run."""
+
+    def __init__(self, params: dict[str, Any], crop: tuple[int, int, int, int]):
+        self.crop = crop
+        self.clahe = cv2.createCLAHE(clipLimit=float(params["clahe_clip_limit"]),
+                                     tileGridSize=CLAHE_TILES)
+        detector = CenterFace(params["face_model_path"] or None, float(params["min_face_score"]))
+        self.tracker = HeadTracker(detector, crop[2] - crop[0], crop[3] - crop[1])
+        self.pose: PoseModel = build_pose_model(str(params["pose_backend"]),
+                                                str(params["pose_model_path"]) or None)
+        self.box_scale = float(params["box_scale"])
+        self.yaw_sign = float(params["yaw_sign"])
+
+    def estimate(self, bgr: np.ndarray) -> dict[str, Any]:
+        x0, y0, x1, y1 = self.crop
+        crop = enhance(bgr[y0:y1, x0:x1], self.clahe)
+        face, found = self.tracker.box(crop)
+        bx0, by0, bx1, by1 = square_box(face, self.box_scale, x1 - x0, y1 - y0)
+        pose = self.pose.estimate(crop[by0:by1, bx0:bx1])
+        return {"yaw_raw_deg": self.yaw_sign * pose.yaw_deg, "pitch_deg": pose.pitch_deg,
+                "roll_deg": pose.roll_deg, "score": pose.score,
+                "x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
+                "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1), "face_found": found}
+
+
+class Headpose(Processor):
+    name: ClassVar[str] = "headpose"
+    version: ClassVar[int] = 1
+    camera: ClassVar[str] = "cabin"
+    tables: ClassVar[tuple[str, ...]] = ("headpose",)
+    needs_colour: ClassVar[bool] = True
+    defaults: ClassVar[dict[str, Any]] = {
+        "pose_backend": "whenet", "pose_model_path": "", "face_model_path": "",
+        "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
+        "yaw_sign": 1.0, "every_n_frames": 1, "offset_min_speed_mps": 8.0,
+        "offset_min_frames": 30}
+
+    def __init__(self, ctx: DriveContext, overrides=None):
+        super().__init__(ctx, overrides)
+        self.estimator = HeadposeEstimator(self.params, profile_box(ctx, "head_crop"))
+        self.rows: list[dict[str, Any]] = []
+
+    def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
+        if bgr is None or index % int(self.params["every_n_frames"]):
+            return
+        self.rows.append({"frame": index, **self.estimator.estimate(bgr)})
+
+    def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
+        if self.rows:
+            frames = np.array([r["frame"] for r in self.rows])
+            raw = np.array([r["yaw_raw_deg"] for r in self.rows], dtype=np.float64)
+            speed = self.ctx.frame_speed_mps[np.clip(frames, 0, len(self.ctx.frame_speed_mps) - 1)]
+            offset = forward_offset_deg(raw, np.nan_to_num(speed, nan=0.0),
+                                        float(self.params["offset_min_speed_mps"]),
+                                        int(self.params["offset_min_frames"]))
+            for row in self.rows:
+                row["yaw_offset_deg"] = offset
+                row["yaw_deg"] = (row["yaw_raw_deg"] - offset + 180.0) % 360.0 - 180.0
+        return {"headpose": self.rows_table("headpose", self.rows)}

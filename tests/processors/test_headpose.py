@@ -1,0 +1,155 @@
+"""Head pose: angle conventions, box tracking, forward offset, real frames, bad models."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from processors.base import DriveContext
+from processors.engine import cabin_windows
+from processors.faces import FaceBox
+from processors.headpose import (HeadTracker, Headpose, forward_offset_deg, pick_face,
+                                 square_box)
+from processors.model_cache import ModelError
+from processors.pose_models import RotationOnnx, Whenet, euler_from_matrix
+from tests.conftest import DRIVER_FRAMES, need_models, need_real
+
+
+def _rot(yaw_deg: float, pitch_deg: float, roll_deg: float) -> np.ndarray:
+    """Ry(yaw) Rx(-pitch) Rz(roll): the composition euler_from_matrix documents."""
+    y, p, r = (math.radians(a) for a in (yaw_deg, -pitch_deg, roll_deg))
+    ry = np.array([[math.cos(y), 0, math.sin(y)], [0, 1, 0], [-math.sin(y), 0, math.cos(y)]])
+    rx = np.array([[1, 0, 0], [0, math.cos(p), -math.sin(p)], [0, math.sin(p), math.cos(p)]])
+    rz = np.array([[math.cos(r), -math.sin(r), 0], [math.sin(r), math.cos(r), 0], [0, 0, 1]])
+    return ry @ rx @ rz
+
+
+@pytest.mark.parametrize("yaw, pitch, roll", [(0, 0, 0), (35, -10, 5), (-120, 20, -15),
+                                              (170, 5, 0), (-95, -30, 10)])
+def test_rotation_matrix_angles_round_trip_over_the_full_yaw_circle(yaw, pitch, roll):
+    got = euler_from_matrix(_rot(yaw, pitch, roll))
+    np.testing.assert_allclose(got, (yaw, pitch, roll), atol=1e-9)
+
+
+def test_forward_offset_is_the_mode_of_yaw_at_speed_not_the_mean():
+    rng = np.random.default_rng(0)
+    yaw = 12.0 + rng.normal(0, 2, 900)
+    yaw[100:160] = 60.0  # scans to the left
+    yaw[400:430] = -45.0
+    speed = np.full(900, 12.0)
+    speed[700:] = 0.0  # at a halt the driver looks elsewhere
+    yaw[700:] = -30.0
+    assert forward_offset_deg(yaw, speed, 8.0, 30) == pytest.approx(12.0, abs=0.5)
+
+
+def test_forward_offset_uses_all_frames_when_too_few_are_at_speed():
+    yaw = np.full(100, -7.0)
+    assert forward_offset_deg(yaw, np.zeros(100), 8.0, 30) == pytest.approx(-7.0)
+    assert forward_offset_deg(np.full(5, np.nan), np.zeros(5), 8.0, 30) == 0.0
+
+
+def test_the_track_continues_with_the_overlapping_face_not_the_most_confident():
+    last = FaceBox(100, 100, 200, 220, 0.9)
+    near = FaceBox(110, 105, 205, 225, 0.6)
+    far = FaceBox(300, 100, 400, 220, 0.95)
+    assert pick_face([far, near], last) is near
+    assert pick_face([far, near], None) is far
+    assert pick_face([], last) is None
+
+
+class _Scripted:
+    def __init__(self, answers):
+        self.answers = list(answers)
+
+    def detect(self, _img):
+        return self.answers.pop(0)
+
+
+def test_a_lost_face_carries_the_last_box_and_before_any_face_the_whole_crop():
+    face = FaceBox(50, 40, 150, 160, 0.8)
+    tracker = HeadTracker(_Scripted([[], [face], [], []]), 400, 300)
+    crop = np.zeros((300, 400, 3), np.uint8)
+    assert tracker.box(crop) == (FaceBox(0, 0, 400, 300, 0.0), False)
+    assert tracker.box(crop) == (face, True)
+    assert tracker.box(crop) == (face, False)
+    assert tracker.box(crop) == (face, False)
+
+
+def test_the_pose_crop_is_a_loose_square_clipped_to_the_head_crop():
+    assert square_box(FaceBox(100, 100, 200, 220, 1.0), 1.5, 400, 300) == (60, 70, 240, 250)
+    assert square_box(FaceBox(0, 0, 100, 100, 1.0), 1.5, 400, 300) == (0, 0, 125, 125)
+
+
+def test_cabin_windows_cover_the_scene_windows_time_span():
+    scene_ts = np.arange(300) / 30.0
+    cabin_ts = 0.01 + np.arange(150) / 15.0
+    assert cabin_windows([(30, 59), (210, 239)], scene_ts, cabin_ts) == [(15, 29), (105, 119)]
+    unfitted = cabin_ts.copy()
+    unfitted[3] = np.nan
+    assert cabin_windows([(30, 59)], scene_ts, unfitted) == [(0, 149)]
+
+
+def _ctx(box, size=(1280, 720)):
+    return DriveContext("p", "d", "cabin", 30.0, 640, 360, np.empty(0), np.empty(0), np.empty(0),
+                        {"size_px": list(size), "head_crop": {"box_px": box}})
+
+
+def test_a_head_crop_outside_the_frame_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"\[cabin.head_crop\] box_px .* outside the 640x360"):
+        Headpose(_ctx([900, 100, 1400, 400]))
+
+
+def test_a_missing_or_invalid_pose_model_is_refused_by_path(tmp_path):
+    with pytest.raises(ModelError, match="nowhere.onnx: WHENet head-pose model not found"):
+        Whenet(tmp_path / "nowhere.onnx")
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"not a model")
+    with pytest.raises(ModelError, match="junk.onnx: not a usable"):
+        RotationOnnx(junk)
+    with pytest.raises(ModelError, match="needs pose_model_path"):
+        RotationOnnx("")
+
+
+def test_a_rotation_matrix_model_plugs_in_by_config(tmp_path):
+    """A tiny ONNX graph that always answers one rotation, as a 6DRepNet360 export would."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    r = _rot(-100.0, 10.0, 0.0).astype(np.float32)[None]
+    graph = helper.make_graph(
+        [helper.make_node("ReduceMean", ["x"], ["m"], keepdims=0),
+         helper.make_node("Mul", ["m", "zero"], ["z"]),
+         helper.make_node("Add", ["R", "z"], ["rot"])],
+        "fixed", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 3, 224, 224])],
+        [helper.make_tensor_value_info("rot", TensorProto.FLOAT, [1, 3, 3])],
+        [numpy_helper.from_array(r, "R"), numpy_helper.from_array(np.float32(0), "zero")])
+    path = tmp_path / "rot.onnx"
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    onnx.save(model, path)
+    pose = RotationOnnx(path).estimate(np.zeros((80, 60, 3), np.uint8))
+    assert (pose.yaw_deg, pose.pitch_deg) == pytest.approx((-100.0, 10.0), abs=1e-4)
+
+
+# peer (FSA-Net, moving average) yaw in deg, from ../shared/realdata/.../SOURCE.md
+PEER_YAW_DEG = {"000001": -26.3464, "000100": -52.4790, "000200": -8.7403, "000300": -32.1211,
+                "000400": 9.8251, "000500": -31.0840, "000600": 38.6737, "000650": 28.8153}
+
+
+def test_real_driver_frames_turn_the_way_the_peer_labels_say(tmp_path):
+    need_models()
+    need_real(DRIVER_FRAMES)
+    from processors.per_file import headpose_file
+
+    profile = tmp_path / "profile.toml"
+    profile.write_text("[cabin]\nsize_px = [1280, 720]\n[cabin.head_crop]\n"
+                       "box_px = [600, 40, 1120, 400]\n")
+    ours = {n: next(headpose_file(DRIVER_FRAMES / f"{n}.png", profile))["yaw_deg"]
+            for n in PEER_YAW_DEG}
+    for name, peer in PEER_YAW_DEG.items():
+        if abs(peer) >= 28:  # clearly turned: the same side
+            assert math.copysign(1, ours[name]) == math.copysign(1, peer), (name, ours[name])
+        elif abs(peer) < 15:  # "Head Position is ok" in the peer's labels
+            assert abs(ours[name]) < 15, (name, ours[name])
