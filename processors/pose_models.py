@@ -5,7 +5,7 @@ the driver's left, pitch positive up) and a score in [0, 1].
 
 - `whenet`: the converted WHENet graph (`drivelake models fetch`); angles are the softmax
   expectations over its bins (yaw 120 x 3 deg over -180..180, pitch/roll 66 x 3 deg over
-  -99..99). The score is the yaw probability within +-2 bins (+-6 deg) of the most likely bin:
+  -99..99), yaw sign flipped to ours. The score is the yaw probability within +-2 bins (+-6 deg) of the most likely bin:
   near 1 for a confident, single-peaked answer, low for a head the model cannot read.
 - `rotation`: a user's ONNX giving an (N, 3, 3) rotation matrix, such as a 6DRepNet360 export;
   its score is 1 (it has none). Both take 224x224 RGB with ImageNet normalisation.
@@ -94,7 +94,9 @@ class Whenet:
         yaw_p = _softmax(yaw_l[0])
         top = int(yaw_p.argmax())
         near = [(top + k) % YAW_BINS for k in range(-SCORE_HALF_BINS, SCORE_HALF_BINS + 1)]
-        return Pose(bins_to_deg(yaw_p, 180.0), bins_to_deg(_softmax(pitch_l[0]), 99.0),
+        # WHENet's yaw grows as the face turns toward image left, i.e. to the subject's right
+        # when they face the camera: flipped to the project's + = driver's left
+        return Pose(-bins_to_deg(yaw_p, 180.0), bins_to_deg(_softmax(pitch_l[0]), 99.0),
                     bins_to_deg(_softmax(roll_l[0]), 99.0), float(yaw_p[near].sum()))
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import zoneinfo
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +21,8 @@ from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
 from sim.presets import PRESETS, Preset
-from sim.world import Motion, Route, crossing_frame, gps_fixes, halt_intervals, simulate_motion
+from sim.world import (Motion, Route, crossing_frame, gps_fixes, halt_intervals, head_yaw_track,
+                       simulate_motion)
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,11 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
     scene_r = SceneRenderer(camera, rng)
-    cabin_r = CabinRenderer(*spec.cabin_size, rng)
+    cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
+    motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion))
+    camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))
+    cabin_r = CabinRenderer(*spec.cabin_size, cabin_rng, camera_offset_deg,
+                            float(cabin_rng.uniform(*spec.preset.cabin_light)))
     scene_lay = overlay.layout(*spec.scene_size, spec.style)
     cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
     speeds = shown_speeds(motion, spec)
@@ -147,7 +152,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     drive = {**keys, "folder": spec.folder, "start_utc": spec.start_utc, "fps": spec.fps,
              "n_frames": motion.n_frames, "time_zone": spec.time_zone,
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
-             "speed_unit": spec.style.speed_unit, "scene_clock_box_px": list(scene_lay.clock_box_px),
+             "speed_unit": spec.style.speed_unit, "cabin_yaw_offset_deg": camera_offset_deg,
+             "scene_clock_box_px": list(scene_lay.clock_box_px),
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
     halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,

@@ -42,7 +42,7 @@ class Motion:
     t_s: np.ndarray  # since the first frame
     odometer_m: np.ndarray
     speed_mps: np.ndarray
-    yaw_deg: np.ndarray  # driver head yaw, positive to the driver's left
+    yaw_deg: np.ndarray  # driver head yaw, positive to the driver's left (head_yaw_track)
     intersections: list[Intersection] = field(default_factory=list)
 
     @property
@@ -78,11 +78,34 @@ def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
     return out
 
 
-def _head_yaw(t_s: np.ndarray, scan_times_s: list[tuple[float, float]]) -> np.ndarray:
-    """Looks ahead, with a smooth scan of given amplitude around each (time, amplitude)."""
-    yaw = np.zeros_like(t_s)
-    for centre_s, amplitude_deg in scan_times_s:
-        yaw += amplitude_deg * np.exp(-0.5 * ((t_s - centre_s) / 0.45) ** 2)
+def _bump(t_s: np.ndarray, centre_s: float, sigma_s: float) -> np.ndarray:
+    return np.exp(-0.5 * ((t_s - centre_s) / sigma_s) ** 2)
+
+
+def head_yaw_track(rng: np.random.Generator, motion: Motion) -> np.ndarray:
+    """Driver head yaw per frame (deg, + = driver's left): ahead, small glances, and scans.
+
+    Around each stop-line crossing 1-3 scans in the 4 s before to 2 s after it; most go beyond
+    20 deg, some past 90; some are compound (a second push out on the same side before the
+    head comes back).
+    """
+    t = motion.t_s
+    yaw = np.convolve(rng.normal(0.0, 1.5, t.size), np.ones(9) / 9, mode="same")
+    for centre_s in rng.uniform(0, max(t[-1], 1.0), int(t[-1] / 6) + 1):
+        yaw += rng.uniform(-12, 12) * _bump(t, centre_s, 0.3)  # glances inside the threshold
+    for x in motion.intersections:
+        crossing = int(np.searchsorted(motion.odometer_m + BUMPER_AHEAD_M, x.stop_line_m))
+        if not 0 < crossing < t.size:
+            continue
+        side = 1 if rng.random() < 0.5 else -1
+        for centre_s in np.sort(t[crossing] + rng.uniform(-4.0, 2.0, rng.integers(1, 4))):
+            amplitude = rng.choice([rng.uniform(25, 60), rng.uniform(60, 95), rng.uniform(95, 130)],
+                                   p=[0.6, 0.3, 0.1])
+            sigma_s = rng.uniform(0.35, 0.7)
+            yaw += side * amplitude * _bump(t, centre_s, sigma_s)
+            if rng.random() < 0.3:  # compound: out again before returning inside 20 deg
+                yaw += side * amplitude * 0.6 * _bump(t, centre_s + 2.2 * sigma_s, sigma_s * 0.7)
+            side = -side
     return yaw
 
 
@@ -114,14 +137,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
         speed = float(np.clip(target, speed - rate * dt_s, speed + rate * dt_s))
         s += speed * dt_s
     t = np.arange(n) * dt_s
-    scans = []
-    for x in intersections:
-        crossing = np.searchsorted(odo + BUMPER_AHEAD_M, x.stop_line_m)
-        if 0 < crossing < n:
-            side = 1 if rng.random() < 0.5 else -1
-            scans += [(t[crossing] - 2.0, side * rng.uniform(30, 70)),
-                      (t[crossing] - 0.8, -side * rng.uniform(25, 60))]
-    return Motion(fps, t, odo, v, _head_yaw(t, scans), intersections)
+    return Motion(fps, t, odo, v, np.zeros(n), intersections)
 
 
 def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc: dt.datetime,

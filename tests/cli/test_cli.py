@@ -80,7 +80,7 @@ def test_overlay_read_of_a_missing_file_is_one_line(tmp_path, capsys):
     assert "\n" not in capsys.readouterr().err.strip()
 
 
-@pytest.mark.parametrize("command", ["evaluate", "view", "headpose"])
+@pytest.mark.parametrize("command", ["evaluate", "view"])
 def test_unimplemented_commands_say_so(command, capsys):
     assert main([command]) == 2
     assert "not implemented yet" in capsys.readouterr().err
@@ -119,3 +119,33 @@ def test_detect_with_a_missing_user_model_is_one_line(tmp_path, cohort, capsys):
     video = cohort / "P01" / "drive_01" / "scene.mp4"
     assert main(["detect", str(video), "--profile", str(profile)]) == 1
     assert capsys.readouterr().err.strip() == "error: /nope/yolo.onnx: YOLO model not found"
+
+
+def test_headpose_command_prints_one_json_object_per_frame_of_a_video(tmp_path, capsys):
+    """A short simulated cabin clip through `drivelake headpose --json`."""
+    import numpy as np
+
+    from media.encode import H264Writer
+    from sim.cabin import CabinRenderer
+    from tests.conftest import need_models
+
+    need_models()
+    clip = tmp_path / "cabin.mp4"
+    renderer = CabinRenderer(640, 360, np.random.default_rng(1))
+    writer = H264Writer(clip, 30.0, 640, 360)
+    for yaw_deg in (0, 0, 40, 40):
+        writer.write(renderer.render(yaw_deg))
+    writer.close()
+    profile = tmp_path / "profile.toml"
+    profile.write_text("[cabin]\nsize_px = [640, 360]\n[cabin.head_crop]\n"
+                       "box_px = [168, 76, 370, 227]\n")
+    assert main(["headpose", str(clip), "--profile", str(profile), "--json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["frame"] for r in rows] == [0, 1, 2, 3]
+    assert {"yaw_deg", "pitch_deg", "roll_deg", "score"} <= set(rows[0])
+    assert abs(rows[0]["yaw_deg"]) < 15 and rows[3]["yaw_deg"] > 20
+
+
+def test_headpose_command_names_a_missing_file(tmp_path, capsys):
+    assert main(["headpose", str(tmp_path / "none.png")]) == 1
+    assert "none.png" in capsys.readouterr().err

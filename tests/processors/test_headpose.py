@@ -133,12 +133,15 @@ def test_a_rotation_matrix_model_plugs_in_by_config(tmp_path):
     assert (pose.yaw_deg, pose.pitch_deg) == pytest.approx((-100.0, 10.0), abs=1e-4)
 
 
-# peer (FSA-Net, moving average) yaw in deg, from ../shared/realdata/.../SOURCE.md
+# peer (FSA-Net, moving average) yaw in deg, from ../shared/realdata/.../SOURCE.md. The peer's
+# "Looking Left" (x > 0) is toward image left: in 000600 the driver's nose points to image left,
+# away from his door (image right, a left-hand-drive car), i.e. to the driver's RIGHT. Our yaw is
+# + to the driver's left, so agreeing with the peer means the opposite sign.
 PEER_YAW_DEG = {"000001": -26.3464, "000100": -52.4790, "000200": -8.7403, "000300": -32.1211,
                 "000400": 9.8251, "000500": -31.0840, "000600": 38.6737, "000650": 28.8153}
 
 
-def test_real_driver_frames_turn_the_way_the_peer_labels_say(tmp_path):
+def test_real_driver_frames_turn_to_the_side_the_peer_labels_say(tmp_path):
     need_models()
     need_real(DRIVER_FRAMES)
     from processors.per_file import headpose_file
@@ -149,7 +152,7 @@ def test_real_driver_frames_turn_the_way_the_peer_labels_say(tmp_path):
     ours = {n: next(headpose_file(DRIVER_FRAMES / f"{n}.png", profile))["yaw_deg"]
             for n in PEER_YAW_DEG}
     for name, peer in PEER_YAW_DEG.items():
-        if abs(peer) >= 28:  # clearly turned: the same side
-            assert math.copysign(1, ours[name]) == math.copysign(1, peer), (name, ours[name])
+        if abs(peer) >= 28:  # clearly turned: the same side, in opposite sign conventions
+            assert math.copysign(1, ours[name]) == -math.copysign(1, peer), (name, ours[name])
         elif abs(peer) < 15:  # "Head Position is ok" in the peer's labels
             assert abs(ours[name]) < 15, (name, ours[name])
