@@ -1,0 +1,60 @@
+"""Cabin frames/s through `headpose` against decode-only on the same clip, in one run.
+
+    python -m benchmarks.headpose_throughput [--seconds 10] [--size 1920x1080] [--every 1,3]
+
+Uses the cabin video of the simulated benchmark clip (the scene size given; the cabin is 2/3
+of it), then times decode-only against decode + head crop, CLAHE, face detection and WHENet on
+every Nth frame, for each N in --every.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.ingest_throughput import clip, decode_only
+from media.video import iter_frames, probe
+from processors.base import DriveContext
+from processors.headpose import Headpose
+from sim.cli import parse_size
+
+
+def timed_headpose(video: list[Path], profile: dict, every_n: int) -> tuple[int, float]:
+    info = probe(video[0])
+    ctx = DriveContext("bench", "bench", "cabin", info.fps, info.width_px, info.height_px,
+                       np.empty(0), np.empty(0), np.empty(0), profile["cabin"])
+    proc = Headpose(ctx, {"every_n_frames": every_n})
+    t0 = time.perf_counter()
+    n = 0
+    for frame in iter_frames(video):
+        proc.frame(frame.index, frame.gray(), frame.bgr())
+        n += 1
+    return n, time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--size", default="1920x1080", help="scene size (cabin is 2/3)")
+    parser.add_argument("--every", default="1,3")
+    args = parser.parse_args()
+    participant = clip(args.seconds, parse_size(args.size))
+    drive = next(p for p in participant.iterdir() if p.is_dir())
+    video = sorted(drive.glob("cabin*.mp4"))
+    profile = tomllib.loads((participant / "profile.toml").read_text())
+    n_dec, t_dec = decode_only(video)
+    info = probe(video[0])
+    print(f"cabin clip: {info.width_px}x{info.height_px}, {n_dec} frames")
+    print(f"decode-only                 {n_dec / t_dec:7.1f} frames/s")
+    for every_n in (int(v) for v in args.every.split(",")):
+        n, t = timed_headpose(video, profile, every_n)
+        print(f"decode + headpose every {every_n:<3} {n / t:7.1f} frames/s   "
+              f"ratio {(n / t) / (n_dec / t_dec):.2f}")
+
+
+if __name__ == "__main__":
+    main()
