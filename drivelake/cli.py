@@ -206,6 +206,36 @@ def cmd_models(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from evaluation import evaluate
+    from evaluation.plots import table1_markdown, write_plots
+    from evaluation.truth import TruthError
+    from warehouse.params import ParamsError
+
+    try:
+        report, pairs = evaluate(_lake(args), args.truth, args.params)
+    except (TruthError, ParamsError) as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    print(f"{report['n_truth']} truth visits, {report['n_matched']} matched, "
+          f"{report['n_with_bounds']} with estimated bounds, {report['n_extra']} extra visits")
+    print(table1_markdown(report), end="")
+    for key, title in (("scan_count_diff_bounds", "inside the bounds"),
+                       ("scan_count_diff_window", "within +-entry_window_s of entry")):
+        d = report[key]
+        if d["n"]:
+            print(f"head-scan counts {title}: differ on {d['n_diff']} of {d['n']} visits")
+    for cause, n in report["failures"].items():
+        print(f"failure: {cause}: {n}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=str))
+        print(f"json -> {args.json}")
+    if args.plots:
+        for path in write_plots(report, pairs, args.plots):
+            print(f"plot -> {path}")
+    return EXIT_OK
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.cli import run_sim
 
@@ -248,6 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=30.0)
     p.add_argument("--duration", type=float, default=20.0, help="seconds per drive")
     p.add_argument("--preset", choices=["easy", "default", "hard"], default="default")
+    p.add_argument("--workers", type=int, default=1, help="drives rendered in parallel")
     p = add("ingest", cmd_ingest, "ingest raw drives (see README: input layout) into the lake")
     p.add_argument("src")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -290,8 +321,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="processes (spawn pool)")
     p.add_argument("--force", action="store_true", help="redo work that is current")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p = add("evaluate", cmd_evaluate, "compare the lake's visits against ground-truth visits")
+    p.add_argument("--truth", required=True,
+                   help="truth visits: CSV/Parquet, or a folder with visits.parquet|csv")
+    p.add_argument("--json", help="write the measures as JSON here")
+    p.add_argument("--plots", help="folder for figure10.png, table1.md, table1.png")
+    p.add_argument("--params", help="TOML of parameter overrides")
     for name, issue, help_text in [
-        ("evaluate", 8, "compare visits against ground truth"),
         ("view", 7, "write or show a Rerun recording of a visit"),
     ]:
         p = add(name, _not_yet(issue), help_text + " (not implemented yet)")

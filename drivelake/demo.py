@@ -36,7 +36,7 @@ def _simulate_if_needed(out: Path) -> None:
           f"({COHORT['duration_s']:.0f} s each) into {out}")
     with tqdm(total=COHORT["participants"] * COHORT["drives"], unit="drive") as bar:
         simulate(out, COHORT["participants"], COHORT["drives"], COHORT["seed"], COHORT["size"],
-                 duration_s=COHORT["duration_s"], on_drive=lambda _d: bar.update())
+                 duration_s=COHORT["duration_s"], on_drive=lambda _d: bar.update(), workers=2)
     stamp.write_text(wanted)
 
 
@@ -98,12 +98,22 @@ def run_demo(args: argparse.Namespace) -> int:
         FROM '{out / "truth" / "stoplines.parquet"}' t ORDER BY 1, 2""")
     _print(con, "turns found (the simulated roads are straight: expect none)", """
         SELECT count(*) AS turns FROM turns""")
+    _print(con, "head pose against truth (yaw + = driver's left)", f"""
+        SELECT h.drive_id, count(*) AS frames, round(avg(h.face_found::INT), 2) AS face_found,
+               round(avg(abs(h.yaw_deg - t.yaw_deg)), 1) AS yaw_mae_deg,
+               round(sqrt(avg((h.yaw_deg - t.yaw_deg) ^ 2)), 1) AS yaw_rmse_deg,
+               round(avg(abs(h.yaw_deg - t.yaw_deg)) FILTER (abs(t.yaw_deg) > 20), 1)
+                   AS mae_beyond_20_deg,
+               (SELECT count(*) FROM head_scans s WHERE s.drive_id = h.drive_id) AS scans
+        FROM headpose h JOIN '{truth}' t ON t.drive_id = h.drive_id AND t.camera = 'cabin'
+         AND t.frame = h.frame
+        GROUP BY 1 ORDER BY 1""")
     _print(con, "visit_summary", """
         SELECT visit_id, signage, maneuver, entry_frame, entry_rule, exit_frame, exit_rule,
                n_halts, scans_inside, reason FROM visit_summary ORDER BY visit_id""")
     _print(con, "waypoint repairs", """
         SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
-    print("\nnot yet in the demo: signs, lights and turns in the simulator (issue 3), head pose "
-          "(5), evaluation (8), Rerun recording (7)")
+    print("\nnot yet in the demo: signs, lights and turns in the simulator (issue 3), "
+          "evaluation (8), Rerun recording (7)")
     print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
     return 0

@@ -5,7 +5,9 @@ from __future__ import annotations
 import csv
 import datetime as dt
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Final
 
@@ -27,15 +29,11 @@ STYLES: Final = (
 MARK_ERROR_M: Final = 3.0
 
 
-def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int = 0,
-             size: tuple[int, int] = (960, 540), fps: float = 30.0, duration_s: float = 20.0,
-             segment_s: float | None = None, preset: str = "default",
-             on_drive: Callable[[str], None] | None = None) -> dict[str, list[dict[str, object]]]:
-    """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows."""
-    out = Path(out)
+def _specs(participants: int, drives: int, rng: np.random.Generator, size: tuple[int, int],
+           fps: float, duration_s: float, segment_s: float | None,
+           preset: str) -> list[DriveSpec]:
     chosen = PRESETS[preset]
-    rng = np.random.default_rng(seed)
-    truth: dict[str, list[dict[str, object]]] = {}
+    specs = []
     for p in range(participants):
         style, zone, (lat0, lon0) = STYLES[p % len(STYLES)]
         pid = f"P{p + 1:02d}"
@@ -45,16 +43,45 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
                 microsecond=int(rng.uniform(0.2, 0.8) * 1e6))
             route = Route(lat0 + rng.uniform(-0.02, 0.02), lon0 + rng.uniform(-0.02, 0.02),
                           float(rng.uniform(0, 360)))
-            spec = DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
-                             replace(style, speed_lag_s=chosen.speed_lag_s), route,
-                             int(rng.integers(0, 2**31)), segment_s, chosen)
-            if d == 0:
-                (out / pid).mkdir(parents=True, exist_ok=True)
-                (out / pid / "profile.toml").write_text(profile_toml(spec))
-            for table, rows in write_drive(out, spec).items():
-                truth.setdefault(table, []).extend(rows)
+            specs.append(DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
+                                   replace(style, speed_lag_s=chosen.speed_lag_s), route,
+                                   int(rng.integers(0, 2**31)), segment_s, chosen))
+    return specs
+
+
+def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int = 0,
+             size: tuple[int, int] = (960, 540), fps: float = 30.0, duration_s: float = 20.0,
+             segment_s: float | None = None, preset: str = "default",
+             on_drive: Callable[[str], None] | None = None,
+             workers: int = 1) -> dict[str, list[dict[str, object]]]:
+    """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows.
+
+    Drives render in `workers` spawned processes; the result is the same for any number.
+    """
+    out = Path(out)
+    rng = np.random.default_rng(seed)
+    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset)
+    for spec in specs:
+        if spec.folder == "drive_01":
+            (out / spec.participant_id).mkdir(parents=True, exist_ok=True)
+            (out / spec.participant_id / "profile.toml").write_text(profile_toml(spec))
+    truth: dict[str, list[dict[str, object]]] = {}
+    by_drive: dict[str, dict[str, list[dict[str, object]]]] = {}
+    if workers > 1 and len(specs) > 1:
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(write_drive, out, spec): spec.drive_id for spec in specs}
+            for future in as_completed(futures):
+                by_drive[futures[future]] = future.result()
+                if on_drive:
+                    on_drive(futures[future])
+    else:
+        for spec in specs:
+            by_drive[spec.drive_id] = write_drive(out, spec)
             if on_drive:
                 on_drive(spec.drive_id)
+    for spec in specs:
+        for table, rows in by_drive[spec.drive_id].items():
+            truth.setdefault(table, []).extend(rows)
     _write_truth(out, truth, rng)
     return truth
 

@@ -21,8 +21,9 @@ from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
 from sim.presets import PRESETS, Preset
-from sim.world import (Motion, Route, crossing_frame, gps_fixes, halt_intervals, head_yaw_track,
-                       simulate_motion)
+from sim.truth import release_frame, visit_rows
+from sim.world import (Motion, Route, assign_controls, crossing_frame, gps_fixes, halt_intervals,
+                       head_yaw_track, simulate_motion)
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
     scene_r = SceneRenderer(camera, rng)
+    motion = replace(motion, intersections=assign_controls(
+        np.random.default_rng([spec.seed, 3]), motion.intersections))
+    red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
+                 if x.control == "traffic_light" and x.halts}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
     motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion))
     camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))
@@ -114,7 +119,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             wall = (spec.start_local + t).replace(microsecond=0)
             clock_text = spec.style.clock_text(wall)
             speed_text = spec.style.speed_text(float(speeds[k]))
-            scene = scene_r.render(float(motion.odometer_m[k]), motion.intersections)
+            red = frozenset(m for m, until in red_until.items() if k < until)
+            scene = scene_r.render(float(motion.odometer_m[k]), motion.intersections, red)
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
             cabin = cabin_r.render(float(motion.yaw_deg[k]))
@@ -156,8 +162,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "scene_clock_box_px": list(scene_lay.clock_box_px),
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
     halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
+    visits = visit_rows(motion, camera, keys, lambda k: spec.start_utc + dt.timedelta(
+        seconds=float(motion.t_s[k])), float(motion.odometer_m[-1]))
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
-            "halts": halts,
+            "halts": halts, "visits": visits,
             "waypoints": [{**keys, **f} for f in fixes]}
 
 

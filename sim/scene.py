@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Final
 
+import cv2
 import numpy as np
 
 from sim.world import Intersection
@@ -31,6 +32,33 @@ FACADE_MAX_HEIGHT_M: Final = 14.0
 BUILDING_LENGTH_M: Final = 14.0
 CROSS_STREET_HALF_M: Final = 10.0  # no buildings this close to an intersection centre
 FACADE_TEXTURE_PER_M: Final = 3.0
+# controls (MUTCD-like sizes): a 75 cm stop sign right of the road just before the line, on a
+# 2.1 m post; one signal head (with backplate) over the ego lane at the intersection centre
+STOP_SIGN_RADIUS_M: Final = 0.38
+STOP_SIGN_LATERAL_M: Final = 4.6
+STOP_SIGN_HEIGHT_M: Final = 2.1
+STOP_SIGN_BEFORE_LINE_M: Final = 0.3
+SIGNAL_WIDTH_M: Final = 0.45
+SIGNAL_HEIGHT_M: Final = 1.25
+SIGNAL_BOTTOM_M: Final = 4.9
+SIGNAL_LATERAL_M: Final = EGO_LATERAL_M
+RED_BGR: Final = (40, 40, 230)
+GREEN_BGR: Final = (120, 230, 60)
+
+
+def stop_sign_in_view(camera: "SceneCamera", z_m: float) -> bool:
+    """Whether any of the stop sign `z_m` ahead shows in the frame."""
+    if not 1.0 < z_m < 120.0:
+        return False
+    u = camera.width_px / 2 + camera.focal_px * (STOP_SIGN_LATERAL_M - EGO_LATERAL_M) / z_m
+    return u - camera.focal_px * STOP_SIGN_RADIUS_M / z_m <= camera.width_px
+
+
+def signal_in_view(camera: "SceneCamera", z_m: float) -> bool:
+    """Whether any of the signal head `z_m` ahead shows in the frame (it leaves at the top)."""
+    if not 1.0 < z_m < 150.0:
+        return False
+    return camera.horizon_px - camera.focal_px * (SIGNAL_BOTTOM_M - camera.height_m) / z_m >= 0
 
 
 @dataclass(frozen=True)
@@ -107,7 +135,9 @@ class SceneRenderer:
         self._building_tone = rng.uniform(70, 170, (512, 3))
         self._building_gap = rng.random(512) < 0.15
 
-    def render(self, odometer_m: float, intersections: list[Intersection]) -> np.ndarray:
+    def render(self, odometer_m: float, intersections: list[Intersection],
+               red: frozenset[str] = frozenset()) -> np.ndarray:
+        """The scene frame at `odometer_m`; signals of the marks in `red` show red."""
         cam = self.camera
         frame = np.empty((cam.height_px, cam.width_px, 3), np.uint8)
         frame[: len(self._sky)] = self._sky
@@ -134,8 +164,61 @@ class SceneRenderer:
         frame[self._rows[0]: cam.hood_row_px] = colour
         self._draw_facades(frame, odometer_m, intersections)
         self._draw_poles(frame, odometer_m)
+        for x in intersections:
+            if x.control == "stop_sign":
+                self._draw_stop_sign(frame, x.stop_line_m - STOP_SIGN_BEFORE_LINE_M - odometer_m)
+            elif x.control == "traffic_light":
+                self._draw_signal(frame, x.centre_m - odometer_m, x.mark_id in red)
         frame[cam.hood_row_px:] = self._hood
         return frame
+
+    def project(self, z_m: float, lateral_m: float, height_m: float) -> tuple[float, float]:
+        """Image (u, v) of a point z_m ahead, lateral_m right of the road centre, height_m up."""
+        cam = self.camera
+        return (cam.width_px / 2 + cam.focal_px * (lateral_m - EGO_LATERAL_M) / z_m,
+                cam.horizon_px - cam.focal_px * (height_m - cam.height_m) / z_m)
+
+    def _draw_stop_sign(self, frame: np.ndarray, z_m: float) -> None:
+        if not stop_sign_in_view(self.camera, z_m):
+            return
+        u, v = self.project(z_m, STOP_SIGN_LATERAL_M, STOP_SIGN_HEIGHT_M)
+        r = self.camera.focal_px * STOP_SIGN_RADIUS_M / z_m
+        _, ground_v = self.project(z_m, STOP_SIGN_LATERAL_M, 0.0)
+        post = max(1, int(r * 0.08))
+        cv2.rectangle(frame, (int(u) - post, int(v)), (int(u) + post, int(ground_v)),
+                      (110, 110, 115), -1)
+        angles = np.radians(22.5 + 45 * np.arange(8))
+        rim = np.stack([u + r * np.cos(angles), v + r * np.sin(angles)], 1)
+        cv2.fillPoly(frame, [np.round(rim * 16).astype(np.int32)], (235, 235, 235),
+                     cv2.LINE_AA, shift=4)
+        face = np.stack([u + 0.9 * r * np.cos(angles), v + 0.9 * r * np.sin(angles)], 1)
+        cv2.fillPoly(frame, [np.round(face * 16).astype(np.int32)], (35, 30, 190),
+                     cv2.LINE_AA, shift=4)
+        if r >= 6:
+            scale = r / 34.0
+            (tw, th), _ = cv2.getTextSize("STOP", cv2.FONT_HERSHEY_DUPLEX, scale, 1)
+            cv2.putText(frame, "STOP", (int(u - tw / 2), int(v + th / 2)),
+                        cv2.FONT_HERSHEY_DUPLEX, scale, (240, 240, 240),
+                        max(1, int(r / 14)), cv2.LINE_AA)
+
+    def _draw_signal(self, frame: np.ndarray, z_m: float, red: bool) -> None:
+        if not signal_in_view(self.camera, z_m):
+            return
+        x0, y1 = self.project(z_m, SIGNAL_LATERAL_M - SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M)
+        x1, y0 = self.project(z_m, SIGNAL_LATERAL_M + SIGNAL_WIDTH_M / 2,
+                              SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M)
+        mast_u, mast_v = self.project(z_m, SIGNAL_LATERAL_M, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M + 0.4)
+        _, arm_v = self.project(z_m, 0.0, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M + 0.4)
+        right_u, _ = self.project(z_m, ROAD_HALF_WIDTH_M + 1.5, 0.0)
+        cv2.line(frame, (int(mast_u), int(mast_v)), (int(right_u), int(arm_v)), (70, 70, 70),
+                 max(1, int((x1 - x0) * 0.12)))  # mast arm to the right-hand pole
+        cv2.rectangle(frame, (int(x0), int(y0)), (int(x1), int(y1)), (25, 35, 35), -1)
+        w, h = x1 - x0, y1 - y0
+        for k, colour in enumerate(((RED_BGR if red else (30, 30, 60)), (25, 60, 70),
+                                    ((30, 60, 30) if red else GREEN_BGR))):
+            cy = y0 + h * (k + 0.5) / 3
+            cv2.circle(frame, (int((x0 + x1) / 2), int(cy)), max(1, int(w * 0.33)), colour, -1,
+                       cv2.LINE_AA)
 
     def _draw_facades(self, frame: np.ndarray, odometer_m: float,
                       intersections: list[Intersection]) -> None:

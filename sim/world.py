@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Final
 
 import numpy as np
@@ -32,6 +32,20 @@ class Intersection:
     centre_m: float  # odometer position of the intersection centre
     halts: bool
     stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
+    control: str = "none"  # stop_sign | traffic_light | none (assign_controls)
+
+
+CONTROLS: Final = ("stop_sign", "traffic_light", "none")
+
+
+def assign_controls(rng: np.random.Generator, intersections: list[Intersection]) -> list[Intersection]:
+    """Signage by whether the ego halts there: a halt is at a stop sign or a red light, a
+    pass-through at a green light or an uncontrolled crossing."""
+    out = []
+    for x in intersections:
+        pick = ("stop_sign", "traffic_light") if x.halts else ("traffic_light", "none")
+        out.append(replace(x, control=str(pick[int(rng.integers(0, 2))])))
+    return out
 
 
 @dataclass

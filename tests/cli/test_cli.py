@@ -80,7 +80,7 @@ def test_overlay_read_of_a_missing_file_is_one_line(tmp_path, capsys):
     assert "\n" not in capsys.readouterr().err.strip()
 
 
-@pytest.mark.parametrize("command", ["evaluate", "view"])
+@pytest.mark.parametrize("command", ["view"])
 def test_unimplemented_commands_say_so(command, capsys):
     assert main([command]) == 2
     assert "not implemented yet" in capsys.readouterr().err

@@ -1,0 +1,97 @@
+"""`drivelake evaluate`: read estimates through `warehouse.connect`, match, measure, report.
+
+Truth times and distances missing from the truth file come from the lake's scene-frame clock
+and odometer at the annotated frames, as the paper derived them from the known speed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
+from evaluation.truth import MANEUVERS, SIGNAGE, load_truth
+from warehouse import Lake, connect
+
+ESTIMATES = """
+    SELECT s.visit_id, s.drive_id, s.mark_id, s.signage, s.maneuver, s.entry_frame,
+           epoch(s.entry_ts_utc) AS entry_s, epoch(s.exit_ts_utc) AS exit_s,
+           s.entry_dist_m, s.exit_dist_m, s.reason, v.start_frame, v.end_frame
+    FROM visit_summary s JOIN visits v USING (visit_id)
+"""
+
+TRUTH = """
+    SELECT t.drive_id, t.mark_id, t.signage, t.maneuver, t.entry_frame,
+           coalesce({entry_ts}, epoch(fe.ts_utc)) AS entry_s,
+           coalesce({exit_ts}, epoch(fx.ts_utc)) AS exit_s,
+           coalesce({entry_dist}, fe.dist_m) AS entry_dist_m,
+           coalesce({exit_dist}, fx.dist_m) AS exit_dist_m
+    FROM truth_visits t
+    LEFT JOIN frames fe ON fe.drive_id = t.drive_id AND fe.camera = 'scene'
+     AND fe.frame = t.entry_frame
+    LEFT JOIN frames fx ON fx.drive_id = t.drive_id AND fx.camera = 'scene'
+     AND fx.frame = t.exit_frame
+"""
+
+
+def _optional(table: pa.Table, column: str, as_epoch: bool) -> str:
+    if column not in table.column_names:
+        return "NULL"
+    return f"epoch(t.{column}::TIMESTAMPTZ)" if as_epoch else f"t.{column}"
+
+
+def _none_if_nan(value: Any) -> Any:
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
+def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
+    out = []
+    for r in rows:
+        r = {k: _none_if_nan(v) for k, v in r.items()}
+        window = ((r["start_frame"], r["end_frame"])
+                  if with_window and r.get("start_frame") is not None else None)
+        out.append(Visit(r["drive_id"], r["mark_id"], r["signage"], r["maneuver"], r["entry_s"],
+                         r["exit_s"], r["entry_dist_m"], r["exit_dist_m"], r.get("reason"),
+                         r.get("visit_id"), window, r.get("entry_frame")))
+    return out
+
+
+def _records(con, query: str) -> list[dict[str, Any]]:
+    relation = con.execute(query)
+    names = [d[0] for d in relation.description]
+    return [dict(zip(names, row, strict=True)) for row in relation.fetchall()]
+
+
+def evaluate(lake: Lake, truth_path: str | Path,
+             params: str | Path | None = None) -> tuple[dict[str, Any], list[Pair]]:
+    """The evaluation report (the --json document) and the matched pairs behind it."""
+    truth = load_truth(truth_path)
+    con = connect(lake, params=params)
+    con.register("truth_visits", truth)
+    truth_rows = _records(con, TRUTH.format(
+        entry_ts=_optional(truth, "entry_ts_utc", True), exit_ts=_optional(truth, "exit_ts_utc", True),
+        entry_dist=_optional(truth, "entry_dist_m", False),
+        exit_dist=_optional(truth, "exit_dist_m", False)))
+    estimates = _visits(_records(con, ESTIMATES), with_window=True)
+    matching = match(_visits(truth_rows, with_window=False), estimates)
+    window_s = con.execute("SELECT param('entry_window_s')").fetchone()[0]
+    peaks: dict[str, list[float]] = {}
+    for drive_id, peak_s in con.execute(
+            "SELECT drive_id, epoch(peak_ts_utc) FROM head_scans").fetchall():
+        peaks.setdefault(drive_id, []).append(peak_s)
+    attach_scan_counts(matching.pairs, peaks, window_s)
+    report = measures(matching.pairs)
+    report["n_extra"] = len(matching.extra)
+    report["extra_visits"] = [e.visit_id for e in matching.extra]
+    report["missed_truth"] = [f"{p.truth.drive_id}/{p.truth.mark_id}" for p in matching.pairs
+                              if p.estimate is None]
+    report["by_signage"] = {s: measures([p for p in matching.pairs if p.truth.signage == s])
+                            for s in SIGNAGE if any(p.truth.signage == s for p in matching.pairs)}
+    report["by_maneuver"] = {m: measures([p for p in matching.pairs if p.truth.maneuver == m])
+                             for m in MANEUVERS
+                             if any(p.truth.maneuver == m for p in matching.pairs)}
+    report["truth_file"] = str(truth_path)
+    return report, matching.pairs

@@ -1,0 +1,72 @@
+"""Ground-truth visits, as a lab annotates them (or the simulator writes them).
+
+One row per annotated pass of a drive past a marked intersection, in CSV or Parquet:
+
+| column | required | meaning |
+|---|---|---|
+| `drive_id` | yes | the lake's drive id |
+| `mark_id` | yes | the mark the visit belongs to |
+| `signage` | yes | `stop_sign`, `traffic_light` or `none` |
+| `maneuver` | yes | `left`, `right` or `straight` |
+| `entry_frame`, `exit_frame` | yes | scene-video frame numbers of entry and exit |
+| `entry_ts_utc`, `exit_ts_utc` | no | else taken from the lake's frame clock |
+| `entry_dist_m`, `exit_dist_m` | no | odometer from the drive's start; else from the lake |
+
+`--truth` names that file, or a folder holding `visits.parquet` or `visits.csv`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Final
+
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+REQUIRED: Final = ("drive_id", "mark_id", "signage", "maneuver", "entry_frame", "exit_frame")
+SIGNAGE: Final = ("stop_sign", "traffic_light", "none")
+MANEUVERS: Final = ("left", "right", "straight")
+FOLDER_FILES: Final = ("visits.parquet", "visits.csv")
+
+
+class TruthError(ValueError):
+    """A truth file that cannot be used; the message names the file and the problem."""
+
+
+def truth_file(path: str | Path) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        for name in FOLDER_FILES:
+            if (path / name).is_file():
+                return path / name
+        raise TruthError(f"{path}: no {' or '.join(FOLDER_FILES)} in this folder")
+    if not path.is_file():
+        raise TruthError(f"{path}: no such truth file")
+    return path
+
+
+def load_truth(path: str | Path) -> pa.Table:
+    """The truth visits, checked: required columns, known categories, integer frames."""
+    path = truth_file(path)
+    try:
+        table = pq.read_table(path) if path.suffix == ".parquet" else pacsv.read_csv(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise TruthError(f"{path}: unreadable ({str(exc).splitlines()[0]})") from None
+    missing = [c for c in REQUIRED if c not in table.column_names]
+    if missing:
+        raise TruthError(f"{path}: missing column(s) {', '.join(missing)}")
+    for column, allowed in (("signage", SIGNAGE), ("maneuver", MANEUVERS)):
+        bad = sorted({v for v in table[column].to_pylist() if v not in allowed}, key=str)
+        if bad:
+            raise TruthError(f"{path}: {column} {bad} not one of {', '.join(allowed)}")
+    for column in ("entry_frame", "exit_frame"):
+        if not pa.types.is_integer(table[column].type):
+            try:
+                table = table.set_column(table.schema.get_field_index(column), column,
+                                         table[column].cast(pa.int64()))
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+                raise TruthError(f"{path}: {column} must be whole frame numbers") from None
+    if table.num_rows == 0:
+        raise TruthError(f"{path}: no truth rows")
+    return table
