@@ -3,8 +3,8 @@
 Simulates 2 participants x 2 drives (skipped when the same cohort is already on disk),
 ingests them (drives already current are reused), imports the annotator's marks, runs the
 processors over the visits, and prints what the lake now holds and how the clock, the visits
-and the stop-line crossings compare with truth. Evaluation and the Rerun recording join as
-their issues land.
+and the stop-line crossings compare with truth, and evaluates the visits against the
+simulator's truth (Table 1, Figure 10). The Rerun recording joins when issue 7 lands.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Final
 from warehouse import Lake, connect
 
 COHORT: Final = {"participants": 2, "drives": 2, "seed": 2026, "size": (960, 540),
-                 "duration_s": 30.0}
+                 "duration_s": 55.0}
 STAMP: Final = "demo.json"
 
 
@@ -49,6 +49,24 @@ def _print(con, title: str, query: str) -> None:
     print("  " + "  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
     for row in rows:
         print("  " + "  ".join(str(v).ljust(w) for v, w in zip(row, widths, strict=True)))
+
+
+def _evaluate(lake: Lake, out: Path) -> None:
+    from evaluation import evaluate
+    from evaluation.plots import table1_markdown, write_plots
+
+    report, pairs = evaluate(lake, out / "truth")
+    plots = lake.root.parent / "demo_evaluation"
+    (plots / "evaluation.json").parent.mkdir(parents=True, exist_ok=True)
+    (plots / "evaluation.json").write_text(json.dumps(report, indent=2, default=str))
+    write_plots(report, pairs, plots)
+    print(f"\nevaluation against the simulator's truth ({report['n_truth']} truth visits, "
+          f"{report['n_matched']} matched, {report['n_with_bounds']} with bounds, "
+          f"{report['n_extra']} extra)")
+    print(table1_markdown(report), end="")
+    for cause, n in report["failures"].items():
+        print(f"  no bounds: {cause}: {n}")
+    print(f"  figures, Table 1 and JSON in {plots}")
 
 
 def run_demo(args: argparse.Namespace) -> int:
@@ -113,7 +131,8 @@ def run_demo(args: argparse.Namespace) -> int:
                n_halts, scans_inside, reason FROM visit_summary ORDER BY visit_id""")
     _print(con, "waypoint repairs", """
         SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
-    print("\nnot yet in the demo: signs, lights and turns in the simulator (issue 3), "
-          "evaluation (8), Rerun recording (7)")
+    _evaluate(lake, out)
+    print("\nnot yet in the demo: turns and several light arrays in the simulator (issue 3), "
+          "the Rerun recording (issue 7)")
     print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
     return 0

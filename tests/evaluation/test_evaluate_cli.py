@@ -1,0 +1,66 @@
+"""`drivelake evaluate` end to end on a small hand-built lake, and its bad-input errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from drivelake.cli import main
+from tests.sql.test_bounds import STOP_SIGN
+from tests.sql.test_evidence import _lake, _ran, _write
+from tests.sql.test_visits import DRIVE
+
+HEADER = "drive_id,mark_id,signage,maneuver,entry_frame,exit_frame\n"
+
+
+@pytest.fixture
+def lake(tmp_path):
+    """Drive at 10 m/s, 10 Hz; a stop sign leaves the view at frame 125 -> bounds 125..155."""
+    lake = _lake(tmp_path / "lake")
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(STOP_SIGN)])
+    return lake
+
+
+def test_measures_and_files_against_a_truth_csv(lake, tmp_path, capsys):
+    truth = tmp_path / "truth.csv"
+    truth.write_text(HEADER + f"{DRIVE},A,stop_sign,straight,120,150\n"
+                              f"{DRIVE},Z,traffic_light,left,10,20\n")  # Z: no such visit
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", "--lake", str(lake.root), "--truth", str(truth), "--json", str(out),
+                 "--plots", str(tmp_path / "plots")]) == 0
+    report = json.loads(out.read_text())
+    assert (report["n_truth"], report["n_matched"]) == (2, 1)
+    assert report["missed_truth"] == [f"{DRIVE}/Z"]
+    assert report["signage_accuracy"] == 1.0 and report["maneuver_accuracy"] == 1.0
+    assert report["entry_time_error_s"]["median"] == pytest.approx(0.5)
+    assert report["entry_distance_error_m"]["median"] == pytest.approx(5.0)
+    assert report["overlap_dice"]["median"] == pytest.approx(2.5 / 3.0)
+    assert report["failures"] == {"no visit (missed)": 1}
+    assert set(report["by_signage"]) == {"stop_sign", "traffic_light"}
+    assert report["by_signage"]["traffic_light"]["n_matched"] == 0
+    for key in ("q25", "q75", "rmse", "within_1s"):
+        assert key in report["entry_time_error_s"]
+    for name in ("figure10.png", "table1.md", "table1.png"):
+        assert (tmp_path / "plots" / name).stat().st_size > 0
+    assert "| all | 2 |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content, problem", [
+    ("drive_id,mark_id\nD,A\n", "missing column(s) signage, maneuver, entry_frame, exit_frame"),
+    (HEADER + "D,A,yield,straight,1,2\n", "signage ['yield'] not one of"),
+    (HEADER + "D,A,none,straight,one,2\n", "entry_frame must be whole frame numbers"),
+    (HEADER, "no truth rows"),
+])
+def test_a_broken_truth_file_is_named_with_its_problem(lake, tmp_path, capsys, content, problem):
+    truth = tmp_path / "bad.csv"
+    truth.write_text(content)
+    assert main(["evaluate", "--lake", str(lake.root), "--truth", str(truth)]) == 1
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and problem in err
+
+
+def test_a_truth_folder_without_visits_is_refused(lake, tmp_path, capsys):
+    assert main(["evaluate", "--lake", str(lake.root), "--truth", str(tmp_path)]) == 1
+    assert "no visits.parquet or visits.csv" in capsys.readouterr().err

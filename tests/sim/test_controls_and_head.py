@@ -1,0 +1,100 @@
+"""Signs, signals, their truth bounds, and the rendered driver's head follow the geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.cabin import CabinRenderer
+from sim.head import render_head
+from sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
+from sim.truth import entry_exit
+from sim.world import Intersection, Motion, assign_controls
+
+CAMERA = SceneCamera(960, 540)
+
+
+def _red_share(frame: np.ndarray, cols: slice, rows: slice) -> float:
+    b, g, r = (frame[rows, cols, i].astype(int) for i in range(3))
+    return float(np.mean((r > 150) & (r > g + 80) & (r > b + 80)))
+
+
+def test_a_stop_sign_shows_right_of_centre_until_it_leaves_the_view():
+    renderer = SceneRenderer(CAMERA, np.random.default_rng(0))
+    sign = [Intersection("S", 50.0, 58.0, True, 1.0, "stop_sign")]
+    right = slice(480, 960)
+    upper = slice(0, CAMERA.hood_row_px)
+    near = renderer.render(50.0 - 0.3 - 4.0, sign)  # sign 4 m ahead
+    assert _red_share(near, right, upper) > 0.003
+    assert _red_share(near, slice(0, 480), upper) == 0.0
+    gone = renderer.render(50.0 - 0.3 - 1.2, sign)  # 1.2 m ahead: beside the car
+    assert not stop_sign_in_view(CAMERA, 1.2)
+    assert _red_share(gone, right, upper) == 0.0
+
+
+def test_a_signal_shows_its_state_and_leaves_the_view_at_the_top():
+    renderer = SceneRenderer(CAMERA, np.random.default_rng(0))
+    light = [Intersection("L", 50.0, 58.0, True, 1.0, "traffic_light")]
+    red = renderer.render(58.0 - 12.0, light, frozenset({"L"}))
+    green = renderer.render(58.0 - 12.0, light)
+    top = slice(0, int(CAMERA.horizon_px))
+    assert _red_share(red, slice(0, 960), top) > _red_share(green, slice(0, 960), top) + 1e-4
+    assert signal_in_view(CAMERA, 12.0) and not signal_in_view(CAMERA, 3.0)
+
+
+def _motion(speed_mps: float, n: int = 400, fps: float = 10.0) -> Motion:
+    t = np.arange(n) / fps
+    return Motion(fps, t, speed_mps * t, np.full(n, speed_mps), np.zeros(n))
+
+
+def test_stop_sign_truth_entry_is_the_first_frame_out_of_view_and_exit_30_m_on():
+    motion = _motion(10.0)  # 1 m per frame
+    x = Intersection("S", 150.0, 158.0, False, 1.0, "stop_sign")
+    entry, exit_frame = entry_exit(motion, x, CAMERA)
+    z = 150.0 - 0.3 - motion.odometer_m
+    assert stop_sign_in_view(CAMERA, z[entry - 1]) and not stop_sign_in_view(CAMERA, z[entry])
+    assert exit_frame == entry + 30
+
+
+def test_signal_truth_uses_the_line_when_painted_else_15_m_before_passing():
+    motion = _motion(10.0)
+    with_line = Intersection("L", 150.0, 158.0, False, 1.0, "traffic_light")
+    no_line = Intersection("L", 150.0, 158.0, False, 0.0, "traffic_light")
+    entry_line, exit_line = entry_exit(motion, with_line, CAMERA)
+    entry_pass, exit_pass = entry_exit(motion, no_line, CAMERA)
+    assert motion.odometer_m[entry_line] + 2.8 >= 150.0 > motion.odometer_m[entry_line - 1] + 2.8
+    assert exit_line == exit_pass and exit_pass - entry_pass == 30  # 15 m either side of passing
+    none = Intersection("N", 150.0, 158.0, False, 1.0, "none")
+    assert entry_exit(motion, none, CAMERA) == (None, None)
+
+
+def test_controls_follow_the_halts():
+    xs = [Intersection(f"I{k}", 10.0 * k, 10.0 * k + 8, k % 2 == 0, 1.0) for k in range(40)]
+    got = assign_controls(np.random.default_rng(0), xs)
+    assert {x.control for x in got if x.halts} == {"stop_sign", "traffic_light"}
+    assert {x.control for x in got if not x.halts} == {"traffic_light", "none"}
+
+
+def _face_centre_x(image: np.ndarray, mask: np.ndarray) -> float:
+    """Column centroid of the head's bright (skin) pixels."""
+    bright = mask & (image.mean(axis=2) > np.percentile(image[mask].mean(axis=1), 60))
+    return float(np.nonzero(bright)[1].mean())
+
+
+@pytest.mark.parametrize("yaw_deg", [30.0, 60.0])
+def test_a_head_turned_to_the_drivers_left_shows_its_face_to_image_right(yaw_deg):
+    front = _face_centre_x(*render_head(200, 0.0))
+    left = _face_centre_x(*render_head(200, yaw_deg))
+    right = _face_centre_x(*render_head(200, -yaw_deg))
+    assert left > front + 5 > right + 10
+
+
+def test_a_turned_away_head_shows_hair_only():
+    image, mask = render_head(200, 180.0)
+    assert image[mask].mean() < 40
+
+
+def test_the_cabin_camera_offset_turns_the_straight_ahead_head():
+    offset = CabinRenderer(640, 360, np.random.default_rng(0), camera_offset_deg=25.0, light=1.0)
+    plain = CabinRenderer(640, 360, np.random.default_rng(0), camera_offset_deg=0.0, light=1.0)
+    assert np.abs(offset.render(0.0).astype(int) - plain.render(25.0).astype(int)).max() <= 1
