@@ -236,6 +236,31 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from explorer.data import ViewError
+    from explorer.view import record, show
+    from media.video import VideoError
+    from warehouse import connect
+
+    lake = _lake(args)
+    target = args.drive or args.visit_id
+    if not target:
+        _err("name a VISIT_ID (see visit_summary) or --drive DRIVE_ID")
+        return EXIT_USAGE
+    try:
+        threshold = connect(lake).execute("SELECT param('scan_yaw_threshold_deg')").fetchone()[0]
+        path, counts = record(lake, target, args.out, bool(args.drive), threshold)
+    except (ViewError, VideoError, OSError) as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    print(f"wrote {path} ({counts['scene_frames']} scene and {counts['cabin_frames']} cabin "
+          f"frames, {counts['objects']} boxes, {counts['events']} events)")
+    if args.out and not args.serve:
+        print(f"open it with: rerun {path}")
+        return EXIT_OK
+    return show(path, args.serve, args.port)
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.cli import run_sim
 
@@ -246,14 +271,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from drivelake.demo import run_demo
 
     return run_demo(args)
-
-
-def _not_yet(issue: int) -> Callable[[argparse.Namespace], int]:
-    def run(args: argparse.Namespace) -> int:
-        _err(f"'drivelake {args.command}' is not implemented yet (tracked in issue {issue})")
-        return EXIT_USAGE
-
-    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -327,11 +344,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write the measures as JSON here")
     p.add_argument("--plots", help="folder for figure10.png, table1.md, table1.png")
     p.add_argument("--params", help="TOML of parameter overrides")
-    for name, issue, help_text in [
-        ("view", 7, "write or show a Rerun recording of a visit"),
-    ]:
-        p = add(name, _not_yet(issue), help_text + " (not implemented yet)")
-        p.add_argument("rest", nargs=argparse.REMAINDER)
+    p = add("view", cmd_view, "write or show a Rerun recording of a visit (or a whole drive)")
+    p.add_argument("visit_id", nargs="?")
+    p.add_argument("--drive", help="show this whole drive, decimated, with every visit marked")
+    p.add_argument("--out", help="write the .rrd here (and do not open a viewer)")
+    p.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
+    p.add_argument("--port", type=int, default=9090, help="web viewer port (with --serve)")
     return parser
 
 

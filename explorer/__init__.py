@@ -1,1 +1,1 @@
-"""explorer"""
+"""Rerun recordings of a visit or a drive: `drivelake view`."""

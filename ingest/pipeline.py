@@ -124,7 +124,7 @@ def _camera_columns(prefix: str, result: CameraResult | None,
                     fingerprints: dict[Path, str | None]) -> dict[str, object]:
     if result is None:
         return {}
-    return {f"{prefix}_files": [str(f) for f in result.files],
+    return {f"{prefix}_files": [str(Path(f).resolve()) for f in result.files],
             f"{prefix}_fingerprints": [fingerprints[f] for f in result.files],
             f"{prefix}_codec": result.info.codec, f"{prefix}_fps": result.info.fps,
             f"{prefix}_width_px": result.info.width_px, f"{prefix}_height_px": result.info.height_px,

@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
+from media.boxes import inside, scale_box
 from warehouse import params_hash
 
 
@@ -59,11 +60,10 @@ def profile_box(ctx: DriveContext, table_name: str) -> tuple[int, int, int, int]
     where = f"[{ctx.camera}.{table_name}] box_px"
     if "box_px" not in table:
         raise ValueError(f"profile has no {where}")
-    ref_w, ref_h = ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera])
-    sx, sy = ctx.width_px / ref_w, ctx.height_px / ref_h
-    x0, y0, x1, y1 = table["box_px"]
-    box = (round(x0 * sx), round(y0 * sy), round(x1 * sx), round(y1 * sy))
-    if not (0 <= box[0] < box[2] <= ctx.width_px and 0 <= box[1] < box[3] <= ctx.height_px):
+    size = (ctx.width_px, ctx.height_px)
+    box = scale_box(table["box_px"], ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera]),
+                    size)
+    if not inside(box, size):
         raise ValueError(f"{where} {table['box_px']} lies outside the "
                          f"{ctx.width_px}x{ctx.height_px} frame")
     return box

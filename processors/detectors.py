@@ -125,31 +125,43 @@ def decode_yolo(output: np.ndarray, min_score: float) -> list[tuple[int, float, 
                                                      strict=True)]
 
 
-class YoloOnnx:
-    """A user's Ultralytics YOLO export (v5/v8/v11 layouts) on onnxruntime's CPU provider."""
+class YoloSession:
+    """An Ultralytics YOLO export (v5/v8/v11 layouts) on onnxruntime's CPU provider: boxes in
+    image pixels as (class id, score, x0, y0, x1, y1), any number of classes."""
 
-    def __init__(self, model_path: str | Path, min_score: float = 0.3):
+    def __init__(self, model_path: str | Path, what: str = "YOLO model"):
         import onnxruntime as ort
 
         path = Path(model_path)
         if not path.exists():
-            raise FileNotFoundError(f"{path}: YOLO model not found")
-        self._session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        shape = self._session.get_inputs()[0].shape
+            raise FileNotFoundError(f"{path}: {what} not found")
+        self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        shape = self.session.get_inputs()[0].shape
         self.input_px = shape[2] if isinstance(shape[2], int) else 640
-        self.name = f"yolo-onnx:{path.name}"
+        self.path = path
+
+    def boxes(self, bgr: np.ndarray, min_score: float) -> list[tuple[int, float, float, float,
+                                                                     float, float]]:
+        blob, scale, (px, py) = letterbox(bgr, self.input_px)
+        output = self.session.run(None, {self.session.get_inputs()[0].name: blob})[0]
+        return [(cls_id, score, (cx - bw / 2 - px) / scale, (cy - bh / 2 - py) / scale,
+                 (cx + bw / 2 - px) / scale, (cy + bh / 2 - py) / scale)
+                for cls_id, score, (cx, cy, bw, bh) in decode_yolo(output, min_score)]
+
+
+class YoloOnnx:
+    """A user's COCO YOLO export as the traffic-object detector."""
+
+    def __init__(self, model_path: str | Path, min_score: float = 0.3):
+        self._yolo = YoloSession(model_path)
+        self.input_px = self._yolo.input_px
+        self.name = f"yolo-onnx:{self._yolo.path.name}"
         self.min_score = min_score
 
     def detect(self, bgr: np.ndarray) -> list[Detection]:
-        blob, scale, (px, py) = letterbox(bgr, self.input_px)
-        output = self._session.run(None, {self._session.get_inputs()[0].name: blob})[0]
-        found = []
-        for cls_id, score, (cx, cy, bw, bh) in decode_yolo(output, self.min_score):
-            name = YOLO_IDS.get(cls_id)
-            if name:
-                found.append(Detection(name, score, (cx - bw / 2 - px) / scale,
-                                       (cy - bh / 2 - py) / scale, (cx + bw / 2 - px) / scale,
-                                       (cy + bh / 2 - py) / scale))
+        found = [Detection(YOLO_IDS[c], score, x0, y0, x1, y1)
+                 for c, score, x0, y0, x1, y1 in self._yolo.boxes(bgr, self.min_score)
+                 if c in YOLO_IDS]
         return nms(found)
 
 

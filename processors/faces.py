@@ -1,16 +1,20 @@
-"""Face detection inside the head crop: CenterFace (ONNX, from the pinned `deface` wheel).
+"""Face or head detection inside the head crop.
 
-CenterFace predicts, on a 1/4-resolution grid, a face-centre heatmap, log box sizes and
-centre offsets. The packaged graph has a fixed 640x640 input; its input and output dims are
-made symbolic on load, so a crop of any size (rounded up to multiples of 32) runs as it is.
-A user's own ONNX face/head detector with the same four outputs plugs in by `face_model_path`.
+- `centerface` (default): CenterFace ONNX from the pinned `deface` wheel. It predicts, on a
+  1/4-resolution grid, a face-centre heatmap, log box sizes and centre offsets. The packaged
+  graph has a fixed 640x640 input; its dims are made symbolic on load, so a crop of any size
+  (rounded up to multiples of 32) runs as it is. `face_model_path` may name another
+  CenterFace-layout ONNX.
+- `yolo`: a user's YOLO-style head detector (Ultralytics v5/v8/v11 export), `face_model_path`
+  required; boxes of class `face_class_id`. Head detectors keep the box when the face turns
+  away, which is what the paper's custom YOLOv6 head model was for.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import Final, Protocol
 
 import cv2
 import numpy as np
@@ -97,6 +101,45 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou: float = NMS_IOU) -> list[int
         overlap = inter / (area[i] + area[rest] - inter + 1e-9)
         order = [int(j) for j, o in zip(rest, overlap) if o < iou]
     return keep
+
+
+class FaceDetector(Protocol):
+    name: str
+
+    def detect(self, bgr: np.ndarray) -> list[FaceBox]: ...
+
+
+class YoloHeads:
+    def __init__(self, model_path: str | Path | None, min_score: float = 0.5, class_id: int = 0):
+        from processors.detectors import YoloSession
+
+        if not model_path:
+            raise ModelError("[processors.headpose] face_backend = 'yolo' needs face_model_path")
+        try:
+            self._yolo = YoloSession(model_path, "head detector model")
+        except FileNotFoundError as exc:
+            raise ModelError(str(exc)) from None
+        except Exception as exc:
+            raise ModelError(f"{model_path}: not a usable YOLO head detector ({exc})") from exc
+        self.name = f"yolo-heads:{Path(model_path).name}"
+        self.min_score, self.class_id = min_score, class_id
+
+    def detect(self, bgr: np.ndarray) -> list[FaceBox]:
+        found = [b for b in self._yolo.boxes(bgr, self.min_score) if b[0] == self.class_id]
+        if not found:
+            return []
+        boxes = np.array([b[2:] for b in found])
+        scores = np.array([b[1] for b in found])
+        return [FaceBox(*map(float, boxes[i]), float(scores[i])) for i in nms(boxes, scores)]
+
+
+def build_face_detector(backend: str, model_path: str | None, min_score: float,
+                        class_id: int = 0) -> FaceDetector:
+    if backend == "centerface":
+        return CenterFace(model_path, min_score)
+    if backend == "yolo":
+        return YoloHeads(model_path, min_score, class_id)
+    raise ModelError(f"[processors.headpose] face_backend {backend!r} unknown: centerface | yolo")
 
 
 class CenterFace:

@@ -21,7 +21,7 @@ import numpy as np
 import pyarrow as pa
 
 from processors.base import DriveContext, Processor, profile_box
-from processors.faces import CenterFace, FaceBox
+from processors.faces import FaceBox, FaceDetector, build_face_detector
 from processors.pose_models import PoseModel, build_pose_model
 
 PAPER_CLIP_LIMIT: Final = 0.005  # MATLAB adapthisteq's normalised ClipLimit
@@ -92,7 +92,7 @@ def forward_offset_deg(yaw_raw_deg: np.ndarray, speed_mps: np.ndarray, min_speed
 class HeadTracker:
     """Face box in crop pixels across frames: detected, else carried, else the whole crop."""
 
-    def __init__(self, detector: CenterFace, crop_w_px: int, crop_h_px: int):
+    def __init__(self, detector: FaceDetector, crop_w_px: int, crop_h_px: int):
         self.detector = detector
         self.last: FaceBox | None = None
         self.whole = FaceBox(0.0, 0.0, float(crop_w_px), float(crop_h_px), 0.0)
@@ -112,7 +112,10 @@ class HeadposeEstimator:
         self.crop = crop
         self.clahe = cv2.createCLAHE(clipLimit=float(params["clahe_clip_limit"]),
                                      tileGridSize=CLAHE_TILES)
-        detector = CenterFace(params["face_model_path"] or None, float(params["min_face_score"]))
+        detector = build_face_detector(str(params["face_backend"]),
+                                       str(params["face_model_path"]) or None,
+                                       float(params["min_face_score"]),
+                                       int(params["face_class_id"]))
         self.tracker = HeadTracker(detector, crop[2] - crop[0], crop[3] - crop[1])
         self.pose: PoseModel = build_pose_model(str(params["pose_backend"]),
                                                 str(params["pose_model_path"]) or None)
@@ -138,7 +141,8 @@ class Headpose(Processor):
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
     defaults: ClassVar[dict[str, Any]] = {
-        "pose_backend": "whenet", "pose_model_path": "", "face_model_path": "",
+        "pose_backend": "whenet", "pose_model_path": "", "face_backend": "centerface",
+        "face_model_path": "", "face_class_id": 0,
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
         "yaw_sign": 1.0, "every_n_frames": 1, "offset_min_speed_mps": 8.0,
         "offset_min_frames": 30}

@@ -183,3 +183,26 @@ SELECT c.participant_id, c.drive_id,
 FROM closest c
 LEFT JOIN win w USING (participant_id, drive_id, mark_id, pass_no)
 LEFT JOIN behind_hits b USING (participant_id, drive_id, mark_id, pass_no);
+
+-- Where each scene frame was: the cleaned track interpolated linearly in time between the
+-- fixes before and after the frame (NULL outside the track). For maps and the explorer.
+CREATE OR REPLACE VIEW frame_positions AS
+WITH f AS (
+    SELECT participant_id, drive_id, frame, ts_utc, dist_m FROM frames WHERE camera = 'scene'
+), before AS (
+    SELECT f.*, t.ts_utc AS t0, t.lat_deg AS lat0, t.lon_deg AS lon0
+    FROM f ASOF LEFT JOIN stg_track t
+      ON t.participant_id = f.participant_id AND t.drive_id = f.drive_id AND f.ts_utc >= t.ts_utc
+), around AS (
+    SELECT b.*, t.ts_utc AS t1, t.lat_deg AS lat1, t.lon_deg AS lon1
+    FROM before b ASOF LEFT JOIN stg_track t
+      ON t.participant_id = b.participant_id AND t.drive_id = b.drive_id AND b.ts_utc <= t.ts_utc
+)
+SELECT participant_id, drive_id, frame, ts_utc, dist_m,
+       CASE WHEN t1 = t0 THEN lat0
+            ELSE lat0 + (lat1 - lat0) * (epoch(ts_utc) - epoch(t0)) / (epoch(t1) - epoch(t0))
+       END AS lat_deg,
+       CASE WHEN t1 = t0 THEN lon0
+            ELSE lon0 + (lon1 - lon0) * (epoch(ts_utc) - epoch(t0)) / (epoch(t1) - epoch(t0))
+       END AS lon_deg
+FROM around;

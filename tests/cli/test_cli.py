@@ -1,4 +1,4 @@
-"""The command contract: sql formats, catalog export, marks, overlay read, unimplemented stubs."""
+"""The command contract: sql formats, catalog export, marks, overlay read, headpose."""
 
 from __future__ import annotations
 
@@ -78,12 +78,6 @@ def test_overlay_read_of_a_missing_file_is_one_line(tmp_path, capsys):
     assert main(["overlay", "read", str(tmp_path / "nope.mp4"), "--profile",
                  str(tmp_path / "p.toml")]) == 1
     assert "\n" not in capsys.readouterr().err.strip()
-
-
-@pytest.mark.parametrize("command", ["view"])
-def test_unimplemented_commands_say_so(command, capsys):
-    assert main([command]) == 2
-    assert "not implemented yet" in capsys.readouterr().err
 
 
 def test_console_script_help():

@@ -156,3 +156,21 @@ def test_real_driver_frames_turn_to_the_side_the_peer_labels_say(tmp_path):
             assert math.copysign(1, ours[name]) == -math.copysign(1, peer), (name, ours[name])
         elif abs(peer) < 15:  # "Head Position is ok" in the peer's labels
             assert abs(ours[name]) < 15, (name, ours[name])
+
+
+def test_a_yolo_style_head_detector_plugs_in_by_config(tmp_path):
+    from processors.faces import build_face_detector
+    from tests.processors.test_detectors import _constant_model
+
+    out = np.zeros((1, 5, 10))  # v8 layout, one class: cx, cy, w, h, head score per box
+    out[0, :, 0] = [32, 24, 16, 20, 0.8]
+    out[0, :, 1] = [33, 25, 16, 20, 0.6]  # the same head again: suppressed
+    out[0, :, 2] = [10, 10, 4, 4, 0.1]  # under the score threshold
+    _constant_model(tmp_path / "heads.onnx", out)
+    detector = build_face_detector("yolo", str(tmp_path / "heads.onnx"), 0.5)
+    [head] = detector.detect(np.zeros((64, 64, 3), np.uint8))
+    assert (head.x0_px, head.y0_px, head.x1_px, head.y1_px) == pytest.approx((24, 14, 40, 34))
+    with pytest.raises(ModelError, match="needs face_model_path"):
+        build_face_detector("yolo", None, 0.5)
+    with pytest.raises(ModelError, match="nowhere.onnx: head detector model not found"):
+        build_face_detector("yolo", str(tmp_path / "nowhere.onnx"), 0.5)

@@ -1,0 +1,112 @@
+"""`drivelake view` writes a recording that Rerun's own reader finds complete and in sync."""
+
+from __future__ import annotations
+
+import collections
+import subprocess
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun.chunk as rrc
+
+from drivelake.cli import main
+from warehouse import Lake, connect
+
+
+@pytest.fixture(scope="module")
+def visit_lake(tmp_path_factory):
+    """One simulated 14 s drive with a visit; stoplines and motion run; hand-made objects and
+    head pose rows so every overlay has something to show."""
+    from ingest.marks import import_marks
+    from ingest.pipeline import ingest
+    from processors.engine import run
+    from sim.cohort import simulate
+
+    src = tmp_path_factory.mktemp("src")
+    simulate(src, participants=1, drives=1, seed=3, size=(640, 360), duration_s=14.0)
+    lake = Lake(tmp_path_factory.mktemp("lake"))
+    ingest(src, lake, progress=False, echo=lambda _l: None)
+    with lake.writer():
+        import_marks(src / "marks.csv", lake)
+    run(lake, only=["stoplines", "motion"], progress=False, echo=lambda _l: None)
+    con = connect(lake)
+    visit_id, drive_id, first, last = con.execute(
+        "SELECT visit_id, drive_id, start_frame, end_frame FROM visits WHERE reason IS NULL "
+        "ORDER BY visit_id").fetchone()
+    [(pid, day)] = con.execute("SELECT participant_id, drive_date FROM drives").fetchall()
+    keys = {"participant_id": pid, "drive_id": drive_id}
+    boxes = [{**keys, "frame": k, "det_no": n, "class": cls, "score": 0.8, "x0_px": 10.0 + n,
+              "y0_px": 20.0, "x1_px": 40.0, "y1_px": 60.0, "detector": "test"}
+             for k, n, cls in ((first + 5, 0, "car"), (first + 5, 1, "stop sign"),
+                               (first + 9, 0, "traffic light"), (last + 50, 0, "car"))]
+    n_cabin = con.execute("SELECT count(*) FROM frames WHERE camera = 'cabin'").fetchone()[0]
+    yaw = [40.0 * np.exp(-0.5 * ((k - 200) / 12) ** 2) for k in range(n_cabin)]
+    heads = [{**keys, "frame": k, "yaw_deg": y, "yaw_raw_deg": y, "pitch_deg": 0.0,
+              "roll_deg": 0.0, "score": 0.9, "x0_px": 150.0, "y0_px": 80.0, "x1_px": 250.0,
+              "y1_px": 200.0, "face_found": True} for k, y in enumerate(yaw)]
+    for table, rows in (("objects", boxes), ("headpose", heads)):
+        from warehouse.schemas import spec
+        lake.write_drive(table, pa.Table.from_pylist(rows, schema=spec(table).schema), pid,
+                         day, drive_id)
+    return lake, visit_id, drive_id, first, last
+
+
+def _chunks(path):
+    rows, boxes, times = collections.Counter(), collections.Counter(), {}
+    for chunk in rrc.RrdReader(path).stream():
+        entity = chunk.entity_path
+        rows[entity] += chunk.num_rows
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if entity == "/scene/video/objects" and name.endswith("centers"):
+                boxes[entity] += sum(len(v) for v in batch.column(name).to_pylist() if v)
+            if name in ("scene_frame", "ts_utc") and batch.num_rows:
+                values = [v for v in batch.column(name).cast(pa.int64()).to_pylist()
+                          if v is not None]  # ts_utc in ns
+                old = times.get((entity, name), (None, None))
+                times[(entity, name)] = (min(values + [old[0]] if old[0] is not None else values),
+                                         max(values + [old[1]] if old[1] is not None else values))
+    return rows, boxes, times
+
+
+def test_the_recording_of_a_visit_is_complete_and_matches_the_lake(visit_lake, tmp_path, capsys):
+    lake, visit_id, drive_id, first, last = visit_lake
+    out = tmp_path / "visit.rrd"
+    assert main(["view", visit_id, "--lake", str(lake.root), "--out", str(out)]) == 0
+    assert "rerun" in capsys.readouterr().out
+    verify = subprocess.run(["rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+    rows, boxes, times = _chunks(out)
+    for entity in ("/scene/video", "/cabin/video", "/scene/video/objects", "/cabin/video/head",
+                   "/scene/video/stopline_roi", "/signals/speed/speed_mps", "/signals/yaw/yaw_deg",
+                   "/signals/motion/m2_px", "/events", "/summary", "/map/waypoints",
+                   "/map/track", "/map/marks"):
+        assert rows[entity] > 0, entity
+    n_frames = last - first + 1
+    assert rows["/scene/video"] == n_frames + 1  # the asset, then one reference per frame
+    assert times[("/scene/video", "scene_frame")] == (first, last)
+    assert boxes["/scene/video/objects"] == 3  # the box outside the window is not shown
+    con = connect(lake)
+    t0, t1 = con.execute("""SELECT min(ts_utc), max(ts_utc) FROM frames WHERE camera = 'scene'
+                            AND frame BETWEEN ? AND ?""", [first, last]).fetchone()
+    got0, got1 = times[("/scene/video", "ts_utc")]
+    assert abs(got0 / 1e9 - t0.timestamp()) < 1e-3 and abs(got1 / 1e9 - t1.timestamp()) < 1e-3
+    n_events = con.execute(f"""
+        SELECT (SELECT count(*) FROM head_scans WHERE peak_ts_utc BETWEEN '{t0}' AND '{t1}')
+             + (SELECT 2 * count(*) FROM halts WHERE start_frame <= {last} AND end_frame >= {first})
+             + (SELECT count(*) FROM stopline_crossings
+                WHERE crossing_frame BETWEEN {first} AND {last})
+             + (SELECT count(entry_frame) + count(exit_frame) FROM visit_summary
+                WHERE visit_id = '{visit_id}')""").fetchone()[0]
+    assert rows["/events"] == n_events
+
+
+def test_a_whole_drive_is_decimated_and_an_unknown_visit_is_named(visit_lake, tmp_path, capsys):
+    lake, _visit, drive_id, _first, _last = visit_lake
+    out = tmp_path / "drive.rrd"
+    assert main(["view", "--drive", drive_id, "--lake", str(lake.root), "--out", str(out)]) == 0
+    rows, _boxes, times = _chunks(out)
+    assert times[("/scene/video", "scene_frame")][0] == 0
+    assert main(["view", "no_such_visit", "--lake", str(lake.root), "--out", str(out)]) == 1
+    assert "no_such_visit" in capsys.readouterr().err
