@@ -2,8 +2,9 @@
 
 The default detector ships inside a registry package and runs offline (SSD-MobileNet-v2 in
 OpenCV DNN); `[processors.objects] backend = "yolo"` with `model_path` plugs in a user's
-Ultralytics ONNX export. `every_n_frames` thins the frames (the paper's > 20-frame signage rule
-then needs > 20/N detections), `upper_crop = 1` adds a pass on the upper-central part of the
+Ultralytics ONNX export. `every_n_frames` thins the frames (stored on each row; the signage
+rule then counts each detection frame N times, and a sign leaves the view N frames after it
+was last seen), `upper_crop = 1` adds a pass on the upper-central part of the
 frame for small, distant traffic lights, `upper_tiles = N` instead adds N overlapping tiles
 across the upper 60% (small stop signs at the right edge too).
 """
@@ -21,7 +22,7 @@ from processors.detectors import Detector, build_detector
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 1
+    version: ClassVar[int] = 2
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects",)
     needs_colour: ClassVar[bool] = True
@@ -38,7 +39,8 @@ class Objects(Processor):
             return
         for n, det in enumerate(self.detector.detect(bgr)):
             self.rows.append({"frame": index, "det_no": n, **det.as_row(),
-                              "detector": self.detector.name})
+                              "detector": self.detector.name,
+                              "every_n_frames": int(self.params["every_n_frames"])})
 
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         return {"objects": self.rows_table("objects", self.rows)}

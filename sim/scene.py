@@ -32,6 +32,7 @@ FACADE_MAX_HEIGHT_M: Final = 14.0
 BUILDING_LENGTH_M: Final = 14.0
 CROSS_STREET_HALF_M: Final = 10.0  # no buildings this close to an intersection centre
 FACADE_TEXTURE_PER_M: Final = 3.0
+FACADE_MAX_AHEAD_M: Final = 400.0  # farther cross streets cannot show
 # controls (MUTCD-like sizes): a 75 cm stop sign right of the road just before the line, on a
 # 2.1 m post; one signal head (with backplate) over the ego lane at the intersection centre
 STOP_SIGN_RADIUS_M: Final = 0.38
@@ -131,8 +132,11 @@ class SceneRenderer:
         self._f_left = dx[hit] < 0
         self._f_th = (np.floor(self._f_h * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
         self._f_gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * self._f_z), 0.0, 1.0)
+        self._f_flat = self._f_rows * cam.width_px + self._f_cols
+        self._f_side_offset = 7 * self._f_left.astype(np.int64)
+        self._f_window_rows = (self._f_h % 3.0) > 1.2
         self._building_h = rng.uniform(4.0, FACADE_MAX_HEIGHT_M, 512)
-        self._building_tone = rng.uniform(70, 170, (512, 3))
+        self._building_tone = rng.uniform(70, 170, (512, 3)).astype(np.float32)
         self._building_gap = rng.random(512) < 0.15
 
     def render(self, odometer_m: float, intersections: list[Intersection],
@@ -223,15 +227,19 @@ class SceneRenderer:
     def _draw_facades(self, frame: np.ndarray, odometer_m: float,
                       intersections: list[Intersection]) -> None:
         s = odometer_m + self._f_z
-        building = (np.floor(s / BUILDING_LENGTH_M).astype(np.int64) + 7 * self._f_left) % 512
+        building = (np.floor(s / BUILDING_LENGTH_M).astype(np.int64) + self._f_side_offset) % 512
         show = (self._f_h <= self._building_h[building]) & ~self._building_gap[building]
         for x in intersections:
-            show &= np.abs(s - x.centre_m) > CROSS_STREET_HALF_M
+            if abs(x.centre_m - odometer_m) < FACADE_MAX_AHEAD_M:
+                show &= np.abs(s - x.centre_m) > CROSS_STREET_HALF_M
+        idx = np.flatnonzero(show)
+        s, building = s[idx], building[idx]
         ts = (np.floor(s * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
-        window = ((s * 0.8) % 1.0 < 0.45) & ((self._f_h % 3.0) > 1.2)  # window grid
-        shade = 1.0 + 0.12 * self._texture[ts, self._f_th] * self._f_gain - 0.35 * window
+        window = ((s * 0.8) % 1.0 < 0.45) & self._f_window_rows[idx]  # window grid
+        shade = (1.0 + 0.12 * self._texture[ts, self._f_th[idx]] * self._f_gain[idx]
+                 - 0.35 * window).astype(np.float32)
         colour = np.clip(self._building_tone[building] * shade[:, None], 0, 255).astype(np.uint8)
-        frame[self._f_rows[show], self._f_cols[show]] = colour[show]
+        frame.reshape(-1, 3)[self._f_flat[idx]] = colour
 
     def _draw_poles(self, frame: np.ndarray, odometer_m: float) -> None:
         cam = self.camera

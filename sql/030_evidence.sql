@@ -74,7 +74,8 @@ FROM t GROUP BY visit_id;
 -- traffic_light_max_height_px tall (pixel limits refer to reference_height_px rows).
 CREATE OR REPLACE VIEW visit_sign_detections AS
 SELECT v.visit_id, o.frame, o."class", o.score, o.x0_px, o.y0_px, o.x1_px, o.y1_px,
-       (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px
+       (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px,
+       coalesce(o.every_n_frames, 1) AS every_n_frames
 FROM ok_visits v
 JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
 JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
@@ -90,11 +91,15 @@ WHERE (o."class" = 'stop sign'
            <= param('traffic_light_max_height_px'));
 
 -- Signage by the > signage_min_frames rule; with both present, the one seen on more frames.
+-- Where the detector ran on every Nth frame, each detection frame stands for N frames.
 CREATE OR REPLACE VIEW visit_signage AS
 WITH counts AS (
     SELECT v.visit_id,
-           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_frames,
-           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'traffic light') AS traffic_light_frames,
+           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'stop sign')
+               * coalesce(max(s.every_n_frames), 1) AS stop_sign_frames,
+           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'traffic light')
+               * coalesce(max(s.every_n_frames), 1) AS traffic_light_frames,
+           coalesce(max(s.every_n_frames), 1) AS every_n_frames,
            min(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_first_frame,
            max(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_last_frame
     FROM ok_visits v LEFT JOIN visit_sign_detections s USING (visit_id)
@@ -110,7 +115,7 @@ SELECT c.*,
            WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
            ELSE 'traffic_light'
        END AS signage,
-       stop_sign_last_frame + 1 AS stop_sign_out_of_view_frame,
+       stop_sign_last_frame + c.every_n_frames AS stop_sign_out_of_view_frame,
        CASE WHEN ran.drive_id IS NULL THEN 'objects not run' END AS missing
 FROM counts c
 JOIN ok_visits v USING (visit_id)

@@ -237,7 +237,7 @@ TURNS = TableSpec(
 
 OBJECTS = TableSpec(
     name="objects",
-    version=1,
+    version=2,
     sort_keys=DRIVE_KEYS + ("frame", "det_no"),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -251,6 +251,7 @@ OBJECTS = TableSpec(
         ("x1_px", pa.float32()),
         ("y1_px", pa.float32()),
         ("detector", pa.string()),
+        ("every_n_frames", pa.int16()),  # the detector ran on every Nth frame (1 = all)
         *PROVENANCE,
         required=DRIVE_KEYS + ("frame", "det_no"),
     ),

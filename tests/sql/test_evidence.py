@@ -120,3 +120,14 @@ def test_stop_sign_leaves_the_view_after_its_last_detection(tmp_path):
                                 "FROM visit_signage").fetchone()
     assert row == (100, 125)
 
+
+
+def test_a_detector_run_on_every_other_frame_counts_each_detection_twice(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects")
+    rows = [dict(r, every_n_frames=2) for r in
+            _detections("stop sign", range(100, 126, 2), 1500, 400, 1560, 460)]  # 13 frames
+    _write(lake, "objects", rows)
+    got = connect(lake).execute("""SELECT signage, stop_sign_frames, stop_sign_out_of_view_frame
+                                   FROM visit_signage""").fetchone()
+    assert got == ("stop_sign", 26, 126)
