@@ -151,7 +151,8 @@ def cmd_process(args: argparse.Namespace) -> int:
     only = [n.strip() for n in args.only.split(",")] if args.only else None
     try:
         failures = run(_lake(args), only, args.full, args.workers, args.force,
-                       echo=lambda line: print(line, file=sys.stderr), progress=not args.quiet)
+                       echo=lambda line: print(line, file=sys.stderr), progress=not args.quiet,
+                       executor=args.executor, scheduler=args.scheduler)
     except ValueError as exc:
         _err(str(exc))
         return EXIT_USAGE
@@ -335,7 +336,11 @@ def build_parser() -> argparse.ArgumentParser:
             "run the frame processors (stoplines, motion, objects, headpose)")
     p.add_argument("--only", help="comma-separated processor names")
     p.add_argument("--full", action="store_true", help="whole drives, not just the visits")
-    p.add_argument("--workers", type=int, default=1, help="processes (spawn pool)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes (spawn pool; with --executor dask: LocalCluster workers)")
+    p.add_argument("--executor", choices=["local", "dask"], default="local",
+                   help="where drives are processed (dask: --scheduler, else a LocalCluster)")
+    p.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--force", action="store_true", help="redo work that is current")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p = add("evaluate", cmd_evaluate, "compare the lake's visits against ground-truth visits")

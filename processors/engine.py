@@ -1,23 +1,24 @@
 """`drivelake process`: plan windows, decode each once, feed every processor, write atomically.
 
 Windows are the visits (merged where they overlap) when marks exist, else whole drives;
-`--full` takes whole drives. Work fans out over drives on an executor (a spawn-based process
-pool by default); results come back to this process, which alone writes the lake (one file per
-drive per table) and records each processor run in `runs`. A processor whose code version,
+`--full` takes whole drives. Work fans out over drives on an executor (`processors.executors`:
+a spawn-based process pool by default, or dask). Workers write each drive's result files into
+the lake's staging folder, which no table reads; this process, holding the writer lock, commits
+them by atomic rename (one file per drive per table) and records each processor run in `runs`. A processor whose code version,
 parameters and windows are unchanged since its last successful run on a drive is skipped.
 """
 
 from __future__ import annotations
 
 import datetime as dt
+import shutil
 import time
 import tomllib
 import traceback
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from multiprocessing import get_context
-from typing import Any, Protocol
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -25,6 +26,7 @@ from tqdm import tqdm
 
 from media.video import VideoError, iter_window
 from processors.base import DriveContext, Processor
+from processors.executors import make_executor
 from processors.headpose import Headpose
 from processors.model_cache import ModelError
 from processors.motion import Motion
@@ -59,6 +61,8 @@ class DriveJob:
     windows: list[tuple[int, int]]  # scene frame ranges
     processors: list[str]
     stamps: dict[str, str] = field(default_factory=dict)  # processor -> params hash in force
+    lake_root: str = ""
+    staging: str = ""  # where the worker writes result files for the parent to commit
 
 
 @dataclass
@@ -68,32 +72,7 @@ class ProcessorResult:
     message: str = ""
     tables: dict[str, pa.Table] = field(default_factory=dict)
     duration_s: float = 0.0
-
-
-class Executor(Protocol):
-    """Runs `fn` over jobs and yields results as they finish (local pool now, dask later)."""
-
-    def map_unordered(self, fn: Callable[[DriveJob], tuple[str, list[ProcessorResult]]],
-                      jobs: list[DriveJob]) -> Iterator[tuple[str, list[ProcessorResult]]]: ...
-
-
-class SerialExecutor:
-    def map_unordered(self, fn, jobs):
-        for job in jobs:
-            yield fn(job)
-
-
-class LocalPoolExecutor:
-    """A spawn-based process pool (fork hangs once PyAV/OpenCV threads exist)."""
-
-    def __init__(self, workers: int):
-        self.workers = workers
-
-    def map_unordered(self, fn, jobs):
-        with ProcessPoolExecutor(self.workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(fn, job) for job in jobs]
-            for future in as_completed(futures):
-                yield future.result()
+    staged: dict[str, str] = field(default_factory=dict)  # table -> file awaiting commit
 
 
 def merge_windows(ranges: Iterable[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -210,6 +189,7 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
                 results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc}"))
         t0 = time.perf_counter()
         problems = []
+        n_seen = 0
         windows = job.windows if camera == "scene" else cabin_windows(
             job.windows, job.cameras["scene"].ts_s, frames.ts_s)
         for first, last in windows:
@@ -220,9 +200,14 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
                     bgr = frame.bgr() if colour else None
                     for proc in live.values():
                         proc.frame(frame.index, gray, bgr)
+                    n_seen += 1
             except VideoError as exc:
                 problems.append(f"window {first}-{last}: {exc}")
         elapsed = time.perf_counter() - t0
+        if problems and not n_seen:  # nothing decodable: a failure, not an empty result
+            results += [ProcessorResult(n, "failed", f"{job.drive_id}: {camera}: {problems[0]}")
+                        for n in live]
+            continue
         for name, proc in live.items():
             try:
                 tables = proc.finish(windows)
@@ -233,34 +218,59 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
     return job.drive_id, results
 
 
+def process_and_stage(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
+    """The worker's side: process the drive and write its result files into the staging
+    folder (in the lake, invisible to readers); the parent commits them."""
+    drive_id, results = process_drive(job)
+    lake = Lake(job.lake_root)
+    staging = Path(job.staging)
+    for result in results:
+        if result.status == "ok":
+            result.staged = {table: str(lake.stage_drive(table, data, staging / result.name,
+                                                         drive_id))
+                             for table, data in result.tables.items()}
+            result.tables = {}
+    return drive_id, results
+
+
+def _outcome_results(job: DriveJob, outcome) -> list[ProcessorResult]:
+    if isinstance(outcome, BaseException):  # the whole job died (worker lost, decode crash)
+        message = f"{job.drive_id}: {type(outcome).__name__}: {outcome}"
+        return [ProcessorResult(name, "failed", message) for name in job.processors]
+    return outcome[1]
+
+
 def run(lake: Lake, only: list[str] | None = None, full: bool = False, workers: int = 1,
-        force: bool = False, echo: Callable[[str], None] = print, progress: bool = True) -> int:
+        force: bool = False, echo: Callable[[str], None] = print, progress: bool = True,
+        executor: str = "local", scheduler: str | None = None) -> int:
     """Process the lake; returns the number of failed processor runs."""
     jobs, notes = plan(lake, only, full, force)
     for note in notes:
         echo(f"note: {note}")
-    executor: Executor = SerialExecutor() if workers <= 1 or len(jobs) <= 1 else LocalPoolExecutor(workers)
     failures = 0
-    by_id = {j.drive_id: j for j in jobs}
     with lake.writer():
+        staging = lake.staging_dir()
+        for job in jobs:
+            job.lake_root, job.staging = str(lake.root), str(staging)
         runs = RunLog(lake)
-        results = executor.map_unordered(process_drive, jobs)
-        for drive_id, job_results in tqdm(results, total=len(jobs), desc="process", unit="drive",
-                                          disable=not progress):
-            job = by_id[drive_id]
-            for result in job_results:
+        outcomes = make_executor(executor, workers, len(jobs), scheduler).map_unordered(
+            process_and_stage, jobs)
+        for job, outcome in tqdm(outcomes, total=len(jobs), desc="process", unit="drive",
+                                 disable=not progress):
+            for result in _outcome_results(job, outcome):
                 if result.status == "ok":
-                    for table, data in result.tables.items():
-                        lake.write_drive(table, data, job.participant_id, job.drive_date, drive_id)
+                    for table, path in result.staged.items():
+                        lake.commit_drive(table, Path(path), job.participant_id, job.drive_date,
+                                          job.drive_id)
                 else:
                     failures += 1
                     echo(f"error: {result.message.splitlines()[0]}")
                 if result.message and result.status == "ok":
-                    echo(f"warning: {drive_id}: {result.name}: {result.message}")
+                    echo(f"warning: {job.drive_id}: {result.name}: {result.message}")
                 cls = PROCESSORS[result.name]
                 runs.add(step=result.name, status=result.status, participant_id=job.participant_id,
-                         drive_id=drive_id, code_version=f"{cls.name}:{cls.version}",
+                         drive_id=job.drive_id, code_version=f"{cls.name}:{cls.version}",
                          params=job.stamps[result.name], source=",".join(job.cameras["scene"].files),
                          duration_s=result.duration_s, message=result.message[:2000])
+        shutil.rmtree(staging, ignore_errors=True)
     return failures
-

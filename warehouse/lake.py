@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import fcntl
 import os
+import shutil
 import time
 import uuid
 from collections.abc import Iterator
@@ -26,6 +27,7 @@ from warehouse.schemas import TableSpec, spec
 LAKE_ENV: Final = "DRIVELAKE_LAKE"
 DEFAULT_LAKE_DIR: Final = "drivelake_lake"
 ROW_GROUP_ROWS: Final = 64_000
+STAGING: Final = ".staging"  # files written by workers, committed (renamed) by the lock holder
 LOCK_WAIT_S: Final = 30.0
 
 
@@ -110,12 +112,34 @@ class Lake:
     def write_drive(self, name: str, table: pa.Table, participant_id: str,
                     drive_date: dt.date, drive_id: str) -> Path:
         """Replace drive `drive_id`'s file of table `name` (sorted by key), atomically."""
+        staging = self.staging_dir()
+        try:
+            staged = self.stage_drive(name, table, staging, drive_id)
+            return self.commit_drive(name, staged, participant_id, drive_date, drive_id)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+
+    def staging_dir(self, run: str | None = None) -> Path:
+        """A folder inside the lake (so renames out of it are atomic) that no table reads."""
+        return self.root / STAGING / (run or f"{os.getpid()}-{uuid.uuid4().hex[:8]}")
+
+    def stage_drive(self, name: str, table: pa.Table, staging: Path, drive_id: str) -> Path:
+        """Write a drive's table file, conformed and sorted, into `staging` (any process may)."""
         table_spec = spec(name)
         if not table_spec.per_drive:
             raise ValueError(f"{name} is not a per-drive table")
         conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
-        path = self.drive_path(name, participant_id, drive_date, drive_id)
+        path = staging / name / f"{drive_id}.parquet"
         write_parquet_atomic(conformed, path)
+        return path
+
+    def commit_drive(self, name: str, staged: Path, participant_id: str, drive_date: dt.date,
+                     drive_id: str) -> Path:
+        """Move a staged file into the table (atomic rename); drop the drive's stale copies."""
+        path = self.drive_path(name, participant_id, drive_date, drive_id)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(staged, path)
+        _fsync_dir(path.parent)
         for stale in self.table_dir(name).glob(f"participant_id={participant_id}/*/{drive_id}.parquet"):
             if stale != path:  # the drive moved partition (e.g. a corrected time zone)
                 stale.unlink()
@@ -161,6 +185,7 @@ class Lake:
             fh.flush()
             for stale in self.root.rglob(".*.tmp"):  # left by a writer that was killed
                 stale.unlink(missing_ok=True)
+            shutil.rmtree(self.root / STAGING, ignore_errors=True)  # and never committed
             try:
                 yield self
             finally:
