@@ -21,8 +21,9 @@ COHORT: Final = {"participants": 2, "drives": 2, "seed": 2026, "size": (960, 540
                  "duration_s": 55.0}
 STAMP: Final = "demo.json"
 # the demo's processor settings, written into each participant's profile: the COCO detector on
-# every 2nd scene frame halves the demo's dominant cost (the signage rule accounts for it)
-PROFILE_OVERRIDES: Final = "\n[processors.objects]\nevery_n_frames = 2\n"
+# every 3rd scene frame (the signage rule accounts for it) with a second pass on the upper
+# centre, where small traffic lights vanish at the detector's 300x300 input
+PROFILE_OVERRIDES: Final = "\n[processors.objects]\nevery_n_frames = 3\nupper_crop = 1\n"
 
 
 def _models_if_needed() -> None:
