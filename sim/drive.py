@@ -22,8 +22,8 @@ from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
 from sim.presets import PRESETS, Preset
 from sim.truth import release_frame, visit_rows
-from sim.world import (Motion, Route, assign_controls, crossing_frame, gps_fixes, halt_intervals,
-                       head_yaw_track, simulate_motion)
+from sim.world import (Motion, Route, assign_controls, assign_light_arrays, crossing_frame,
+                       gps_fixes, halt_intervals, head_yaw_track, simulate_motion)
 
 
 @dataclass(frozen=True)
@@ -97,8 +97,9 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
     scene_r = SceneRenderer(camera, rng)
-    motion = replace(motion, intersections=assign_controls(
-        np.random.default_rng([spec.seed, 3]), motion.intersections))
+    motion = replace(motion, intersections=assign_light_arrays(
+        np.random.default_rng([spec.seed, 4]),
+        assign_controls(np.random.default_rng([spec.seed, 3]), motion.intersections)))
     red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
                  if x.control == "traffic_light" and x.halts}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream

@@ -172,7 +172,8 @@ class SceneRenderer:
             if x.control == "stop_sign":
                 self._draw_stop_sign(frame, x.stop_line_m - STOP_SIGN_BEFORE_LINE_M - odometer_m)
             elif x.control == "traffic_light":
-                self._draw_signal(frame, x.centre_m - odometer_m, x.mark_id in red)
+                for array_m in x.arrays_m or (x.centre_m,):
+                    self._draw_signal(frame, array_m - odometer_m, x.mark_id in red)
         frame[cam.hood_row_px:] = self._hood
         return frame
 

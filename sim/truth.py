@@ -3,8 +3,9 @@
 The simulator knows the geometry exactly, so the criteria are applied to it directly:
 - stop sign: entry at the first frame the sign is out of the camera's view; exit 30 m on;
 - traffic light: entry at the stop-line crossing or the first movement after a halt near
-  the line, whichever is later; without a painted line, 15 m before the vehicle passes the
-  signal (it leaves the view); exit 15 m after passing it (one array, mid-intersection);
+  the line, whichever is later; without a painted line, 15 m before the vehicle passes a
+  single mid-intersection signal (it leaves the view), or when it passes the near array of
+  several; exit 15 m after passing a single array, 2.5 m after passing the last of several;
 - none: no objective entry going straight (the paper excludes these): no bounds.
 All roads are straight for now, so every manoeuvre is `straight`.
 """
@@ -22,6 +23,7 @@ from sim.world import Intersection, Motion, crossing_frame, halt_intervals
 STOP_EXIT_AFTER_M: Final = 30.0
 SIGNAL_ENTRY_BEFORE_M: Final = 15.0
 SIGNAL_EXIT_AFTER_M: Final = 15.0
+SIGNAL_MULTI_EXIT_AFTER_M: Final = 2.5
 HALT_NEAR_LINE_M: Final = 10.0
 
 
@@ -54,17 +56,22 @@ def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[in
             return None, None
         return entry, _frame_at_odometer(motion, motion.odometer_m[entry] + STOP_EXIT_AFTER_M)
     if x.control == "traffic_light":
-        z = x.centre_m - motion.odometer_m
-        passed = _first_out_of_view(np.array([signal_in_view(camera, v) for v in z]))
-        if passed is None:
+        arrays = x.arrays_m or (x.centre_m,)
+        passed = [_first_out_of_view(np.array([signal_in_view(camera, v)
+                                               for v in a - motion.odometer_m])) for a in arrays]
+        if any(p is None for p in passed):
             return None, None
-        pass_m = motion.odometer_m[passed]
-        exit_frame = _frame_at_odometer(motion, pass_m + SIGNAL_EXIT_AFTER_M)
+        several = len(arrays) > 1
+        last_m = motion.odometer_m[passed[-1]]
+        exit_frame = _frame_at_odometer(
+            motion, last_m + (SIGNAL_MULTI_EXIT_AFTER_M if several else SIGNAL_EXIT_AFTER_M))
         if x.stop_line_contrast > 0:
             crossing = crossing_frame(motion, x.stop_line_m)
             entry = max(crossing, release_frame(motion, x) or crossing)
             return (entry if entry < motion.n_frames else None), exit_frame
-        return _frame_at_odometer(motion, pass_m - SIGNAL_ENTRY_BEFORE_M), exit_frame
+        if several:
+            return passed[0], exit_frame
+        return _frame_at_odometer(motion, last_m - SIGNAL_ENTRY_BEFORE_M), exit_frame
     return None, None
 
 
@@ -85,5 +92,5 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
                      "entry_dist_m": float(motion.odometer_m[entry]) if entry is not None else None,
                      "exit_dist_m": float(motion.odometer_m[exit_frame])
                      if exit_frame is not None else None,
-                     "stop_line": x.stop_line_contrast > 0})
+                     "stop_line": x.stop_line_contrast > 0, "light_arrays": len(x.arrays_m)})
     return rows

@@ -33,9 +33,32 @@ class Intersection:
     halts: bool
     stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
     control: str = "none"  # stop_sign | traffic_light | none (assign_controls)
+    arrays_m: tuple[float, ...] = ()  # odometer of each signal head (assign_light_arrays)
+
+    @property
+    def far_edge_m(self) -> float:
+        """Where the intersection ends: as far past the centre as the line is before it."""
+        return 2 * self.centre_m - self.stop_line_m
 
 
 CONTROLS: Final = ("stop_sign", "traffic_light", "none")
+
+
+ARRAY_PAST_LINE_M: Final = 2.0  # near- and far-side signal heads stand this far past an edge
+
+
+def assign_light_arrays(rng: np.random.Generator,
+                        intersections: list[Intersection]) -> list[Intersection]:
+    """Signal heads of each traffic-light intersection: one over the centre, or (half of them)
+    a near-side array just past the stop line and a far-side one past the far edge."""
+    out = []
+    for x in intersections:
+        arrays: tuple[float, ...] = ()
+        if x.control == "traffic_light":
+            arrays = ((x.centre_m,) if rng.random() < 0.5 else
+                      (x.stop_line_m + ARRAY_PAST_LINE_M, x.far_edge_m + ARRAY_PAST_LINE_M))
+        out.append(replace(x, arrays_m=arrays))
+    return out
 
 
 def assign_controls(rng: np.random.Generator, intersections: list[Intersection]) -> list[Intersection]:

@@ -4,18 +4,71 @@
 --
 -- stop sign      entry: the sign leaves the view          exit: turn end, else entry + 30 m
 -- traffic light  entry: the stop-line crossing or the first movement after a halt near the
---                line, whichever is later; without a line, 15 m before passing the array
---                exit: turn end, else 15 m after passing the array
+--                line, whichever is later; without a line, 15 m before passing a single
+--                array, or the density minimum between the first two peaks of several
+--                exit: turn end, else 15 m after passing a single array, 2.5 m after the last
 -- none           entry: turn start                        exit: turn end
 --                going straight: no bounds (reason none_straight)
--- Not yet: several light arrays (the local minimum between the first two density peaks and
--- 2.5 m after the last array); all lights are treated as a single array for now.
+-- Several light arrays (density peaks): entry at the density's minimum between the first two
+-- peaks (the near array passed), exit 2.5 m after the last array.
 
--- The frame after which no qualifying traffic light is seen (the vehicle passed the array).
+-- The frame after which no qualifying traffic light is seen (the vehicle passed the last array).
 CREATE OR REPLACE VIEW visit_light_pass AS
-SELECT visit_id, max(frame) + 1 AS pass_frame
+SELECT visit_id, max(frame) + max(every_n_frames) AS pass_frame
 FROM visit_sign_detections WHERE "class" = 'traffic light'
 GROUP BY visit_id;
+
+-- Traffic-light density [4.4]: the largest qualifying light box (area) on each processed frame
+-- from the first to the last light seen (0 where none), smoothed by a centred mean over
+-- +-light_density_smooth_frames frames.
+CREATE OR REPLACE VIEW visit_light_density AS
+WITH span AS (
+    SELECT visit_id, min(frame) AS first_frame, max(frame) AS last_frame,
+           max(every_n_frames) AS step
+    FROM visit_sign_detections WHERE "class" = 'traffic light' GROUP BY visit_id
+), grid AS (
+    SELECT visit_id, unnest(range(first_frame, last_frame + 1, step)) AS frame FROM span
+), largest AS (
+    SELECT visit_id, frame, max(area_px) AS area_px
+    FROM visit_sign_detections WHERE "class" = 'traffic light' GROUP BY ALL
+)
+SELECT g.visit_id, g.frame, coalesce(l.area_px, 0) AS area_px,
+       avg(coalesce(l.area_px, 0)) OVER (
+           PARTITION BY g.visit_id ORDER BY g.frame
+           RANGE BETWEEN param('light_density_smooth_frames') PRECEDING
+                     AND param('light_density_smooth_frames') FOLLOWING) AS density_px
+FROM grid g LEFT JOIN largest l USING (visit_id, frame);
+
+-- Arrays = peaks of the density: the highest point within +-light_peak_separation_frames and
+-- at least light_peak_min_share of the visit's highest (a plateau counts once, at its start).
+-- With several, the near array is passed at the density's minimum between the first two.
+CREATE OR REPLACE VIEW visit_light_arrays AS
+WITH d AS (
+    SELECT *,
+           max(density_px) OVER (PARTITION BY visit_id ORDER BY frame
+               RANGE BETWEEN param('light_peak_separation_frames') PRECEDING
+                         AND param('light_peak_separation_frames') FOLLOWING) AS local_max_px,
+           max(density_px) OVER (PARTITION BY visit_id) AS visit_max_px,
+           lag(density_px) OVER (PARTITION BY visit_id ORDER BY frame) AS previous_px
+    FROM visit_light_density
+), peaks AS (
+    SELECT visit_id, frame,
+           row_number() OVER (PARTITION BY visit_id ORDER BY frame) AS peak_no
+    FROM d
+    WHERE density_px > 0 AND density_px = local_max_px
+      AND density_px >= param('light_peak_min_share') * visit_max_px
+      AND (previous_px IS NULL OR previous_px < density_px)
+), firsts AS (
+    SELECT visit_id, count(*) AS n_arrays,
+           min(frame) FILTER (WHERE peak_no = 1) AS first_peak_frame,
+           min(frame) FILTER (WHERE peak_no = 2) AS second_peak_frame
+    FROM peaks GROUP BY visit_id
+)
+SELECT f.*,
+       (SELECT arg_min(d.frame, d.density_px) FROM visit_light_density d
+        WHERE d.visit_id = f.visit_id
+          AND d.frame BETWEEN f.first_peak_frame AND f.second_peak_frame) AS near_pass_frame
+FROM firsts f;
 
 -- The first movement after a halt near the visit's stop line.
 CREATE OR REPLACE VIEW visit_halt_release AS
@@ -32,6 +85,7 @@ WITH ev AS (
     SELECT v.participant_id, v.drive_id, v.visit_id, g.signage, m.maneuver,
            m.turn_start_frame, m.turn_end_frame, s.crossing_frame, r.release_frame,
            lp.pass_frame, po.dist_m AS pass_dist_m, g.stop_sign_out_of_view_frame,
+           coalesce(la.n_arrays, 1) AS n_arrays, la.near_pass_frame,
            coalesce(g.missing, m.missing) AS missing
     FROM ok_visits v
     LEFT JOIN visit_signage g USING (visit_id)
@@ -39,6 +93,7 @@ WITH ev AS (
     LEFT JOIN visit_stopline s USING (visit_id)
     LEFT JOIN visit_halt_release r USING (visit_id)
     LEFT JOIN visit_light_pass lp USING (visit_id)
+    LEFT JOIN visit_light_arrays la USING (visit_id)
     LEFT JOIN stg_scene_odometer po
       ON po.participant_id = v.participant_id AND po.drive_id = v.drive_id
      AND po.frame = lp.pass_frame
@@ -49,6 +104,8 @@ WITH ev AS (
                WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
                    THEN CASE WHEN release_frame > crossing_frame THEN 'movement_after_halt'
                              ELSE 'stop_line_crossing' END
+               WHEN signage = 'traffic_light' AND n_arrays > 1 AND near_pass_frame IS NOT NULL
+                   THEN 'multi_array_density_minimum'
                WHEN signage = 'traffic_light' AND pass_frame IS NOT NULL
                    THEN 'single_array_minus_15m'
                WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN 'turn_start'
@@ -57,10 +114,13 @@ WITH ev AS (
                WHEN signage = 'stop_sign' THEN stop_sign_out_of_view_frame
                WHEN signage = 'traffic_light' AND crossing_frame IS NOT NULL
                    THEN greatest(crossing_frame, coalesce(release_frame, crossing_frame))
+               WHEN signage = 'traffic_light' AND n_arrays > 1 AND near_pass_frame IS NOT NULL
+                   THEN near_pass_frame
                WHEN signage = 'none' AND maneuver IN ('left', 'right') THEN turn_start_frame
            END AS entry_direct_frame,
            CASE  -- rules that give a distance
                WHEN signage = 'traffic_light' AND crossing_frame IS NULL
+                    AND NOT (n_arrays > 1 AND near_pass_frame IS NOT NULL)
                    THEN pass_dist_m - param('light_single_entry_before_m')
            END AS entry_target_m
     FROM ev
@@ -77,6 +137,8 @@ WITH ev AS (
                WHEN e.maneuver IN ('left', 'right') AND e.turn_end_frame > e.entry_frame
                    THEN 'turn_end'
                WHEN e.signage = 'stop_sign' THEN 'entry_plus_30m'
+               WHEN e.signage = 'traffic_light' AND e.pass_dist_m IS NOT NULL AND e.n_arrays > 1
+                   THEN 'last_array_plus_2_5m'
                WHEN e.signage = 'traffic_light' AND e.pass_dist_m IS NOT NULL
                    THEN 'single_array_plus_15m'
            END AS exit_rule
@@ -88,6 +150,7 @@ WITH ev AS (
            CASE exit_rule
                WHEN 'entry_plus_30m' THEN entry_dist_m + param('stop_sign_exit_after_entry_m')
                WHEN 'single_array_plus_15m' THEN pass_dist_m + param('light_single_exit_after_m')
+               WHEN 'last_array_plus_2_5m' THEN pass_dist_m + param('light_multi_exit_after_m')
            END AS exit_target_m
     FROM exit_rule
 ), exits AS (

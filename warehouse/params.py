@@ -49,6 +49,12 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("light_single_entry_before_m", 15.0, "m", "entry this far before passing a single array"),
     Param("light_single_exit_after_m", 15.0, "m", "exit this far after passing a single array"),
     Param("light_multi_exit_after_m", 2.5, "m", "exit this far after passing the last of several arrays"),
+    Param("light_density_smooth_frames", 5.0, "frames", "the traffic-light density curve is a "
+          "centred mean over this many frames either side", "drivelake"),
+    Param("light_peak_separation_frames", 20.0, "frames", "density peaks (arrays) are at least "
+          "this far apart", "drivelake"),
+    Param("light_peak_min_share", 0.25, "share", "a density peak is at least this share of the "
+          "visit's highest", "drivelake"),
     Param("stop_sign_exit_after_entry_m", 30.0, "m", "exit this far after entry at a stop sign, no turn"),
     Param("halt_max_speed_mps", 0.3, "m/s", "at or below this speed the vehicle is halted", "drivelake"),
     Param("halt_min_s", 1.0, "s", "shorter stand-stills are not halts", "drivelake"),

@@ -98,3 +98,28 @@ def test_the_cabin_camera_offset_turns_the_straight_ahead_head():
     offset = CabinRenderer(640, 360, np.random.default_rng(0), camera_offset_deg=25.0, light=1.0)
     plain = CabinRenderer(640, 360, np.random.default_rng(0), camera_offset_deg=0.0, light=1.0)
     assert np.abs(offset.render(0.0).astype(int) - plain.render(25.0).astype(int)).max() <= 1
+
+
+def test_several_arrays_truth_enters_at_the_near_array_and_exits_past_the_last():
+    motion = _motion(10.0)
+    x = Intersection("L", 150.0, 158.0, False, 0.0, "traffic_light", (152.0, 168.0))
+    entry, exit_frame = entry_exit(motion, x, CAMERA)
+    z_near = 152.0 - motion.odometer_m
+    z_far = 168.0 - motion.odometer_m
+    assert signal_in_view(CAMERA, z_near[entry - 1]) and not signal_in_view(CAMERA, z_near[entry])
+    far_pass = next(k for k in range(1, motion.n_frames)
+                    if signal_in_view(CAMERA, z_far[k - 1]) and not signal_in_view(CAMERA, z_far[k]))
+    assert motion.odometer_m[exit_frame] >= motion.odometer_m[far_pass] + 2.5
+    assert motion.odometer_m[exit_frame - 1] < motion.odometer_m[far_pass] + 2.5
+
+
+def test_half_the_signalised_intersections_get_near_and_far_arrays():
+    from sim.world import assign_light_arrays
+
+    xs = [Intersection(f"I{k}", 10.0 * k, 10.0 * k + 8, False, 1.0, "traffic_light")
+          for k in range(40)] + [Intersection("S", 500.0, 508.0, True, 1.0, "stop_sign")]
+    got = assign_light_arrays(np.random.default_rng(1), xs)
+    counts = [len(x.arrays_m) for x in got[:-1]]
+    assert set(counts) == {1, 2} and got[-1].arrays_m == ()
+    two = next(x for x in got if len(x.arrays_m) == 2)
+    assert two.arrays_m == (two.stop_line_m + 2.0, two.far_edge_m + 2.0)

@@ -65,3 +65,41 @@ def test_entry_distance_parameter_changes_the_result_without_sql_edits(tmp_path)
     region.write_text("light_single_entry_before_m = 25\n")
     row = connect(lake, params=region).execute("SELECT entry_frame FROM bounds").fetchone()
     assert row == (105,)
+
+
+def _growing(frames, x0, y_bottom, h0, h1, width_share=0.4):
+    """A light box whose height grows linearly from h0 to h1 px over `frames`."""
+    frames = list(frames)
+    rows = []
+    for i, k in enumerate(frames):
+        h = h0 + (h1 - h0) * i / max(1, len(frames) - 1)
+        rows.append({"frame": k, "det_no": 0, "class": "traffic light", "score": 0.8,
+                     "x0_px": x0, "y0_px": y_bottom - h, "x1_px": x0 + h * width_share,
+                     "y1_px": y_bottom})
+    return rows
+
+
+def test_two_light_arrays_enter_at_the_density_minimum_and_exit_past_the_last(tmp_path):
+    near = _growing(range(100, 130), 900, 300, 20, 80)  # passed at 130
+    far = [dict(r, det_no=1) for r in _growing(range(118, 166), 960, 250, 8, 80)]  # passed at 166
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", near + far)
+    con = connect(lake)
+    arrays = con.execute("SELECT n_arrays, first_peak_frame, second_peak_frame, near_pass_frame "
+                         "FROM visit_light_arrays").fetchone()
+    assert arrays[0] == 2 and arrays[1] < 130 < arrays[2]
+    assert 129 <= arrays[3] <= 136
+    row = con.execute("SELECT entry_frame, entry_rule, exit_frame, exit_rule, reason FROM bounds"
+                      ).fetchone()
+    assert row == (arrays[3], "multi_array_density_minimum", 169, "last_array_plus_2_5m", None)
+
+
+def test_one_array_has_one_density_peak(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", _growing(range(100, 130), 900, 300, 20, 80))
+    con = connect(lake)
+    assert con.execute("SELECT n_arrays FROM visit_light_arrays").fetchone() == (1,)
+    assert con.execute("SELECT entry_rule, exit_rule FROM bounds").fetchone() == \
+        ("single_array_minus_15m", "single_array_plus_15m")
