@@ -33,3 +33,37 @@ SELECT participant_id, strftime(drive_date, '%Y-%m') AS month, signage, maneuver
        avg(max_yaw_near_entry_deg) AS mean_max_yaw_near_entry_deg
 FROM visit_summary
 GROUP BY ALL;
+
+-- Traffic around each visit [4.4]: vehicle boxes (car, bus, truck, motorcycle) per processed
+-- scene frame of the window, those seen side-on (width >= cross_traffic_min_aspect x height)
+-- as cross traffic, and both as moving averages over traffic_window_s of the drive clock.
+-- Where the detector ran on every Nth frame only those frames are averaged.
+CREATE OR REPLACE VIEW traffic_density AS
+WITH step AS (
+    SELECT drive_id, coalesce(max(every_n_frames), 1) AS every_n FROM objects GROUP BY drive_id
+), ran AS (
+    SELECT DISTINCT drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+), f AS (
+    SELECT v.visit_id, v.participant_id, v.drive_id, fr.frame, fr.ts_utc
+    FROM ok_visits v
+    JOIN ran USING (drive_id)
+    JOIN frames fr ON fr.participant_id = v.participant_id AND fr.drive_id = v.drive_id
+     AND fr.camera = 'scene' AND fr.frame BETWEEN v.start_frame AND v.end_frame
+    LEFT JOIN step s ON s.drive_id = v.drive_id
+    WHERE fr.ts_utc IS NOT NULL AND fr.frame % coalesce(s.every_n, 1) = 0
+), boxes AS (
+    SELECT drive_id, frame, count(*) AS n_vehicles,
+           count(*) FILTER (WHERE x1_px - x0_px >= param('cross_traffic_min_aspect')
+                                                   * (y1_px - y0_px)) AS n_cross
+    FROM objects WHERE "class" IN ('car', 'bus', 'truck', 'motorcycle')
+    GROUP BY ALL
+), per_frame AS (
+    SELECT f.*, coalesce(b.n_vehicles, 0) AS n_vehicles, coalesce(b.n_cross, 0) AS n_cross
+    FROM f LEFT JOIN boxes b USING (drive_id, frame)
+)
+SELECT visit_id, participant_id, drive_id, frame, ts_utc, n_vehicles, n_cross,
+       avg(n_vehicles) OVER w AS vehicles_avg, avg(n_cross) OVER w AS cross_traffic_avg
+FROM per_frame
+WINDOW w AS (PARTITION BY visit_id ORDER BY ts_utc
+             RANGE BETWEEN to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) PRECEDING
+                       AND to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) FOLLOWING);

@@ -45,6 +45,9 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("traffic_light_max_height_px", 85.0, "px", "taller traffic-light boxes are false positives"),
     Param("traffic_light_central_share", 0.7, "share", "traffic lights count only in this central "
           "share of the width"),
+    Param("traffic_window_s", 1.0, "s", "traffic density is a moving average over this window"),
+    Param("cross_traffic_min_aspect", 1.6, "ratio", "a vehicle box this many times wider than "
+          "tall is seen side-on: cross traffic", "drivelake"),
     # bounds (4.5)
     Param("light_single_entry_before_m", 15.0, "m", "entry this far before passing a single array"),
     Param("light_single_exit_after_m", 15.0, "m", "exit this far after passing a single array"),

@@ -131,3 +131,24 @@ def test_a_detector_run_on_every_other_frame_counts_each_detection_twice(tmp_pat
     got = connect(lake).execute("""SELECT signage, stop_sign_frames, stop_sign_out_of_view_frame
                                    FROM visit_signage""").fetchone()
     assert got == ("stop_sign", 26, 126)
+
+
+def test_traffic_density_is_a_one_second_average_with_side_on_boxes_as_cross_traffic(tmp_path):
+    lake = _lake(tmp_path)  # 10 Hz: a 1 s window is the frame and 5 either side
+    _ran(lake, "objects")
+    rows = [{"frame": k, "det_no": 0, "class": "car", "score": 0.9, "x0_px": 100, "y0_px": 100,
+             "x1_px": 140, "y1_px": 140} for k in range(100, 110)]  # head-on
+    rows += [{"frame": 105, "det_no": 1, "class": "truck", "score": 0.9, "x0_px": 500,
+              "y0_px": 100, "x1_px": 700, "y1_px": 160}]  # side-on: cross traffic
+    rows += [{"frame": 105, "det_no": 2, "class": "person", "score": 0.9, "x0_px": 0,
+              "y0_px": 0, "x1_px": 10, "y1_px": 30}]  # not a vehicle
+    _write(lake, "objects", rows)
+    got = {r[0]: r[1:] for r in connect(lake).execute(
+        "SELECT frame, n_vehicles, n_cross, vehicles_avg, cross_traffic_avg FROM traffic_density"
+    ).fetchall()}
+    assert got[105][:2] == (2, 1)
+    assert got[104][:2] == (1, 0)
+    # frame 105 averages frames 100..110: ten cars and the truck over 11 frames
+    assert got[105][2] == pytest.approx(11 / 11) and got[105][3] == pytest.approx(1 / 11)
+    assert got[112][2] == pytest.approx(3 / 11)  # cars on 107..109 of frames 107..117
+    assert got[90][2] == 0.0
