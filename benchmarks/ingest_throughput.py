@@ -33,11 +33,12 @@ def clip(seconds: float, size: tuple[int, int]) -> Path:
     return root / "P01"
 
 
-def decode_only(paths: list[Path]) -> tuple[int, float]:
+def decode_only(paths: list[Path], colour: bool = False) -> tuple[int, float]:
+    """(frames, seconds) to decode `paths` to luma (or to BGR, as colour processors need)."""
     t0 = time.perf_counter()
     n = 0
     for frame in iter_frames(paths):
-        frame.gray()
+        frame.bgr() if colour else frame.gray()
         n += 1
     return n, time.perf_counter() - t0
 

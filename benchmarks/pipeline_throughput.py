@@ -27,15 +27,6 @@ from warehouse import Lake
 SAMPLE_FRAMES = 150
 
 
-def decode_bgr(paths: list[Path]) -> tuple[int, float]:
-    t0 = time.perf_counter()
-    n = 0
-    for frame in iter_frames(paths):
-        frame.bgr()
-        n += 1
-    return n, time.perf_counter() - t0
-
-
 def per_processor_ms(job, name: str) -> float:
     cls = PROCESSORS[name]
     frames = job.cameras[cls.camera]
@@ -63,8 +54,8 @@ def main() -> None:
     cabin = [Path(f) for f in job.cameras["cabin"].files]
     n_s, t_s = decode_only(scene)
     n_c, t_c = decode_only(cabin)
-    _, t_sb = decode_bgr(scene)
-    _, t_cb = decode_bgr(cabin)
+    _, t_sb = decode_only(scene, colour=True)
+    _, t_cb = decode_only(cabin, colour=True)
     t0 = time.perf_counter()
     _, results = process_drive(job)
     t_all = time.perf_counter() - t0

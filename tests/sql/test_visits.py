@@ -167,3 +167,13 @@ def test_a_gps_outlier_near_the_mark_does_not_move_the_visit(tmp_path):
     assert _visits(lake) == [("A", 1, 151, 51, 250, None)]
     off = connect(lake).execute("SELECT round(off_track_m) FROM stg_fixes WHERE seq = 8").fetchone()
     assert off == (20.0,)
+
+
+def test_frame_positions_interpolate_the_track_between_fixes(tmp_path):
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t, fixes_every_s=2.0, duration_s=10.0)
+    rows = dict((f, (lat, lon)) for f, lat, lon in connect(lake).execute(
+        "SELECT frame, lat_deg, lon_deg FROM frame_positions").fetchall())
+    for frame in (0, 20, 25, 33, 100):  # on fixes, between them, at the last one
+        lat, lon = _north(frame * 1.0)
+        assert rows[frame] == (pytest.approx(lat, abs=1e-9), pytest.approx(lon, abs=1e-9))
