@@ -215,8 +215,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     try:
         report, pairs = evaluate(_lake(args), args.truth, args.params)
-    except (TruthError, ParamsError) as exc:
-        _err(str(exc))
+    except (TruthError, ParamsError, RuntimeError) as exc:  # RuntimeError: a broken SQL layer
+        _err(str(exc).splitlines()[0])
         return EXIT_FAIL
     print(f"{report['n_truth']} truth visits, {report['n_matched']} matched, "
           f"{report['n_with_bounds']} with estimated bounds, {report['n_extra']} extra visits")

@@ -90,6 +90,34 @@ WHERE (o."class" = 'stop sign'
        AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
            <= param('traffic_light_max_height_px'));
 
+-- Where a stop sign leaves the view [4.5]: the 150 px limit keeps false positives out of the
+-- signage count, but a real sign keeps growing past it as the car pulls up to it, so the sign is
+-- followed from its last qualifying detection through taller right-half detections (gaps of at
+-- most stop_sign_track_gap_frames) to the last frame it is seen at all.
+CREATE OR REPLACE VIEW visit_stop_sign_track AS
+WITH qualified AS (
+    SELECT visit_id, max(frame) AS last_frame FROM visit_sign_detections
+    WHERE "class" = 'stop sign' GROUP BY visit_id
+), seen AS (
+    SELECT q.visit_id, q.last_frame, o.frame,
+           o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame) AS gap
+    FROM qualified q
+    JOIN ok_visits v USING (visit_id)
+    JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
+    JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
+     AND o."class" = 'stop sign' AND o.frame BETWEEN q.last_frame AND v.end_frame
+     AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
+), cut AS (
+    SELECT visit_id, last_frame,
+           min(frame) FILTER (WHERE gap > param('stop_sign_track_gap_frames')) AS first_break
+    FROM seen GROUP BY ALL
+)
+SELECT c.visit_id, c.last_frame AS qualified_last_frame,
+       max(s.frame) FILTER (WHERE c.first_break IS NULL OR s.frame < c.first_break)
+           AS tracked_last_frame
+FROM cut c JOIN seen s USING (visit_id)
+GROUP BY ALL;
+
 -- Signage by the > signage_min_frames rule; with both present, the one seen on more frames.
 -- Where the detector ran on every Nth frame, each detection frame stands for N frames.
 CREATE OR REPLACE VIEW visit_signage AS
@@ -115,10 +143,12 @@ SELECT c.*,
            WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
            ELSE 'traffic_light'
        END AS signage,
-       stop_sign_last_frame + c.every_n_frames AS stop_sign_out_of_view_frame,
+       coalesce(t.tracked_last_frame, stop_sign_last_frame) + c.every_n_frames
+           AS stop_sign_out_of_view_frame,
        CASE WHEN ran.drive_id IS NULL THEN 'objects not run' END AS missing
 FROM counts c
 JOIN ok_visits v USING (visit_id)
+LEFT JOIN visit_stop_sign_track t USING (visit_id)
 LEFT JOIN ran ON ran.drive_id = v.drive_id;
 
 -- Manoeuvre by proximity of a turn, else straight (NULL while motion has not run).

@@ -41,7 +41,10 @@ FROM grid g LEFT JOIN largest l USING (visit_id, frame);
 
 -- Arrays = peaks of the density: the highest point within +-light_peak_separation_frames and
 -- at least light_peak_min_share of the visit's highest (a plateau counts once, at its start).
--- With several, the near array is passed at the density's minimum between the first two.
+-- Peaks less than light_array_separation_m of travel apart are one array (a box flickering
+-- while the car waits at the line), and so are neighbours whose valley stays above
+-- light_valley_max_share of the lower peak. With several arrays, the near one is passed at
+-- the density's minimum between the first two.
 CREATE OR REPLACE VIEW visit_light_arrays AS
 WITH d AS (
     SELECT *,
@@ -51,17 +54,46 @@ WITH d AS (
            max(density_px) OVER (PARTITION BY visit_id) AS visit_max_px,
            lag(density_px) OVER (PARTITION BY visit_id ORDER BY frame) AS previous_px
     FROM visit_light_density
-), peaks AS (
-    SELECT visit_id, frame,
-           row_number() OVER (PARTITION BY visit_id ORDER BY frame) AS peak_no
+), candidates AS (
+    SELECT d.visit_id, d.frame, d.density_px, o.dist_m
     FROM d
-    WHERE density_px > 0 AND density_px = local_max_px
-      AND density_px >= param('light_peak_min_share') * visit_max_px
-      AND (previous_px IS NULL OR previous_px < density_px)
+    JOIN ok_visits v USING (visit_id)
+    JOIN stg_scene_odometer o ON o.participant_id = v.participant_id
+     AND o.drive_id = v.drive_id AND o.frame = d.frame
+    WHERE d.density_px > 0 AND d.density_px = d.local_max_px
+      AND d.density_px >= param('light_peak_min_share') * d.visit_max_px
+      AND (d.previous_px IS NULL OR d.previous_px < d.density_px)
+), by_distance AS (
+    SELECT *, sum(CASE WHEN gap_m IS NULL OR gap_m >= param('light_array_separation_m')
+                       THEN 1 ELSE 0 END) OVER (PARTITION BY visit_id ORDER BY frame) AS group_no
+    FROM (SELECT *, dist_m - lag(dist_m) OVER (PARTITION BY visit_id ORDER BY frame) AS gap_m
+          FROM candidates)
+), groups AS (
+    SELECT visit_id, group_no, arg_max(frame, density_px) AS frame, max(density_px) AS peak_px
+    FROM by_distance GROUP BY ALL
+), neighbours AS (
+    SELECT *, lag(frame) OVER w AS previous_frame, lag(peak_px) OVER w AS previous_peak_px
+    FROM groups
+    WINDOW w AS (PARTITION BY visit_id ORDER BY frame)
+), valleys AS (
+    SELECT n.*,
+           (SELECT min(x.density_px) FROM visit_light_density x
+            WHERE x.visit_id = n.visit_id
+              AND x.frame BETWEEN n.previous_frame AND n.frame) AS valley_px
+    FROM neighbours n
+), arrays AS (
+    SELECT visit_id, frame, peak_px,
+           sum(CASE WHEN previous_frame IS NULL
+                         OR valley_px <= param('light_valley_max_share')
+                                         * least(peak_px, previous_peak_px)
+                    THEN 1 ELSE 0 END) OVER (PARTITION BY visit_id ORDER BY frame) AS array_no
+    FROM valleys
+), peaks AS (
+    SELECT visit_id, array_no, arg_max(frame, peak_px) AS frame FROM arrays GROUP BY ALL
 ), firsts AS (
     SELECT visit_id, count(*) AS n_arrays,
-           min(frame) FILTER (WHERE peak_no = 1) AS first_peak_frame,
-           min(frame) FILTER (WHERE peak_no = 2) AS second_peak_frame
+           min(frame) FILTER (WHERE array_no = 1) AS first_peak_frame,
+           min(frame) FILTER (WHERE array_no = 2) AS second_peak_frame
     FROM peaks GROUP BY visit_id
 )
 SELECT f.*,

@@ -91,7 +91,7 @@ def _defines(sql_text: str, view: str) -> bool:
 # Intermediate views that later views read many times, in dependency order. DuckDB inlines a
 # view wherever it is named, so without this `visit_summary` recomputes `visits` ~8 times.
 MATERIALIZED: Final = ("stg_scene_odometer", "visits", "halts", "visit_sign_detections",
-                       "visit_signage", "visit_maneuver", "visit_stopline", "visit_light_density",
+                       "visit_stop_sign_track", "visit_signage", "visit_maneuver", "visit_stopline", "visit_light_density",
                        "visit_light_arrays", "bounds",
                        "head_scans", "visit_scans")
 

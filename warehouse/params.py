@@ -42,6 +42,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("reference_height_px", 1080.0, "px", "frame height the pixel limits below refer to"),
     Param("stop_sign_max_height_px", 150.0, "px", "taller stop-sign boxes are false positives"),
     Param("stop_sign_min_x_share", 0.5, "share", "stop signs count only right of this share of width"),
+    Param("stop_sign_track_gap_frames", 10.0, "frames", "a stop sign is followed past the height "
+          "limit to where it leaves the view, through gaps of at most this", "drivelake"),
     Param("traffic_light_max_height_px", 85.0, "px", "taller traffic-light boxes are false positives"),
     Param("traffic_light_central_share", 0.7, "share", "traffic lights count only in this central "
           "share of the width"),
@@ -58,6 +60,10 @@ DEFAULTS: Final[tuple[Param, ...]] = (
           "this far apart", "drivelake"),
     Param("light_peak_min_share", 0.25, "share", "a density peak is at least this share of the "
           "visit's highest", "drivelake"),
+    Param("light_array_separation_m", 5.0, "m", "density peaks closer than this in travel are "
+          "one array", "drivelake"),
+    Param("light_valley_max_share", 0.5, "share", "two arrays need the density between them to "
+          "fall to this share of the lower peak", "drivelake"),
     Param("stop_sign_exit_after_entry_m", 30.0, "m", "exit this far after entry at a stop sign, no turn"),
     Param("halt_max_speed_mps", 0.3, "m/s", "at or below this speed the vehicle is halted", "drivelake"),
     Param("halt_min_s", 1.0, "s", "shorter stand-stills are not halts", "drivelake"),

@@ -152,3 +152,18 @@ def test_traffic_density_is_a_one_second_average_with_side_on_boxes_as_cross_tra
     assert got[105][2] == pytest.approx(11 / 11) and got[105][3] == pytest.approx(1 / 11)
     assert got[112][2] == pytest.approx(3 / 11)  # cars on 107..109 of frames 107..117
     assert got[90][2] == 0.0
+
+
+def test_a_stop_sign_is_followed_past_the_height_limit_to_where_it_leaves_the_view(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects")
+    rows = _detections("stop sign", range(100, 125), 1500, 400, 1560, 460)  # 60 px: qualifies
+    rows += _detections("stop sign", range(125, 141), 1600, 300, 1800, 500)  # 200 px: too tall
+    rows += _detections("stop sign", [175], 1600, 300, 1800, 500)  # after a 34-frame gap: not it
+    rows += _detections("stop sign", range(125, 141), 100, 300, 300, 500)  # left half: ignored
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(rows)])
+    con = connect(lake)
+    assert con.execute("SELECT signage, stop_sign_frames, stop_sign_out_of_view_frame "
+                       "FROM visit_signage").fetchone() == ("stop_sign", 25, 141)
+    assert con.execute("SELECT qualified_last_frame, tracked_last_frame FROM visit_stop_sign_track"
+                       ).fetchone() == (124, 140)
