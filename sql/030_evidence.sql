@@ -72,6 +72,8 @@ FROM t GROUP BY visit_id;
 -- stop signs right of stop_sign_min_x_share of the width and at most stop_sign_max_height_px
 -- tall; traffic lights centred in the central traffic_light_central_share and at most
 -- traffic_light_max_height_px tall (pixel limits refer to reference_height_px rows).
+-- Only detections made between signage_before_m before and signage_after_m after the closest
+-- approach count: a back-to-back neighbour's sign or light, seen on its own approach, does not.
 CREATE OR REPLACE VIEW visit_sign_detections AS
 SELECT v.visit_id, o.frame, o."class", o.score, o.x0_px, o.y0_px, o.x1_px, o.y1_px,
        (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px,
@@ -80,6 +82,10 @@ FROM ok_visits v
 JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
 JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
  AND o.frame BETWEEN v.start_frame AND v.end_frame
+JOIN stg_scene_odometer od ON od.participant_id = o.participant_id AND od.drive_id = o.drive_id
+ AND od.frame = o.frame
+ AND od.dist_m BETWEEN v.closest_dist_m - param('signage_before_m')
+                   AND v.closest_dist_m + param('signage_after_m')
 WHERE (o."class" = 'stop sign'
        AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
        AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px

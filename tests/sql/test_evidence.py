@@ -167,3 +167,14 @@ def test_a_stop_sign_is_followed_past_the_height_limit_to_where_it_leaves_the_vi
                        "FROM visit_signage").fetchone() == ("stop_sign", 25, 141)
     assert con.execute("SELECT qualified_last_frame, tracked_last_frame FROM visit_stop_sign_track"
                        ).fetchone() == (124, 140)
+
+
+def test_a_neighbours_sign_seen_after_the_closest_approach_does_not_count(tmp_path):
+    lake = _lake(tmp_path)  # the mark at 150 m; frames are metres
+    _ran(lake, "objects")
+    _write(lake, "objects", _detections("stop sign", range(200, 230), 1500, 400, 1560, 460))
+    assert connect(lake).execute("SELECT signage FROM visit_signage").fetchone() == ("none",)
+    path = tmp_path / "region.toml"
+    path.write_text("signage_after_m = 90\n")
+    assert connect(lake, params=path).execute("SELECT signage FROM visit_signage"
+                                              ).fetchone() == ("stop_sign",)
