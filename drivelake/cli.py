@@ -354,7 +354,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--drive", help="show this whole drive, decimated, with every visit marked")
     p.add_argument("--out", help="write the .rrd here (and do not open a viewer)")
     p.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
-    p.add_argument("--port", type=int, default=9090, help="web viewer port (with --serve)")
+    p.add_argument("--port", type=int, default=9090,
+                   help="web viewer port (with --serve; its gRPC proxy takes the next one)")
     return parser
 
 

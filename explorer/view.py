@@ -53,7 +53,7 @@ def show(path: Path, serve: bool, port: int) -> int:
     if serve or not has_display():
         print(f"serving the web viewer on http://{LOCALHOST}:{port} (Ctrl-C to stop)")
         cmd = [*_rerun_cli(), "--web-viewer", "--bind", LOCALHOST, "--web-viewer-port",
-               str(port), str(path)]
+               str(port), "--port", str(port + 1), str(path)]  # its gRPC proxy next to it
     else:
         cmd = [*_rerun_cli(), str(path)]
     return subprocess.call(cmd)

@@ -110,3 +110,40 @@ def test_a_whole_drive_is_decimated_and_an_unknown_visit_is_named(visit_lake, tm
     assert times[("/scene/video", "scene_frame")][0] == 0
     assert main(["view", "no_such_visit", "--lake", str(lake.root), "--out", str(out)]) == 1
     assert "no_such_visit" in capsys.readouterr().err
+
+
+def test_serve_listens_on_localhost_only(visit_lake, tmp_path):
+    """`--serve` hosts the web viewer (and its gRPC proxy) on 127.0.0.1, never all interfaces."""
+    import socket
+    import sys
+    import time
+    import urllib.request
+
+    import psutil
+
+    lake, visit_id, *_ = visit_lake
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "drivelake.cli", "view", visit_id, "--lake",
+                             str(lake.root), "--serve", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            try:
+                assert urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2).status == 200
+                break
+            except OSError:
+                time.sleep(0.5)
+        else:
+            pytest.fail("the web viewer did not come up")
+        family = psutil.Process(proc.pid)
+        listening = [c.laddr for p in [family, *family.children(recursive=True)]
+                     for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+        assert listening and all(addr.ip == "127.0.0.1" for addr in listening), listening
+    finally:
+        for p in psutil.Process(proc.pid).children(recursive=True):
+            p.kill()
+        proc.kill()
+        proc.wait()
