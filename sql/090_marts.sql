@@ -67,3 +67,17 @@ FROM per_frame
 WINDOW w AS (PARTITION BY visit_id ORDER BY ts_utc
              RANGE BETWEEN to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) PRECEDING
                        AND to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) FOLLOWING);
+
+-- Every mark with how often the lake's drives passed it; a mark no drive came near is listed
+-- with a reason instead of silently missing from visit_summary.
+CREATE OR REPLACE VIEW mark_passes AS
+SELECT m.mark_id, m.label, m.lat_deg, m.lon_deg,
+       count(v.visit_id) AS n_visits,
+       count(v.visit_id) FILTER (WHERE v.reason IS NULL) AS n_usable_visits,
+       count(DISTINCT v.drive_id) AS n_drives,
+       CASE WHEN count(v.visit_id) = 0 THEN 'no_passes'
+            WHEN count(v.visit_id) FILTER (WHERE v.reason IS NULL) = 0 THEN 'no_usable_visit'
+       END AS reason
+FROM marks m
+LEFT JOIN visits v USING (mark_id)
+GROUP BY ALL;

@@ -177,3 +177,13 @@ def test_frame_positions_interpolate_the_track_between_fixes(tmp_path):
     for frame in (0, 20, 25, 33, 100):  # on fixes, between them, at the last one
         lat, lon = _north(frame * 1.0)
         assert rows[frame] == (pytest.approx(lat, abs=1e-9), pytest.approx(lon, abs=1e-9))
+
+
+def test_a_mark_no_drive_came_near_is_listed_with_a_reason(tmp_path):
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t)
+    _marks(lake, ("on_road", 150.0, 0.0), ("elsewhere", 50_000.0, 50_000.0))
+    rows = {r[0]: r[1:] for r in connect(lake).execute(
+        "SELECT mark_id, n_visits, n_usable_visits, reason FROM mark_passes").fetchall()}
+    assert rows == {"on_road": (1, 1, None), "elsewhere": (0, 0, "no_passes")}
+    assert connect(lake).execute("SELECT count(*) FROM visit_summary").fetchone() == (1,)
