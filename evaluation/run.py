@@ -14,7 +14,7 @@ import pyarrow as pa
 
 from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
 from evaluation.truth import MANEUVERS, SIGNAGE, load_truth
-from warehouse import Lake, connect
+from warehouse import Lake, connect, records
 
 ESTIMATES = """
     SELECT s.visit_id, s.drive_id, s.mark_id, s.signage, s.maneuver, s.entry_frame,
@@ -59,23 +59,17 @@ def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
     return out
 
 
-def _records(con, query: str) -> list[dict[str, Any]]:
-    relation = con.execute(query)
-    names = [d[0] for d in relation.description]
-    return [dict(zip(names, row, strict=True)) for row in relation.fetchall()]
-
-
 def evaluate(lake: Lake, truth_path: str | Path,
              params: str | Path | None = None) -> tuple[dict[str, Any], list[Pair]]:
     """The evaluation report (the --json document) and the matched pairs behind it."""
     truth = load_truth(truth_path)
     con = connect(lake, params=params)
     con.register("truth_visits", truth)
-    truth_rows = _records(con, TRUTH.format(
+    truth_rows = records(con, TRUTH.format(
         entry_ts=_optional(truth, "entry_ts_utc", True), exit_ts=_optional(truth, "exit_ts_utc", True),
         entry_dist=_optional(truth, "entry_dist_m", False),
         exit_dist=_optional(truth, "exit_dist_m", False)))
-    estimates = _visits(_records(con, ESTIMATES), with_window=True)
+    estimates = _visits(records(con, ESTIMATES), with_window=True)
     matching = match(_visits(truth_rows, with_window=False), estimates)
     window_s = con.execute("SELECT param('entry_window_s')").fetchone()[0]
     peaks: dict[str, list[float]] = {}

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from warehouse import Lake, connect
+from warehouse import Lake, connect, records
 
 
 class ViewError(ValueError):
@@ -40,14 +40,8 @@ class ExplorerData:
     tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
 
 
-def _records(con, query: str, params: list[Any]) -> list[dict[str, Any]]:
-    rel = con.execute(query, params)
-    names = [d[0] for d in rel.description]
-    return [dict(zip(names, row, strict=True)) for row in rel.fetchall()]
-
-
 def visit_window(con, visit_id: str) -> Window:
-    rows = _records(con, """
+    rows = records(con, """
         SELECT participant_id, drive_id, start_frame, end_frame, epoch(start_ts_utc) AS start_s,
                epoch(end_ts_utc) AS end_s, reason FROM visits WHERE visit_id = ?""", [visit_id])
     if not rows:
@@ -61,7 +55,7 @@ def visit_window(con, visit_id: str) -> Window:
 
 
 def drive_window(con, drive_id: str) -> Window:
-    rows = _records(con, """
+    rows = records(con, """
         SELECT participant_id, min(frame) AS first, max(frame) AS last,
                epoch(min(ts_utc)) AS start_s, epoch(max(ts_utc)) AS end_s
         FROM frames WHERE drive_id = ? AND camera = 'scene' GROUP BY 1""", [drive_id])
@@ -138,8 +132,8 @@ def load(lake: Lake, visit_id: str | None = None, drive_id: str | None = None) -
     """The rows behind one visit's window, or behind a whole drive (`drive_id`)."""
     con = connect(lake)
     window = drive_window(con, drive_id) if drive_id else visit_window(con, visit_id)
-    [drive] = _records(con, "SELECT * FROM drives WHERE drive_id = ?", [window.drive_id])
-    summary = _records(con, """
+    [drive] = records(con, "SELECT * FROM drives WHERE drive_id = ?", [window.drive_id])
+    summary = records(con, """
         SELECT s.*, epoch(s.entry_ts_utc) AS entry_s, epoch(s.exit_ts_utc) AS exit_s
         FROM visit_summary s JOIN visits v USING (visit_id)
         WHERE s.drive_id = ? AND (? IS NULL OR s.visit_id = ?)
@@ -151,5 +145,5 @@ def load(lake: Lake, visit_id: str | None = None, drive_id: str | None = None) -
     tables = {}
     for name, query in QUERIES.items():
         used = {k: v for k, v in named.items() if f"${k}" in query}
-        tables[name] = _records(con, query, used)
+        tables[name] = records(con, query, used)
     return ExplorerData(window, drive, summary, frames, tables)

@@ -20,7 +20,7 @@ import rerun as rr
 from explorer.blueprint import blueprint
 from explorer.clip import cut
 from explorer.data import ExplorerData
-from media.boxes import scale_box
+from media.boxes import profile_box
 
 APP_ID: Final = "drivelake"
 MAX_DRIVE_FRAMES: Final = 1800  # a whole drive is decimated to at most this many frames
@@ -28,7 +28,6 @@ CLASS_COLOURS: Final = {"stop sign": (230, 40, 40), "traffic light": (250, 200, 
                         "person": (60, 160, 255), "car": (80, 220, 120), "bus": (80, 220, 120),
                         "truck": (80, 220, 120), "motorcycle": (80, 220, 120),
                         "bicycle": (60, 160, 255)}
-PROFILE_SIZES_PX: Final = {"scene": (1920, 1080), "cabin": (1280, 720)}
 
 
 def _times(frames: dict[str, np.ndarray], idx: np.ndarray, camera: str) -> list[rr.TimeColumn]:
@@ -89,10 +88,9 @@ def _scene_overlays(rec: rr.RecordingStream, data: ExplorerData, shown: np.ndarr
                      lambda r: f"{r['class']} {r['score']:.2f}",
                      lambda r: CLASS_COLOURS.get(r["class"], (200, 200, 200)))
     profile = tomllib.loads(Path(data.drive["profile_file"]).read_text()).get("scene", {})
-    roi = (profile.get("stopline") or {}).get("box_px")
-    if roi:
-        x0, y0, x1, y1 = scale_box(roi, profile.get("size_px", PROFILE_SIZES_PX["scene"]),
-                                   (data.drive["scene_width_px"], data.drive["scene_height_px"]))
+    if (profile.get("stopline") or {}).get("box_px"):
+        x0, y0, x1, y1 = profile_box(profile, "stopline", "scene", (
+            data.drive["scene_width_px"], data.drive["scene_height_px"]))
         rec.log("scene/video/stopline_roi", rr.Boxes2D(array=[x0, y0, x1 - x0, y1 - y0],
                                                        array_format=rr.Box2DFormat.XYWH,
                                                        labels="stop-line ROI",
@@ -235,6 +233,7 @@ def write_recording(data: ExplorerData, out: str | Path, threshold_deg: float = 
     _map(rec, data)
     rec.flush()
     rec.disconnect()
+    shown_scene = set(shown["scene"].tolist())
     return {"scene_frames": len(shown["scene"]), "cabin_frames": len(shown["cabin"]),
-            "objects": sum(1 for r in data.tables["objects"] if r["frame"] in set(shown["scene"])),
+            "objects": sum(1 for r in data.tables["objects"] if r["frame"] in shown_scene),
             "events": n_events, "every_n": every_n}

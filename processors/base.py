@@ -17,12 +17,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
-from media.boxes import inside, scale_box
+from media.boxes import profile_box as media_profile_box
 from warehouse import params_hash
-
-
-# the frame size a profile's boxes refer to when it names none (as ingest's profile reader)
-PROFILE_SIZES_PX = {"scene": (1920, 1080), "cabin": (1280, 720)}
 
 
 def utc(unix_s: float) -> dt.datetime | None:
@@ -51,22 +47,10 @@ class DriveContext:
 
 
 def profile_box(ctx: DriveContext, table_name: str) -> tuple[int, int, int, int]:
-    """The profile's `[<camera>.<table_name>] box_px` in this video's pixels.
-
-    Boxes are given in pixels of the profile's `size_px` and scaled to the video; a missing box
-    or one outside the frame is a ValueError naming it.
-    """
-    table = ctx.camera_profile.get(table_name) or {}
-    where = f"[{ctx.camera}.{table_name}] box_px"
-    if "box_px" not in table:
-        raise ValueError(f"profile has no {where}")
-    size = (ctx.width_px, ctx.height_px)
-    box = scale_box(table["box_px"], ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera]),
-                    size)
-    if not inside(box, size):
-        raise ValueError(f"{where} {table['box_px']} lies outside the "
-                         f"{ctx.width_px}x{ctx.height_px} frame")
-    return box
+    """The profile's `[<camera>.<table_name>] box_px` in this video's pixels (ValueError if
+    missing or outside the frame)."""
+    return media_profile_box(ctx.camera_profile, table_name, ctx.camera,
+                             (ctx.width_px, ctx.height_px))
 
 
 class Processor(ABC):

@@ -19,7 +19,7 @@ from typing import Final, Protocol
 import cv2
 import numpy as np
 
-from processors.model_cache import ModelError, centerface_onnx_path, require
+from processors.model_cache import ModelError, centerface_onnx_path, cpu_session, require
 
 STRIDE_PX: Final = 4
 ALIGN_PX: Final = 32
@@ -57,7 +57,6 @@ def _symbolic(value_info, dims: list[int | str]) -> None:
 
 def _session(path: Path):
     import onnx
-    import onnxruntime as ort
 
     try:
         model = onnx.load(str(path))
@@ -69,11 +68,7 @@ def _session(path: Path):
             _symbolic(value, ["B", 3, "H", "W"])
         for value in model.graph.output:
             _symbolic(value, ["B", OUTPUT_DIMS.get(value.name, 1), "h", "w"])
-        options = ort.SessionOptions()
-        options.log_severity_level = 3
-        options.intra_op_num_threads = 1  # parallelism comes from processes
-        session = ort.InferenceSession(model.SerializeToString(), options,
-                                       providers=["CPUExecutionProvider"])
+        session = cpu_session(model.SerializeToString())
     except Exception as exc:  # a truncated or foreign file
         raise ModelError(f"{path}: not a usable CenterFace ONNX model ({exc})") from exc
     if len(session.get_outputs()) != 4:

@@ -25,6 +25,7 @@ import pyarrow as pa
 from scipy.ndimage import median_filter
 from scipy.signal import find_peaks, peak_widths
 
+from media.boxes import PROFILE_SIZES_PX
 from processors.base import DriveContext, Processor, utc
 
 FLOW_WIDTH_PX: Final = 480
@@ -37,7 +38,7 @@ def motion_band(ctx: DriveContext) -> tuple[int, int]:
     line (the stop-line ROI's bottom, else 5/6 of the height), 640/1080 of the height tall but
     reaching no higher above the horizon than 0.6x the horizon-to-hood span (the sky and
     rooftops carry no usable flow)."""
-    ref_h = ctx.camera_profile.get("size_px", [1920, 1080])[1]
+    ref_h = ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera])[1]
     sy = ctx.height_px / ref_h
     if "motion" in ctx.camera_profile and "rows_px" in ctx.camera_profile["motion"]:
         top, bottom = (round(v * sy) for v in ctx.camera_profile["motion"]["rows_px"])

@@ -14,7 +14,8 @@ import cv2
 import numpy as np
 
 from media.video import is_image, iter_frames
-from processors.base import DriveContext, Processor, profile_box
+from media.boxes import profile_box
+from processors.base import Processor
 from processors.headpose import Headpose, HeadposeEstimator
 from processors.objects import Objects, detector_for
 
@@ -68,10 +69,8 @@ def headpose_file(path: str | Path, profile: str | Path | None = None,
             cabin = data.get("cabin") or {}
             crop = (0, 0, w, h)
             if "head_crop" in cabin:
-                ctx = DriveContext("", "", "cabin", 0.0, w, h, np.empty(0), np.empty(0),
-                                   np.empty(0), cabin)
                 try:
-                    crop = profile_box(ctx, "head_crop")
+                    crop = profile_box(cabin, "head_crop", "cabin", (w, h))
                 except ValueError as exc:
                     raise ValueError(f"{profile}: {exc}") from None
             estimator = HeadposeEstimator(params, crop)

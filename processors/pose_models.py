@@ -21,7 +21,7 @@ from typing import Final, Protocol
 import cv2
 import numpy as np
 
-from processors.model_cache import ModelError, require, whenet_onnx_path
+from processors.model_cache import ModelError, cpu_session, require, whenet_onnx_path
 
 INPUT_PX: Final = 224
 IMAGENET_MEAN: Final = np.array([0.485, 0.456, 0.406], np.float32)
@@ -54,16 +54,9 @@ def model_input(face_bgr: np.ndarray) -> np.ndarray:
 
 
 def onnx_session(path: Path, what: str):
-    import onnxruntime as ort
-
-    options = ort.SessionOptions()
-    options.log_severity_level = 3
-    options.intra_op_num_threads = 1  # parallelism comes from processes
+    require(path, what)
     try:
-        return ort.InferenceSession(str(require(path, what)), options,
-                                    providers=["CPUExecutionProvider"])
-    except ModelError:
-        raise
+        return cpu_session(path)
     except Exception as exc:
         raise ModelError(f"{path}: not a usable {what} ({exc})") from exc
 

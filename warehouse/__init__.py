@@ -1,6 +1,6 @@
 """The lake: table specs, partitioned Parquet I/O, runs, catalog and DuckDB connection."""
 
-from warehouse.connect import connect, export_catalog
+from warehouse.connect import connect, export_catalog, records
 from warehouse.lake import Lake, LakeLocked, resolve_root
 from warehouse.runs import RunLog, params_hash
 from warehouse.schemas import TABLES, TableSpec, spec
@@ -10,6 +10,7 @@ __all__ = [
            "Lake",
            "LakeLocked",
            "RunLog",
+           "records",
            "TableSpec",
            "connect",
            "export_catalog",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from importlib import resources
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import duckdb
 import pyarrow as pa
@@ -119,6 +119,14 @@ def connect(lake: str | os.PathLike | Lake | None = None,
     con.execute("SET TimeZone = 'UTC'")
     define_views(con, lake, params, live)
     return con
+
+
+def records(con: duckdb.DuckDBPyConnection, query: str,
+            params: list[Any] | dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """A query's rows as dicts keyed by column name."""
+    relation = con.execute(query, params or [])
+    names = [d[0] for d in relation.description]
+    return [dict(zip(names, row, strict=True)) for row in relation.fetchall()]
 
 
 def export_catalog(lake: str | os.PathLike | Lake | None, out_file: str | os.PathLike,
