@@ -21,9 +21,9 @@ from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
 from sim.presets import PRESETS, Preset
-from sim.truth import release_frame, visit_rows
-from sim.world import (Motion, Route, assign_controls, assign_light_arrays, crossing_frame,
-                       gps_fixes, halt_intervals, head_yaw_track, simulate_motion)
+from sim.truth import release_frame, turn_rows, visit_rows
+from sim.world import (Motion, Route, assign_controls, assign_light_arrays, closest_odometer_m,
+                       crossing_frame, gps_fixes, halt_intervals, head_yaw_track, simulate_motion)
 
 
 @dataclass(frozen=True)
@@ -96,10 +96,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
-    scene_r = SceneRenderer(camera, rng)
     motion = replace(motion, intersections=assign_light_arrays(
         np.random.default_rng([spec.seed, 4]),
         assign_controls(np.random.default_rng([spec.seed, 3]), motion.intersections)))
+    scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path)
     red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
                  if x.control == "traffic_light" and x.halts}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
@@ -121,7 +121,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             clock_text = spec.style.clock_text(wall)
             speed_text = spec.style.speed_text(float(speeds[k]))
             red = frozenset(m for m, until in red_until.items() if k < until)
-            scene = scene_r.render(float(motion.odometer_m[k]), motion.intersections, red)
+            scene = scene_r.render(float(motion.odometer_m[k]), red)
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
             cabin = cabin_r.render(float(motion.yaw_deg[k]))
@@ -151,11 +151,13 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             stoplines.append({**keys, "mark_id": x.mark_id, "stop_line_m": x.stop_line_m,
                               "contrast": x.stop_line_contrast, "crossing_frame": crossing,
                               "halts": x.halts})
-    lat, lon = spec.route.lat_lon(np.array([x.centre_m for x in motion.intersections]))
-    marks = [{"mark_id": x.mark_id, "lat": float(la), "lon": float(lo),
-              "centre_odometer_m": x.centre_m, **keys}
-             for x, la, lo in zip(motion.intersections, lat, lon, strict=True)
-             if x.centre_m < motion.odometer_m[-1]]
+    marks = []
+    for x in motion.intersections:
+        closest_m = closest_odometer_m(motion, x)
+        if closest_m is not None:
+            lat, lon = spec.route.lat_lon(*x.node_xy)
+            marks.append({"mark_id": x.mark_id, "lat": float(lat), "lon": float(lon),
+                          "centre_odometer_m": closest_m, "kind": x.kind, **keys})
     drive = {**keys, "folder": spec.folder, "start_utc": spec.start_utc, "fps": spec.fps,
              "n_frames": motion.n_frames, "time_zone": spec.time_zone,
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
@@ -164,9 +166,9 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
     halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
     visits = visit_rows(motion, camera, keys, lambda k: spec.start_utc + dt.timedelta(
-        seconds=float(motion.t_s[k])), float(motion.odometer_m[-1]))
+        seconds=float(motion.t_s[k])))
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
-            "halts": halts, "visits": visits,
+            "halts": halts, "visits": visits, "turns": turn_rows(motion, keys),
             "waypoints": [{**keys, **f} for f in fixes]}
 
 

@@ -18,14 +18,19 @@ class Preset:
     speed_lag_s: float = 0.6  # shown speed trails the true speed
     cabin_light: tuple[float, float] = (0.6, 1.0)  # range of the cabin's brightness factor
     camera_offset_deg: tuple[float, float] = (8.0, 22.0)  # cabin camera off the straight-ahead
+    maneuver_weights: tuple[float, float, float] = (0.24, 0.28, 0.48)  # left, right, straight
+    curve_share: float = 0.3  # of legs between intersections that bend gently
+    crosswalk_share: float = 0.35  # of intersections with room for zebra bars before the cross street
+    arrow_share: float = 0.3  # of approaches with a lane arrow before the stop line
 
 
 PRESETS: Final[dict[str, Preset]] = {
     "easy": Preset("easy", line_contrasts=(1.0,), line_weights=(1.0,), gps_noise_m=1.0,
                    gps_outlier_share=0.0, speed_lag_s=0.3, cabin_light=(0.9, 1.0),
-                   camera_offset_deg=(0.0, 0.0)),
+                   camera_offset_deg=(0.0, 0.0), curve_share=0.0,
+                   crosswalk_share=0.0, arrow_share=0.0),
     "default": Preset("default"),
     "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
                    halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08, speed_lag_s=1.0,
-                   cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0)),
+                   cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0), curve_share=0.6),
 }

@@ -1,8 +1,11 @@
-"""Render the road-facing camera: a pinhole camera at a known height over a textured road.
+"""Render the road-facing camera: a pinhole camera at a known height over a textured world.
 
-Each ground pixel is mapped to its point on the road (distance ahead and lateral offset), so
-paint (lane lines, stop lines) and asphalt texture move exactly as the odometer says, and a
-stop line lands on the image row the geometry predicts (`row_of_distance`).
+Each ground pixel is cast to its world point from the camera's pose on the route, then read in
+the geometry of the street it lies on (station along it, lateral offset), so paint (lane lines,
+stop lines, crosswalks, arrows) and asphalt texture move exactly as the vehicle does, turns
+included, and a stop line lands on the image row the geometry predicts (`row_of_distance`).
+Building fronts are found by casting one ray per image column against the layout's wall
+segments; poles, stop signs and signal heads are projected from their world points.
 """
 
 from __future__ import annotations
@@ -14,52 +17,33 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.world import Intersection
+from sim.layout import Layout, stop_sign_xy
+from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from sim.path import Path, Piece
+from sim.world import STRAIGHT_ROUTE, Intersection
 
-ROAD_HALF_WIDTH_M: Final = 3.6
-EGO_LATERAL_M: Final = 1.8  # the ego drives in the middle of the right lane
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
+EDGE_LINE_INSET_M: Final = 0.15
 DASH_PERIOD_M: Final = 9.0
 DASH_LENGTH_M: Final = 3.0
 STOP_LINE_DEPTH_M: Final = 0.3
-POLE_SPACING_M: Final = 18.0
-POLE_OFFSET_M: Final = 5.5
+ZEBRA_DEPTH_M: Final = 3.0  # crosswalk bars along the travel direction
+ZEBRA_BAR_M: Final = (0.5, 1.1)  # bar width, period across the road
+ARROW_BEFORE_LINE_M: Final = 4.0  # the lane arrow's tip
+ARROW_SHAFT_M: Final = (3.5, 0.3)  # length, width
+ARROW_HEAD_M: Final = (1.5, 0.9)
 POLE_HEIGHT_M: Final = 4.0
 TEXTURE_PX: Final = 512
 TEXTURE_PER_M: Final = 6.0
-FACADE_OFFSET_M: Final = 9.0  # building fronts this far either side of the road centre
-FACADE_MAX_HEIGHT_M: Final = 14.0
-BUILDING_LENGTH_M: Final = 14.0
-CROSS_STREET_HALF_M: Final = 10.0  # no buildings this close to an intersection centre
 FACADE_TEXTURE_PER_M: Final = 3.0
-FACADE_MAX_AHEAD_M: Final = 400.0  # farther cross streets cannot show
-# controls (MUTCD-like sizes): a 75 cm stop sign right of the road just before the line, on a
-# 2.1 m post; one signal head (with backplate) over the ego lane at the intersection centre
+VIEW_RANGE_M: Final = 160.0
 STOP_SIGN_RADIUS_M: Final = 0.38
-STOP_SIGN_LATERAL_M: Final = 4.6
 STOP_SIGN_HEIGHT_M: Final = 2.1
-STOP_SIGN_BEFORE_LINE_M: Final = 0.3
 SIGNAL_WIDTH_M: Final = 0.45
 SIGNAL_HEIGHT_M: Final = 1.25
 SIGNAL_BOTTOM_M: Final = 4.9
-SIGNAL_LATERAL_M: Final = EGO_LATERAL_M
 RED_BGR: Final = (40, 40, 230)
 GREEN_BGR: Final = (120, 230, 60)
-
-
-def stop_sign_in_view(camera: "SceneCamera", z_m: float) -> bool:
-    """Whether any of the stop sign `z_m` ahead shows in the frame."""
-    if not 1.0 < z_m < 120.0:
-        return False
-    u = camera.width_px / 2 + camera.focal_px * (STOP_SIGN_LATERAL_M - EGO_LATERAL_M) / z_m
-    return u - camera.focal_px * STOP_SIGN_RADIUS_M / z_m <= camera.width_px
-
-
-def signal_in_view(camera: "SceneCamera", z_m: float) -> bool:
-    """Whether any of the signal head `z_m` ahead shows in the frame (it leaves at the top)."""
-    if not 1.0 < z_m < 150.0:
-        return False
-    return camera.horizon_px - camera.focal_px * (SIGNAL_BOTTOM_M - camera.height_m) / z_m >= 0
 
 
 @dataclass(frozen=True)
@@ -90,17 +74,79 @@ class SceneCamera:
     def distance_of_row(self, row_px: float) -> float:
         return self.focal_px * self.height_m / (row_px - self.horizon_px)
 
+    def project(self, pose: tuple[np.ndarray, np.ndarray, np.ndarray], xy: tuple[float, float],
+                height_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, v, depth) of a world point seen from each camera pose (x, y, heading)."""
+        px, py, h = (np.asarray(a, dtype=float) for a in pose)
+        dx, dy = xy[0] - px, xy[1] - py
+        z = dx * np.cos(h) + dy * np.sin(h)
+        right = dx * np.sin(h) - dy * np.cos(h)
+        safe = np.where(z > 1e-6, z, np.nan)
+        return (self.width_px / 2 + self.focal_px * right / safe,
+                self.horizon_px - self.focal_px * (height_m - self.height_m) / safe, z)
+
+    def box_in_view(self, pose, xy: tuple[float, float], half_width_m: float, bottom_m: float,
+                    top_m: float, max_depth_m: float) -> np.ndarray:
+        """Per pose: whether any of an upright box (camera-facing) at `xy` shows in the frame."""
+        u, v_top, z = self.project(pose, xy, top_m)
+        _, v_bottom, _ = self.project(pose, xy, bottom_m)
+        half_px = self.focal_px * half_width_m / np.where(z > 1e-6, z, np.nan)
+        with np.errstate(invalid="ignore"):
+            return ((z > 1.0) & (z < max_depth_m) & (u + half_px >= 0) & (u - half_px <= self.width_px)
+                    & (v_bottom >= 0) & (v_top <= self.height_px))
+
+
+def stop_sign_in_view(camera: SceneCamera, pose, x: Intersection) -> np.ndarray:
+    return camera.box_in_view(pose, stop_sign_xy(x), STOP_SIGN_RADIUS_M,
+                              STOP_SIGN_HEIGHT_M - STOP_SIGN_RADIUS_M,
+                              STOP_SIGN_HEIGHT_M + STOP_SIGN_RADIUS_M, 120.0)
+
+
+def signal_in_view(camera: SceneCamera, pose, xy: tuple[float, float]) -> np.ndarray:
+    return camera.box_in_view(pose, xy, SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M,
+                              SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M, 150.0)
+
+
+def _lane_paint(station_m: np.ndarray, lateral_m: np.ndarray) -> np.ndarray:
+    """Centre dashes and edge lines, by station along and lateral offset from a centre line."""
+    ax = np.abs(lateral_m)
+    paint = (ax < LANE_LINE_HALF_WIDTH_M) & ((station_m % DASH_PERIOD_M) < DASH_LENGTH_M)
+    return paint | (np.abs(ax - (ROAD_HALF_WIDTH_M - EDGE_LINE_INSET_M)) < LANE_LINE_HALF_WIDTH_M)
+
+
+def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(stop line, other markings) masks in approach coordinates; right_m from the centre line."""
+    line = ((s >= x.stop_line_m) & (s < x.stop_line_m + STOP_LINE_DEPTH_M)
+            & (right_m > -LANE_LINE_HALF_WIDTH_M) & (right_m < ROAD_HALF_WIDTH_M))
+    marks = np.zeros_like(line)
+    if x.crosswalk:
+        near = x.centre_m - ROAD_HALF_WIDTH_M - 0.2
+        marks |= ((s >= near - ZEBRA_DEPTH_M) & (s < near) & (np.abs(right_m) < ROAD_HALF_WIDTH_M)
+                  & ((right_m % ZEBRA_BAR_M[1]) < ZEBRA_BAR_M[0]))
+    if x.lane_arrow:
+        tip = x.stop_line_m - ARROW_BEFORE_LINE_M
+        off = np.abs(right_m - EGO_LATERAL_M)
+        head = (s >= tip - ARROW_HEAD_M[0]) & (s < tip) & (
+            off < ARROW_HEAD_M[1] / 2 * (tip - s) / ARROW_HEAD_M[0])
+        shaft = ((s >= tip - ARROW_HEAD_M[0] - ARROW_SHAFT_M[0]) & (s < tip - ARROW_HEAD_M[0])
+                 & (off < ARROW_SHAFT_M[1] / 2))
+        marks |= head | shaft
+    return line, marks
+
 
 class SceneRenderer:
-    def __init__(self, camera: SceneCamera, rng: np.random.Generator):
+    def __init__(self, camera: SceneCamera, rng: np.random.Generator,
+                 intersections: list[Intersection], path: Path | None = None):
         self.camera = camera
+        self.path = path or STRAIGHT_ROUTE
+        self.intersections = intersections
+        self.layout = Layout(self.path, intersections, rng)
         h, w = camera.height_px, camera.width_px
         first_row = int(math.floor(camera.horizon_px)) + 2
         self._rows = np.arange(first_row, camera.hood_row_px)
         z = camera.distance_of_row(self._rows.astype(float))[:, None]
         self._z_m = np.broadcast_to(z, (len(self._rows), w))
-        self._x_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px + EGO_LATERAL_M
-        self._tx = (np.floor((self._x_m + 50) * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
+        self._right_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px
         self._texture = rng.normal(0, 1, (TEXTURE_PX, TEXTURE_PX)).astype(np.float32)
         sky = np.linspace(235, 170, int(camera.horizon_px) + 2)[:, None, None]
         self._sky = (sky * np.array([1.0, 0.93, 0.85])[None, None, :]).astype(np.uint8)
@@ -108,87 +154,166 @@ class SceneRenderer:
         hood_h = h - camera.hood_row_px
         shade = np.linspace(70, 35, hood_h)[:, None, None]
         self._hood = np.broadcast_to(shade, (hood_h, w, 1)).repeat(3, axis=2).astype(np.uint8)
-        self._road_mask = np.abs(self._x_m) < ROAD_HALF_WIDTH_M
         self._road_tint = rng.uniform(75, 105)
         # texture fades where a cell is smaller than a pixel (no aliasing shimmer far away)
         self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0)
-        self._init_facades(rng)
+        self._column_dir = (np.arange(w) + 0.5 - w / 2) / camera.focal_px
+        self._v_grid = np.arange(camera.hood_row_px, dtype=np.float64)[:, None]
 
-    def _init_facades(self, rng: np.random.Generator) -> None:
-        """Pixels whose ray meets a building front (either side) before the ground."""
-        cam = self.camera
-        v, u = np.mgrid[0:cam.hood_row_px, 0:cam.width_px].astype(np.float64)
-        dx = (u - cam.width_px / 2) / cam.focal_px
-        dy = (v - cam.horizon_px) / cam.focal_px
-        side_x = np.where(dx < 0, -FACADE_OFFSET_M - EGO_LATERAL_M, FACADE_OFFSET_M - EGO_LATERAL_M)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = side_x / dx
-            height = cam.height_m - dy * z
-        ground_z = np.where(dy > 0, cam.height_m / np.maximum(dy, 1e-9), np.inf)
-        hit = (z > 1.0) & (z < ground_z) & (height >= 0) & (height <= FACADE_MAX_HEIGHT_M)
-        self._f_rows, self._f_cols = np.nonzero(hit)
-        self._f_z = z[hit]
-        self._f_h = height[hit]
-        self._f_left = dx[hit] < 0
-        self._f_th = (np.floor(self._f_h * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
-        self._f_gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * self._f_z), 0.0, 1.0)
-        self._f_flat = self._f_rows * cam.width_px + self._f_cols
-        self._f_side_offset = 7 * self._f_left.astype(np.int64)
-        self._f_window_rows = (self._f_h % 3.0) > 1.2
-        self._building_h = rng.uniform(4.0, FACADE_MAX_HEIGHT_M, 512)
-        self._building_tone = rng.uniform(70, 170, (512, 3)).astype(np.float32)
-        self._building_gap = rng.random(512) < 0.15
+    def pose(self, odometer_m: float) -> tuple[float, float, float]:
+        x, y, h = self.path.pose(odometer_m)
+        return float(x[0]), float(y[0]), float(h[0])
 
-    def render(self, odometer_m: float, intersections: list[Intersection],
-               red: frozenset[str] = frozenset()) -> np.ndarray:
-        """The scene frame at `odometer_m`; signals of the marks in `red` show red."""
+    def render(self, odometer_m: float, red: frozenset[str] = frozenset()) -> np.ndarray:
+        """The scene frame at `odometer_m` on the route; signals of the marks in `red` show red."""
         cam = self.camera
+        pose = self.pose(odometer_m)
         frame = np.empty((cam.height_px, cam.width_px, 3), np.uint8)
         frame[: len(self._sky)] = self._sky
-        s = odometer_m + self._z_m
-        ts = (np.floor(s * TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
-        noise = self._texture[ts, self._tx] * self._gain
-        road = self._road_tint + 9.0 * noise
-        grass = 95 + 22.0 * noise
-        gray = np.where(self._road_mask, road, grass)
-        ax = np.abs(self._x_m)
-        paint = (ax < LANE_LINE_HALF_WIDTH_M) & ((s % DASH_PERIOD_M) < DASH_LENGTH_M)
-        paint |= np.abs(ax - (ROAD_HALF_WIDTH_M - 0.15)) < LANE_LINE_HALF_WIDTH_M
-        gray = np.where(paint, 215.0, gray)
-        for x in intersections:
-            if x.stop_line_contrast <= 0 or not -2 < x.stop_line_m - odometer_m < 80:
-                continue
-            line = (s >= x.stop_line_m) & (s < x.stop_line_m + STOP_LINE_DEPTH_M)
-            line &= (self._x_m > -LANE_LINE_HALF_WIDTH_M) & (self._x_m < ROAD_HALF_WIDTH_M)
-            gray = np.where(line, gray + x.stop_line_contrast * (225.0 - gray), gray)
-        ground = np.clip(gray, 0, 255).astype(np.uint8)
-        colour = np.stack([ground, ground, ground], axis=2)
-        colour[~self._road_mask] = (colour[~self._road_mask] * np.array([0.55, 0.9, 0.6])).astype(np.uint8)
+        colour = self._ground(odometer_m, pose)
         frame[self._rows[0] - 2: self._rows[0]] = colour[:1]
         frame[self._rows[0]: cam.hood_row_px] = colour
-        self._draw_facades(frame, odometer_m, intersections)
-        self._draw_poles(frame, odometer_m)
-        for x in intersections:
+        wall_depth = self._draw_facades(frame, pose)
+        self._draw_poles(frame, pose, wall_depth)
+        near = [x for x in self.intersections
+                if math.dist(x.node_xy, pose[:2]) < VIEW_RANGE_M]
+        for x in near:
             if x.control == "stop_sign":
-                self._draw_stop_sign(frame, x.stop_line_m - STOP_SIGN_BEFORE_LINE_M - odometer_m)
+                self._draw_stop_sign(frame, pose, x)
             elif x.control == "traffic_light":
-                for array_m in x.arrays_m or (x.centre_m,):
-                    self._draw_signal(frame, array_m - odometer_m, x.mark_id in red)
+                for station_m in x.arrays_m or (x.centre_m,):
+                    self._draw_signal(frame, pose, x, station_m, x.mark_id in red)
         frame[cam.hood_row_px:] = self._hood
         return frame
 
-    def project(self, z_m: float, lateral_m: float, height_m: float) -> tuple[float, float]:
-        """Image (u, v) of a point z_m ahead, lateral_m right of the road centre, height_m up."""
-        cam = self.camera
-        return (cam.width_px / 2 + cam.focal_px * (lateral_m - EGO_LATERAL_M) / z_m,
-                cam.horizon_px - cam.focal_px * (height_m - cam.height_m) / z_m)
+    def _ground(self, odometer_m: float, pose: tuple[float, float, float]) -> np.ndarray:
+        px, py, h = pose
+        gx = px + self._z_m * math.cos(h) + self._right_m * math.sin(h)
+        gy = py + self._z_m * math.sin(h) - self._right_m * math.cos(h)
+        tx = np.floor(gx * TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
+        ty = np.floor(gy * TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
+        noise = self._texture[ty, tx] * self._gain
+        road = np.zeros(gx.shape, bool)
+        paint = np.zeros(gx.shape, bool)
+        near = [x for x in self.intersections if math.dist(x.node_xy, (px, py)) < VIEW_RANGE_M]
+        clear = np.zeros(gx.shape, bool)  # junction boxes: no lane lines through them
+        for x in near:
+            s, n = x.approach.local(gx, gy)
+            clear |= (np.abs(s - x.centre_m) < ROAD_HALF_WIDTH_M) & (np.abs(EGO_LATERAL_M - n) < ROAD_HALF_WIDTH_M)
+        for piece in self.path.near(odometer_m - 10.0, odometer_m + VIEW_RANGE_M):
+            self._street(piece, gx, gy, EGO_LATERAL_M, road, paint)
+        for x, arm, _used in self.layout.arms:
+            if x in near and self._in_front(arm, pose):
+                self._street(arm, gx, gy, 0.0, road, paint)
+        paint &= ~clear
+        gray = np.where(road, self._road_tint + 9.0 * noise, 95 + 22.0 * noise)
+        gray = np.where(paint, 215.0, gray)
+        for x in near:
+            s, n = x.approach.local(gx, gy)
+            line, marks = _approach_marks(x, s, EGO_LATERAL_M - n)
+            gray = np.where(marks & road, 205.0, gray)
+            if x.stop_line_contrast > 0:
+                gray = np.where(line, gray + x.stop_line_contrast * (225.0 - gray), gray)
+        ground = np.clip(gray, 0, 255).astype(np.uint8)
+        colour = np.stack([ground, ground, ground], axis=2)
+        colour[~road] = (colour[~road] * np.array([0.55, 0.9, 0.6])).astype(np.uint8)
+        return colour
 
-    def _draw_stop_sign(self, frame: np.ndarray, z_m: float) -> None:
-        if not stop_sign_in_view(self.camera, z_m):
+    @staticmethod
+    def _street(piece: Piece, gx: np.ndarray, gy: np.ndarray, centre_left_m: float,
+                road: np.ndarray, paint: np.ndarray) -> None:
+        """Mark the road surface and lane paint of one street piece whose centre line runs
+        `centre_left_m` left of the piece's line."""
+        s, n = piece.local(gx, gy)
+        lateral = centre_left_m - n
+        idx = np.flatnonzero((s >= piece.s0_m) & (s <= piece.s1_m)
+                             & (np.abs(lateral) < ROAD_HALF_WIDTH_M))
+        road.reshape(-1)[idx] = True
+        flat_paint = paint.reshape(-1)
+        flat_paint[idx] |= _lane_paint(s.reshape(-1)[idx], lateral.reshape(-1)[idx])
+
+    def _in_front(self, piece: Piece, pose: tuple[float, float, float]) -> bool:
+        """Whether any of a straight piece can be ahead of the camera and within range."""
+        px, py, h = pose
+        x, y, _ = piece.pose(np.array([piece.s0_m, piece.s1_m]))
+        ahead = (x - px) * math.cos(h) + (y - py) * math.sin(h)
+        return bool(ahead.max() > 0 and np.hypot(x - px, y - py).min() < VIEW_RANGE_M + piece.length_m)
+
+    def _draw_facades(self, frame: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+        """Paint building fronts; returns the depth of the nearest front per column (inf: none)."""
+        cam, walls = self.camera, self.layout.walls
+        px, py, h = pose
+        depth = np.full(cam.width_px, np.inf)
+        if not len(walls.a_xy):
+            return depth
+        rel = walls.mid_xy - (px, py)
+        ahead = rel @ np.array([math.cos(h), math.sin(h)])
+        reach = np.hypot(*walls.e_xy.T) / 2
+        sel = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < VIEW_RANGE_M * 1.5) & (ahead > -reach))
+        if not sel.size:
+            return depth
+        fwd, right = np.array([math.cos(h), math.sin(h)]), np.array([math.sin(h), -math.cos(h)])
+        d = fwd[None, :] + self._column_dir[:, None] * right[None, :]  # (W, 2) rays, depth units
+        q = walls.a_xy[sel] - (px, py)  # (n, 2)
+        e = walls.e_xy[sel]
+        denom = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = (q[None, :, 0] * e[None, :, 1] - q[None, :, 1] * e[None, :, 0]) / denom
+            mu = (q[None, :, 0] * d[:, None, 1] - q[None, :, 1] * d[:, None, 0]) / denom
+        lam = np.where((lam > 1.0) & (mu >= 0) & (mu <= 1) & (np.abs(denom) > 1e-9), lam, np.inf)
+        hit = np.argmin(lam, axis=1)
+        cols = np.arange(cam.width_px)
+        depth = lam[cols, hit]
+        has = np.isfinite(depth)
+        if not has.any():
+            return depth
+        cols, hit, z = cols[has], sel[hit[has]], depth[has]
+        along = walls.u0_m[hit] + mu[cols, np.searchsorted(sel, hit)] * np.hypot(*walls.e_xy[hit].T)
+        bottom = cam.horizon_px + cam.focal_px * cam.height_m / z
+        top = cam.horizon_px - cam.focal_px * (walls.height_m[hit] - cam.height_m) / z
+        r0 = int(max(0, np.floor(top.min())))
+        r1 = int(min(cam.hood_row_px, np.ceil(bottom.max()) + 1))
+        v = self._v_grid[r0:r1]
+        height = cam.height_m - (v - cam.horizon_px) * z[None, :] / cam.focal_px
+        show = (height >= 0) & (height <= walls.height_m[hit][None, :]) & (v < bottom[None, :])
+        rows, idx = np.nonzero(show)
+        height = height[rows, idx]
+        rows = rows + r0
+        hgt = height
+        a = along[idx]
+        ts = np.floor(a * FACADE_TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
+        th = np.floor(hgt * FACADE_TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
+        window = ((a * 0.8) % 1.0 < 0.45) & ((hgt % 3.0) > 1.2)
+        gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * z[idx]), 0.0, 1.0)
+        shade = (1.0 + 0.12 * self._texture[ts, th] * gain - 0.35 * window).astype(np.float32)
+        frame[rows, cols[idx]] = np.clip(walls.tone_bgr[hit[idx]] * shade[:, None], 0, 255).astype(np.uint8)
+        return depth
+
+    def _draw_poles(self, frame: np.ndarray, pose: tuple[float, float, float],
+                    wall_depth: np.ndarray) -> None:
+        cam = self.camera
+        for k, xy in enumerate(self.layout.poles_xy):
+            if math.dist(xy, pose[:2]) > VIEW_RANGE_M:
+                continue
+            u, top, z = (float(a) for a in cam.project(pose, tuple(xy), POLE_HEIGHT_M))
+            if not z > 3.0 or not -20 < u < cam.width_px + 20:
+                continue
+            if z > wall_depth[int(np.clip(u, 0, cam.width_px - 1))]:
+                continue
+            half_w = max(1, int(cam.focal_px * 0.12 / z))
+            bottom = min(cam.hood_row_px, int(cam.row_of_distance(z)))
+            x0, x1 = int(u) - half_w, int(u) + half_w
+            shade = 60 + (k * 37 % 50)
+            frame[max(0, int(top)):bottom, max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)
+
+    def _draw_stop_sign(self, frame: np.ndarray, pose, x: Intersection) -> None:
+        cam = self.camera
+        xy = stop_sign_xy(x)
+        if not stop_sign_in_view(cam, pose, x):
             return
-        u, v = self.project(z_m, STOP_SIGN_LATERAL_M, STOP_SIGN_HEIGHT_M)
-        r = self.camera.focal_px * STOP_SIGN_RADIUS_M / z_m
-        _, ground_v = self.project(z_m, STOP_SIGN_LATERAL_M, 0.0)
+        u, v, z = (float(a) for a in cam.project(pose, xy, STOP_SIGN_HEIGHT_M))
+        r = cam.focal_px * STOP_SIGN_RADIUS_M / z
+        _, ground_v, _ = (float(a) for a in cam.project(pose, xy, 0.0))
         post = max(1, int(r * 0.08))
         cv2.rectangle(frame, (int(u) - post, int(v)), (int(u) + post, int(ground_v)),
                       (110, 110, 115), -1)
@@ -206,17 +331,23 @@ class SceneRenderer:
                         cv2.FONT_HERSHEY_DUPLEX, scale, (240, 240, 240),
                         max(1, int(r / 14)), cv2.LINE_AA)
 
-    def _draw_signal(self, frame: np.ndarray, z_m: float, red: bool) -> None:
-        if not signal_in_view(self.camera, z_m):
+    def _draw_signal(self, frame: np.ndarray, pose, x: Intersection, station_m: float,
+                     red: bool) -> None:
+        cam = self.camera
+        xy = x.approach_point(station_m)
+        if not signal_in_view(cam, pose, xy):
             return
-        x0, y1 = self.project(z_m, SIGNAL_LATERAL_M - SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M)
-        x1, y0 = self.project(z_m, SIGNAL_LATERAL_M + SIGNAL_WIDTH_M / 2,
-                              SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M)
-        mast_u, mast_v = self.project(z_m, SIGNAL_LATERAL_M, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M + 0.4)
-        _, arm_v = self.project(z_m, 0.0, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M + 0.4)
-        right_u, _ = self.project(z_m, ROAD_HALF_WIDTH_M + 1.5, 0.0)
-        cv2.line(frame, (int(mast_u), int(mast_v)), (int(right_u), int(arm_v)), (70, 70, 70),
-                 max(1, int((x1 - x0) * 0.12)))  # mast arm to the right-hand pole
+        u, y1, z = (float(a) for a in cam.project(pose, xy, SIGNAL_BOTTOM_M))
+        _, y0, _ = (float(a) for a in cam.project(pose, xy, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M))
+        half = cam.focal_px * SIGNAL_WIDTH_M / 2 / z
+        x0, x1 = u - half, u + half
+        mast_h = SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M + 0.4
+        _, mast_v, _ = (float(a) for a in cam.project(pose, xy, mast_h))
+        pole_xy = x.approach_point(station_m, ROAD_HALF_WIDTH_M + 1.5 - EGO_LATERAL_M)
+        pu, pv, pz = (float(a) for a in cam.project(pose, pole_xy, mast_h))
+        if pz > 1.0:
+            cv2.line(frame, (int(u), int(mast_v)), (int(np.clip(pu, -1e4, 1e4)), int(pv)),
+                     (70, 70, 70), max(1, int((x1 - x0) * 0.12)))  # mast arm to the right pole
         cv2.rectangle(frame, (int(x0), int(y0)), (int(x1), int(y1)), (25, 35, 35), -1)
         w, h = x1 - x0, y1 - y0
         for k, colour in enumerate(((RED_BGR if red else (30, 30, 60)), (25, 60, 70),
@@ -224,36 +355,3 @@ class SceneRenderer:
             cy = y0 + h * (k + 0.5) / 3
             cv2.circle(frame, (int((x0 + x1) / 2), int(cy)), max(1, int(w * 0.33)), colour, -1,
                        cv2.LINE_AA)
-
-    def _draw_facades(self, frame: np.ndarray, odometer_m: float,
-                      intersections: list[Intersection]) -> None:
-        s = odometer_m + self._f_z
-        building = (np.floor(s / BUILDING_LENGTH_M).astype(np.int64) + self._f_side_offset) % 512
-        show = (self._f_h <= self._building_h[building]) & ~self._building_gap[building]
-        for x in intersections:
-            if abs(x.centre_m - odometer_m) < FACADE_MAX_AHEAD_M:
-                show &= np.abs(s - x.centre_m) > CROSS_STREET_HALF_M
-        idx = np.flatnonzero(show)
-        s, building = s[idx], building[idx]
-        ts = (np.floor(s * FACADE_TEXTURE_PER_M).astype(np.int64)) % TEXTURE_PX
-        window = ((s * 0.8) % 1.0 < 0.45) & self._f_window_rows[idx]  # window grid
-        shade = (1.0 + 0.12 * self._texture[ts, self._f_th[idx]] * self._f_gain[idx]
-                 - 0.35 * window).astype(np.float32)
-        colour = np.clip(self._building_tone[building] * shade[:, None], 0, 255).astype(np.uint8)
-        frame.reshape(-1, 3)[self._f_flat[idx]] = colour
-
-    def _draw_poles(self, frame: np.ndarray, odometer_m: float) -> None:
-        cam = self.camera
-        first = math.ceil((odometer_m + 3.0) / POLE_SPACING_M)
-        for k in range(first, first + 8):
-            z = k * POLE_SPACING_M - odometer_m
-            for side in (-1, 1):
-                u = cam.width_px / 2 + cam.focal_px * (side * POLE_OFFSET_M - EGO_LATERAL_M) / z
-                half_w = max(1, int(cam.focal_px * 0.12 / z))
-                top = int(cam.horizon_px - cam.focal_px * (POLE_HEIGHT_M - cam.height_m) / z)
-                bottom = min(cam.hood_row_px, int(cam.row_of_distance(z)))
-                x0, x1 = int(u) - half_w, int(u) + half_w
-                if x1 < 0 or x0 >= cam.width_px:
-                    continue
-                shade = 60 + (k * 37 % 50)
-                frame[max(0, top):bottom, max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)

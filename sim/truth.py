@@ -1,13 +1,17 @@
 """Truth of each visit as an annotator applying the paper's section 4.5 criteria would mark it.
 
 The simulator knows the geometry exactly, so the criteria are applied to it directly:
-- stop sign: entry at the first frame the sign is out of the camera's view; exit 30 m on;
+- stop sign: entry at the first frame the sign is out of the camera's view; exit at the
+  turn's end, or 30 m on going straight;
 - traffic light: entry at the stop-line crossing or the first movement after a halt near
   the line, whichever is later; without a painted line, 15 m before the vehicle passes a
   single mid-intersection signal (it leaves the view), or when it passes the near array of
-  several; exit 15 m after passing a single array, 2.5 m after passing the last of several;
-- none: no objective entry going straight (the paper excludes these): no bounds.
-All roads are straight for now, so every manoeuvre is `straight`.
+  several; exit at the turn's end, else 15 m after passing a single array, 2.5 m after
+  passing the last of several;
+- none: the turn's start and end; going straight there is no objective entry (the paper
+  excludes these): no bounds.
+A turn starts and ends where the route's arc does; road bends between intersections are
+listed beside the turns so that a detector's false turns on them can be counted.
 """
 
 from __future__ import annotations
@@ -16,9 +20,10 @@ from typing import Final
 
 import numpy as np
 
-from sim.scene import (STOP_SIGN_BEFORE_LINE_M, SceneCamera, signal_in_view,
-                       stop_sign_in_view)
-from sim.world import Intersection, Motion, crossing_frame, halt_intervals
+from sim.layout import signal_xys
+from sim.scene import SceneCamera, signal_in_view, stop_sign_in_view
+from sim.world import (Intersection, Motion, closest_odometer_m, crossing_frame, frame_at_odometer,
+                       halt_intervals)
 
 STOP_EXIT_AFTER_M: Final = 30.0
 SIGNAL_ENTRY_BEFORE_M: Final = 15.0
@@ -33,11 +38,6 @@ def _first_out_of_view(in_view: np.ndarray) -> int | None:
     return int(seen[0]) + 1 if seen.size else None
 
 
-def _frame_at_odometer(motion: Motion, odometer_m: float) -> int | None:
-    k = int(np.searchsorted(motion.odometer_m, odometer_m))
-    return k if 0 <= k < motion.n_frames else None
-
-
 def release_frame(motion: Motion, x: Intersection) -> int | None:
     """First moving frame after a halt that ended within HALT_NEAR_LINE_M before the line."""
     for a, b in halt_intervals(motion):
@@ -47,50 +47,87 @@ def release_frame(motion: Motion, x: Intersection) -> int | None:
     return None
 
 
+def turn_frames(motion: Motion, x: Intersection) -> tuple[int | None, int | None]:
+    """(start, end) frames of the intersection's turn; (None, None) going straight."""
+    if x.turn_start_m is None or x.turn_end_m is None:
+        return None, None
+    return frame_at_odometer(motion, x.turn_start_m), frame_at_odometer(motion, x.turn_end_m)
+
+
+def _signal_entry(motion: Motion, x: Intersection, passed: list[int]) -> int | None:
+    if x.stop_line_contrast > 0:
+        crossing = crossing_frame(motion, x.stop_line_m)
+        entry = max(crossing, release_frame(motion, x) or crossing)
+        return entry if entry < motion.n_frames else None
+    if len(passed) > 1:
+        return passed[0]
+    return frame_at_odometer(motion, motion.odometer_m[passed[0]] - SIGNAL_ENTRY_BEFORE_M)
+
+
 def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[int | None, int | None]:
     """Truth (entry frame, exit frame) of one intersection; None where the criteria give none."""
+    pose = motion.pose()
+    turn_start, turn_end = turn_frames(motion, x)
+    turning = x.turn_start_m is not None
     if x.control == "stop_sign":
-        z = x.stop_line_m - STOP_SIGN_BEFORE_LINE_M - motion.odometer_m
-        entry = _first_out_of_view(np.array([stop_sign_in_view(camera, v) for v in z]))
+        entry = _first_out_of_view(stop_sign_in_view(camera, pose, x))
         if entry is None:
             return None, None
-        return entry, _frame_at_odometer(motion, motion.odometer_m[entry] + STOP_EXIT_AFTER_M)
+        if turning:
+            return entry, turn_end
+        return entry, frame_at_odometer(motion, motion.odometer_m[entry] + STOP_EXIT_AFTER_M)
     if x.control == "traffic_light":
-        arrays = x.arrays_m or (x.centre_m,)
-        passed = [_first_out_of_view(np.array([signal_in_view(camera, v)
-                                               for v in a - motion.odometer_m])) for a in arrays]
+        passed = [_first_out_of_view(signal_in_view(camera, pose, xy)) for xy in signal_xys(x)]
         if any(p is None for p in passed):
             return None, None
-        several = len(arrays) > 1
-        last_m = motion.odometer_m[passed[-1]]
-        exit_frame = _frame_at_odometer(
-            motion, last_m + (SIGNAL_MULTI_EXIT_AFTER_M if several else SIGNAL_EXIT_AFTER_M))
-        if x.stop_line_contrast > 0:
-            crossing = crossing_frame(motion, x.stop_line_m)
-            entry = max(crossing, release_frame(motion, x) or crossing)
-            return (entry if entry < motion.n_frames else None), exit_frame
-        if several:
-            return passed[0], exit_frame
-        return _frame_at_odometer(motion, last_m - SIGNAL_ENTRY_BEFORE_M), exit_frame
+        entry = _signal_entry(motion, x, passed)  # type: ignore[arg-type]
+        if turning:
+            return entry, turn_end
+        after_m = SIGNAL_MULTI_EXIT_AFTER_M if len(passed) > 1 else SIGNAL_EXIT_AFTER_M
+        return entry, frame_at_odometer(motion, motion.odometer_m[passed[-1]] + after_m)
+    if turning:
+        return turn_start, turn_end
     return None, None
 
 
 def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
-               ts_of_frame, last_mark_m: float) -> list[dict[str, object]]:
-    """One truth row per intersection the drive reaches (centre before its end)."""
+               ts_of_frame) -> list[dict[str, object]]:
+    """One truth row per intersection the drive reaches (passes its closest point)."""
     rows = []
     for x in motion.intersections:
-        if x.centre_m >= last_mark_m:
+        if closest_odometer_m(motion, x) is None:
             continue
         entry, exit_frame = entry_exit(motion, x, camera)
         if entry is None or exit_frame is None:
             entry = exit_frame = None
-        rows.append({**keys, "mark_id": x.mark_id, "signage": x.control, "maneuver": "straight",
-                     "entry_frame": entry, "exit_frame": exit_frame,
+        turn_start, turn_end = turn_frames(motion, x)
+        rows.append({**keys, "mark_id": x.mark_id, "kind": x.kind, "signage": x.control,
+                     "maneuver": x.maneuver, "entry_frame": entry, "exit_frame": exit_frame,
                      "entry_ts_utc": ts_of_frame(entry) if entry is not None else None,
                      "exit_ts_utc": ts_of_frame(exit_frame) if exit_frame is not None else None,
                      "entry_dist_m": float(motion.odometer_m[entry]) if entry is not None else None,
                      "exit_dist_m": float(motion.odometer_m[exit_frame])
                      if exit_frame is not None else None,
-                     "stop_line": x.stop_line_contrast > 0, "light_arrays": len(x.arrays_m)})
+                     "stop_line": x.stop_line_contrast > 0, "light_arrays": len(x.arrays_m),
+                     "turn_start_frame": turn_start, "turn_end_frame": turn_end,
+                     "crosswalk": x.crosswalk, "lane_arrow": x.lane_arrow})
+    return rows
+
+
+def turn_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
+    """Every arc of the route the drive enters: intersection turns and road bends."""
+    by_start = {x.turn_start_m: x for x in motion.intersections if x.turn_start_m is not None}
+    rows = []
+    for piece in motion.path.pieces:
+        if piece.curvature_per_m == 0.0:
+            continue
+        start, end = frame_at_odometer(motion, piece.s0_m), frame_at_odometer(motion, piece.s1_m)
+        if start is None:
+            continue
+        x = by_start.get(piece.s0_m)
+        turn_deg = float(np.degrees(piece.heading1_rad - piece.heading0_rad))
+        rows.append({**keys, "kind": "turn" if x else "bend", "mark_id": x.mark_id if x else None,
+                     "direction": "left" if turn_deg > 0 else "right",
+                     "start_frame": start, "end_frame": end, "heading_change_deg": turn_deg,
+                     "radius_m": float(1.0 / abs(piece.curvature_per_m))})
     return rows

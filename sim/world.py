@@ -1,7 +1,8 @@
-"""A simulated drive's world and motion: a straight road with controlled intersections.
+"""A simulated drive's world and motion: a route through controlled intersections.
 
-Everything here is exact truth: the ego's odometer and speed per frame, where each stop line
-lies, when it is crossed, when the ego halts, and where the GPS receiver really was.
+Everything here is exact truth: the ego's odometer, pose and speed per frame, where each stop
+line lies, when it is crossed, when the ego halts and turns, and where the GPS receiver
+really was. The road network itself is planned in `sim.network`.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from typing import Final
 
 import numpy as np
 
+from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M, Junction, plan_network
+from sim.path import Path, Piece
 from sim.presets import PRESETS, Preset
 
 M_PER_DEG_LAT: Final = 111_320.0
@@ -20,9 +23,11 @@ CRUISE_MPS: Final = (9.0, 14.0)
 ACCEL_MPS2: Final = 1.5
 DECEL_MPS2: Final = 2.0
 HALT_S: Final = (1.5, 3.5)
-INTERSECTION_SPACING_M: Final = (120.0, 220.0)
+LATERAL_ACCEL_MPS2: Final = 2.0  # the ego slows to sqrt(this * radius) in a turn
 HALT_BEFORE_LINE_M: Final = 1.0  # the front bumper stops this far before the line
 BUMPER_AHEAD_M: Final = 2.8  # the front bumper is this far ahead of the scene camera
+STRAIGHT_NORTH: Final = Piece(0.0, 1.0, 0.0, 0.0, math.pi / 2)  # the default ego line
+STRAIGHT_ROUTE: Final = Path((replace(STRAIGHT_NORTH, length_m=1e6),))
 
 
 @dataclass(frozen=True)
@@ -33,12 +38,39 @@ class Intersection:
     halts: bool
     stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
     control: str = "none"  # stop_sign | traffic_light | none (assign_controls)
-    arrays_m: tuple[float, ...] = ()  # odometer of each signal head (assign_light_arrays)
+    arrays_m: tuple[float, ...] = ()  # approach station of each signal head (assign_light_arrays)
+    kind: str = "4way"  # 4way | T | Y
+    maneuver: str = "straight"  # left | right | straight
+    approach: Piece = STRAIGHT_NORTH  # the approach lane's line; stations along it are odometers
+    arms_rad: tuple[float, ...] = ()  # world headings of the streets leaving the node
+    turn_start_m: float | None = None  # odometer where the turn's arc begins
+    turn_end_m: float | None = None
+    turn_deg: float = 0.0  # heading change through the intersection, + = left
+    crosswalk: bool = False  # zebra bars between the stop line and the cross street
+    lane_arrow: bool = False  # a straight-ahead arrow painted before the stop line
 
     @property
     def far_edge_m(self) -> float:
-        """Where the intersection ends: as far past the centre as the line is before it."""
+        """Where the intersection ends on the approach line: as far past the centre as the line
+        is before it."""
         return 2 * self.centre_m - self.stop_line_m
+
+    def approach_point(self, station_m: float, right_m: float = 0.0) -> tuple[float, float]:
+        """World (x, y) on the approach line at `station_m`, `right_m` right of the ego lane."""
+        x, y, h = self.approach.pose(np.array(station_m))
+        return float(x + right_m * math.sin(h)), float(y - right_m * math.cos(h))
+
+    @property
+    def node_xy(self) -> tuple[float, float]:
+        """Where the street centre lines meet: the intersection's true centre."""
+        return self.approach_point(self.centre_m, -EGO_LATERAL_M)
+
+
+def intersection_of(mark_id: str, junction: Junction, halts: bool, contrast: float) -> Intersection:
+    return Intersection(mark_id, junction.stop_line_m, junction.node_station_m, halts, contrast,
+                        kind=junction.kind, maneuver=junction.maneuver, approach=junction.approach,
+                        arms_rad=junction.arms_rad, turn_start_m=junction.turn_start_m,
+                        turn_end_m=junction.turn_end_m, turn_deg=junction.turn_deg)
 
 
 CONTROLS: Final = ("stop_sign", "traffic_light", "none")
@@ -61,13 +93,21 @@ def assign_light_arrays(rng: np.random.Generator,
     return out
 
 
+HALT_STOP_SIGN_SHARE: Final = 0.32  # of halts: at a stop sign, else at a red light
+PASS_LIGHT_SHARE: Final = 0.56  # of pass-throughs: on green, else uncontrolled
+# with half the intersections halted: 16% stop signs, 62% lights, 22% none (the paper's mix)
+
+
 def assign_controls(rng: np.random.Generator, intersections: list[Intersection]) -> list[Intersection]:
     """Signage by whether the ego halts there: a halt is at a stop sign or a red light, a
     pass-through at a green light or an uncontrolled crossing."""
     out = []
     for x in intersections:
-        pick = ("stop_sign", "traffic_light") if x.halts else ("traffic_light", "none")
-        out.append(replace(x, control=str(pick[int(rng.integers(0, 2))])))
+        if x.halts:
+            control = "stop_sign" if rng.random() < HALT_STOP_SIGN_SHARE else "traffic_light"
+        else:
+            control = "traffic_light" if rng.random() < PASS_LIGHT_SHARE else "none"
+        out.append(replace(x, control=control))
     return out
 
 
@@ -81,6 +121,11 @@ class Motion:
     speed_mps: np.ndarray
     yaw_deg: np.ndarray  # driver head yaw, positive to the driver's left (head_yaw_track)
     intersections: list[Intersection] = field(default_factory=list)
+    path: Path = STRAIGHT_ROUTE
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-frame (x, y, heading) of the scene camera."""
+        return self.path.pose(self.odometer_m)
 
     @property
     def n_frames(self) -> int:
@@ -89,30 +134,35 @@ class Motion:
 
 @dataclass(frozen=True)
 class Route:
-    """Where the straight road lies on Earth."""
+    """Where the drive's local frame lies on Earth: its origin and the compass bearing of the
+    starting heading (the frame's +y)."""
 
     lat0_deg: float
     lon0_deg: float
     heading_deg: float  # clockwise from north
 
-    def lat_lon(self, odometer_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        heading = math.radians(self.heading_deg)
-        north = np.asarray(odometer_m) * math.cos(heading)
-        east = np.asarray(odometer_m) * math.sin(heading)
+    def lat_lon(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        bearing = math.radians(self.heading_deg)
+        x, y = np.asarray(x_m), np.asarray(y_m)
+        east = x * math.cos(bearing) + y * math.sin(bearing)
+        north = -x * math.sin(bearing) + y * math.cos(bearing)
         lat = self.lat0_deg + north / M_PER_DEG_LAT
         lon = self.lon0_deg + east / (M_PER_DEG_LAT * math.cos(math.radians(self.lat0_deg)))
         return lat, lon
 
 
 def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
-                       preset: Preset = PRESETS["default"]) -> list[Intersection]:
-    out, pos = [], rng.uniform(*INTERSECTION_SPACING_M) * 0.6
-    while pos < length_m:
-        out.append(Intersection(f"{prefix}{len(out):02d}", pos, pos + rng.uniform(6.0, 10.0),
-                                bool(rng.random() < preset.halt_share),
-                                float(rng.choice(preset.line_contrasts, p=preset.line_weights))))
-        pos += rng.uniform(*INTERSECTION_SPACING_M)
-    return out
+                       preset: Preset = PRESETS["default"]) -> tuple[Path, list[Intersection]]:
+    """The route and its intersections: where the ego halts and how fresh each stop line is."""
+    path, junctions = plan_network(rng, length_m, preset)
+    out = []
+    for k, j in enumerate(junctions):
+        x = intersection_of(f"{prefix}{k:02d}", j, bool(rng.random() < preset.halt_share),
+                            float(rng.choice(preset.line_contrasts, p=preset.line_weights)))
+        room_m = x.centre_m - ROAD_HALF_WIDTH_M - x.stop_line_m  # between line and cross street
+        out.append(replace(x, crosswalk=bool(room_m > 3.9 and rng.random() < preset.crosswalk_share),
+                           lane_arrow=bool(rng.random() < preset.arrow_share)))
+    return path, out
 
 
 def _bump(t_s: np.ndarray, centre_s: float, sigma_s: float) -> np.ndarray:
@@ -146,14 +196,34 @@ def head_yaw_track(rng: np.random.Generator, motion: Motion) -> np.ndarray:
     return yaw
 
 
+def turn_speed_mps(x: Intersection) -> float:
+    """The speed the ego holds through the intersection's turn (inf going straight)."""
+    if x.turn_start_m is None or x.turn_end_m is None or not x.turn_deg:
+        return math.inf
+    radius_m = (x.turn_end_m - x.turn_start_m) / math.radians(abs(x.turn_deg))
+    return math.sqrt(LATERAL_ACCEL_MPS2 * radius_m)
+
+
+def _turn_limit(turns: list[Intersection], s_m: float) -> float:
+    """Highest speed from which the ego can still slow to each coming turn's speed."""
+    limit = math.inf
+    for x in turns:
+        if x.turn_end_m is not None and x.turn_start_m is not None and s_m <= x.turn_end_m:
+            to_turn = max(x.turn_start_m - s_m, 0.0)
+            limit = min(limit, math.sqrt(turn_speed_mps(x) ** 2 + 2 * DECEL_MPS2 * to_turn))
+    return limit
+
+
 def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
                     prefix: str, preset: Preset = PRESETS["default"]) -> Motion:
-    """Integrate the ego's speed frame by frame, halting at the planned stop lines."""
+    """Integrate the ego's speed frame by frame along the planned route, halting at the
+    planned stop lines and slowing for turns."""
     n = int(round(duration_s * fps))
     dt_s = 1.0 / fps
     cruise = rng.uniform(*CRUISE_MPS)
-    intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix, preset)
+    path, intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix, preset)
     halts = [x for x in intersections if x.halts]
+    turns = [x for x in intersections if x.turn_deg]
     odo, v = np.zeros(n), np.zeros(n)
     s, speed, hold_s, next_halt = 0.0, rng.uniform(0.0, cruise), 0.0, 0
     for k in range(n):
@@ -163,10 +233,10 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
             if hold_s <= 0:
                 next_halt += 1
             continue
-        target = cruise
+        target = min(cruise, _turn_limit(turns, s))
         if next_halt < len(halts):
             to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - BUMPER_AHEAD_M - s
-            target = min(cruise, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))
+            target = min(target, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))
             if to_stop <= 0.05 and speed < 0.3:
                 speed, hold_s = 0.0, rng.uniform(*HALT_S)
                 continue
@@ -174,7 +244,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
         speed = float(np.clip(target, speed - rate * dt_s, speed + rate * dt_s))
         s += speed * dt_s
     t = np.arange(n) * dt_s
-    return Motion(fps, t, odo, v, np.zeros(n), intersections)
+    return Motion(fps, t, odo, v, np.zeros(n), intersections, path)
 
 
 def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc: dt.datetime,
@@ -185,7 +255,8 @@ def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc:
     end_s = motion.t_s[-1] if motion.n_frames else 0.0
     while t <= end_s:
         odo = float(np.interp(t, motion.t_s, motion.odometer_m))
-        lat, lon = route.lat_lon(odo)
+        x_m, y_m, _ = motion.path.pose(odo)
+        lat, lon = route.lat_lon(float(x_m[0]), float(y_m[0]))
         err_m = rng.normal(0.0, noise_m, 2)
         if rng.random() < outlier_share:
             angle = rng.uniform(0, 2 * math.pi)
@@ -208,3 +279,18 @@ def halt_intervals(motion: Motion, still_mps: float = 0.05) -> list[tuple[int, i
     still = np.concatenate([[False], motion.speed_mps <= still_mps, [False]])
     edges = np.flatnonzero(np.diff(still.astype(np.int8)))
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def closest_odometer_m(motion: Motion, x: Intersection) -> float | None:
+    """Odometer of the drive's closest approach to the node; None unless it is reached within
+    the drive (the closest point is neither the first nor the last frame)."""
+    px, py, _ = motion.pose()
+    d = np.hypot(px - x.node_xy[0], py - x.node_xy[1])
+    k = int(np.argmin(d))
+    return float(motion.odometer_m[k]) if 0 < k < motion.n_frames - 1 else None
+
+
+def frame_at_odometer(motion: Motion, odometer_m: float) -> int | None:
+    """First frame at or past `odometer_m`; None past the end of the drive."""
+    k = int(np.searchsorted(motion.odometer_m, odometer_m))
+    return k if 0 <= k < motion.n_frames else None

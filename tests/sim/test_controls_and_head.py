@@ -9,7 +9,7 @@ from sim.cabin import CabinRenderer
 from sim.head import render_head
 from sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
 from sim.truth import entry_exit
-from sim.world import Intersection, Motion, assign_controls
+from sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
 
 CAMERA = SceneCamera(960, 540)
 
@@ -19,27 +19,34 @@ def _red_share(frame: np.ndarray, cols: slice, rows: slice) -> float:
     return float(np.mean((r > 150) & (r > g + 80) & (r > b + 80)))
 
 
+def _pose_at(odometer_m: float):
+    """Camera pose on the default straight route (heading north from the origin)."""
+    return STRAIGHT_ROUTE.pose(odometer_m)
+
+
 def test_a_stop_sign_shows_right_of_centre_until_it_leaves_the_view():
-    renderer = SceneRenderer(CAMERA, np.random.default_rng(0))
-    sign = [Intersection("S", 50.0, 58.0, True, 1.0, "stop_sign")]
+    sign = Intersection("S", 50.0, 58.0, True, 1.0, "stop_sign")
+    renderer = SceneRenderer(CAMERA, np.random.default_rng(0), [sign])
     right = slice(480, 960)
     upper = slice(0, CAMERA.hood_row_px)
-    near = renderer.render(50.0 - 0.3 - 4.0, sign)  # sign 4 m ahead
+    near = renderer.render(50.0 - 0.3 - 4.0)  # sign 4 m ahead
     assert _red_share(near, right, upper) > 0.003
     assert _red_share(near, slice(0, 480), upper) == 0.0
-    gone = renderer.render(50.0 - 0.3 - 1.2, sign)  # 1.2 m ahead: beside the car
-    assert not stop_sign_in_view(CAMERA, 1.2)
+    gone = renderer.render(50.0 - 0.3 - 1.2)  # 1.2 m ahead: beside the car
+    assert not stop_sign_in_view(CAMERA, _pose_at(50.0 - 0.3 - 1.2), sign)[0]
     assert _red_share(gone, right, upper) == 0.0
 
 
 def test_a_signal_shows_its_state_and_leaves_the_view_at_the_top():
-    renderer = SceneRenderer(CAMERA, np.random.default_rng(0))
-    light = [Intersection("L", 50.0, 58.0, True, 1.0, "traffic_light")]
-    red = renderer.render(58.0 - 12.0, light, frozenset({"L"}))
-    green = renderer.render(58.0 - 12.0, light)
+    light = Intersection("L", 50.0, 58.0, True, 1.0, "traffic_light")
+    renderer = SceneRenderer(CAMERA, np.random.default_rng(0), [light])
+    red = renderer.render(58.0 - 12.0, frozenset({"L"}))
+    green = renderer.render(58.0 - 12.0)
     top = slice(0, int(CAMERA.horizon_px))
     assert _red_share(red, slice(0, 960), top) > _red_share(green, slice(0, 960), top) + 1e-4
-    assert signal_in_view(CAMERA, 12.0) and not signal_in_view(CAMERA, 3.0)
+    head = light.approach_point(58.0)
+    assert signal_in_view(CAMERA, _pose_at(58.0 - 12.0), head)[0]
+    assert not signal_in_view(CAMERA, _pose_at(58.0 - 3.0), head)[0]
 
 
 def _motion(speed_mps: float, n: int = 400, fps: float = 10.0) -> Motion:
@@ -51,8 +58,8 @@ def test_stop_sign_truth_entry_is_the_first_frame_out_of_view_and_exit_30_m_on()
     motion = _motion(10.0)  # 1 m per frame
     x = Intersection("S", 150.0, 158.0, False, 1.0, "stop_sign")
     entry, exit_frame = entry_exit(motion, x, CAMERA)
-    z = 150.0 - 0.3 - motion.odometer_m
-    assert stop_sign_in_view(CAMERA, z[entry - 1]) and not stop_sign_in_view(CAMERA, z[entry])
+    seen = stop_sign_in_view(CAMERA, motion.pose(), x)
+    assert seen[entry - 1] and not seen[entry:].any()
     assert exit_frame == entry + 30
 
 
@@ -104,11 +111,10 @@ def test_several_arrays_truth_enters_at_the_near_array_and_exits_past_the_last()
     motion = _motion(10.0)
     x = Intersection("L", 150.0, 158.0, False, 0.0, "traffic_light", (152.0, 168.0))
     entry, exit_frame = entry_exit(motion, x, CAMERA)
-    z_near = 152.0 - motion.odometer_m
-    z_far = 168.0 - motion.odometer_m
-    assert signal_in_view(CAMERA, z_near[entry - 1]) and not signal_in_view(CAMERA, z_near[entry])
-    far_pass = next(k for k in range(1, motion.n_frames)
-                    if signal_in_view(CAMERA, z_far[k - 1]) and not signal_in_view(CAMERA, z_far[k]))
+    near = signal_in_view(CAMERA, motion.pose(), x.approach_point(152.0))
+    far = signal_in_view(CAMERA, motion.pose(), x.approach_point(168.0))
+    assert near[entry - 1] and not near[entry]
+    far_pass = next(k for k in range(1, motion.n_frames) if far[k - 1] and not far[k])
     assert motion.odometer_m[exit_frame] >= motion.odometer_m[far_pass] + 2.5
     assert motion.odometer_m[exit_frame - 1] < motion.odometer_m[far_pass] + 2.5
 

@@ -36,11 +36,11 @@ def test_stop_line_shows_in_the_profile_roi_rows_the_geometry_predicts(tmp_path)
     (tmp_path / "profile.toml").write_text(profile_toml(spec))
     x0, y0, x1, y1 = load_profile(tmp_path / "profile.toml").cameras["scene"].extra["stopline"]["box_px"]
     camera = SceneCamera(*spec.scene_size)
-    renderer = SceneRenderer(camera, np.random.default_rng(0))
+    line = Intersection("m", stop_line_m=50.0, centre_m=58.0, halts=False, stop_line_contrast=1.0)
+    renderer = SceneRenderer(camera, np.random.default_rng(0), [line])
     mid_row = (y0 + y1) / 2
     ahead_m = camera.distance_of_row(mid_row)
-    line = Intersection("m", stop_line_m=50.0, centre_m=58.0, halts=False, stop_line_contrast=1.0)
-    gray = renderer.render(50.0 - ahead_m, [line]).mean(axis=2)
+    gray = renderer.render(50.0 - ahead_m).mean(axis=2)
     profile = gray[y0:y1, x0:x1].mean(axis=1)
     near_row = int(round(mid_row)) - y0  # the line's near edge
     far_row = max(0, int(np.ceil(camera.row_of_distance(ahead_m + STOP_LINE_DEPTH_M))) - y0)
@@ -65,7 +65,8 @@ def test_halts_happen_just_before_stop_lines_marked_as_halting():
     rng = np.random.default_rng(11)
     motion = simulate_motion(rng, 60.0, 30.0, "x")
     halts = halt_intervals(motion)
-    halting = [x for x in motion.intersections if x.halts and x.stop_line_m < motion.odometer_m[-1]]
+    halting = [x for x in motion.intersections
+               if x.halts and x.stop_line_m < motion.odometer_m[-1] + BUMPER_AHEAD_M + 2]
     assert halting and len(halts) >= len(halting) - 1
     for first, _last in halts[1:] if motion.speed_mps[0] == 0 else halts:
         gap_m = min(x.stop_line_m for x in halting if x.stop_line_m > motion.odometer_m[first]) \
@@ -80,7 +81,8 @@ def test_gps_fixes_every_two_seconds_with_metre_noise():
     fixes = gps_fixes(rng, motion, route, dt.datetime(2026, 5, 4, tzinfo=dt.UTC))
     gaps = np.diff([f["ts_utc"].timestamp() for f in fixes])
     assert 1.6 < gaps.min() and gaps.max() < 2.4 and abs(gaps.mean() - 2.0) < 0.1
-    true_lat, _ = route.lat_lon(np.array([f["true_odometer_m"] for f in fixes]))
+    x_m, y_m, _ = motion.path.pose(np.array([f["true_odometer_m"] for f in fixes]))
+    true_lat, _ = route.lat_lon(x_m, y_m)
     err_m = np.abs(np.array([f["lat"] for f in fixes]) - true_lat) * 111_320
     assert np.median(err_m) < 4 and err_m.max() < 31
 
@@ -110,10 +112,10 @@ def test_presets_change_paint_and_gps_but_not_the_default():
 
     def lines(name):
         return [x.stop_line_contrast for x in
-                plan_intersections(np.random.default_rng(3), 40_000.0, "x", PRESETS[name])]
+                plan_intersections(np.random.default_rng(3), 40_000.0, "x", PRESETS[name])[1]]
 
     easy, default, hard = lines("easy"), lines("default"), lines("hard")
     assert set(easy) == {1.0}
     assert np.mean(hard) < np.mean(default) - 0.15 and 0.0 in hard
     assert lines("default") == [x.stop_line_contrast for x in
-                                plan_intersections(np.random.default_rng(3), 40_000.0, "x")]
+                                plan_intersections(np.random.default_rng(3), 40_000.0, "x")[1]]
