@@ -1,0 +1,107 @@
+"""The route's intersections and turns agree with their geometry and with the preset's mix."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sim.network import EGO_LATERAL_M
+from sim.presets import PRESETS
+from sim.scene import SceneCamera
+from sim.truth import entry_exit, turn_frames, turn_rows
+from sim.world import Motion, plan_intersections
+
+
+@pytest.fixture(scope="module")
+def planned():
+    return plan_intersections(np.random.default_rng(21), 60_000.0, "x", PRESETS["default"])
+
+
+def _heading_deg(path, s_m: float) -> float:
+    return math.degrees(float(path.pose(s_m)[2][0]))
+
+
+def test_heading_change_through_each_turn_matches_the_maneuver(planned):
+    path, xs = planned
+    for x in xs:
+        before = _heading_deg(path, x.stop_line_m - 5.0)
+        after = _heading_deg(path, (x.turn_end_m or x.centre_m) + 5.0)
+        change = after - before
+        if x.maneuver == "straight":
+            assert abs(change) < 1e-6 and x.turn_start_m is None
+        else:
+            assert (change > 0) == (x.maneuver == "left"), x
+            expected = 90.0 if x.kind in ("4way", "T") else None
+            if expected:
+                assert abs(abs(change) - expected) < 1e-6
+            else:
+                assert 28.0 <= abs(change) <= 40.0
+
+
+def test_after_a_turn_the_ego_is_in_the_right_lane_of_the_exit_street(planned):
+    path, xs = planned
+    for x in (x for x in xs if x.turn_end_m is not None):
+        px, py, h = (float(v[0]) for v in path.pose(x.turn_end_m + 3.0))
+        nx, ny = x.node_xy
+        # lateral of the ego to the right of the exit street's centre line through the node
+        right_m = (px - nx) * math.sin(h) - (py - ny) * math.cos(h)
+        assert abs(right_m - EGO_LATERAL_M) < 1e-6, x
+
+
+def test_stop_lines_lie_before_the_node_and_before_the_turn_begins(planned):
+    _, xs = planned
+    for x in xs:
+        assert x.stop_line_m < x.centre_m - 3.6
+        if x.turn_start_m is not None:
+            assert x.stop_line_m <= x.turn_start_m - 0.5
+
+
+def test_the_mix_follows_the_preset_and_the_route_never_heads_back(planned):
+    path, xs = planned
+    share = Counter(x.maneuver for x in xs)
+    n = len(xs)
+    assert n > 250
+    assert abs(share["left"] / n - 0.24) < 0.06
+    assert abs(share["right"] / n - 0.28) < 0.06
+    assert abs(share["straight"] / n - 0.48) < 0.06
+    assert {x.kind for x in xs} == {"4way", "T", "Y"}
+    assert all(x.maneuver != "straight" for x in xs if x.kind == "Y")
+    headings = np.degrees(path.pose(np.arange(0.0, path.length_m, 5.0))[2]) - 90.0
+    assert np.abs(headings).max() <= 90.0 + 1e-6
+    bends = [p for p in path.pieces if p.curvature_per_m and 1 / abs(p.curvature_per_m) > 100]
+    assert bends, "the default preset bends some legs gently"
+
+
+def _drive_through(x, speed_mps=8.0, fps=10.0, path=None) -> Motion:
+    n = int((x.centre_m + 80.0) / speed_mps * fps)
+    t = np.arange(n) / fps
+    return Motion(fps, t, speed_mps * t, np.full(n, speed_mps), np.zeros(n), [x], path)
+
+
+def test_truth_bounds_of_a_turn_without_signage_are_the_arc_and_with_a_stop_sign_end_there(planned):
+    path, xs = planned
+    camera = SceneCamera(960, 540)
+    turn = next(x for x in xs if x.maneuver == "right" and x.kind == "4way" and x.centre_m > 100)
+    none = replace(turn, control="none")
+    motion = _drive_through(none, path=path)
+    start, end = turn_frames(motion, none)
+    assert entry_exit(motion, none, camera) == (start, end)
+    assert motion.odometer_m[start] >= turn.turn_start_m > motion.odometer_m[start - 1]
+    sign = replace(turn, control="stop_sign")
+    entry, exit_frame = entry_exit(_drive_through(sign, path=path), sign, camera)
+    assert entry is not None and entry < end and exit_frame == end
+    rows = turn_rows(motion, {"drive_id": "d"})
+    mine = [r for r in rows if r["mark_id"] == turn.mark_id]
+    assert len(mine) == 1 and mine[0]["direction"] == "right"
+    assert mine[0]["heading_change_deg"] == pytest.approx(-90.0)
+
+
+def test_straight_through_an_uncontrolled_intersection_has_no_bounds(planned):
+    path, xs = planned
+    x = next(x for x in xs if x.maneuver == "straight" and x.centre_m > 100)
+    none = replace(x, control="none")
+    assert entry_exit(_drive_through(none, path=path), none, SceneCamera(960, 540)) == (None, None)
