@@ -13,7 +13,8 @@ from typing import Any
 import pyarrow as pa
 
 from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
-from evaluation.truth import MANEUVERS, SIGNAGE, load_truth
+from evaluation.truth import MANEUVERS, SIGNAGE, load_truth, load_turns
+from evaluation.turns import turn_measures
 from warehouse import Lake, connect, records
 
 ESTIMATES = """
@@ -87,5 +88,11 @@ def evaluate(lake: Lake, truth_path: str | Path,
     report["by_maneuver"] = {m: measures([p for p in matching.pairs if p.truth.maneuver == m])
                              for m in MANEUVERS
                              if any(p.truth.maneuver == m for p in matching.pairs)}
+    turns = load_turns(truth_path)
+    if turns is not None:
+        fps_of = dict(con.execute("SELECT drive_id, scene_fps FROM drives").fetchall())
+        report["turns"] = turn_measures(
+            turns.to_pylist(), records(con, "SELECT drive_id, direction, start_frame, peak_frame, "
+                                            "end_frame, peak_height FROM turns"), fps_of)
     report["truth_file"] = str(truth_path)
     return report, matching.pairs

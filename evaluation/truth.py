@@ -13,6 +13,11 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `entry_dist_m`, `exit_dist_m` | no | odometer from the drive's start; else from the lake |
 
 `--truth` names that file, or a folder holding `visits.parquet` or `visits.csv`.
+
+Optionally, beside it, `turns.parquet` or `turns.csv`: every arc the drives enter, one row each,
+with `drive_id`, `kind` (`turn` at an intersection, `bend` for a road curve that is not a
+turn), `direction` (`left`/`right`), `start_frame`, `end_frame`. With it the report gains a
+`turns` section (direction accuracy, start/end error, false turns on bends and straights).
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from typing import Final
 import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
+
+from evaluation.turns import TURN_COLUMNS
 
 REQUIRED: Final = ("drive_id", "mark_id", "signage", "maneuver", "entry_frame", "exit_frame")
 SIGNAGE: Final = ("stop_sign", "traffic_light", "none")
@@ -69,4 +76,26 @@ def load_truth(path: str | Path) -> pa.Table:
                 raise TruthError(f"{path}: {column} must be whole frame numbers") from None
     if table.num_rows == 0:
         raise TruthError(f"{path}: no truth rows")
+    return table
+
+
+def load_turns(path: str | Path) -> pa.Table | None:
+    """The truth arcs beside the visits file, checked; None where there is none."""
+    folder = truth_file(path).parent
+    for name in ("turns.parquet", "turns.csv"):
+        candidate = folder / name
+        if candidate.is_file():
+            break
+    else:
+        return None
+    try:
+        table = pq.read_table(candidate) if candidate.suffix == ".parquet" else pacsv.read_csv(candidate)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise TruthError(f"{candidate}: unreadable ({str(exc).splitlines()[0]})") from None
+    missing = [c for c in TURN_COLUMNS if c not in table.column_names]
+    if missing:
+        raise TruthError(f"{candidate}: missing column(s) {', '.join(missing)}")
+    bad = sorted({str(v) for v in table["kind"].to_pylist() if v not in ("turn", "bend")})
+    if bad:
+        raise TruthError(f"{candidate}: unknown kind value(s) {', '.join(bad)}")
     return table
