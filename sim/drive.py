@@ -21,7 +21,7 @@ from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
 from sim.presets import PRESETS, Preset
-from sim.truth import release_frame, turn_rows, visit_rows
+from sim.truth import release_frame, scan_rows, turn_rows, visit_rows
 from sim.world import (Motion, Route, assign_controls, assign_light_arrays, closest_odometer_m,
                        crossing_frame, gps_fixes, halt_intervals, head_yaw_track, simulate_motion)
 
@@ -169,6 +169,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
         seconds=float(motion.t_s[k])))
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
             "halts": halts, "visits": visits, "turns": turn_rows(motion, keys),
+            "scans": scan_rows(motion, keys),
             "waypoints": [{**keys, **f} for f in fixes]}
 
 

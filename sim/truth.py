@@ -131,3 +131,29 @@ def turn_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
                      "start_frame": start, "end_frame": end, "heading_change_deg": turn_deg,
                      "radius_m": float(1.0 / abs(piece.curvature_per_m))})
     return rows
+
+
+SCAN_THRESHOLD_DEG: Final = 20.0
+SCAN_MIN_FRAMES: Final = 5
+SCAN_NEAR_CROSSING_S: Final = 6.0
+
+
+def scan_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
+    """The true head scans: |yaw| beyond 20 deg on >= 5 consecutive cabin frames on one side,
+    each with its peak and the intersection whose stop line the ego crosses nearest to it
+    (within 6 s), as an annotator watching the driver would list them."""
+    yaw = motion.yaw_deg
+    side = np.where(yaw > SCAN_THRESHOLD_DEG, 1, np.where(yaw < -SCAN_THRESHOLD_DEG, -1, 0))
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], side, [0]])) != 0)
+    crossings = [(crossing_frame(motion, x.stop_line_m), x.mark_id) for x in motion.intersections]
+    rows = []
+    for start, stop in zip(edges[:-1], edges[1:], strict=True):
+        if side[start] == 0 or stop - start < SCAN_MIN_FRAMES:
+            continue
+        peak = int(start + np.argmax(np.abs(yaw[start:stop])))
+        near = min(crossings, key=lambda c: abs(c[0] - peak), default=None)
+        mark = near[1] if near and abs(near[0] - peak) <= SCAN_NEAR_CROSSING_S * motion.fps else None
+        rows.append({**keys, "mark_id": mark, "direction": "left" if side[start] > 0 else "right",
+                     "start_frame": int(start), "peak_frame": peak, "end_frame": int(stop - 1),
+                     "peak_yaw_deg": float(yaw[peak])})
+    return rows

@@ -129,3 +129,21 @@ def test_half_the_signalised_intersections_get_near_and_far_arrays():
     assert set(counts) == {1, 2} and got[-1].arrays_m == ()
     two = next(x for x in got if len(x.arrays_m) == 2)
     assert two.arrays_m == (two.stop_line_m + 2.0, two.far_edge_m + 2.0)
+
+
+def test_true_scans_are_the_runs_beyond_20_deg_with_their_peak_and_intersection():
+    from sim.truth import scan_rows
+
+    fps = 10.0
+    t = np.arange(200) / fps
+    yaw = np.zeros(200)
+    yaw[50:60] = np.linspace(25, 45, 10)  # 10 frames left, peak at frame 59
+    yaw[100:103] = -30.0  # 3 frames: too short
+    yaw[150:170] = -np.concatenate([np.linspace(21, 70, 10), np.linspace(70, 21, 10)])
+    x = Intersection("L", 61.0, 68.0, False, 1.0, "traffic_light")
+    motion = Motion(fps, t, 4.0 * t, np.full(200, 4.0), yaw, [x])  # the line is crossed at 146
+    rows = scan_rows(motion, {"drive_id": "d"})
+    assert [(r["direction"], r["start_frame"], r["peak_frame"], r["end_frame"]) for r in rows] == [
+        ("left", 50, 59, 59), ("right", 150, 159, 169)]
+    assert rows[0]["mark_id"] is None and rows[1]["mark_id"] == "L"  # 87 vs 13 frames away
+    assert rows[1]["peak_yaw_deg"] == pytest.approx(-70.0)
