@@ -20,6 +20,7 @@ from media.encode import H264Writer
 from sim import overlay
 from sim.cabin import CabinRenderer
 from sim.scene import SceneCamera, SceneRenderer
+from sim.traffic import plan_traffic
 from sim.presets import PRESETS, Preset
 from sim.truth import release_frame, scan_rows, turn_rows, visit_rows
 from sim.world import (Motion, Route, assign_controls, assign_light_arrays, closest_odometer_m,
@@ -99,7 +100,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     motion = replace(motion, intersections=assign_light_arrays(
         np.random.default_rng([spec.seed, 4]),
         assign_controls(np.random.default_rng([spec.seed, 3]), motion.intersections)))
-    scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path)
+    traffic = plan_traffic(np.random.default_rng([spec.seed, 5]), motion)
+    scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic)
     red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
                  if x.control == "traffic_light" and x.halts}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
@@ -121,7 +123,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             clock_text = spec.style.clock_text(wall)
             speed_text = spec.style.speed_text(float(speeds[k]))
             red = frozenset(m for m, until in red_until.items() if k < until)
-            scene = scene_r.render(float(motion.odometer_m[k]), red)
+            scene = scene_r.render(float(motion.odometer_m[k]), red, float(motion.t_s[k]))
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
             cabin = cabin_r.render(float(motion.yaw_deg[k]))

@@ -20,6 +20,7 @@ import numpy as np
 from sim.layout import Layout, stop_sign_xy
 from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from sim.path import Path, Piece
+from sim.traffic import Traffic, draw_traffic
 from sim.world import STRAIGHT_ROUTE, Intersection
 
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
@@ -136,8 +137,10 @@ def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray) -> tupl
 
 class SceneRenderer:
     def __init__(self, camera: SceneCamera, rng: np.random.Generator,
-                 intersections: list[Intersection], path: Path | None = None):
+                 intersections: list[Intersection], path: Path | None = None,
+                 traffic: Traffic | None = None):
         self.camera = camera
+        self.traffic = traffic
         self.path = path or STRAIGHT_ROUTE
         self.intersections = intersections
         self.layout = Layout(self.path, intersections, rng)
@@ -164,8 +167,10 @@ class SceneRenderer:
         x, y, h = self.path.pose(odometer_m)
         return float(x[0]), float(y[0]), float(h[0])
 
-    def render(self, odometer_m: float, red: frozenset[str] = frozenset()) -> np.ndarray:
-        """The scene frame at `odometer_m` on the route; signals of the marks in `red` show red."""
+    def render(self, odometer_m: float, red: frozenset[str] = frozenset(),
+               t_s: float = 0.0) -> np.ndarray:
+        """The scene frame at `odometer_m` on the route and time `t_s` (for other road users);
+        signals of the marks in `red` show red."""
         cam = self.camera
         pose = self.pose(odometer_m)
         frame = np.empty((cam.height_px, cam.width_px, 3), np.uint8)
@@ -175,6 +180,8 @@ class SceneRenderer:
         frame[self._rows[0]: cam.hood_row_px] = colour
         wall_depth = self._draw_facades(frame, pose)
         self._draw_poles(frame, pose, wall_depth)
+        if self.traffic is not None:
+            draw_traffic(frame, cam, pose, self.traffic, self.path, t_s)
         near = [x for x in self.intersections
                 if math.dist(x.node_xy, pose[:2]) < VIEW_RANGE_M]
         for x in near:

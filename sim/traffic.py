@@ -1,0 +1,244 @@
+"""Other road users: parked cars on the verge, oncoming cars in the other lane, cars crossing
+the intersections, and pedestrians on the crosswalks while the ego waits.
+
+Each is a function of time in world coordinates, planned once per drive from the ego's own
+timing so that nobody collides with it: a crossing car clears the junction before the ego
+reaches the stop line (or while it halts), a pedestrian crosses only while the ego stands.
+Cars are drawn as shaded boxes (body, cabin with dark glass, wheels) facing their heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+import cv2
+import numpy as np
+
+from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from sim.path import Path
+from sim.world import Intersection, Motion, crossing_frame, halt_intervals
+
+CAR_COLOURS_BGR: Final = ((40, 40, 160), (150, 150, 150), (30, 30, 30), (200, 200, 205),
+                          (120, 60, 20), (40, 110, 40), (60, 60, 90))
+PARKED_SPACING_M: Final = (25.0, 70.0)
+PARKED_RIGHT_M: Final = ROAD_HALF_WIDTH_M + 1.3  # on the verge, right of the centre line
+ONCOMING_GAP_S: Final = (6.0, 18.0)
+CROSSING_SHARE: Final = 0.5
+PEDESTRIAN_SHARE: Final = 0.6  # of halts at a crosswalk
+CLEAR_OF_NODES_M: Final = 25.0
+VIEW_RANGE_M: Final = 120.0
+
+
+@dataclass(frozen=True)
+class Mover:
+    """A car or a pedestrian moving on a straight line at constant speed while active."""
+
+    kind: str  # car | pedestrian
+    x0_m: float  # position at t0_s
+    y0_m: float
+    heading_rad: float
+    speed_mps: float
+    t0_s: float
+    t1_s: float
+    colour_bgr: tuple[int, int, int]
+
+    def at(self, t_s: float) -> tuple[float, float] | None:
+        if not self.t0_s <= t_s <= self.t1_s:
+            return None
+        d = (t_s - self.t0_s) * self.speed_mps
+        return self.x0_m + d * math.cos(self.heading_rad), self.y0_m + d * math.sin(self.heading_rad)
+
+
+@dataclass(frozen=True)
+class Oncoming:
+    """A car driving the route backwards in the other lane, from station s0 at t0."""
+
+    s0_m: float
+    t0_s: float
+    speed_mps: float
+    colour_bgr: tuple[int, int, int]
+
+    def at(self, path: Path, t_s: float) -> tuple[float, float, float] | None:
+        s = self.s0_m - (t_s - self.t0_s) * self.speed_mps
+        if t_s < self.t0_s or s < 0:
+            return None
+        x, y, h = path.pose(s)
+        left = 2 * EGO_LATERAL_M  # the other lane's centre, left of the ego line
+        return (float(x[0] - left * math.sin(h[0])), float(y[0] + left * math.cos(h[0])),
+                float(h[0] + math.pi))
+
+
+def _colour(rng: np.random.Generator) -> tuple[int, int, int]:
+    return CAR_COLOURS_BGR[int(rng.integers(0, len(CAR_COLOURS_BGR)))]
+
+
+def _near_node(path: Path, s_m: float, nodes: np.ndarray) -> bool:
+    if not len(nodes):
+        return False
+    x, y, _ = path.pose(s_m)
+    return bool(np.hypot(nodes[:, 0] - x[0], nodes[:, 1] - y[0]).min() < CLEAR_OF_NODES_M)
+
+
+@dataclass
+class Traffic:
+    parked: list[tuple[float, float, float, tuple[int, int, int]]]  # x, y, heading, colour
+    movers: list[Mover]
+    oncoming: list[Oncoming]
+
+
+def plan_traffic(rng: np.random.Generator, motion: Motion) -> Traffic:
+    path, duration_s = motion.path, float(motion.t_s[-1]) if motion.n_frames else 0.0
+    nodes = np.array([x.node_xy for x in motion.intersections]).reshape(-1, 2)
+    parked = []
+    s = rng.uniform(*PARKED_SPACING_M)
+    while s < float(motion.odometer_m[-1]) + VIEW_RANGE_M:
+        straight = path.pose(s)[2][0] == path.pose(s + 6.0)[2][0]
+        if straight and not _near_node(path, s, nodes):
+            x, y, h = (float(v[0]) for v in path.pose(s))
+            right = PARKED_RIGHT_M - EGO_LATERAL_M
+            parked.append((x + right * math.sin(h), y - right * math.cos(h), h, _colour(rng)))
+        s += rng.uniform(*PARKED_SPACING_M)
+    oncoming, t = [], rng.uniform(0, ONCOMING_GAP_S[1])
+    while t < duration_s:
+        odo = float(np.interp(t, motion.t_s, motion.odometer_m))
+        oncoming.append(Oncoming(odo + rng.uniform(60, VIEW_RANGE_M), t, rng.uniform(8, 13),
+                                 _colour(rng)))
+        t += rng.uniform(*ONCOMING_GAP_S)
+    movers = []
+    halts = halt_intervals(motion)
+    for x in motion.intersections:
+        movers += _crossing_car(rng, motion, x, halts)
+        movers += _pedestrian(rng, motion, x, halts)
+    return Traffic(parked, movers, oncoming)
+
+
+def _halt_at(motion: Motion, x: Intersection, halts: list[tuple[int, int]]) -> tuple[int, int] | None:
+    for a, b in halts:
+        if x.stop_line_m - 10.0 <= motion.odometer_m[a] <= x.stop_line_m:
+            return a, b
+    return None
+
+
+def _crossing_car(rng: np.random.Generator, motion: Motion, x: Intersection,
+                  halts: list[tuple[int, int]]) -> list[Mover]:
+    """A car along a cross arm, through the node while the ego waits or before it arrives."""
+    side_arms = [h for h in x.arms_rad if abs(math.cos(h - x.approach.heading0_rad)) < 0.5]
+    k = crossing_frame(motion, x.stop_line_m)
+    if not side_arms or k >= motion.n_frames or rng.random() >= CROSSING_SHARE:
+        return []
+    halt = _halt_at(motion, x, halts)
+    if halt:
+        t_pass = float(motion.t_s[halt[0]] + rng.uniform(0.3, 0.8) * (halt[1] - halt[0]) / motion.fps)
+    else:
+        t_pass = float(motion.t_s[k]) - rng.uniform(2.5, 5.0)
+    speed = rng.uniform(7.0, 12.0)
+    arm = side_arms[int(rng.integers(0, len(side_arms)))]
+    heading = arm + math.pi  # drives in toward the node along this arm, then on across
+    lane = EGO_LATERAL_M  # in its own right-hand lane
+    nx, ny = x.node_xy
+    cx = nx + lane * math.sin(heading)
+    cy = ny - lane * math.cos(heading)
+    span_s = 60.0 / speed
+    return [Mover("car", cx - span_s * speed * math.cos(heading),
+                  cy - span_s * speed * math.sin(heading), heading, speed,
+                  t_pass - span_s, t_pass + span_s, _colour(rng))]
+
+
+def _pedestrian(rng: np.random.Generator, motion: Motion, x: Intersection,
+                halts: list[tuple[int, int]]) -> list[Mover]:
+    """Someone walking over the crosswalk in front of the halted ego."""
+    halt = _halt_at(motion, x, halts)
+    if not (x.crosswalk and halt) or rng.random() >= PEDESTRIAN_SHARE:
+        return []
+    duration_s = (halt[1] - halt[0]) / motion.fps
+    speed = 2 * ROAD_HALF_WIDTH_M / max(duration_s, 1.0) + 0.6
+    station = x.centre_m - ROAD_HALF_WIDTH_M - 1.7  # the crosswalk's middle
+    direction = 1.0 if rng.random() < 0.5 else -1.0  # walking to the ego's right or left
+    curb_m = ROAD_HALF_WIDTH_M + 1.0  # start on the curb it walks away from
+    sx, sy = x.approach_point(station, (-curb_m if direction > 0 else curb_m) - EGO_LATERAL_M)
+    heading = x.approach.heading0_rad - direction * math.pi / 2
+    t0 = float(motion.t_s[halt[0]])
+    return [Mover("pedestrian", sx, sy, heading, speed, t0, t0 + duration_s + 4.0,
+                  ((90, 60, 40), (40, 40, 120), (60, 100, 60))[int(rng.integers(0, 3))])]
+
+
+# -- drawing -----------------------------------------------------------------------------------
+
+def _corners(cx: float, cy: float, heading: float, length: float, width: float,
+             offset_m: float = 0.0) -> np.ndarray:
+    """(4, 2) footprint corners of a box centred `offset_m` ahead of (cx, cy)."""
+    f = np.array([math.cos(heading), math.sin(heading)])
+    r = np.array([math.sin(heading), -math.cos(heading)])
+    c = np.array([cx, cy]) + offset_m * f
+    return np.array([c + f * length / 2 + r * width / 2, c + f * length / 2 - r * width / 2,
+                     c - f * length / 2 - r * width / 2, c - f * length / 2 + r * width / 2])
+
+
+def draw_box(frame: np.ndarray, camera, pose, footprint: np.ndarray, z0_m: float, z1_m: float,
+             colour: tuple[int, int, int]) -> None:
+    """An upright box seen from `pose`: its top and its faces toward the camera, shaded."""
+    pts = []
+    for height in (z0_m, z1_m):
+        u, v, z = camera.project(pose, (footprint[:, 0], footprint[:, 1]), height)
+        if not np.all(z > 0.5):
+            return
+        pts.append(np.stack([u, v], 1))
+    low, high = pts
+    cam_xy = np.array(pose[:2])
+    centre = footprint.mean(axis=0)
+    faces = []
+    for i in range(4):
+        j = (i + 1) % 4
+        mid = (footprint[i] + footprint[j]) / 2
+        normal = mid - centre
+        if np.dot(normal, cam_xy - mid) <= 0:
+            continue
+        shade = 0.55 + 0.35 * abs(normal[0]) / (np.linalg.norm(normal) + 1e-9)
+        faces.append((np.array([low[i], low[j], high[j], high[i]]), shade))
+    for quad, shade in faces:
+        cv2.fillConvexPoly(frame, np.round(quad * 4).astype(np.int32),
+                           tuple(int(c * shade) for c in colour), cv2.LINE_AA, shift=2)
+    if z1_m < camera.height_m:
+        cv2.fillConvexPoly(frame, np.round(high * 4).astype(np.int32),
+                           tuple(min(255, int(c * 1.05)) for c in colour), cv2.LINE_AA, shift=2)
+
+
+def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
+             colour: tuple[int, int, int]) -> None:
+    wheel = (25, 25, 25)
+    for along in (1.35, -1.35):
+        draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.7, 1.85, along), 0.0, 0.65, wheel)
+    draw_box(frame, camera, pose, _corners(cx, cy, heading, 4.4, 1.8), 0.3, 1.0, colour)
+    glass = tuple(int(c * 0.35) + 15 for c in colour)
+    draw_box(frame, camera, pose, _corners(cx, cy, heading, 2.3, 1.6, -0.3), 1.0, 1.45, glass)
+
+
+def draw_pedestrian(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
+                    colour: tuple[int, int, int]) -> None:
+    draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.3, 0.4), 0.0, 0.85, (50, 45, 40))
+    draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.3, 0.5), 0.85, 1.5, colour)
+    u, v, z = camera.project(pose, (cx, cy), 1.62)
+    if z > 0.5:
+        cv2.circle(frame, (int(u), int(v)), max(1, int(camera.focal_px * 0.11 / z)),
+                   (120, 150, 190), -1, cv2.LINE_AA)
+
+
+def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float) -> None:
+    """Everyone within range, far to near."""
+    px, py = pose[0], pose[1]
+    items = [("car", x, y, h, c) for x, y, h, c in traffic.parked]
+    for m in traffic.movers:
+        at = m.at(t_s)
+        if at:
+            items.append((m.kind, at[0], at[1], m.heading_rad, m.colour_bgr))
+    for o in traffic.oncoming:
+        at = o.at(path, t_s)
+        if at:
+            items.append(("car", at[0], at[1], at[2], o.colour_bgr))
+    ahead = [(math.hypot(x - px, y - py), kind, x, y, h, c) for kind, x, y, h, c in items
+             if (x - px) * math.cos(pose[2]) + (y - py) * math.sin(pose[2]) > 1.0
+             and math.hypot(x - px, y - py) < VIEW_RANGE_M]
+    for _d, kind, x, y, h, c in sorted(ahead, reverse=True):
+        (draw_car if kind == "car" else draw_pedestrian)(frame, camera, pose, x, y, h, c)
