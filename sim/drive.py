@@ -19,6 +19,7 @@ import numpy as np
 from media.encode import H264Writer
 from sim import overlay
 from sim.cabin import CabinRenderer
+from sim.optics import windscreen_for
 from sim.scene import SceneCamera, SceneRenderer
 from sim.traffic import plan_traffic
 from sim.presets import PRESETS, Preset
@@ -101,6 +102,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
         np.random.default_rng([spec.seed, 4]),
         assign_controls(np.random.default_rng([spec.seed, 3]), motion.intersections)))
     traffic = plan_traffic(np.random.default_rng([spec.seed, 5]), motion)
+    windscreen = windscreen_for(np.random.default_rng([spec.seed, 6]), spec.preset.glare_share,
+                                spec.preset.wiper_share)
     scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic)
     red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
                  if x.control == "traffic_light" and x.halts}
@@ -124,6 +127,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             speed_text = spec.style.speed_text(float(speeds[k]))
             red = frozenset(m for m, until in red_until.items() if k < until)
             scene = scene_r.render(float(motion.odometer_m[k]), red, float(motion.t_s[k]))
+            scene = windscreen.apply(scene, float(motion.t_s[k]))
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
             cabin = cabin_r.render(float(motion.yaw_deg[k]))

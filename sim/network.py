@@ -3,7 +3,8 @@
 The route is built leg by leg. Each intersection is decided first (manoeuvre, then a kind that
 allows it), then its geometry: the node (where the street centre lines meet) lies
 `node_ahead_m` along the approach; a turn is an exact circular arc tangent to the approach lane
-and to the exit lane, so the ego ends in the right lane of the exit street; the stop line lies
+and to the exit lane (piecemeal: two half arcs with a short creep between), so the ego ends in
+the right lane of the exit street; the stop line lies
 across the approach lane before the node and before the turn begins. Between intersections a
 leg may bend gently (a road curve that must not read as a turn). The net heading stays within
 90 deg of the start, so the route never runs back over itself.
@@ -22,7 +23,6 @@ from sim.presets import Preset
 
 EGO_LATERAL_M: Final = 1.8  # the ego drives this far right of the street centre line
 ROAD_HALF_WIDTH_M: Final = 3.6
-INTERSECTION_SPACING_M: Final = (120.0, 220.0)
 LINE_SETBACK_M: Final = (2.4, 6.4)  # stop line this far before the cross street's edge
 LINE_BEFORE_TURN_M: Final = 0.5  # and at least this far before the turn's arc begins
 RIGHT_RADIUS_M: Final = (6.0, 9.0)  # the ego's turning radius
@@ -31,6 +31,7 @@ Y_RADIUS_M: Final = (30.0, 45.0)
 Y_BRANCH_DEG: Final = (28.0, 40.0)
 CURVE_RADIUS_M: Final = (220.0, 400.0)
 CURVE_DEG: Final = (8.0, 20.0)
+PIECEMEAL_PAUSE_M: Final = (3.0, 6.0)
 EXIT_CLEAR_M: Final = 15.0  # straight driven past a node before the next leg starts
 MIN_APPROACH_M: Final = 60.0  # straight approach before any node
 
@@ -48,6 +49,8 @@ class Junction:
     turn_start_m: float | None = None
     turn_end_m: float | None = None
     turn_deg: float = 0.0  # heading change, + = left
+    turn_radius_m: float | None = None
+    pause_m: tuple[float, float] | None = None  # piecemeal turns: the straight between halves
 
 
 def _choose_maneuver(rng: np.random.Generator, preset: Preset) -> str:
@@ -81,17 +84,26 @@ def _arms(kind: str, how: str, heading_rad: float, maneuver: str, y_branch_rad: 
     return (back, heading_rad, heading_rad + side * half)
 
 
-def _turn_geometry(node_station_m: float, turn_rad: float, radius_m: float) -> tuple[float, float]:
-    """(turn start station, arc length) of the arc tangent to the approach and exit lanes.
+def _turn_start(node_station_m: float, turn_rad: float, radius_m: float, pause_m: float) -> float:
+    """Approach station where a turn must begin so that it ends in the exit street's lane.
 
-    In approach coordinates the ego line is lateral 0 and the node is EGO_LATERAL_M to its left;
-    the exit lane runs from the node at `turn_rad`, EGO_LATERAL_M right of the exit street's
-    centre. The arc starts radius * tan(|turn|/2) before the two lane lines meet.
+    The turn is two arcs of `radius_m`, each half the heading change, with `pause_m` of straight
+    between them (0: one arc tangent to both lanes). In approach coordinates the ego line is
+    lateral 0 and the node EGO_LATERAL_M to its left; the exit lane runs from the node at
+    `turn_rad`, EGO_LATERAL_M right of the exit street's centre. Moving the start along the
+    approach moves the end sideways to the exit lane by sin(turn) per metre, so one step solves it.
     """
-    c, s = math.cos(turn_rad), math.sin(turn_rad)
-    along = (EGO_LATERAL_M * c - EGO_LATERAL_M) / s
-    meet_m = node_station_m + along * c + EGO_LATERAL_M * s
-    return meet_m - radius_m * math.tan(abs(turn_rad) / 2), radius_m * abs(turn_rad)
+    builder = PathBuilder(heading0_rad=0.0)
+    curvature = math.copysign(1.0 / radius_m, turn_rad)
+    builder.add(radius_m * abs(turn_rad) / 2, curvature)
+    builder.add(pause_m)
+    builder.add(radius_m * abs(turn_rad) / 2, curvature)
+    end = builder.last_line()
+    ux, uy = math.cos(turn_rad), math.sin(turn_rad)
+    lane_x = node_station_m + EGO_LATERAL_M * uy
+    lane_y = EGO_LATERAL_M - EGO_LATERAL_M * ux
+    left_of_lane = ux * (end.y0_m - lane_y) - uy * (end.x0_m - lane_x)
+    return left_of_lane / uy
 
 
 def _junction(rng: np.random.Generator, builder: PathBuilder, preset: Preset,
@@ -115,20 +127,26 @@ def _junction(rng: np.random.Generator, builder: PathBuilder, preset: Preset,
         return Junction(kind, maneuver, approach, node_m, line_m, arms)
     radius_m = rng.uniform(*(Y_RADIUS_M if kind == "Y" else
                              LEFT_RADIUS_M if turn > 0 else RIGHT_RADIUS_M))
-    start_m, arc_m = _turn_geometry(node_m, turn, radius_m)
+    pause_m = (rng.uniform(*PIECEMEAL_PAUSE_M)
+               if kind != "Y" and rng.random() < preset.piecemeal_share else 0.0)
+    start_m = _turn_start(node_m, turn, radius_m, pause_m)
     line_m = min(line_m, start_m - LINE_BEFORE_TURN_M)
     builder.add(start_m - builder.station_m)
-    builder.add(arc_m, math.copysign(1.0 / radius_m, turn))
+    half_m, curvature = radius_m * abs(turn) / 2, math.copysign(1.0 / radius_m, turn)
+    builder.add(half_m, curvature)
+    builder.add(pause_m)
+    builder.add(half_m, curvature)
     builder.add(EXIT_CLEAR_M)
-    return Junction(kind, maneuver, approach, node_m, line_m, arms, start_m, start_m + arc_m,
-                    math.degrees(turn))
+    pause = (start_m + half_m, start_m + half_m + pause_m) if pause_m else None
+    return Junction(kind, maneuver, approach, node_m, line_m, arms, start_m,
+                    start_m + 2 * half_m + pause_m, math.degrees(turn), radius_m, pause)
 
 
 def _leg(rng: np.random.Generator, builder: PathBuilder, preset: Preset,
          net_heading_rad: float) -> float:
     """Drive between intersections: straight, or (preset.curve_share of legs) one gentle bend
     back toward the start heading. Returns the bend's heading change."""
-    gap_m = rng.uniform(*INTERSECTION_SPACING_M) - MIN_APPROACH_M - 2 * EXIT_CLEAR_M
+    gap_m = rng.uniform(*preset.spacing_m) - MIN_APPROACH_M - 2 * EXIT_CLEAR_M
     if rng.random() >= preset.curve_share:
         builder.add(max(gap_m, 0.0))
         return 0.0

@@ -1,5 +1,7 @@
 """Difficulty presets of the simulator: how faint the paint, how noisy the GPS, how laggy the
-speed overlay. `default` is the mix the rest of the simulator was tuned on."""
+speed overlay, how the route and the weather treat the cameras. `default` is the paper's mix
+of signage and manoeuvres; `hard` adds faded and worn lines, glare, wipers, piecemeal turns,
+back-to-back intersections and more uncontrolled straight-throughs."""
 
 from __future__ import annotations
 
@@ -22,15 +24,22 @@ class Preset:
     curve_share: float = 0.3  # of legs between intersections that bend gently
     crosswalk_share: float = 0.35  # of intersections with room for zebra bars before the cross street
     arrow_share: float = 0.3  # of approaches with a lane arrow before the stop line
+    spacing_m: tuple[float, float] = (120.0, 220.0)  # node to node along the route
+    piecemeal_share: float = 0.0  # of turns taken in two halves with a creep between
+    worn_share: float = 0.15  # of painted stop lines with pieces worn away
+    glare_share: float = 0.0  # of drives with a low sun in the scene camera
+    wiper_share: float = 0.0  # of drives with wipers sweeping the windscreen
 
 
 PRESETS: Final[dict[str, Preset]] = {
     "easy": Preset("easy", line_contrasts=(1.0,), line_weights=(1.0,), gps_noise_m=1.0,
                    gps_outlier_share=0.0, speed_lag_s=0.3, cabin_light=(0.9, 1.0),
                    camera_offset_deg=(0.0, 0.0), curve_share=0.0,
-                   crosswalk_share=0.0, arrow_share=0.0),
+                   crosswalk_share=0.0, arrow_share=0.0, worn_share=0.0),
     "default": Preset("default"),
     "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
                    halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08, speed_lag_s=1.0,
-                   cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0), curve_share=0.6),
+                   cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0), curve_share=0.6,
+                   maneuver_weights=(0.2, 0.2, 0.6), spacing_m=(95.0, 160.0), piecemeal_share=0.4,
+                   worn_share=0.5, glare_share=0.5, wiper_share=0.5),
 }

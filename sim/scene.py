@@ -115,10 +115,25 @@ def _lane_paint(station_m: np.ndarray, lateral_m: np.ndarray) -> np.ndarray:
     return paint | (np.abs(ax - (ROAD_HALF_WIDTH_M - EDGE_LINE_INSET_M)) < LANE_LINE_HALF_WIDTH_M)
 
 
-def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+WEAR_CELL_M: Final = 0.25  # worn stop lines lose paint in patches this wide
+
+
+def wear_cells(x: Intersection) -> np.ndarray:
+    """Which WEAR_CELL_M-wide pieces across the lane have lost their paint (fixed per mark)."""
+    cells = int(math.ceil((ROAD_HALF_WIDTH_M + 0.2) / WEAR_CELL_M))
+    seed = int.from_bytes(x.mark_id.encode()[-8:].rjust(8, b"\0"), "little")
+    return np.random.default_rng(seed).random(cells) < x.line_wear
+
+
+def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray,
+                    worn: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(stop line, other markings) masks in approach coordinates; right_m from the centre line."""
     line = ((s >= x.stop_line_m) & (s < x.stop_line_m + STOP_LINE_DEPTH_M)
             & (right_m > -LANE_LINE_HALF_WIDTH_M) & (right_m < ROAD_HALF_WIDTH_M))
+    if worn is not None and worn.any():
+        cell = np.clip(((right_m + LANE_LINE_HALF_WIDTH_M) / WEAR_CELL_M).astype(np.int64), 0,
+                       len(worn) - 1)
+        line &= ~worn[cell]
     marks = np.zeros_like(line)
     if x.crosswalk:
         near = x.centre_m - ROAD_HALF_WIDTH_M - 0.2
@@ -162,6 +177,7 @@ class SceneRenderer:
         self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0)
         self._column_dir = (np.arange(w) + 0.5 - w / 2) / camera.focal_px
         self._v_grid = np.arange(camera.hood_row_px, dtype=np.float64)[:, None]
+        self._worn = {x.mark_id: wear_cells(x) for x in intersections}
 
     def pose(self, odometer_m: float) -> tuple[float, float, float]:
         x, y, h = self.path.pose(odometer_m)
@@ -217,7 +233,7 @@ class SceneRenderer:
         gray = np.where(paint, 215.0, gray)
         for x in near:
             s, n = x.approach.local(gx, gy)
-            line, marks = _approach_marks(x, s, EGO_LATERAL_M - n)
+            line, marks = _approach_marks(x, s, EGO_LATERAL_M - n, self._worn[x.mark_id])
             gray = np.where(marks & road, 205.0, gray)
             if x.stop_line_contrast > 0:
                 gray = np.where(line, gray + x.stop_line_contrast * (225.0 - gray), gray)

@@ -115,22 +115,32 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
 
 
 def turn_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
-    """Every arc of the route the drive enters: intersection turns and road bends."""
-    by_start = {x.turn_start_m: x for x in motion.intersections if x.turn_start_m is not None}
+    """Every turn and road bend the drive enters: the intersection turns (a piecemeal turn is
+    one, from its first arc's start to its second's end) and the arcs outside them."""
     rows = []
+    spans = []
+    for x in motion.intersections:
+        start, end = turn_frames(motion, x)
+        if x.turn_start_m is None or x.turn_end_m is None:
+            continue
+        spans.append((x.turn_start_m, x.turn_end_m))
+        if start is not None:
+            rows.append({**keys, "kind": "turn", "mark_id": x.mark_id,
+                         "direction": "left" if x.turn_deg > 0 else "right",
+                         "start_frame": start, "end_frame": end, "heading_change_deg": x.turn_deg,
+                         "radius_m": x.turn_radius_m})
     for piece in motion.path.pieces:
-        if piece.curvature_per_m == 0.0:
+        inside = any(a - 1e-6 <= piece.s0_m <= b + 1e-6 for a, b in spans)
+        start = frame_at_odometer(motion, piece.s0_m)
+        if piece.curvature_per_m == 0.0 or inside or start is None:
             continue
-        start, end = frame_at_odometer(motion, piece.s0_m), frame_at_odometer(motion, piece.s1_m)
-        if start is None:
-            continue
-        x = by_start.get(piece.s0_m)
         turn_deg = float(np.degrees(piece.heading1_rad - piece.heading0_rad))
-        rows.append({**keys, "kind": "turn" if x else "bend", "mark_id": x.mark_id if x else None,
-                     "direction": "left" if turn_deg > 0 else "right",
-                     "start_frame": start, "end_frame": end, "heading_change_deg": turn_deg,
+        rows.append({**keys, "kind": "bend", "mark_id": None,
+                     "direction": "left" if turn_deg > 0 else "right", "start_frame": start,
+                     "end_frame": frame_at_odometer(motion, piece.s1_m),
+                     "heading_change_deg": turn_deg,
                      "radius_m": float(1.0 / abs(piece.curvature_per_m))})
-    return rows
+    return sorted(rows, key=lambda r: r["start_frame"])
 
 
 SCAN_THRESHOLD_DEG: Final = 20.0

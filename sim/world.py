@@ -46,6 +46,9 @@ class Intersection:
     turn_start_m: float | None = None  # odometer where the turn's arc begins
     turn_end_m: float | None = None
     turn_deg: float = 0.0  # heading change through the intersection, + = left
+    turn_radius_m: float | None = None
+    pause_m: tuple[float, float] | None = None  # piecemeal turns: the creep between the halves
+    line_wear: float = 0.0  # share of the stop line worn away, in patches
     crosswalk: bool = False  # zebra bars between the stop line and the cross street
     lane_arrow: bool = False  # a straight-ahead arrow painted before the stop line
 
@@ -70,7 +73,8 @@ def intersection_of(mark_id: str, junction: Junction, halts: bool, contrast: flo
     return Intersection(mark_id, junction.stop_line_m, junction.node_station_m, halts, contrast,
                         kind=junction.kind, maneuver=junction.maneuver, approach=junction.approach,
                         arms_rad=junction.arms_rad, turn_start_m=junction.turn_start_m,
-                        turn_end_m=junction.turn_end_m, turn_deg=junction.turn_deg)
+                        turn_end_m=junction.turn_end_m, turn_deg=junction.turn_deg,
+                        turn_radius_m=junction.turn_radius_m, pause_m=junction.pause_m)
 
 
 CONTROLS: Final = ("stop_sign", "traffic_light", "none")
@@ -160,8 +164,9 @@ def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
         x = intersection_of(f"{prefix}{k:02d}", j, bool(rng.random() < preset.halt_share),
                             float(rng.choice(preset.line_contrasts, p=preset.line_weights)))
         room_m = x.centre_m - ROAD_HALF_WIDTH_M - x.stop_line_m  # between line and cross street
+        worn = rng.uniform(0.2, 0.5) if rng.random() < preset.worn_share else 0.0
         out.append(replace(x, crosswalk=bool(room_m > 3.9 and rng.random() < preset.crosswalk_share),
-                           lane_arrow=bool(rng.random() < preset.arrow_share)))
+                           lane_arrow=bool(rng.random() < preset.arrow_share), line_wear=worn))
     return path, out
 
 
@@ -196,21 +201,27 @@ def head_yaw_track(rng: np.random.Generator, motion: Motion) -> np.ndarray:
     return yaw
 
 
-def turn_speed_mps(x: Intersection) -> float:
-    """The speed the ego holds through the intersection's turn (inf going straight)."""
-    if x.turn_start_m is None or x.turn_end_m is None or not x.turn_deg:
-        return math.inf
-    radius_m = (x.turn_end_m - x.turn_start_m) / math.radians(abs(x.turn_deg))
-    return math.sqrt(LATERAL_ACCEL_MPS2 * radius_m)
+CREEP_MPS: Final = 1.2  # through the pause of a piecemeal turn
 
 
-def _turn_limit(turns: list[Intersection], s_m: float) -> float:
-    """Highest speed from which the ego can still slow to each coming turn's speed."""
+def speed_zones(x: Intersection) -> list[tuple[float, float, float]]:
+    """(start, end, speed) stretches where the ego must go slowly: the turn, and the creep of a
+    piecemeal one."""
+    if x.turn_start_m is None or x.turn_end_m is None or not x.turn_radius_m:
+        return []
+    zones = [(x.turn_start_m, x.turn_end_m, math.sqrt(LATERAL_ACCEL_MPS2 * x.turn_radius_m))]
+    if x.pause_m:
+        zones.append((x.pause_m[0], x.pause_m[1], CREEP_MPS))
+    return zones
+
+
+def _zone_limit(zones: list[tuple[float, float, float]], s_m: float) -> float:
+    """Highest speed from which the ego can still slow to each coming zone's speed."""
     limit = math.inf
-    for x in turns:
-        if x.turn_end_m is not None and x.turn_start_m is not None and s_m <= x.turn_end_m:
-            to_turn = max(x.turn_start_m - s_m, 0.0)
-            limit = min(limit, math.sqrt(turn_speed_mps(x) ** 2 + 2 * DECEL_MPS2 * to_turn))
+    for start_m, end_m, speed in zones:
+        if s_m <= end_m:
+            to_zone = max(start_m - s_m, 0.0)
+            limit = min(limit, math.sqrt(speed ** 2 + 2 * DECEL_MPS2 * to_zone))
     return limit
 
 
@@ -223,7 +234,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
     cruise = rng.uniform(*CRUISE_MPS)
     path, intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix, preset)
     halts = [x for x in intersections if x.halts]
-    turns = [x for x in intersections if x.turn_deg]
+    zones = [z for x in intersections for z in speed_zones(x)]
     odo, v = np.zeros(n), np.zeros(n)
     s, speed, hold_s, next_halt = 0.0, rng.uniform(0.0, cruise), 0.0, 0
     for k in range(n):
@@ -233,7 +244,7 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
             if hold_s <= 0:
                 next_halt += 1
             continue
-        target = min(cruise, _turn_limit(turns, s))
+        target = min(cruise, _zone_limit(zones, s))
         if next_halt < len(halts):
             to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - BUMPER_AHEAD_M - s
             target = min(target, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))

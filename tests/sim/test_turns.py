@@ -21,12 +21,17 @@ def planned():
     return plan_intersections(np.random.default_rng(21), 60_000.0, "x", PRESETS["default"])
 
 
+@pytest.fixture(scope="module", params=["default", "hard"])
+def any_preset(request):
+    return plan_intersections(np.random.default_rng(22), 30_000.0, "x", PRESETS[request.param])
+
+
 def _heading_deg(path, s_m: float) -> float:
     return math.degrees(float(path.pose(s_m)[2][0]))
 
 
-def test_heading_change_through_each_turn_matches_the_maneuver(planned):
-    path, xs = planned
+def test_heading_change_through_each_turn_matches_the_maneuver(any_preset):
+    path, xs = any_preset
     for x in xs:
         before = _heading_deg(path, x.stop_line_m - 5.0)
         after = _heading_deg(path, (x.turn_end_m or x.centre_m) + 5.0)
@@ -42,8 +47,8 @@ def test_heading_change_through_each_turn_matches_the_maneuver(planned):
                 assert 28.0 <= abs(change) <= 40.0
 
 
-def test_after_a_turn_the_ego_is_in_the_right_lane_of_the_exit_street(planned):
-    path, xs = planned
+def test_after_a_turn_the_ego_is_in_the_right_lane_of_the_exit_street(any_preset):
+    path, xs = any_preset
     for x in (x for x in xs if x.turn_end_m is not None):
         px, py, h = (float(v[0]) for v in path.pose(x.turn_end_m + 3.0))
         nx, ny = x.node_xy
@@ -52,8 +57,8 @@ def test_after_a_turn_the_ego_is_in_the_right_lane_of_the_exit_street(planned):
         assert abs(right_m - EGO_LATERAL_M) < 1e-6, x
 
 
-def test_stop_lines_lie_before_the_node_and_before_the_turn_begins(planned):
-    _, xs = planned
+def test_stop_lines_lie_before_the_node_and_before_the_turn_begins(any_preset):
+    _, xs = any_preset
     for x in xs:
         assert x.stop_line_m < x.centre_m - 3.6
         if x.turn_start_m is not None:
@@ -105,3 +110,13 @@ def test_straight_through_an_uncontrolled_intersection_has_no_bounds(planned):
     x = next(x for x in xs if x.maneuver == "straight" and x.centre_m > 100)
     none = replace(x, control="none")
     assert entry_exit(_drive_through(none, path=path), none, SceneCamera(960, 540)) == (None, None)
+
+
+def test_hard_turns_some_piecemeal_with_a_creep_between_two_half_arcs():
+    path, xs = plan_intersections(np.random.default_rng(5), 20_000.0, "x", PRESETS["hard"])
+    piecemeal = [x for x in xs if x.pause_m]
+    assert piecemeal and len(piecemeal) < len([x for x in xs if x.turn_deg])
+    for x in piecemeal:
+        a, b = x.pause_m
+        mid = _heading_deg(path, (a + b) / 2) - _heading_deg(path, x.stop_line_m - 1.0)
+        assert abs(abs(mid) - 45.0) < 1e-6 and 3.0 <= b - a <= 6.0
