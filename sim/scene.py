@@ -191,15 +191,15 @@ class SceneRenderer:
         pose = self.pose(odometer_m)
         frame = np.empty((cam.height_px, cam.width_px, 3), np.uint8)
         frame[: len(self._sky)] = self._sky
-        colour = self._ground(odometer_m, pose)
+        near = [x for x in self.intersections
+                if math.dist(x.node_xy, pose[:2]) < VIEW_RANGE_M]
+        colour = self._ground(odometer_m, pose, near)
         frame[self._rows[0] - 2: self._rows[0]] = colour[:1]
         frame[self._rows[0]: cam.hood_row_px] = colour
         wall_depth = self._draw_facades(frame, pose)
         self._draw_poles(frame, pose, wall_depth)
         if self.traffic is not None:
             draw_traffic(frame, cam, pose, self.traffic, self.path, t_s)
-        near = [x for x in self.intersections
-                if math.dist(x.node_xy, pose[:2]) < VIEW_RANGE_M]
         for x in near:
             if x.control == "stop_sign":
                 self._draw_stop_sign(frame, pose, x)
@@ -209,7 +209,8 @@ class SceneRenderer:
         frame[cam.hood_row_px:] = self._hood
         return frame
 
-    def _ground(self, odometer_m: float, pose: tuple[float, float, float]) -> np.ndarray:
+    def _ground(self, odometer_m: float, pose: tuple[float, float, float],
+                near: list[Intersection]) -> np.ndarray:
         px, py, h = pose
         gx = px + self._z_m * math.cos(h) + self._right_m * math.sin(h)
         gy = py + self._z_m * math.sin(h) - self._right_m * math.cos(h)
@@ -218,21 +219,22 @@ class SceneRenderer:
         noise = self._texture[ty, tx] * self._gain
         road = np.zeros(gx.shape, bool)
         paint = np.zeros(gx.shape, bool)
-        near = [x for x in self.intersections if math.dist(x.node_xy, (px, py)) < VIEW_RANGE_M]
+        near_ids = {x.mark_id for x in near}
+        approach = {x.mark_id: x.approach.local(gx, gy) for x in near}
         clear = np.zeros(gx.shape, bool)  # junction boxes: no lane lines through them
         for x in near:
-            s, n = x.approach.local(gx, gy)
+            s, n = approach[x.mark_id]
             clear |= (np.abs(s - x.centre_m) < ROAD_HALF_WIDTH_M) & (np.abs(EGO_LATERAL_M - n) < ROAD_HALF_WIDTH_M)
         for piece in self.path.near(odometer_m - 10.0, odometer_m + VIEW_RANGE_M):
             self._street(piece, gx, gy, EGO_LATERAL_M, road, paint)
         for x, arm, _used in self.layout.arms:
-            if x in near and self._in_front(arm, pose):
+            if x.mark_id in near_ids and self._in_front(arm, pose):
                 self._street(arm, gx, gy, 0.0, road, paint)
         paint &= ~clear
         gray = np.where(road, self._road_tint + 9.0 * noise, 95 + 22.0 * noise)
         gray = np.where(paint, 215.0, gray)
         for x in near:
-            s, n = x.approach.local(gx, gy)
+            s, n = approach[x.mark_id]
             line, marks = _approach_marks(x, s, EGO_LATERAL_M - n, self._worn[x.mark_id])
             gray = np.where(marks & road, 205.0, gray)
             if x.stop_line_contrast > 0:
