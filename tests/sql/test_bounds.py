@@ -11,6 +11,7 @@ STOP_SIGN = _detections("stop sign", range(100, 125), 1500, 400, 1560, 460)  # l
 LIGHT = _detections("traffic light", range(100, 130), 900, 100, 930, 170)  # passed at 130
 LEFT_TURN = [{"turn_no": 1, "direction": "left", "start_frame": 140, "peak_frame": 155,
               "end_frame": 170}]
+RIGHT_TURN = [dict(LEFT_TURN[0], direction="right")]
 LINE = [{"crossing_no": 1, "crossing_frame": 140, "crossing_dist_m": 140.0}]
 
 
@@ -46,6 +47,21 @@ def _bounds(tmp_path, objects=(), turns=(), crossings=(), halt=None):
      ("traffic_light", "left", 115, "single_array_minus_15m", 170, "turn_end", None)),
     ((), LEFT_TURN, (), None, ("none", "left", 140, "turn_start", 170, "turn_end", None)),
     ((), (), (), None, ("none", "straight", None, None, None, None, "none_straight")),
+    # the rest of the matrix: right turns, halts and stop lines with turns
+    (STOP_SIGN, RIGHT_TURN, (), (110, 118),  # halted at the sign: entry is still its leaving
+     ("stop_sign", "right", 125, "stop_sign_out_of_view", 170, "turn_end", None)),
+    (STOP_SIGN, (), LINE, (110, 118),  # a stop line does not move a stop sign's entry
+     ("stop_sign", "straight", 125, "stop_sign_out_of_view", 155, "entry_plus_30m", None)),
+    (LIGHT, RIGHT_TURN, LINE, None,
+     ("traffic_light", "right", 140, "stop_line_crossing", 170, "turn_end", None)),
+    (LIGHT, LEFT_TURN, LINE, (141, 152),
+     ("traffic_light", "left", 153, "movement_after_halt", 170, "turn_end", None)),
+    (LIGHT, (), (), (110, 118),  # halted with no line: the array rule still decides
+     ("traffic_light", "straight", 115, "single_array_minus_15m", 145, "single_array_plus_15m",
+      None)),
+    ((), RIGHT_TURN, (), (120, 130),  # halted at an uncontrolled corner, then turned
+     ("none", "right", 140, "turn_start", 170, "turn_end", None)),
+    ((), (), LINE, None, ("none", "straight", None, None, None, None, "none_straight")),
 ])
 def test_rule_matrix(tmp_path, objects, turns, crossings, halt, expected):
     assert _bounds(tmp_path, objects, turns, crossings, halt) == expected
@@ -103,3 +119,27 @@ def test_one_array_has_one_density_peak(tmp_path):
     assert con.execute("SELECT n_arrays FROM visit_light_arrays").fetchone() == (1,)
     assert con.execute("SELECT entry_rule, exit_rule FROM bounds").fetchone() == \
         ("single_array_minus_15m", "single_array_plus_15m")
+
+
+def _two_arrays():
+    near = _growing(range(100, 130), 900, 300, 20, 80)  # passed at 130
+    far = [dict(r, det_no=1) for r in _growing(range(118, 166), 960, 250, 8, 80)]  # passed at 166
+    return near + far
+
+
+@pytest.mark.parametrize("turns, crossings, halt, expected", [
+    ((), LINE, None, (140, "stop_line_crossing", 169, "last_array_plus_2_5m")),
+    (LEFT_TURN, LINE, None, (140, "stop_line_crossing", 170, "turn_end")),
+    (RIGHT_TURN, LINE, (141, 152), (153, "movement_after_halt", 170, "turn_end")),
+])
+def test_several_arrays_with_a_line_or_a_turn(tmp_path, turns, crossings, halt, expected):
+    speed = (lambda k: 0.0 if halt[0] <= k <= halt[1] else 8.0) if halt else (lambda k: 8.0)
+    lake = _lake(tmp_path, speed=speed)
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", _two_arrays())
+    if turns:
+        _write(lake, "turns", list(turns))
+    _write(lake, "stopline_crossings", list(crossings))
+    row = connect(lake).execute("SELECT entry_frame, entry_rule, exit_frame, exit_rule FROM bounds"
+                                ).fetchone()
+    assert row == expected
