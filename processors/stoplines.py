@@ -6,7 +6,9 @@ along each row; the tilt whose profile peaks highest is kept. Peaks of that norm
 profile (0..1 of full white) with height >= 0.5, prominence >= 0.17 and width 2.5-12 px (at
 1080p) are line candidates. A real stop line appears in >= 5 consecutive frames, first in the
 top half of the ROI, moving down into the bottom half while the vehicle travels >= 1 m; the
-vehicle crosses it 1 m after its last frame.
+vehicle crosses it 1 m after its last frame. A chain may skip up to `max_gap_frames` frames
+(our addition, not the paper's): near the hood a line's rows can widen past the width limit or
+a wiper can hide it for a frame or two, and ending the chain there would put the crossing early.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class TiltedProfiles:
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 1
+    version: ClassVar[int] = 2
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
@@ -59,6 +61,7 @@ class StopLines(Processor):
         "min_width_px": 2.5, "max_width_px": 12.0,  # at 1080p, scaled with the frame
         "min_frames": 5, "min_travel_m": 1.0, "crossing_buffer_m": 1.0,
         "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
+        "max_gap_frames": 2,  # frames a chain may skip without a peak
     }
 
     def __init__(self, ctx: DriveContext, overrides=None):
@@ -87,23 +90,28 @@ class StopLines(Processor):
                                "width_px": float(props["widths"][i])})
 
     def _sequences(self) -> list[list[dict[str, float]]]:
-        """Chains of peaks in consecutive frames whose row does not move up."""
+        """Chains of peaks in consecutive frames (or across gaps of up to max_gap_frames) whose
+        row does not move up."""
         by_frame: dict[int, list[dict[str, float]]] = {}
         for peak in self.peaks:
             by_frame.setdefault(int(peak["frame"]), []).append(peak)
         rise = self.params["max_rise_px"] * self.scale
+        reach = 1 + int(self.params["max_gap_frames"])
         done, active = [], []
         for frame in sorted(by_frame):
             still = []
             candidates = sorted(by_frame[frame], key=lambda q: q["row_px"])
             for chain in active:
                 last = chain[-1]
-                if last["frame"] != frame - 1:
+                if frame - last["frame"] > reach:
                     done.append(chain)
                     continue
                 nxt = next((q for q in candidates if q["row_px"] >= last["row_px"] - rise), None)
                 if nxt is None:
-                    done.append(chain)
+                    if frame - last["frame"] < reach:
+                        still.append(chain)  # it may come back within the gap
+                    else:
+                        done.append(chain)
                     continue
                 candidates.remove(nxt)
                 chain.append(nxt)

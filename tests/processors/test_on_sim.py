@@ -13,31 +13,37 @@ from sim.overlay import OverlayStyle
 from sim.world import Route
 from warehouse import Lake, connect
 
-SEEDS = {"drive_46": 46, "drive_03": 3, "drive_01": 1}  # two lines; an absent line; a faint one
+# two visible lines and a right turn; an absent line and a visible one on a straight route;
+# a visible line and a left turn
+SEEDS = {"drive_125": 125, "drive_45": 45, "drive_27": 27}
+SECONDS = 24.0
 
 
 @pytest.fixture(scope="module")
 def processed(tmp_path_factory):
     src = tmp_path_factory.mktemp("simsrc")
-    truth = []
+    truth, turns = [], []
     for i, (folder, seed) in enumerate(SEEDS.items()):
-        spec = DriveSpec("P01", folder, dt.datetime(2026, 5, 4, 8, i * 5, 0, 500000), "UTC", 16.0,
-                         30.0, (640, 360), OverlayStyle(), Route(42.0, -71.0 + i * 0.01, 0.0), seed)
+        spec = DriveSpec("P01", folder, dt.datetime(2026, 5, 4, 8, i * 5, 0, 500000), "UTC",
+                         SECONDS, 30.0, (640, 360), OverlayStyle(),
+                         Route(42.0, -71.0 + i * 0.01, 0.0), seed)
         (src / "P01").mkdir(exist_ok=True)
         (src / "P01" / "profile.toml").write_text(profile_toml(spec))
-        truth += [{**row, "folder": folder} for row in write_drive(src, spec)["stoplines"]]
+        rows = write_drive(src, spec)
+        truth += [{**row, "folder": folder} for row in rows["stoplines"]]
+        turns += rows["turns"]
     lake = Lake(tmp_path_factory.mktemp("simlake"))
     assert len(ingest(src, lake, progress=False, echo=lambda _l: None).ingested) == 3
     assert run(lake, only=["stoplines", "motion"], echo=lambda _l: None, progress=False) == 0
-    return lake, truth
+    return lake, truth, turns
 
 
 def test_visible_stop_lines_are_crossed_within_three_frames_of_truth(processed):
-    lake, truth = processed
+    lake, truth, _ = processed
     found = connect(lake).execute(
         "SELECT drive_id, crossing_frame FROM stopline_crossings").fetchall()
     visible = [t for t in truth if t["contrast"] >= 0.7 and not t["halts"]
-               and 30 < t["crossing_frame"] < 16 * 30 - 10]
+               and 30 < t["crossing_frame"] < SECONDS * 30 - 10]
     assert len(visible) >= 3
     for line in visible:
         nearest = min((abs(f - line["crossing_frame"]) for d, f in found if d == line["drive_id"]),
@@ -46,13 +52,23 @@ def test_visible_stop_lines_are_crossed_within_three_frames_of_truth(processed):
 
 
 def test_no_crossing_without_a_painted_line(processed):
-    lake, truth = processed
+    lake, truth, _ = processed
     found = connect(lake).execute("SELECT drive_id, crossing_frame FROM stopline_crossings").fetchall()
     painted = {(t["drive_id"], t["crossing_frame"]) for t in truth if t["contrast"] > 0}
     for drive_id, frame in found:
         assert any(d == drive_id and abs(frame - f) <= 10 for d, f in painted), (drive_id, frame)
 
 
-def test_straight_simulated_road_gives_no_turn(processed):
-    lake, _ = processed
-    assert connect(lake).execute("SELECT count(*) FROM turns").fetchone() == (0,)
+def test_turns_are_found_where_the_route_turns_and_nowhere_else(processed):
+    lake, _, truth_turns = processed
+    found = connect(lake).execute(
+        "SELECT drive_id, direction, start_frame, end_frame FROM turns ORDER BY 1, 3").fetchall()
+    complete = [t for t in truth_turns if t["kind"] == "turn" and t["end_frame"] is not None
+                and t["end_frame"] < SECONDS * 30 - 20]
+    assert {t["direction"] for t in complete} == {"left", "right"}
+    assert len(found) == len(complete), (found, complete)
+    for t in complete:
+        drive_id, direction, start, end = next(f for f in found if f[0] == t["drive_id"])
+        assert direction == t["direction"]
+        assert abs(start - t["start_frame"]) <= 15 and abs(end - t["end_frame"]) <= 15, (t, start, end)
+

@@ -90,3 +90,15 @@ def test_sheared_profiles_match_a_rotation_for_small_angles():
     tilts = TiltedProfiles((355, 300, 605, 350), H, np.array([0.0, 4.0]))
     profiles = tilts.profiles(_frame([20], angle_deg=4.0))
     assert abs(int(np.argmax(profiles[1])) - 20) <= 1 and profiles[1].max() > profiles[0].max()
+
+
+@pytest.mark.parametrize("gap, crossings", [(2, 1), (3, 0)])
+def test_a_chain_survives_a_gap_of_two_missed_frames_but_not_three(gap, crossings):
+    down = [_frame([r]) for r in range(4, 48, 3)]  # 15 frames, rows 4..46; row 25 after 7
+    frames = [_frame()] * 3 + down[:7] + [_frame()] * gap + down[7:] + [_frame()] * 15
+    got = _run(frames)[1]["stopline_crossings"].to_pylist()
+    # broken, neither half is a crossing: one never reaches the bottom half, the other
+    # starts there
+    assert len(got) == crossings
+    if got:
+        assert got[0]["last_frame"] == 3 + len(down) + gap - 1
