@@ -22,13 +22,13 @@ from warehouse import Lake
 LOCALHOST: Final = "127.0.0.1"
 
 
-def _rerun_cli() -> list[str]:
+def rerun_cli() -> list[str]:
     exe = shutil.which("rerun")
     return [exe] if exe else [sys.executable, "-m", "rerun"]
 
 
 def disable_analytics() -> None:
-    subprocess.run([*_rerun_cli(), "analytics", "disable"], capture_output=True, check=False)
+    subprocess.run([*rerun_cli(), "analytics", "disable"], capture_output=True, check=False)
 
 
 def has_display() -> bool:
@@ -52,8 +52,8 @@ def show(path: Path, serve: bool, port: int) -> int:
     disable_analytics()
     if serve or not has_display():
         print(f"serving the web viewer on http://{LOCALHOST}:{port} (Ctrl-C to stop)")
-        cmd = [*_rerun_cli(), "--web-viewer", "--bind", LOCALHOST, "--web-viewer-port",
+        cmd = [*rerun_cli(), "--web-viewer", "--bind", LOCALHOST, "--web-viewer-port",
                str(port), "--port", str(port + 1), str(path)]  # its gRPC proxy next to it
     else:
-        cmd = [*_rerun_cli(), str(path)]
+        cmd = [*rerun_cli(), str(path)]
     return subprocess.call(cmd)

@@ -292,13 +292,17 @@ def halt_intervals(motion: Motion, still_mps: float = 0.05) -> list[tuple[int, i
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
+PASS_WITHIN_M: Final = 20.0
+
+
 def closest_odometer_m(motion: Motion, x: Intersection) -> float | None:
-    """Odometer of the drive's closest approach to the node; None unless it is reached within
-    the drive (the closest point is neither the first nor the last frame)."""
+    """Odometer of the drive's closest approach to the node; None unless the drive passes it:
+    it comes within PASS_WITHIN_M and is moving away again by the end."""
     px, py, _ = motion.pose()
     d = np.hypot(px - x.node_xy[0], py - x.node_xy[1])
     k = int(np.argmin(d))
-    return float(motion.odometer_m[k]) if 0 < k < motion.n_frames - 1 else None
+    passed = k > 0 and d[k] < PASS_WITHIN_M and d[-1] > d[k] + 2.0
+    return float(motion.odometer_m[k]) if passed else None
 
 
 def frame_at_odometer(motion: Motion, odometer_m: float) -> int | None:

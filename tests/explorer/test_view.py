@@ -11,6 +11,7 @@ import pytest
 import rerun.chunk as rrc
 
 from drivelake.cli import main
+from explorer.view import rerun_cli
 from warehouse import Lake, connect
 
 
@@ -24,7 +25,7 @@ def visit_lake(tmp_path_factory):
     from sim.cohort import simulate
 
     src = tmp_path_factory.mktemp("src")
-    simulate(src, participants=1, drives=1, seed=3, size=(640, 360), duration_s=14.0)
+    simulate(src, participants=1, drives=1, seed=11, size=(640, 360), duration_s=14.0)
     lake = Lake(tmp_path_factory.mktemp("lake"))
     ingest(src, lake, progress=False, echo=lambda _l: None)
     with lake.writer():
@@ -75,7 +76,8 @@ def test_the_recording_of_a_visit_is_complete_and_matches_the_lake(visit_lake, t
     out = tmp_path / "visit.rrd"
     assert main(["view", visit_id, "--lake", str(lake.root), "--out", str(out)]) == 0
     assert "rerun" in capsys.readouterr().out
-    verify = subprocess.run(["rerun", "rrd", "verify", str(out)], capture_output=True, text=True)
+    verify = subprocess.run([*rerun_cli(), "rrd", "verify", str(out)], capture_output=True,
+                            text=True)
     assert verify.returncode == 0, verify.stderr
     rows, boxes, times = _chunks(out)
     for entity in ("/scene/video", "/cabin/video", "/scene/video/objects", "/cabin/video/head",
