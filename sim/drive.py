@@ -23,9 +23,10 @@ from sim.optics import windscreen_for
 from sim.scene import SceneCamera, SceneRenderer
 from sim.traffic import plan_traffic
 from sim.presets import PRESETS, Preset
-from sim.truth import release_frame, scan_rows, turn_rows, visit_rows
-from sim.world import (Motion, Route, assign_controls, assign_light_arrays, closest_odometer_m,
-                       crossing_frame, gps_fixes, halt_intervals, head_yaw_track, simulate_motion)
+from sim.truth import scan_rows, turn_rows, visit_rows
+from sim.world import (Motion, Route, assign_controls, assign_leads, assign_light_arrays,
+                       closest_odometer_m, crossing_frame, drive_route, gps_fixes, halt_at, halt_intervals,
+                       head_yaw_track, plan_drive)
 
 
 @dataclass(frozen=True)
@@ -93,20 +94,21 @@ def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
 def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]]:
     """Render and write one drive; returns its truth rows by table."""
     rng = np.random.default_rng(spec.seed)
-    motion = simulate_motion(rng, spec.duration_s, spec.fps,
-                             prefix=f"{spec.participant_id}_{spec.folder}_i", preset=spec.preset)
+    plan = plan_drive(rng, spec.duration_s, f"{spec.participant_id}_{spec.folder}_i", spec.preset)
+    controlled = assign_controls(np.random.default_rng([spec.seed, 3]), plan.intersections)
+    controlled = assign_light_arrays(np.random.default_rng([spec.seed, 4]), controlled)
+    controlled = assign_leads(np.random.default_rng([spec.seed, 7]), controlled,
+                              spec.preset.lead_share)
+    motion = drive_route(rng, replace(plan, intersections=controlled), spec.duration_s, spec.fps)
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
     camera = SceneCamera(*spec.scene_size)
-    motion = replace(motion, intersections=assign_light_arrays(
-        np.random.default_rng([spec.seed, 4]),
-        assign_controls(np.random.default_rng([spec.seed, 3]), motion.intersections)))
     traffic = plan_traffic(np.random.default_rng([spec.seed, 5]), motion)
     windscreen = windscreen_for(np.random.default_rng([spec.seed, 6]), spec.preset.glare_share,
                                 spec.preset.wiper_share)
     scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic)
-    red_until = {x.mark_id: release_frame(motion, x) or 0 for x in motion.intersections
-                 if x.control == "traffic_light" and x.halts}
+    red_until = {x.mark_id: halt[1] + 1 for x in motion.intersections
+                 if x.control == "traffic_light" and (halt := halt_at(motion, x))}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
     motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion))
     camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))

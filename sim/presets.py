@@ -29,6 +29,7 @@ class Preset:
     worn_share: float = 0.15  # of painted stop lines with pieces worn away
     glare_share: float = 0.0  # of drives with a low sun in the scene camera
     wiper_share: float = 0.0  # of drives with wipers sweeping the windscreen
+    lead_share: float = 0.3  # of red lights where a car already waits at the line
 
 
 PRESETS: Final[dict[str, Preset]] = {

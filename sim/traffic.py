@@ -3,7 +3,8 @@ the intersections, and pedestrians on the crosswalks while the ego waits.
 
 Each is a function of time in world coordinates, planned once per drive from the ego's own
 timing so that nobody collides with it: a crossing car clears the junction before the ego
-reaches the stop line (or while it halts), a pedestrian crosses only while the ego stands.
+reaches the stop line (or while it halts), a pedestrian crosses only while the ego stands, and
+a lead car waits at a red light's line (hiding it) and pulls away just before the ego moves.
 Cars are drawn as shaded boxes (body, cabin with dark glass, wheels) facing their heading.
 """
 
@@ -18,10 +19,11 @@ import numpy as np
 
 from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from sim.path import Path
-from sim.world import Intersection, Motion, crossing_frame, halt_intervals
+from sim.world import HALT_BEFORE_LINE_M, Intersection, Motion, crossing_frame, halt_at
 
 CAR_COLOURS_BGR: Final = ((40, 40, 160), (150, 150, 150), (30, 30, 30), (200, 200, 205),
                           (120, 60, 20), (40, 110, 40), (60, 60, 90))
+CAR_LENGTH_M: Final = 4.4
 PARKED_SPACING_M: Final = (25.0, 70.0)
 PARKED_RIGHT_M: Final = ROAD_HALF_WIDTH_M + 1.3  # on the verge, right of the centre line
 ONCOMING_GAP_S: Final = (6.0, 18.0)
@@ -33,7 +35,8 @@ VIEW_RANGE_M: Final = 120.0
 
 @dataclass(frozen=True)
 class Mover:
-    """A car or a pedestrian moving on a straight line at constant speed while active."""
+    """A car or a pedestrian on a straight line while active (t0..t1): at constant speed from
+    t0, or (with `accel_mps2`) standing until `go_s` and then pulling away to `speed_mps`."""
 
     kind: str  # car | pedestrian
     x0_m: float  # position at t0_s
@@ -43,11 +46,22 @@ class Mover:
     t0_s: float
     t1_s: float
     colour_bgr: tuple[int, int, int]
+    accel_mps2: float = 0.0
+    go_s: float = 0.0
+
+    def travelled_m(self, t_s: float) -> float:
+        if not self.accel_mps2:
+            return (t_s - self.t0_s) * self.speed_mps
+        tau = max(t_s - self.go_s, 0.0)
+        ramp_s = self.speed_mps / self.accel_mps2
+        if tau < ramp_s:
+            return 0.5 * self.accel_mps2 * tau ** 2
+        return 0.5 * self.accel_mps2 * ramp_s ** 2 + self.speed_mps * (tau - ramp_s)
 
     def at(self, t_s: float) -> tuple[float, float] | None:
         if not self.t0_s <= t_s <= self.t1_s:
             return None
-        d = (t_s - self.t0_s) * self.speed_mps
+        d = self.travelled_m(t_s)
         return self.x0_m + d * math.cos(self.heading_rad), self.y0_m + d * math.sin(self.heading_rad)
 
 
@@ -107,28 +121,36 @@ def plan_traffic(rng: np.random.Generator, motion: Motion) -> Traffic:
                                  _colour(rng)))
         t += rng.uniform(*ONCOMING_GAP_S)
     movers = []
-    halts = halt_intervals(motion)
     for x in motion.intersections:
-        movers += _crossing_car(rng, motion, x, halts)
-        movers += _pedestrian(rng, motion, x, halts)
+        halt = halt_at(motion, x)
+        movers += _crossing_car(rng, motion, x, halt)
+        movers += _pedestrian(rng, motion, x, halt)
+        movers += _lead_car(rng, motion, x, halt)
     return Traffic(parked, movers, oncoming)
 
 
-def _halt_at(motion: Motion, x: Intersection, halts: list[tuple[int, int]]) -> tuple[int, int] | None:
-    for a, b in halts:
-        if x.stop_line_m - 10.0 <= motion.odometer_m[a] <= x.stop_line_m:
-            return a, b
-    return None
+LEAD_ACCEL_MPS2: Final = 2.0
+LEAD_HEAD_START_S: Final = 0.8  # the lead car moves off this long before the ego does
+
+
+def _lead_car(rng: np.random.Generator, motion: Motion, x: Intersection,
+              halt: tuple[int, int] | None) -> list[Mover]:
+    """The car the ego waits behind: standing at the line, pulling away on green, straight on."""
+    if not (x.lead_gap_m and halt):
+        return []
+    cx, cy = x.approach_point(x.stop_line_m - HALT_BEFORE_LINE_M - CAR_LENGTH_M / 2)
+    go_s = float(motion.t_s[halt[1]]) - LEAD_HEAD_START_S
+    return [Mover("car", cx, cy, x.approach.heading0_rad, 12.0, 0.0, go_s + 20.0, _colour(rng),
+                  LEAD_ACCEL_MPS2, go_s)]
 
 
 def _crossing_car(rng: np.random.Generator, motion: Motion, x: Intersection,
-                  halts: list[tuple[int, int]]) -> list[Mover]:
+                  halt: tuple[int, int] | None) -> list[Mover]:
     """A car along a cross arm, through the node while the ego waits or before it arrives."""
     side_arms = [h for h in x.arms_rad if abs(math.cos(h - x.approach.heading0_rad)) < 0.5]
     k = crossing_frame(motion, x.stop_line_m)
     if not side_arms or k >= motion.n_frames or rng.random() >= CROSSING_SHARE:
         return []
-    halt = _halt_at(motion, x, halts)
     if halt:
         t_pass = float(motion.t_s[halt[0]] + rng.uniform(0.3, 0.8) * (halt[1] - halt[0]) / motion.fps)
     else:
@@ -147,9 +169,8 @@ def _crossing_car(rng: np.random.Generator, motion: Motion, x: Intersection,
 
 
 def _pedestrian(rng: np.random.Generator, motion: Motion, x: Intersection,
-                halts: list[tuple[int, int]]) -> list[Mover]:
+                halt: tuple[int, int] | None) -> list[Mover]:
     """Someone walking over the crosswalk in front of the halted ego."""
-    halt = _halt_at(motion, x, halts)
     if not (x.crosswalk and halt) or rng.random() >= PEDESTRIAN_SHARE:
         return []
     duration_s = (halt[1] - halt[0]) / motion.fps
@@ -210,7 +231,7 @@ def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: flo
     wheel = (25, 25, 25)
     for along in (1.35, -1.35):
         draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.7, 1.85, along), 0.0, 0.65, wheel)
-    draw_box(frame, camera, pose, _corners(cx, cy, heading, 4.4, 1.8), 0.3, 1.0, colour)
+    draw_box(frame, camera, pose, _corners(cx, cy, heading, CAR_LENGTH_M, 1.8), 0.3, 1.0, colour)
     glass = tuple(int(c * 0.35) + 15 for c in colour)
     draw_box(frame, camera, pose, _corners(cx, cy, heading, 2.3, 1.6, -0.3), 1.0, 1.45, glass)
 

@@ -22,8 +22,8 @@ import numpy as np
 
 from sim.layout import signal_xys
 from sim.scene import SceneCamera, signal_in_view, stop_sign_in_view
-from sim.world import (Intersection, Motion, closest_odometer_m, crossing_frame, frame_at_odometer,
-                       halt_intervals)
+from sim.world import (BUMPER_AHEAD_M, Intersection, Motion, closest_odometer_m, crossing_frame,
+                       frame_at_odometer, halt_intervals)
 
 STOP_EXIT_AFTER_M: Final = 30.0
 SIGNAL_ENTRY_BEFORE_M: Final = 15.0
@@ -39,10 +39,11 @@ def _first_out_of_view(in_view: np.ndarray) -> int | None:
 
 
 def release_frame(motion: Motion, x: Intersection) -> int | None:
-    """First moving frame after a halt that ended within HALT_NEAR_LINE_M before the line."""
+    """First moving frame after a halt with the front bumper within HALT_NEAR_LINE_M before
+    the line."""
     for a, b in halt_intervals(motion):
-        stop_at = motion.odometer_m[a]
-        if x.stop_line_m - HALT_NEAR_LINE_M <= stop_at <= x.stop_line_m and b + 1 < motion.n_frames:
+        bumper_m = motion.odometer_m[a] + BUMPER_AHEAD_M
+        if x.stop_line_m - HALT_NEAR_LINE_M <= bumper_m <= x.stop_line_m and b + 1 < motion.n_frames:
             return b + 1
     return None
 

@@ -49,6 +49,7 @@ class Intersection:
     turn_radius_m: float | None = None
     pause_m: tuple[float, float] | None = None  # piecemeal turns: the creep between the halves
     line_wear: float = 0.0  # share of the stop line worn away, in patches
+    lead_gap_m: float = 0.0  # > 0: the ego halts this much further back, behind a lead car
     crosswalk: bool = False  # zebra bars between the stop line and the cross street
     lane_arrow: bool = False  # a straight-ahead arrow painted before the stop line
 
@@ -225,18 +226,38 @@ def _zone_limit(zones: list[tuple[float, float, float]], s_m: float) -> float:
     return limit
 
 
-def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
-                    prefix: str, preset: Preset = PRESETS["default"]) -> Motion:
-    """Integrate the ego's speed frame by frame along the planned route, halting at the
-    planned stop lines and slowing for turns."""
-    n = int(round(duration_s * fps))
-    dt_s = 1.0 / fps
+@dataclass(frozen=True)
+class DrivePlan:
+    """A drive before it is driven: the ego's cruising speed, its route and intersections."""
+
+    cruise_mps: float
+    start_speed_mps: float
+    path: Path
+    intersections: list[Intersection]
+
+
+def plan_drive(rng: np.random.Generator, duration_s: float, prefix: str,
+               preset: Preset = PRESETS["default"]) -> DrivePlan:
     cruise = rng.uniform(*CRUISE_MPS)
     path, intersections = plan_intersections(rng, cruise * duration_s * 1.2, prefix, preset)
-    halts = [x for x in intersections if x.halts]
-    zones = [z for x in intersections for z in speed_zones(x)]
+    return DrivePlan(cruise, rng.uniform(0.0, cruise), path, intersections)
+
+
+def halt_target_m(x: Intersection) -> float:
+    """Camera odometer where the ego stands at a halt: the bumper 1 m before the line, or
+    behind the lead vehicle waiting there."""
+    return x.stop_line_m - HALT_BEFORE_LINE_M - BUMPER_AHEAD_M - x.lead_gap_m
+
+
+def drive_route(rng: np.random.Generator, plan: DrivePlan, duration_s: float, fps: float) -> Motion:
+    """Integrate the ego's speed frame by frame along the planned route, halting at the
+    planned stop lines (or behind a lead vehicle) and slowing for turns."""
+    n = int(round(duration_s * fps))
+    dt_s = 1.0 / fps
+    halts = [x for x in plan.intersections if x.halts]
+    zones = [z for x in plan.intersections for z in speed_zones(x)]
     odo, v = np.zeros(n), np.zeros(n)
-    s, speed, hold_s, next_halt = 0.0, rng.uniform(0.0, cruise), 0.0, 0
+    s, speed, hold_s, next_halt = 0.0, plan.start_speed_mps, 0.0, 0
     for k in range(n):
         odo[k], v[k] = s, speed
         if hold_s > 0:
@@ -244,9 +265,9 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
             if hold_s <= 0:
                 next_halt += 1
             continue
-        target = min(cruise, _zone_limit(zones, s))
+        target = min(plan.cruise_mps, _zone_limit(zones, s))
         if next_halt < len(halts):
-            to_stop = halts[next_halt].stop_line_m - HALT_BEFORE_LINE_M - BUMPER_AHEAD_M - s
+            to_stop = halt_target_m(halts[next_halt]) - s
             target = min(target, math.sqrt(2 * DECEL_MPS2 * max(to_stop, 0.0)))
             if to_stop <= 0.05 and speed < 0.3:
                 speed, hold_s = 0.0, rng.uniform(*HALT_S)
@@ -255,7 +276,24 @@ def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
         speed = float(np.clip(target, speed - rate * dt_s, speed + rate * dt_s))
         s += speed * dt_s
     t = np.arange(n) * dt_s
-    return Motion(fps, t, odo, v, np.zeros(n), intersections, path)
+    return Motion(fps, t, odo, v, np.zeros(n), plan.intersections, plan.path)
+
+
+def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
+                    prefix: str, preset: Preset = PRESETS["default"]) -> Motion:
+    """Plan a drive and drive it (no lead vehicles)."""
+    return drive_route(rng, plan_drive(rng, duration_s, prefix, preset), duration_s, fps)
+
+
+LEAD_GAP_M: Final = (6.5, 9.0)  # a lead car (4.4 m) and the space left to it
+
+
+def assign_leads(rng: np.random.Generator, intersections: list[Intersection],
+                 share: float) -> list[Intersection]:
+    """At `share` of the red lights the ego halts behind a car already waiting at the line."""
+    return [replace(x, lead_gap_m=float(rng.uniform(*LEAD_GAP_M)))
+            if x.halts and x.control == "traffic_light" and rng.random() < share else x
+            for x in intersections]
 
 
 def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc: dt.datetime,
@@ -309,3 +347,12 @@ def frame_at_odometer(motion: Motion, odometer_m: float) -> int | None:
     """First frame at or past `odometer_m`; None past the end of the drive."""
     k = int(np.searchsorted(motion.odometer_m, odometer_m))
     return k if 0 <= k < motion.n_frames else None
+
+
+def halt_at(motion: Motion, x: Intersection) -> tuple[int, int] | None:
+    """(first, last) frames of the ego's planned halt at this intersection, if it made it."""
+    target = halt_target_m(x)
+    for a, b in halt_intervals(motion):
+        if abs(motion.odometer_m[a] - target) < 1.0:
+            return a, b
+    return None

@@ -1,0 +1,62 @@
+"""Other road users keep clear of the ego, and a lead car holds it back at a red light."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sim.presets import PRESETS
+from sim.traffic import CAR_LENGTH_M, plan_traffic
+from sim.world import (BUMPER_AHEAD_M, HALT_BEFORE_LINE_M, assign_controls, assign_leads,
+                       drive_route, halt_at, plan_drive)
+
+
+@pytest.fixture(scope="module", params=[1, 2, 3, 4])
+def drive_with_traffic(request):
+    seed = request.param
+    plan = plan_drive(np.random.default_rng(seed), 90.0, "x", PRESETS["default"])
+    xs = assign_leads(np.random.default_rng(seed + 50),
+                      assign_controls(np.random.default_rng(seed + 20), plan.intersections), 1.0)
+    motion = drive_route(np.random.default_rng(seed), replace(plan, intersections=xs), 90.0, 10.0)
+    return motion, plan_traffic(np.random.default_rng(seed + 90), motion)
+
+
+def test_leads_wait_only_at_red_lights_and_hold_the_ego_back(drive_with_traffic):
+    motion, traffic = drive_with_traffic
+    for x in motion.intersections:
+        assert (x.lead_gap_m > 0) == (x.halts and x.control == "traffic_light")
+        halt = halt_at(motion, x)
+        if x.lead_gap_m and halt:
+            bumper_gap_m = x.stop_line_m - (motion.odometer_m[halt[0]] + BUMPER_AHEAD_M)
+            assert bumper_gap_m == pytest.approx(HALT_BEFORE_LINE_M + x.lead_gap_m, abs=0.1)
+            assert bumper_gap_m - HALT_BEFORE_LINE_M > CAR_LENGTH_M + 1.5  # room for the lead car
+
+
+def test_nobody_comes_within_a_car_length_of_the_ego(drive_with_traffic):
+    motion, traffic = drive_with_traffic
+    px, py, _ = motion.pose()
+    for mover in traffic.movers:
+        for k in range(0, motion.n_frames, 2):
+            at = mover.at(float(motion.t_s[k]))
+            if at is not None:
+                d = math.hypot(at[0] - px[k], at[1] - py[k])
+                assert d > BUMPER_AHEAD_M + 1.0, (mover, k, d)
+
+
+def test_pedestrians_cross_only_while_the_ego_stands(drive_with_traffic):
+    motion, traffic = drive_with_traffic
+    for mover in (m for m in traffic.movers if m.kind == "pedestrian"):
+        start = int(np.searchsorted(motion.t_s, mover.t0_s))
+        assert motion.speed_mps[start] == 0.0
+
+
+def test_the_lead_car_pulls_away_before_the_ego_moves():
+    from sim.traffic import Mover
+
+    lead = Mover("car", 0.0, 0.0, 0.0, 12.0, 0.0, 30.0, (0, 0, 0), accel_mps2=2.0, go_s=10.0)
+    assert lead.at(5.0) == (0.0, 0.0) and lead.at(10.0) == (0.0, 0.0)
+    assert lead.at(12.0)[0] == pytest.approx(4.0)  # 0.5 * 2 * 2^2
+    assert lead.at(17.0)[0] == pytest.approx(36.0 + 12.0)  # 6 s ramp to 12 m/s, then 1 s on
