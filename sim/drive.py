@@ -26,7 +26,7 @@ from sim.presets import PRESETS, Preset
 from sim.truth import scan_rows, turn_rows, visit_rows
 from sim.world import (Motion, Route, assign_controls, assign_leads, assign_light_arrays,
                        closest_odometer_m, crossing_frame, drive_route, gps_fixes, halt_at, halt_intervals,
-                       head_yaw_track, plan_drive)
+                       head_pitch_track, head_yaw_track, plan_drive)
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
                  if x.control == "traffic_light" and (halt := halt_at(motion, x))}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
     motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion))
+    pitch_deg = head_pitch_track(np.random.default_rng([spec.seed, 8]), motion.t_s)
     camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))
     cabin_r = CabinRenderer(*spec.cabin_size, cabin_rng, camera_offset_deg,
                             float(cabin_rng.uniform(*spec.preset.cabin_light)))
@@ -132,7 +133,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             scene = windscreen.apply(scene, float(motion.t_s[k]))
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
-            cabin = cabin_r.render(float(motion.yaw_deg[k]))
+            cabin = cabin_r.render(float(motion.yaw_deg[k]), float(pitch_deg[k]))
             overlay.draw(cabin, cabin_lay, clock_text, speed_text)
             cabin_w.write(cabin)
             for cam in ("scene", "cabin"):
@@ -140,7 +141,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
                                "shown_time": wall, "shown_speed_mps": float(speeds[k]),
                                "speed_mps": float(motion.speed_mps[k]),
                                "odometer_m": float(motion.odometer_m[k]),
-                               "yaw_deg": float(motion.yaw_deg[k]) if cam == "cabin" else None})
+                               "yaw_deg": float(motion.yaw_deg[k]) if cam == "cabin" else None,
+                               "pitch_deg": float(pitch_deg[k]) if cam == "cabin" else None})
     finally:
         scene_w.close()
         cabin_w.close()

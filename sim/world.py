@@ -279,6 +279,17 @@ def drive_route(rng: np.random.Generator, plan: DrivePlan, duration_s: float, fp
     return Motion(fps, t, odo, v, np.zeros(n), plan.intersections, plan.path)
 
 
+def head_pitch_track(rng: np.random.Generator, t_s: np.ndarray) -> np.ndarray:
+    """Driver head pitch per frame (deg, + = up): small nods, and glances down at the
+    instruments (12-20 deg for about half a second) every 5-12 s."""
+    pitch = np.convolve(rng.normal(0.0, 1.0, t_s.size), np.ones(9) / 9, mode="same")
+    t = rng.uniform(2.0, 8.0)
+    while t < (t_s[-1] if t_s.size else 0.0):
+        pitch -= rng.uniform(12.0, 20.0) * _bump(t_s, t, rng.uniform(0.2, 0.35))
+        t += rng.uniform(5.0, 12.0)
+    return pitch
+
+
 def simulate_motion(rng: np.random.Generator, duration_s: float, fps: float,
                     prefix: str, preset: Preset = PRESETS["default"]) -> Motion:
     """Plan a drive and drive it (no lead vehicles)."""

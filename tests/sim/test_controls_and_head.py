@@ -147,3 +147,21 @@ def test_true_scans_are_the_runs_beyond_20_deg_with_their_peak_and_intersection(
         ("left", 50, 59, 59), ("right", 150, 159, 169)]
     assert rows[0]["mark_id"] is None and rows[1]["mark_id"] == "L"  # 87 vs 13 frames away
     assert rows[1]["peak_yaw_deg"] == pytest.approx(-70.0)
+
+
+def test_the_head_glances_down_at_the_instruments_now_and_then():
+    from sim.world import head_pitch_track
+
+    t = np.arange(0, 60, 1 / 30)
+    pitch = head_pitch_track(np.random.default_rng(0), t)
+    down = pitch < -8.0
+    starts = np.flatnonzero(down[1:] & ~down[:-1])
+    assert 4 <= len(starts) <= 12  # one every 5-12 s
+    assert pitch.min() < -10 and np.median(np.abs(pitch)) < 2
+
+
+def test_a_head_pitched_down_shows_its_face_lower():
+    level, mask_level = render_head(200, 0.0, 0.0)
+    down, mask_down = render_head(200, 0.0, -20.0)
+    rows = lambda img, m: np.nonzero(m & (img.mean(axis=2) > np.percentile(img[m].mean(axis=1), 60)))[0].mean()
+    assert rows(down, mask_down) > rows(level, mask_level) + 3
