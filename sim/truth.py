@@ -1,7 +1,7 @@
 """Truth of each visit as an annotator applying the paper's section 4.5 criteria would mark it.
 
 The simulator knows the geometry exactly, so the criteria are applied to it directly:
-- stop sign: entry at the first frame the sign is out of the camera's view; exit at the
+- stop sign: entry at the frame the sign leaves the camera's view as the ego passes; exit at the
   turn's end, or 30 m on going straight;
 - traffic light: entry at the stop-line crossing or the first movement after a halt near
   the line, whichever is later; without a painted line, 15 m before the vehicle passes a
@@ -32,10 +32,20 @@ SIGNAL_MULTI_EXIT_AFTER_M: Final = 2.5
 HALT_NEAR_LINE_M: Final = 10.0
 
 
-def _first_out_of_view(in_view: np.ndarray) -> int | None:
-    """First frame not in view after one that was."""
-    seen = np.flatnonzero(in_view[:-1] & ~in_view[1:])
-    return int(seen[0]) + 1 if seen.size else None
+PASS_WINDOW_M: Final = (100.0, 60.0)  # before and after the closest approach
+
+
+def _passed(motion: Motion, x: Intersection, in_view: np.ndarray) -> int | None:
+    """The frame an object leaves the view for good as the ego passes the intersection: the
+    last in-view -> out-of-view change within 100 m before to 60 m after the closest approach
+    (objects of a coming intersection can sweep through the view during an earlier turn)."""
+    closest_m = closest_odometer_m(motion, x)
+    if closest_m is None:
+        return None
+    near = ((motion.odometer_m >= closest_m - PASS_WINDOW_M[0])
+            & (motion.odometer_m <= closest_m + PASS_WINDOW_M[1]))
+    leaves = np.flatnonzero(in_view[:-1] & ~in_view[1:] & near[1:])
+    return int(leaves[-1]) + 1 if leaves.size else None
 
 
 def release_frame(motion: Motion, x: Intersection) -> int | None:
@@ -71,14 +81,14 @@ def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[in
     turn_start, turn_end = turn_frames(motion, x)
     turning = x.turn_start_m is not None
     if x.control == "stop_sign":
-        entry = _first_out_of_view(stop_sign_in_view(camera, pose, x))
+        entry = _passed(motion, x, stop_sign_in_view(camera, pose, x))
         if entry is None:
             return None, None
         if turning:
             return entry, turn_end
         return entry, frame_at_odometer(motion, motion.odometer_m[entry] + STOP_EXIT_AFTER_M)
     if x.control == "traffic_light":
-        passed = [_first_out_of_view(signal_in_view(camera, pose, xy)) for xy in signal_xys(x)]
+        passed = [_passed(motion, x, signal_in_view(camera, pose, xy)) for xy in signal_xys(x)]
         if any(p is None for p in passed):
             return None, None
         entry = _signal_entry(motion, x, passed)  # type: ignore[arg-type]
