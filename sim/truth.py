@@ -35,7 +35,7 @@ HALT_NEAR_LINE_M: Final = 10.0
 PASS_WINDOW_M: Final = (100.0, 60.0)  # before and after the closest approach
 
 
-def _passed(motion: Motion, x: Intersection, in_view: np.ndarray) -> int | None:
+def passed_frame(motion: Motion, x: Intersection, in_view: np.ndarray) -> int | None:
     """The frame an object leaves the view for good as the ego passes the intersection: the
     last in-view -> out-of-view change within 100 m before to 60 m after the closest approach
     (objects of a coming intersection can sweep through the view during an earlier turn)."""
@@ -81,14 +81,14 @@ def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[in
     turn_start, turn_end = turn_frames(motion, x)
     turning = x.turn_start_m is not None
     if x.control == "stop_sign":
-        entry = _passed(motion, x, stop_sign_in_view(camera, pose, x))
+        entry = passed_frame(motion, x, stop_sign_in_view(camera, pose, x))
         if entry is None:
             return None, None
         if turning:
             return entry, turn_end
         return entry, frame_at_odometer(motion, motion.odometer_m[entry] + STOP_EXIT_AFTER_M)
     if x.control == "traffic_light":
-        passed = [_passed(motion, x, signal_in_view(camera, pose, xy)) for xy in signal_xys(x)]
+        passed = [passed_frame(motion, x, signal_in_view(camera, pose, xy)) for xy in signal_xys(x)]
         if any(p is None for p in passed):
             return None, None
         entry = _signal_entry(motion, x, passed)  # type: ignore[arg-type]

@@ -168,11 +168,11 @@ def test_a_head_pitched_down_shows_its_face_lower():
 
 
 def test_passing_is_the_last_exit_from_view_near_the_intersection_not_an_early_glimpse():
-    from sim.truth import _passed
+    from sim.truth import passed_frame
 
     motion = _motion(10.0)  # 1 m per frame; the node (x = -1.8, y = 158) is closest at 158
     x = Intersection("S", 150.0, 158.0, False, 1.0, "stop_sign")
     in_view = np.zeros(motion.n_frames, bool)
     in_view[0:3] = True  # a glimpse 150 m out, during some earlier turn
     in_view[60:149] = True
-    assert _passed(motion, x, in_view) == 149
+    assert passed_frame(motion, x, in_view) == 149
