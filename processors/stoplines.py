@@ -9,6 +9,10 @@ top half of the ROI, moving down into the bottom half while the vehicle travels 
 vehicle crosses it 1 m after its last frame. A chain may skip up to `max_gap_frames` frames
 (our addition, not the paper's): near the hood a line's rows can widen past the width limit or
 a wiper can hide it for a frame or two, and ending the chain there would put the crossing early.
+Where the profile gives the camera's geometry (`[scene.camera]` height_m, hfov_deg,
+horizon_row_px), the 1 m is counted from where the line last was rather than from the ROI's
+bottom: a line last seen a little above it (the vehicle halted just short of it, say) still
+has that ground distance to go (our refinement; without the geometry, the paper's rule).
 """
 
 from __future__ import annotations
@@ -29,6 +33,18 @@ COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
 def roi_box(ctx: DriveContext) -> tuple[int, int, int, int]:
     """The profile's stop-line ROI in this video's pixels; ValueError if unusable."""
     return profile_box(ctx, "stopline")
+
+
+def ground_distance(ctx: DriveContext):
+    """row -> metres ahead on a flat road, from the profile's [scene.camera]; None if absent."""
+    camera = ctx.camera_profile.get("camera") or {}
+    if not {"height_m", "hfov_deg", "horizon_row_px"} <= set(camera):
+        return None
+    ref_h = (ctx.camera_profile.get("size_px") or [ctx.width_px, ctx.height_px])[1]
+    horizon = float(camera["horizon_row_px"]) * ctx.height_px / ref_h
+    focal = (ctx.width_px / 2) / math.tan(math.radians(float(camera["hfov_deg"]) / 2))
+    height = float(camera["height_m"])
+    return lambda row: focal * height / max(row - horizon, 1e-3)
 
 
 class TiltedProfiles:
@@ -52,7 +68,7 @@ class TiltedProfiles:
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 2
+    version: ClassVar[int] = 3
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
@@ -73,6 +89,14 @@ class StopLines(Processor):
         self._tilts = TiltedProfiles(self.box, ctx.height_px,
                                      np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
         self.peaks: list[dict[str, float]] = []
+        self._ground = ground_distance(ctx)
+
+    def _still_to_go_m(self, row_in_roi_px: float) -> float:
+        """Ground distance from a line at this ROI row to the ROI's bottom (0 without geometry)."""
+        if self._ground is None:
+            return 0.0
+        y0, y1 = self.box[1], self.box[3]
+        return max(self._ground(y0 + row_in_roi_px) - self._ground(float(y1)), 0.0)
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         profiles = self._tilts.profiles(gray)
@@ -130,7 +154,8 @@ class StopLines(Processor):
             if (len(chain) < p["min_frames"] or not travel >= p["min_travel_m"]
                     or chain[0]["row_px"] >= half or chain[-1]["row_px"] < half):
                 continue
-            beyond = np.flatnonzero(dist[last:] >= dist[last] + p["crossing_buffer_m"])
+            to_go_m = self._still_to_go_m(chain[-1]["row_px"]) + p["crossing_buffer_m"]
+            beyond = np.flatnonzero(dist[last:] >= dist[last] + to_go_m)
             crossing = last + int(beyond[0]) if len(beyond) else len(dist) - 1
             crossings.append({"crossing_no": len(crossings) + 1, "first_frame": first,
                               "last_frame": last, "crossing_frame": crossing,

@@ -102,3 +102,17 @@ def test_a_chain_survives_a_gap_of_two_missed_frames_but_not_three(gap, crossing
     assert len(got) == crossings
     if got:
         assert got[0]["last_frame"] == 3 + len(down) + gap - 1
+
+
+def test_with_camera_geometry_the_metre_counts_from_where_the_line_was_last_seen():
+    # horizon at row 226.8, 1.3 m high, 120 deg: the ROI bottom (row 350) is 2.92 m ahead and
+    # row 40 of the ROI (340) 3.18 m: a line last seen there has 0.26 m more to go
+    geometry = {"height_m": 1.3, "hfov_deg": 120.0, "horizon_row_px": 226.8}
+    frames = [_frame()] * 5 + [_frame([r]) for r in range(4, 44, 4)] + [_frame()] * 20
+    plain = _run(frames)[1]["stopline_crossings"].to_pylist()[0]
+    ctx = _ctx(len(frames))
+    ctx.camera_profile["camera"] = geometry
+    refined = _run(frames, ctx)[1]["stopline_crossings"].to_pylist()[0]
+    assert plain["last_frame"] == refined["last_frame"] == 14  # last seen at row 40
+    assert plain["crossing_frame"] == 14 + 5  # 1 m at 0.2 m per frame
+    assert refined["crossing_frame"] == 14 + 7  # 1.26 m
