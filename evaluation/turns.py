@@ -3,7 +3,8 @@
 Truth lists every arc a drive enters: intersection turns (`kind` = turn) and road bends
 (`kind` = bend) that a detector must not call turns. A detected turn belongs to the truth arc
 whose span, widened by `margin_s`, holds its peak frame (the nearest arc centre if several);
-a detected turn inside no arc is a false turn on a straight road.
+a detected turn inside no arc is a false turn on a straight road. Arcs the drive ends in
+(no end frame) are left out.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ def turn_measures(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping
     """Direction accuracy and timing of truth turns, false turns on bends and straights."""
     arcs: dict[str, list[Mapping[str, Any]]] = {}
     for row in truth:
-        arcs.setdefault(row["drive_id"], []).append(row)
+        if row["end_frame"] is not None:  # an arc the drive ends in cannot be judged
+            arcs.setdefault(row["drive_id"], []).append(row)
     found: dict[tuple[str, int], list[Mapping[str, Any]]] = {}
     on_straight = 0
     for d in detected:

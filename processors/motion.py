@@ -9,7 +9,8 @@ M2 = median of the mirrored sums of the 5 outer column pairs, in magnitude (|col
 Turns: M1 is converted to the camera's yaw rate (deg/s, + = left) through the focal length
 and normalised by `ref_yaw_rate_dps`, so the paper's peak criteria (height 0.25, prominence
 0.175, > 3 s apart) mean the same at any resolution or frame rate. A peak is a turn when the
-vehicle travels >= 4.5 m between its start and end and moves >= 5 mph at the peak; start and
+vehicle travels >= 4.5 m between its start and end and moves >= 5 mph at the peak (speed from
+the odometer around the peak, which ingest corrected for the overlay's lag); start and
 end are where the peak falls back to its base (`extent_rel_height` of its prominence). Peaks
 within one smoothing length of a window's edge are not complete turns and are dropped.
 """
@@ -66,9 +67,19 @@ def block_signals(flow_x: np.ndarray) -> tuple[float, float]:
     return m1, float(np.median(mirrored))
 
 
+def odometer_speed_mps(ctx: DriveContext, frame: int, half_window_s: float = 0.5) -> float:
+    """Speed at a frame from the odometer over +-half_window_s: the lag-corrected
+    reconstruction ingest integrated, not the overlay's held (and late) reading."""
+    half = max(1, int(round(half_window_s * ctx.fps)))
+    lo, hi = max(0, frame - half), min(len(ctx.frame_dist_m) - 1, frame + half)
+    dt_s = ctx.frame_ts_s[hi] - ctx.frame_ts_s[lo]
+    speed = (ctx.frame_dist_m[hi] - ctx.frame_dist_m[lo]) / dt_s if dt_s > 0 else math.nan
+    return float(speed) if np.isfinite(speed) else float(ctx.frame_speed_mps[frame])
+
+
 class Motion(Processor):
     name: ClassVar[str] = "motion"
-    version: ClassVar[int] = 1
+    version: ClassVar[int] = 2
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
     defaults: ClassVar[dict[str, float]] = {
@@ -137,7 +148,7 @@ class Motion(Processor):
                 continue
             start, end, top = int(frames[int(math.floor(lo))]), int(frames[int(math.ceil(hi))]), int(frames[peak])
             span = float(ctx.frame_dist_m[end] - ctx.frame_dist_m[start])
-            speed = float(ctx.frame_speed_mps[top])
+            speed = odometer_speed_mps(ctx, top)
             if not (span >= p["min_span_m"] and speed >= p["min_peak_speed_mps"]):
                 continue
             out.append({"direction": "left" if yaw_dps[peak] > 0 else "right",

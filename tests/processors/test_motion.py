@@ -78,3 +78,13 @@ def test_right_turns_are_negative_and_gentle_curves_or_crawling_are_not_turns():
 def test_unknown_parameter_in_profile_is_refused():
     with pytest.raises(ValueError, match=r"\[processors.motion\] unknown parameter"):
         Motion(_ctx(2), {"smooth_frame": 9})
+
+
+def test_peak_speed_comes_from_the_odometer_not_the_late_overlay_reading():
+    from processors.motion import odometer_speed_mps
+
+    ctx = _ctx(100, speed_mps=6.0)
+    ctx.frame_speed_mps[:] = 0.0  # the overlay still shows the halt it has not caught up with
+    assert odometer_speed_mps(ctx, 50) == pytest.approx(6.0)
+    ctx.frame_dist_m[:] = np.nan  # no odometer: the reading is all there is
+    assert odometer_speed_mps(ctx, 50) == 0.0
