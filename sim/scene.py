@@ -163,8 +163,9 @@ class SceneRenderer:
         first_row = int(math.floor(camera.horizon_px)) + 2
         self._rows = np.arange(first_row, camera.hood_row_px)
         z = camera.distance_of_row(self._rows.astype(float))[:, None]
-        self._z_m = np.broadcast_to(z, (len(self._rows), w))
-        self._right_m = (np.arange(w)[None, :] - w / 2) * z / camera.focal_px
+        # float32 keeps a centimetre over kilometres of route and halves the per-pixel cost
+        self._z_m = np.ascontiguousarray(np.broadcast_to(z, (len(self._rows), w)), np.float32)
+        self._right_m = ((np.arange(w)[None, :] - w / 2) * z / camera.focal_px).astype(np.float32)
         self._texture = rng.normal(0, 1, (TEXTURE_PX, TEXTURE_PX)).astype(np.float32)
         sky = np.linspace(235, 170, int(camera.horizon_px) + 2)[:, None, None]
         self._sky = (sky * np.array([1.0, 0.93, 0.85])[None, None, :]).astype(np.uint8)
@@ -174,9 +175,9 @@ class SceneRenderer:
         self._hood = np.broadcast_to(shade, (hood_h, w, 1)).repeat(3, axis=2).astype(np.uint8)
         self._road_tint = rng.uniform(75, 105)
         # texture fades where a cell is smaller than a pixel (no aliasing shimmer far away)
-        self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0)
+        self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0).astype(np.float32)
         self._column_dir = (np.arange(w) + 0.5 - w / 2) / camera.focal_px
-        self._v_grid = np.arange(camera.hood_row_px, dtype=np.float64)[:, None]
+        self._v_grid = np.arange(camera.hood_row_px, dtype=np.float32)[:, None]
         self._worn = {x.mark_id: wear_cells(x) for x in intersections}
 
     def pose(self, odometer_m: float) -> tuple[float, float, float]:
@@ -292,26 +293,29 @@ class SceneRenderer:
         has = np.isfinite(depth)
         if not has.any():
             return depth
-        cols, hit, z = cols[has], sel[hit[has]], depth[has]
-        along = walls.u0_m[hit] + mu[cols, np.searchsorted(sel, hit)] * np.hypot(*walls.e_xy[hit].T)
-        bottom = cam.horizon_px + cam.focal_px * cam.height_m / z
-        top = cam.horizon_px - cam.focal_px * (walls.height_m[hit] - cam.height_m) / z
-        r0 = int(max(0, np.floor(top.min())))
-        r1 = int(min(cam.hood_row_px, np.ceil(bottom.max()) + 1))
+        seg = np.searchsorted(sel, sel[hit])
+        wall = sel[hit]  # per column: the front it sees (meaningless where ~has)
+        z = np.where(has, depth, np.inf).astype(np.float32)
+        along = walls.u0_m[wall] + mu[cols, seg] * np.hypot(*walls.e_xy[wall].T)
+        tall_m = np.where(has, walls.height_m[wall], -1.0).astype(np.float32)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bottom = cam.horizon_px + cam.focal_px * cam.height_m / z
+            top = cam.horizon_px - cam.focal_px * (tall_m - cam.height_m) / z
+        r0 = int(max(0, np.floor(top[has].min())))
+        r1 = int(min(cam.hood_row_px, np.ceil(bottom[has].max()) + 1))
         v = self._v_grid[r0:r1]
-        height = cam.height_m - (v - cam.horizon_px) * z[None, :] / cam.focal_px
-        show = (height >= 0) & (height <= walls.height_m[hit][None, :]) & (v < bottom[None, :])
-        rows, idx = np.nonzero(show)
-        height = height[rows, idx]
-        rows = rows + r0
-        hgt = height
-        a = along[idx]
-        ts = np.floor(a * FACADE_TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
-        th = np.floor(hgt * FACADE_TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX
-        window = ((a * 0.8) % 1.0 < 0.45) & ((hgt % 3.0) > 1.2)
-        gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * z[idx]), 0.0, 1.0)
-        shade = (1.0 + 0.12 * self._texture[ts, th] * gain - 0.35 * window).astype(np.float32)
-        frame[rows, cols[idx]] = np.clip(walls.tone_bgr[hit[idx]] * shade[:, None], 0, 255).astype(np.uint8)
+        z_finite = np.where(has, z, 1.0).astype(np.float32)
+        height = cam.height_m - (v - cam.horizon_px) * z_finite[None, :] / cam.focal_px
+        show = has[None, :] & (height >= 0) & (height <= tall_m[None, :]) & (v < bottom[None, :])
+        tex_col = (np.floor(along * FACADE_TEXTURE_PER_M).astype(np.int64) % TEXTURE_PX)[None, :]
+        cell = (height * FACADE_TEXTURE_PER_M).astype(np.int32)  # 1/3 m cells up the front
+        # windows: every 1.25 m along, in the upper 5 of every 9 cells (3 m storeys)
+        window = (((along * 0.8) % 1.0) < 0.45)[None, :] & ((cell % 9) >= 4)
+        gain = np.clip(cam.focal_px / (FACADE_TEXTURE_PER_M * z_finite), 0.0, 1.0)[None, :]
+        shade = 1.0 + 0.12 * self._texture[tex_col, cell & (TEXTURE_PX - 1)] * gain - 0.35 * window
+        # tones 70-170 times shades 0.29-1.36 stay inside 0-255: no clipping needed
+        colour = (walls.tone_bgr[wall][None, :, :] * shade[:, :, None]).astype(np.uint8)
+        np.copyto(frame[r0:r1], colour, where=show[:, :, None])
         return depth
 
     def _draw_poles(self, frame: np.ndarray, pose: tuple[float, float, float],
