@@ -297,6 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=20.0, help="seconds per drive")
     p.add_argument("--preset", choices=["easy", "default", "hard"], default="default")
     p.add_argument("--workers", type=int, default=1, help="drives rendered in parallel")
+    p.add_argument("--segment", type=float, default=None, metavar="S",
+                   help="split each camera's video into files of S seconds")
     p = add("ingest", cmd_ingest, "ingest raw drives (see README: input layout) into the lake")
     p.add_argument("src")
     p.add_argument("--quiet", action="store_true", help="no progress bars")

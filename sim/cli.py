@@ -27,8 +27,8 @@ def run_sim(args: argparse.Namespace) -> int:
     total = args.participants * args.drives
     with tqdm(total=total, desc="sim", unit="drive") as bar:
         simulate(args.out, args.participants, args.drives, args.seed, size, args.fps,
-                 args.duration, preset=args.preset, on_drive=lambda _d: bar.update(),
-                 workers=args.workers)
+                 args.duration, segment_s=getattr(args, "segment", None), preset=args.preset,
+                 on_drive=lambda _d: bar.update(), workers=args.workers)
     print(f"wrote {total} drive(s) to {args.out} (truth in {args.out}/truth, marks in "
           f"{args.out}/marks.csv)")
     return 0

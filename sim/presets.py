@@ -24,8 +24,9 @@ class Preset:
     curve_share: float = 0.3  # of legs between intersections that bend gently
     crosswalk_share: float = 0.35  # of intersections with room for zebra bars before the cross street
     arrow_share: float = 0.3  # of approaches with a lane arrow before the stop line
+    text_share: float = 0.2  # of the others with "STOP" painted before the line
     spacing_m: tuple[float, float] = (120.0, 220.0)  # node to node along the route
-    piecemeal_share: float = 0.0  # of turns taken in two halves with a creep between
+    piecemeal_share: float = 0.1  # of turns taken in two halves with a creep between
     worn_share: float = 0.15  # of painted stop lines with pieces worn away
     glare_share: float = 0.0  # of drives with a low sun in the scene camera
     wiper_share: float = 0.0  # of drives with wipers sweeping the windscreen
@@ -36,7 +37,8 @@ PRESETS: Final[dict[str, Preset]] = {
     "easy": Preset("easy", line_contrasts=(1.0,), line_weights=(1.0,), gps_noise_m=1.0,
                    gps_outlier_share=0.0, speed_lag_s=0.3, cabin_light=(0.9, 1.0),
                    camera_offset_deg=(0.0, 0.0), curve_share=0.0,
-                   crosswalk_share=0.0, arrow_share=0.0, worn_share=0.0),
+                   crosswalk_share=0.0, arrow_share=0.0, text_share=0.0, worn_share=0.0,
+                   piecemeal_share=0.0),
     "default": Preset("default"),
     "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
                    halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08, speed_lag_s=1.0,

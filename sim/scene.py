@@ -116,6 +116,21 @@ def _lane_paint(station_m: np.ndarray, lateral_m: np.ndarray) -> np.ndarray:
 
 
 WEAR_CELL_M: Final = 0.25  # worn stop lines lose paint in patches this wide
+ROAD_TEXT_M: Final = (2.4, 1.6)  # painted "STOP" before the line: length along travel, width
+ROAD_TEXT_BEFORE_LINE_M: Final = 1.5
+
+
+def _road_text_mask() -> np.ndarray:
+    """'STOP' as painted on a road: one row per 2 cm along travel (nearest row first), letters
+    stretched ~2.5x along the travel direction so they read in perspective."""
+    rows, cols = int(ROAD_TEXT_M[0] / 0.02), int(ROAD_TEXT_M[1] / 0.02)
+    glyphs = np.zeros((60, 200), np.uint8)
+    cv2.putText(glyphs, "STOP", (2, 54), cv2.FONT_HERSHEY_DUPLEX, 2.0, 255, 7)
+    mask = cv2.resize(glyphs, (cols, rows), interpolation=cv2.INTER_NEAREST) > 0
+    return mask[::-1]  # the bottom of the letters is nearest the driver
+
+
+ROAD_TEXT: Final = _road_text_mask()
 
 
 def wear_cells(x: Intersection) -> np.ndarray:
@@ -139,6 +154,14 @@ def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray,
         near = x.centre_m - ROAD_HALF_WIDTH_M - 0.2
         marks |= ((s >= near - ZEBRA_DEPTH_M) & (s < near) & (np.abs(right_m) < ROAD_HALF_WIDTH_M)
                   & ((right_m % ZEBRA_BAR_M[1]) < ZEBRA_BAR_M[0]))
+    if x.road_text:
+        near = x.stop_line_m - ROAD_TEXT_BEFORE_LINE_M - ROAD_TEXT_M[0]
+        row = ((s - near) / 0.02).astype(np.int64)
+        col = ((right_m - (EGO_LATERAL_M - ROAD_TEXT_M[1] / 2)) / 0.02).astype(np.int64)
+        inside = (row >= 0) & (row < ROAD_TEXT.shape[0]) & (col >= 0) & (col < ROAD_TEXT.shape[1])
+        text = np.zeros_like(line)
+        text[inside] = ROAD_TEXT[row[inside], col[inside]]
+        marks |= text
     if x.lane_arrow:
         tip = x.stop_line_m - ARROW_BEFORE_LINE_M
         off = np.abs(right_m - EGO_LATERAL_M)

@@ -121,7 +121,7 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
                      if exit_frame is not None else None,
                      "stop_line": x.stop_line_contrast > 0, "light_arrays": len(x.arrays_m),
                      "turn_start_frame": turn_start, "turn_end_frame": turn_end,
-                     "crosswalk": x.crosswalk, "lane_arrow": x.lane_arrow})
+                     "crosswalk": x.crosswalk, "lane_arrow": x.lane_arrow, "road_text": x.road_text})
     return rows
 
 

@@ -52,6 +52,7 @@ class Intersection:
     lead_gap_m: float = 0.0  # > 0: the ego halts this much further back, behind a lead car
     crosswalk: bool = False  # zebra bars between the stop line and the cross street
     lane_arrow: bool = False  # a straight-ahead arrow painted before the stop line
+    road_text: bool = False  # "STOP" painted in the lane before the line
 
     @property
     def far_edge_m(self) -> float:
@@ -166,8 +167,10 @@ def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
                             float(rng.choice(preset.line_contrasts, p=preset.line_weights)))
         room_m = x.centre_m - ROAD_HALF_WIDTH_M - x.stop_line_m  # between line and cross street
         worn = rng.uniform(0.2, 0.5) if rng.random() < preset.worn_share else 0.0
+        arrow = bool(rng.random() < preset.arrow_share)
         out.append(replace(x, crosswalk=bool(room_m > 3.9 and rng.random() < preset.crosswalk_share),
-                           lane_arrow=bool(rng.random() < preset.arrow_share), line_wear=worn))
+                           lane_arrow=arrow, line_wear=worn,
+                           road_text=bool(not arrow and rng.random() < preset.text_share)))
     return path, out
 
 
