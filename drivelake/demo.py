@@ -17,9 +17,10 @@ from typing import Final
 
 from warehouse import Lake, connect
 
-# seed 2292: its four 55 s drives pass 12 intersections of all three kinds (4-way, T, Y): a stop
-# sign (left turn), 7 signalised (left, right, straight) and 4 uncontrolled (left, right, straight)
-COHORT: Final = {"participants": 2, "drives": 2, "seed": 2292, "size": (960, 540),
+# seed 2332: its four 55 s drives pass 13 intersections of all three kinds (4-way, T, Y): 2 stop
+# signs (right, straight), 4 signalised (left, right, straight), 7 uncontrolled (left, right,
+# straight)
+COHORT: Final = {"participants": 2, "drives": 2, "seed": 2332, "size": (960, 540),
                  "duration_s": 55.0}
 STAMP: Final = "demo.json"
 # the demo's processor settings, written into each participant's profile: the COCO detector on
