@@ -166,6 +166,5 @@ def run_demo(args: argparse.Namespace) -> int:
         SELECT flag, usable, count(*) AS n FROM waypoints GROUP BY ALL ORDER BY ALL""")
     _evaluate(lake, out)
     _record_one_visit(lake, con)
-    print("\nnot yet in the demo: turns, other vehicles and pedestrians in the simulator (issue 3)")
-    print(f"query it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
+    print(f"\nquery it yourself: drivelake sql \"SELECT * FROM drives\" --lake {lake.root}")
     return 0

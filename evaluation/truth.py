@@ -53,16 +53,22 @@ def truth_file(path: str | Path) -> Path:
     return path
 
 
-def load_truth(path: str | Path) -> pa.Table:
-    """The truth visits, checked: required columns, known categories, integer frames."""
-    path = truth_file(path)
+def _read(path: Path, required: tuple[str, ...]) -> pa.Table:
+    """A CSV or Parquet truth table with its required columns; TruthError naming the file."""
     try:
         table = pq.read_table(path) if path.suffix == ".parquet" else pacsv.read_csv(path)
     except (pa.ArrowInvalid, OSError) as exc:
         raise TruthError(f"{path}: unreadable ({str(exc).splitlines()[0]})") from None
-    missing = [c for c in REQUIRED if c not in table.column_names]
+    missing = [c for c in required if c not in table.column_names]
     if missing:
         raise TruthError(f"{path}: missing column(s) {', '.join(missing)}")
+    return table
+
+
+def load_truth(path: str | Path) -> pa.Table:
+    """The truth visits, checked: required columns, known categories, integer frames."""
+    path = truth_file(path)
+    table = _read(path, REQUIRED)
     for column, allowed in (("signage", SIGNAGE), ("maneuver", MANEUVERS)):
         bad = sorted({v for v in table[column].to_pylist() if v not in allowed}, key=str)
         if bad:
@@ -88,13 +94,7 @@ def load_turns(path: str | Path) -> pa.Table | None:
             break
     else:
         return None
-    try:
-        table = pq.read_table(candidate) if candidate.suffix == ".parquet" else pacsv.read_csv(candidate)
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise TruthError(f"{candidate}: unreadable ({str(exc).splitlines()[0]})") from None
-    missing = [c for c in TURN_COLUMNS if c not in table.column_names]
-    if missing:
-        raise TruthError(f"{candidate}: missing column(s) {', '.join(missing)}")
+    table = _read(candidate, TURN_COLUMNS)
     bad = sorted({str(v) for v in table["kind"].to_pylist() if v not in ("turn", "bend")})
     if bad:
         raise TruthError(f"{candidate}: unknown kind value(s) {', '.join(bad)}")
