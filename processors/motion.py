@@ -13,6 +13,8 @@ vehicle travels >= 4.5 m between its start and end and moves >= 5 mph at the pea
 the odometer around the peak, which ingest corrected for the overlay's lag); start and
 end are where the peak falls back to its base (`extent_rel_height` of its prominence). Peaks
 within one smoothing length of a window's edge are not complete turns and are dropped.
+Consecutive turns to the same side with at most `piecemeal_max_gap_m` travelled between them
+are one turn taken in pieces (our addition: the paper's > 3 s spacing would keep two).
 """
 
 from __future__ import annotations
@@ -79,13 +81,14 @@ def odometer_speed_mps(ctx: DriveContext, frame: int, half_window_s: float = 0.5
 
 class Motion(Processor):
     name: ClassVar[str] = "motion"
-    version: ClassVar[int] = 2
+    version: ClassVar[int] = 3
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
     defaults: ClassVar[dict[str, float]] = {
         "smooth_frames": 15, "ref_yaw_rate_dps": 20.0,
         "min_peak_height": 0.25, "min_peak_prominence": 0.175, "min_peak_spacing_s": 3.0,
         "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
+        "piecemeal_max_gap_m": 10.0,  # our addition: same-side turns this close are one
         "hfov_deg": 120.0,  # used when the profile's [scene.camera] does not give hfov_deg
     }
 
@@ -123,10 +126,29 @@ class Motion(Processor):
                 if not np.isnan(a):
                     rows.append({"frame": int(k), "m1_px": a, "m2_px": b, "m1_smooth_px": c,
                                  "m2_smooth_px": d, "yaw_rate_dps": y})
-            turns += self._turns(frames, yaw_dps)
+            turns += self._merge_piecemeal(self._turns(frames, yaw_dps))
         for n, turn in enumerate(turns, start=1):
             turn["turn_no"] = n
         return {"motion": self.rows_table("motion", rows), "turns": self.rows_table("turns", turns)}
+
+    def _merge_piecemeal(self, turns: list[dict[str, object]]) -> list[dict[str, object]]:
+        """One turn from consecutive same-direction turns with at most `piecemeal_max_gap_m`
+        travelled between them (a turn taken in pieces, creeping or waiting in between)."""
+        dist = self.ctx.frame_dist_m
+        out: list[dict[str, object]] = []
+        for turn in turns:
+            prev = out[-1] if out else None
+            if (prev is not None and prev["direction"] == turn["direction"]
+                    and dist[turn["start_frame"]] - dist[prev["end_frame"]]
+                    <= self.params["piecemeal_max_gap_m"]):
+                top = prev if prev["peak_height"] >= turn["peak_height"] else turn
+                merged = {**top, "start_frame": prev["start_frame"], "end_frame": turn["end_frame"],
+                          "start_ts_utc": prev["start_ts_utc"], "end_ts_utc": turn["end_ts_utc"]}
+                merged["span_m"] = float(dist[merged["end_frame"]] - dist[merged["start_frame"]])
+                out[-1] = merged
+            else:
+                out.append(turn)
+        return out
 
     def _smooth(self, values: np.ndarray) -> np.ndarray:
         filled = np.where(np.isnan(values), 0.0, values)

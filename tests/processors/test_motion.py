@@ -88,3 +88,28 @@ def test_peak_speed_comes_from_the_odometer_not_the_late_overlay_reading():
     assert odometer_speed_mps(ctx, 50) == pytest.approx(6.0)
     ctx.frame_dist_m[:] = np.nan  # no odometer: the reading is all there is
     assert odometer_speed_mps(ctx, 50) == 0.0
+
+
+def _two_piece_motion(n: int, gap_s: float, speed_mps: float, peaks_dps=(25.0, 25.0)) -> Motion:
+    """Two yaw-rate humps `gap_s` apart (centre to centre) at a constant speed."""
+    proc = Motion(_ctx(n, speed_mps))
+    t = np.arange(n) / FPS
+    centre = t[n // 2]
+    yaw_dps = sum(p * np.exp(-0.5 * ((t - c) / 0.6) ** 2)
+                  for p, c in zip(peaks_dps, (centre - gap_s / 2, centre + gap_s / 2), strict=True))
+    m1 = np.tan(np.radians(yaw_dps / FPS)) * proc.focal_px
+    proc.m1 = {k: float(v) for k, v in enumerate(m1)}
+    proc.m2 = {k: abs(float(v)) for k, v in enumerate(m1)}
+    return proc
+
+
+def test_a_turn_taken_in_two_pieces_close_together_is_one_turn():
+    n = 400
+    [turn] = _two_piece_motion(n, 4.0, 2.5).finish([(0, n - 1)])["turns"].to_pylist()
+    assert turn["direction"] == "left"
+    assert turn["start_frame"] < n // 2 - 20 - 10 and turn["end_frame"] > n // 2 + 20 + 10
+    # the same two humps 4 s apart at 8 m/s are 32 m apart: two turns
+    assert _two_piece_motion(n, 4.0, 8.0).finish([(0, n - 1)])["turns"].num_rows == 2
+    # opposite sides are never merged
+    opposite = _two_piece_motion(n, 4.0, 2.5, (25.0, -25.0)).finish([(0, n - 1)])["turns"]
+    assert [t["direction"] for t in opposite.to_pylist()] == ["left", "right"]
