@@ -131,16 +131,20 @@ def plan_traffic(rng: np.random.Generator, motion: Motion) -> Traffic:
 
 LEAD_ACCEL_MPS2: Final = 2.0
 LEAD_HEAD_START_S: Final = 0.8  # the lead car moves off this long before the ego does
+LEAD_CLEARS_M: Final = 12.0
 
 
 def _lead_car(rng: np.random.Generator, motion: Motion, x: Intersection,
               halt: tuple[int, int] | None) -> list[Mover]:
-    """The car the ego waits behind: standing at the line, pulling away on green, straight on."""
+    """The car the ego waits behind: standing at the line, pulling away on green, gone once it
+    is LEAD_CLEARS_M past the node (where it would turn out of the picture)."""
     if not (x.lead_gap_m and halt):
         return []
-    cx, cy = x.approach_point(x.stop_line_m - HALT_BEFORE_LINE_M - CAR_LENGTH_M / 2)
+    station_m = x.stop_line_m - HALT_BEFORE_LINE_M - CAR_LENGTH_M / 2
+    cx, cy = x.approach_point(station_m)
     go_s = float(motion.t_s[halt[1]]) - LEAD_HEAD_START_S
-    return [Mover("car", cx, cy, x.approach.heading0_rad, 12.0, 0.0, go_s + 20.0, _colour(rng),
+    gone_s = go_s + math.sqrt(2 * (x.centre_m + LEAD_CLEARS_M - station_m) / LEAD_ACCEL_MPS2)
+    return [Mover("car", cx, cy, x.approach.heading0_rad, 12.0, 0.0, gone_s, _colour(rng),
                   LEAD_ACCEL_MPS2, go_s)]
 
 
