@@ -7,6 +7,7 @@ import shutil
 import pytest
 
 from processors.engine import merge_windows, plan, run
+from processors.motion import Motion
 from warehouse import Lake, connect
 
 
@@ -33,7 +34,7 @@ def test_process_writes_every_processor_table_and_records_runs(lake):
                        "GROUP BY ALL ORDER BY ALL").fetchall()
     assert runs == [("motion", "ok", 2), ("stoplines", "ok", 2)]
     prov = con.execute("SELECT DISTINCT processor FROM motion").fetchall()
-    assert prov == [("motion:1",)]
+    assert prov == [(f"motion:{Motion.version}",)]
 
 
 def test_a_second_run_skips_what_is_current_and_force_redoes_it(lake):

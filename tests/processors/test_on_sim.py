@@ -13,9 +13,10 @@ from sim.overlay import OverlayStyle
 from sim.world import Route
 from warehouse import Lake, connect
 
-# two visible lines and a right turn; an absent line and a visible one on a straight route;
-# a visible line and a left turn
-SEEDS = {"drive_125": 125, "drive_45": 45, "drive_27": 27}
+# two visible lines (one with STOP painted before it) and a right turn; an absent line with
+# STOP text and a visible one on a straight route; a left and a right turn, a crosswalk and a
+# lane arrow
+SEEDS = {"drive_56": 56, "drive_57": 57, "drive_106": 106}
 SECONDS = 24.0
 
 
@@ -68,7 +69,8 @@ def test_turns_are_found_where_the_route_turns_and_nowhere_else(processed):
     assert {t["direction"] for t in complete} == {"left", "right"}
     assert len(found) == len(complete), (found, complete)
     for t in complete:
-        drive_id, direction, start, end = next(f for f in found if f[0] == t["drive_id"])
+        drive_id, direction, start, end = min((f for f in found if f[0] == t["drive_id"]),
+                                              key=lambda f: abs(f[2] - t["start_frame"]))
         assert direction == t["direction"]
         assert abs(start - t["start_frame"]) <= 15 and abs(end - t["end_frame"]) <= 15, (t, start, end)
 
