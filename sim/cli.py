@@ -21,13 +21,16 @@ def parse_size(text: str) -> tuple[int, int]:
 def run_sim(args: argparse.Namespace) -> int:
     try:
         size = parse_size(args.size)
+        segment_s = getattr(args, "segment", None)
+        if segment_s is not None and not segment_s > 0:
+            raise ValueError(f"--segment {segment_s}: need a positive number of seconds")
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     total = args.participants * args.drives
     with tqdm(total=total, desc="sim", unit="drive") as bar:
         simulate(args.out, args.participants, args.drives, args.seed, size, args.fps,
-                 args.duration, segment_s=getattr(args, "segment", None), preset=args.preset,
+                 args.duration, segment_s=segment_s, preset=args.preset,
                  on_drive=lambda _d: bar.update(), workers=args.workers)
     print(f"wrote {total} drive(s) to {args.out} (truth in {args.out}/truth, marks in "
           f"{args.out}/marks.csv)")

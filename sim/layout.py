@@ -163,6 +163,11 @@ def stop_sign_xy(x: Intersection) -> tuple[float, float]:
                             STOP_SIGN_LATERAL_M - EGO_LATERAL_M)
 
 
+def signal_stations(x: Intersection) -> tuple[float, ...]:
+    """Approach stations of the signal heads: the planned arrays, else one over the centre."""
+    return x.arrays_m or (x.centre_m,)
+
+
 def signal_xys(x: Intersection) -> list[tuple[float, float]]:
     """Signal heads over the ego's approach lane, one per array station."""
-    return [x.approach_point(a) for a in (x.arrays_m or (x.centre_m,))]
+    return [x.approach_point(a) for a in signal_stations(x)]

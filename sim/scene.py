@@ -17,7 +17,7 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.layout import Layout, stop_sign_xy
+from sim.layout import Layout, signal_stations, stop_sign_xy
 from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from sim.path import Path, Piece
 from sim.traffic import Traffic, draw_traffic
@@ -228,7 +228,7 @@ class SceneRenderer:
             if x.control == "stop_sign":
                 self._draw_stop_sign(frame, pose, x)
             elif x.control == "traffic_light":
-                for station_m in x.arrays_m or (x.centre_m,):
+                for station_m in signal_stations(x):
                     self._draw_signal(frame, pose, x, station_m, x.mark_id in red)
         frame[cam.hood_row_px:] = self._hood
         return frame
@@ -316,10 +316,9 @@ class SceneRenderer:
         has = np.isfinite(depth)
         if not has.any():
             return depth
-        seg = np.searchsorted(sel, sel[hit])
         wall = sel[hit]  # per column: the front it sees (meaningless where ~has)
         z = np.where(has, depth, np.inf).astype(np.float32)
-        along = walls.u0_m[wall] + mu[cols, seg] * np.hypot(*walls.e_xy[wall].T)
+        along = walls.u0_m[wall] + mu[cols, hit] * np.hypot(*walls.e_xy[wall].T)
         tall_m = np.where(has, walls.height_m[wall], -1.0).astype(np.float32)
         with np.errstate(divide="ignore", invalid="ignore"):
             bottom = cam.horizon_px + cam.focal_px * cam.height_m / z

@@ -142,3 +142,9 @@ def test_headpose_command_prints_one_json_object_per_frame_of_a_video(tmp_path, 
 def test_headpose_command_names_a_missing_file(tmp_path, capsys):
     assert main(["headpose", str(tmp_path / "none.png")]) == 1
     assert "none.png" in capsys.readouterr().err
+
+
+def test_sim_refuses_a_non_positive_segment_length(tmp_path, capsys):
+    assert main(["sim", str(tmp_path / "out"), "--segment", "0"]) == 2
+    assert "--segment 0.0: need a positive number of seconds" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

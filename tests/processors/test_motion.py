@@ -49,14 +49,18 @@ def test_a_sideways_sliding_view_gives_m1_equal_to_the_shift_and_left_is_positiv
     assert table[5]["yaw_rate_dps"] > 0  # scene sliding right = turning left
 
 
-def _turn_motion(n: int, peak_dps: float, speed_mps: float = 8.0, width_s: float = 1.2) -> Motion:
-    proc = Motion(_ctx(n, speed_mps))
-    t = np.arange(n) / FPS
-    yaw_dps = peak_dps * np.exp(-0.5 * ((t - t[n // 2]) / width_s) ** 2)
+def _fed_motion(yaw_dps: np.ndarray, speed_mps: float) -> Motion:
+    """A Motion processor whose per-frame M1 is what this yaw-rate track would produce."""
+    proc = Motion(_ctx(len(yaw_dps), speed_mps))
     m1 = np.tan(np.radians(yaw_dps / FPS)) * proc.focal_px
     proc.m1 = {k: float(v) for k, v in enumerate(m1)}
     proc.m2 = {k: abs(float(v)) for k, v in enumerate(m1)}
     return proc
+
+
+def _turn_motion(n: int, peak_dps: float, speed_mps: float = 8.0, width_s: float = 1.2) -> Motion:
+    t = np.arange(n) / FPS
+    return _fed_motion(peak_dps * np.exp(-0.5 * ((t - t[n // 2]) / width_s) ** 2), speed_mps)
 
 
 def test_a_left_turn_peak_is_one_turn_with_start_peak_end():
@@ -92,15 +96,11 @@ def test_peak_speed_comes_from_the_odometer_not_the_late_overlay_reading():
 
 def _two_piece_motion(n: int, gap_s: float, speed_mps: float, peaks_dps=(25.0, 25.0)) -> Motion:
     """Two yaw-rate humps `gap_s` apart (centre to centre) at a constant speed."""
-    proc = Motion(_ctx(n, speed_mps))
     t = np.arange(n) / FPS
     centre = t[n // 2]
     yaw_dps = sum(p * np.exp(-0.5 * ((t - c) / 0.6) ** 2)
                   for p, c in zip(peaks_dps, (centre - gap_s / 2, centre + gap_s / 2), strict=True))
-    m1 = np.tan(np.radians(yaw_dps / FPS)) * proc.focal_px
-    proc.m1 = {k: float(v) for k, v in enumerate(m1)}
-    proc.m2 = {k: abs(float(v)) for k, v in enumerate(m1)}
-    return proc
+    return _fed_motion(yaw_dps, speed_mps)
 
 
 def test_a_turn_taken_in_two_pieces_close_together_is_one_turn():
