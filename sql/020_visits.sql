@@ -107,26 +107,22 @@ SELECT participant_id, drive_id, mark_id, pass_no,
 FROM numbered
 GROUP BY ALL;
 
-CREATE OR REPLACE VIEW stg_scene_odometer AS
-SELECT participant_id, drive_id, frame, ts_utc, dist_m
-FROM frames
-WHERE camera = 'scene' AND ts_utc IS NOT NULL AND dist_m IS NOT NULL;
-
 CREATE OR REPLACE VIEW visits AS
 WITH drive_odo AS (
-    SELECT participant_id, drive_id, min(dist_m) AS first_odo_m, max(dist_m) AS drive_dist_m
-    FROM stg_scene_odometer GROUP BY ALL
-), fix_probes AS (  -- the odometer at both fixes of the nearest segment, in one as-of pass
-    SELECT participant_id, drive_id, mark_id, pass_no, 'a' AS fix, a_ts AS ts FROM stg_passes
+    SELECT k.participant_id, k.drive_id, min(b.lo_m) AS first_odo_m, max(b.hi_m) AS drive_dist_m
+    FROM stg_odometer_blocks b JOIN stg_drive_keys k USING (drive_no)
+    GROUP BY ALL
+), fix_probes AS (  -- the odometer at both fixes of the nearest segment
+    SELECT participant_id, drive_id, mark_id, pass_no, 'a' AS fix, epoch(a_ts) AS target
+    FROM stg_passes
     UNION ALL
-    SELECT participant_id, drive_id, mark_id, pass_no, 'b', coalesce(b_ts, a_ts) FROM stg_passes
+    SELECT participant_id, drive_id, mark_id, pass_no, 'b', epoch(coalesce(b_ts, a_ts))
+    FROM stg_passes
 ), fix_odo AS (
-    SELECT q.participant_id, q.drive_id, q.mark_id, q.pass_no,
-           max(o.dist_m) FILTER (WHERE q.fix = 'a') AS a_odo_m,
-           max(o.dist_m) FILTER (WHERE q.fix = 'b') AS b_odo_m
-    FROM fix_probes q
-    ASOF LEFT JOIN stg_scene_odometer o
-      ON q.participant_id = o.participant_id AND q.drive_id = o.drive_id AND q.ts >= o.ts_utc
+    SELECT participant_id, drive_id, mark_id, pass_no,
+           max(at_dist_m) FILTER (WHERE fix = 'a') AS a_odo_m,
+           max(at_dist_m) FILTER (WHERE fix = 'b') AS b_odo_m
+    FROM odometer_at_or_before('fix_probes', true)
     GROUP BY ALL
 ), closest AS (
     SELECT p.*, d.drive_dist_m,
@@ -148,41 +144,32 @@ WITH drive_odo AS (
     UNION ALL
     SELECT participant_id, drive_id, mark_id, pass_no, 'closest', closest_dist_m
     FROM closest WHERE reason IS NULL
-), ahead_hits AS (
-    SELECT a.participant_id, a.drive_id, a.mark_id, a.pass_no, a.what, o.frame, o.ts_utc, o.dist_m
-    FROM ahead a
-    ASOF LEFT JOIN stg_scene_odometer o
-      ON o.participant_id = a.participant_id AND o.drive_id = a.drive_id AND a.target_m <= o.dist_m
-), behind_hits AS (  -- last frame at or before the window end
-    SELECT c.participant_id, c.drive_id, c.mark_id, c.pass_no, o.frame AS end_frame,
-           o.ts_utc AS end_ts_utc, o.dist_m AS end_dist_m
-    FROM closest c
-    ASOF LEFT JOIN stg_scene_odometer o
-      ON o.participant_id = c.participant_id AND o.drive_id = c.drive_id
-     AND c.closest_dist_m + param('visit_half_window_m') >= o.dist_m
-    WHERE c.reason IS NULL
+), behind AS (  -- last frame at or before the window end
+    SELECT participant_id, drive_id, mark_id, pass_no,
+           closest_dist_m + param('visit_half_window_m') AS target
+    FROM closest WHERE reason IS NULL
 ), win AS (
-    SELECT h.participant_id, h.drive_id, h.mark_id, h.pass_no,
-           max(frame) FILTER (WHERE what = 'start') AS start_frame,
-           max(ts_utc) FILTER (WHERE what = 'start') AS start_ts_utc,
-           max(dist_m) FILTER (WHERE what = 'start') AS start_dist_m,
-           max(frame) FILTER (WHERE what = 'closest') AS closest_frame,
-           max(ts_utc) FILTER (WHERE what = 'closest') AS closest_ts_utc
-    FROM ahead_hits h GROUP BY ALL
+    SELECT participant_id, drive_id, mark_id, pass_no,
+           max(at_frame) FILTER (WHERE what = 'start') AS start_frame,
+           max(at_ts_utc) FILTER (WHERE what = 'start') AS start_ts_utc,
+           max(at_dist_m) FILTER (WHERE what = 'start') AS start_dist_m,
+           max(at_frame) FILTER (WHERE what = 'closest') AS closest_frame,
+           max(at_ts_utc) FILTER (WHERE what = 'closest') AS closest_ts_utc
+    FROM odometer_at_or_past('ahead') GROUP BY ALL
 )
 SELECT c.participant_id, c.drive_id,
        c.drive_id || '_' || c.mark_id || '_' || c.pass_no AS visit_id,
        c.mark_id, c.pass_no, round(c.approach_m, 2) AS approach_m,
        w.closest_frame, w.closest_ts_utc, c.closest_dist_m,
        w.start_frame, w.start_ts_utc, w.start_dist_m,
-       b.end_frame, b.end_ts_utc, b.end_dist_m,
+       b.at_frame AS end_frame, b.at_ts_utc AS end_ts_utc, b.at_dist_m AS end_dist_m,
        coalesce(c.closest_dist_m - param('visit_half_window_m') < 0, false) AS clipped_start,
        coalesce(c.closest_dist_m + param('visit_half_window_m') > c.drive_dist_m, false)
            AS clipped_end,
        c.reason
 FROM closest c
 LEFT JOIN win w USING (participant_id, drive_id, mark_id, pass_no)
-LEFT JOIN behind_hits b USING (participant_id, drive_id, mark_id, pass_no);
+LEFT JOIN odometer_at_or_before('behind', false) b USING (participant_id, drive_id, mark_id, pass_no);
 
 -- Where each scene frame was: the cleaned track interpolated linearly in time between the
 -- fixes before and after the frame (NULL outside the track). For maps and the explorer.

@@ -75,17 +75,27 @@ FROM t GROUP BY visit_id;
 -- Only detections made between signage_before_m before and signage_after_m after the closest
 -- approach count: a back-to-back neighbour's sign or light, seen on its own approach, does not.
 CREATE OR REPLACE VIEW visit_sign_detections AS
+WITH first_probes AS (
+    SELECT participant_id, drive_id, visit_id, closest_dist_m - param('signage_before_m') AS target_m
+    FROM ok_visits
+), last_probes AS (
+    SELECT visit_id, participant_id, drive_id, closest_dist_m + param('signage_after_m') AS target
+    FROM ok_visits
+), counted AS (  -- the frames of the counted stretch, inside the visit window
+    SELECT v.visit_id, v.participant_id, v.drive_id,
+           greatest(v.start_frame, f.at_frame) AS first_frame,
+           least(v.end_frame, l.at_frame) AS last_frame
+    FROM ok_visits v
+    JOIN odometer_at_or_past('first_probes') f USING (visit_id)
+    JOIN odometer_at_or_before('last_probes', false) l USING (visit_id)
+)
 SELECT v.visit_id, o.frame, o."class", o.score, o.x0_px, o.y0_px, o.x1_px, o.y1_px,
        (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px,
        coalesce(o.every_n_frames, 1) AS every_n_frames
-FROM ok_visits v
+FROM objects o
+JOIN counted v ON v.participant_id = o.participant_id AND v.drive_id = o.drive_id
+ AND o.frame BETWEEN v.first_frame AND v.last_frame
 JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
-JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
- AND o.frame BETWEEN v.start_frame AND v.end_frame
-JOIN stg_scene_odometer od ON od.participant_id = o.participant_id AND od.drive_id = o.drive_id
- AND od.frame = o.frame
- AND od.dist_m BETWEEN v.closest_dist_m - param('signage_before_m')
-                   AND v.closest_dist_m + param('signage_after_m')
 WHERE (o."class" = 'stop sign'
        AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
        AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
@@ -107,10 +117,10 @@ WITH qualified AS (
 ), seen AS (
     SELECT q.visit_id, q.last_frame, o.frame,
            o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame) AS gap
-    FROM qualified q
-    JOIN ok_visits v USING (visit_id)
-    JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
-    JOIN objects o ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
+    FROM objects o
+    JOIN (qualified q JOIN ok_visits v USING (visit_id)
+          JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id)
+      ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
      AND o."class" = 'stop sign' AND o.frame BETWEEN q.last_frame AND v.end_frame
      AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
 ), cut AS (

@@ -54,15 +54,16 @@ WITH d AS (
            max(density_px) OVER (PARTITION BY visit_id) AS visit_max_px,
            lag(density_px) OVER (PARTITION BY visit_id ORDER BY frame) AS previous_px
     FROM visit_light_density
-), candidates AS (
-    SELECT d.visit_id, d.frame, d.density_px, o.dist_m
+), peak_frames AS (
+    SELECT v.participant_id, v.drive_id, d.visit_id, d.frame AS target_frame, d.density_px
     FROM d
     JOIN ok_visits v USING (visit_id)
-    JOIN stg_scene_odometer o ON o.participant_id = v.participant_id
-     AND o.drive_id = v.drive_id AND o.frame = d.frame
     WHERE d.density_px > 0 AND d.density_px = d.local_max_px
       AND d.density_px >= param('light_peak_min_share') * d.visit_max_px
       AND (d.previous_px IS NULL OR d.previous_px < d.density_px)
+), candidates AS (
+    SELECT visit_id, target_frame AS frame, density_px, at_dist_m AS dist_m
+    FROM odometer_at_frame('peak_frames') WHERE at_dist_m IS NOT NULL
 ), by_distance AS (
     SELECT *, sum(CASE WHEN gap_m IS NULL OR gap_m >= param('light_array_separation_m')
                        THEN 1 ELSE 0 END) OVER (PARTITION BY visit_id ORDER BY frame) AS group_no
@@ -113,10 +114,10 @@ JOIN halts h ON h.participant_id = v.participant_id AND h.drive_id = v.drive_id
 GROUP BY v.visit_id;
 
 CREATE OR REPLACE VIEW bounds AS
-WITH ev AS (
+WITH joined AS (
     SELECT v.participant_id, v.drive_id, v.visit_id, g.signage, m.maneuver,
            m.turn_start_frame, m.turn_end_frame, s.crossing_frame, r.release_frame,
-           lp.pass_frame, po.dist_m AS pass_dist_m, g.stop_sign_out_of_view_frame,
+           lp.pass_frame AS target_frame, g.stop_sign_out_of_view_frame,
            coalesce(la.n_arrays, 1) AS n_arrays, la.near_pass_frame,
            coalesce(g.missing, m.missing) AS missing
     FROM ok_visits v
@@ -126,9 +127,10 @@ WITH ev AS (
     LEFT JOIN visit_halt_release r USING (visit_id)
     LEFT JOIN visit_light_pass lp USING (visit_id)
     LEFT JOIN visit_light_arrays la USING (visit_id)
-    LEFT JOIN stg_scene_odometer po
-      ON po.participant_id = v.participant_id AND po.drive_id = v.drive_id
-     AND po.frame = lp.pass_frame
+), ev AS (  -- with the odometer where the last light array is passed
+    SELECT * EXCLUDE (target_frame, at_frame, at_ts_utc, at_dist_m),
+           target_frame AS pass_frame, at_dist_m AS pass_dist_m
+    FROM odometer_at_frame('joined')
 ), entry_rule AS (
     SELECT *,
            CASE
@@ -154,57 +156,56 @@ WITH ev AS (
                WHEN signage = 'traffic_light' AND crossing_frame IS NULL
                     AND NOT (n_arrays > 1 AND near_pass_frame IS NOT NULL)
                    THEN pass_dist_m - param('light_single_entry_before_m')
-           END AS entry_target_m
+           END AS target_m
     FROM ev
+), entry_frames AS (
+    SELECT * EXCLUDE (target_m, at_frame, at_ts_utc, at_dist_m),
+           coalesce(entry_direct_frame, at_frame) AS target_frame
+    FROM odometer_at_or_past('entry_rule')
 ), entry AS (
-    SELECT e.*, coalesce(e.entry_direct_frame, t.frame) AS entry_frame
-    FROM entry_rule e
-    ASOF LEFT JOIN stg_scene_odometer t
-      ON t.participant_id = e.participant_id AND t.drive_id = e.drive_id
-     AND e.entry_target_m <= t.dist_m
+    SELECT * EXCLUDE (target_frame, at_frame, at_ts_utc, at_dist_m),
+           target_frame AS entry_frame, at_dist_m AS entry_dist_m, at_ts_utc AS entry_ts_utc
+    FROM odometer_at_frame('entry_frames')
 ), exit_rule AS (
-    SELECT e.*, o.dist_m AS entry_dist_m, o.ts_utc AS entry_ts_utc,
+    SELECT *,
            CASE
-               WHEN e.entry_frame IS NULL THEN NULL
-               WHEN e.maneuver IN ('left', 'right') AND e.turn_end_frame > e.entry_frame
+               WHEN entry_frame IS NULL THEN NULL
+               WHEN maneuver IN ('left', 'right') AND turn_end_frame > entry_frame
                    THEN 'turn_end'
-               WHEN e.signage = 'stop_sign' THEN 'entry_plus_30m'
-               WHEN e.signage = 'traffic_light' AND e.pass_dist_m IS NOT NULL AND e.n_arrays > 1
+               WHEN signage = 'stop_sign' THEN 'entry_plus_30m'
+               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL AND n_arrays > 1
                    THEN 'last_array_plus_2_5m'
-               WHEN e.signage = 'traffic_light' AND e.pass_dist_m IS NOT NULL
+               WHEN signage = 'traffic_light' AND pass_dist_m IS NOT NULL
                    THEN 'single_array_plus_15m'
            END AS exit_rule
-    FROM entry e
-    LEFT JOIN stg_scene_odometer o
-      ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id AND o.frame = e.entry_frame
+    FROM entry
 ), exit_target AS (
     SELECT *,
            CASE exit_rule
                WHEN 'entry_plus_30m' THEN entry_dist_m + param('stop_sign_exit_after_entry_m')
                WHEN 'single_array_plus_15m' THEN pass_dist_m + param('light_single_exit_after_m')
                WHEN 'last_array_plus_2_5m' THEN pass_dist_m + param('light_multi_exit_after_m')
-           END AS exit_target_m
+           END AS target_m
     FROM exit_rule
+), exit_frames AS (
+    SELECT * EXCLUDE (target_m, at_frame, at_ts_utc, at_dist_m),
+           CASE WHEN exit_rule = 'turn_end' THEN turn_end_frame ELSE at_frame END AS target_frame
+    FROM odometer_at_or_past('exit_target')
 ), exits AS (
-    SELECT x.*, CASE WHEN x.exit_rule = 'turn_end' THEN x.turn_end_frame ELSE t.frame END
-                    AS exit_frame
-    FROM exit_target x
-    ASOF LEFT JOIN stg_scene_odometer t
-      ON t.participant_id = x.participant_id AND t.drive_id = x.drive_id
-     AND x.exit_target_m <= t.dist_m
+    SELECT * EXCLUDE (target_frame, at_frame, at_ts_utc, at_dist_m),
+           target_frame AS exit_frame, at_ts_utc AS exit_ts_utc, at_dist_m AS exit_dist_m
+    FROM odometer_at_frame('exit_frames')
 )
-SELECT x.participant_id, x.drive_id, x.visit_id, x.signage, x.maneuver,
-       x.entry_frame, x.entry_ts_utc, x.entry_dist_m, x.entry_rule,
-       x.exit_frame, o.ts_utc AS exit_ts_utc, o.dist_m AS exit_dist_m, x.exit_rule,
+SELECT participant_id, drive_id, visit_id, signage, maneuver,
+       entry_frame, entry_ts_utc, entry_dist_m, entry_rule,
+       exit_frame, exit_ts_utc, exit_dist_m, exit_rule,
        CASE
-           WHEN x.missing IS NOT NULL THEN x.missing
-           WHEN x.signage = 'none' AND x.maneuver = 'straight' THEN 'none_straight'
-           WHEN x.entry_frame IS NULL AND x.signage = 'traffic_light'
+           WHEN missing IS NOT NULL THEN missing
+           WHEN signage = 'none' AND maneuver = 'straight' THEN 'none_straight'
+           WHEN entry_frame IS NULL AND signage = 'traffic_light'
                THEN 'no stop line and no light passing'
-           WHEN x.entry_frame IS NULL THEN 'no entry evidence'
-           WHEN x.exit_frame IS NULL THEN 'no exit evidence'
-           WHEN x.exit_frame < x.entry_frame THEN 'exit before entry'
+           WHEN entry_frame IS NULL THEN 'no entry evidence'
+           WHEN exit_frame IS NULL THEN 'no exit evidence'
+           WHEN exit_frame < entry_frame THEN 'exit before entry'
        END AS reason
-FROM exits x
-LEFT JOIN stg_scene_odometer o
-  ON o.participant_id = x.participant_id AND o.drive_id = x.drive_id AND o.frame = x.exit_frame;
+FROM exits;

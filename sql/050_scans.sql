@@ -34,11 +34,11 @@ FROM scans;
 -- Scans around each visit's entry, by the scan's peak: in the approach zone (approach_zone_m
 -- of travel before entry), inside the bounds (entry..exit), within +-entry_window_s of entry.
 CREATE OR REPLACE VIEW visit_scans AS
-WITH peaks AS (
-    SELECT s.*, o.dist_m AS peak_dist_m
-    FROM head_scans s
-    ASOF JOIN stg_scene_odometer o
-      ON o.participant_id = s.participant_id AND o.drive_id = s.drive_id AND s.peak_ts_utc >= o.ts_utc
+WITH probes AS (
+    SELECT *, epoch(peak_ts_utc) AS target FROM head_scans
+), peaks AS (
+    SELECT * EXCLUDE (target, at_frame, at_ts_utc, at_dist_m), at_dist_m AS peak_dist_m
+    FROM odometer_at_or_before('probes', true) WHERE at_dist_m IS NOT NULL
 ), zoned AS (
     SELECT b.visit_id, p.scan_id, p.direction, p.peak_yaw_deg, p.duration_s,
            p.peak_dist_m >= b.entry_dist_m - param('approach_zone_m')

@@ -90,18 +90,27 @@ def _defines(sql_text: str, view: str) -> bool:
 
 # Intermediate views that later views read many times, in dependency order. DuckDB inlines a
 # view wherever it is named, so without this `visit_summary` recomputes `visits` ~8 times.
-MATERIALIZED: Final = ("stg_scene_odometer", "visits", "halts", "visit_sign_detections",
+MATERIALIZED: Final = ("stg_drive_keys", "stg_scene_odometer", "stg_odometer_blocks", "stg_passes", "visits", "halts", "visit_sign_detections",
                        "visit_stop_sign_track", "visit_signage", "visit_maneuver", "visit_stopline", "visit_light_density",
                        "visit_light_arrays", "bounds",
                        "head_scans", "visit_scans")
 
 
 def materialize(con: duckdb.DuckDBPyConnection, names: list[str]) -> None:
-    """Replace heavy intermediate views by snapshots of their rows under the same name."""
-    for name in names:
-        con.execute(f"CREATE TEMP TABLE _m_{name} AS SELECT * FROM {name}")
-        con.execute(f"DROP VIEW {name}")
-        con.execute(f"CREATE VIEW {name} AS SELECT * FROM _m_{name}")
+    """Replace heavy intermediate views by snapshots of their rows under the same name.
+
+    The snapshots are built with the joins' sides as the SQL writes them: the odometer lookups
+    put the few probes on the build side, which DuckDB's estimates (blown up by the as-of
+    joins) would otherwise swap for the millions of frames.
+    """
+    con.execute("SET disabled_optimizers = 'build_side_probe_side'")
+    try:
+        for name in names:
+            con.execute(f"CREATE TEMP TABLE _m_{name} AS SELECT * FROM {name}")
+            con.execute(f"DROP VIEW {name}")
+            con.execute(f"CREATE VIEW {name} AS SELECT * FROM _m_{name}")
+    finally:
+        con.execute("RESET disabled_optimizers")
 
 
 def connect(lake: str | os.PathLike | Lake | None = None,
@@ -117,6 +126,7 @@ def connect(lake: str | os.PathLike | Lake | None = None,
     lake = lake if isinstance(lake, Lake) else Lake(lake)
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")
+    con.execute("SET parquet_metadata_cache = true")
     define_views(con, lake, params, live)
     return con
 
