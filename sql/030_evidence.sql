@@ -149,7 +149,7 @@ WITH counts AS (
     FROM ok_visits v LEFT JOIN visit_sign_detections s USING (visit_id)
     GROUP BY v.visit_id
 ), ran AS (
-    SELECT DISTINCT drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+    SELECT DISTINCT participant_id, drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
 )
 SELECT c.*,
        CASE
@@ -165,7 +165,7 @@ SELECT c.*,
 FROM counts c
 JOIN ok_visits v USING (visit_id)
 LEFT JOIN visit_stop_sign_track t USING (visit_id)
-LEFT JOIN ran ON ran.drive_id = v.drive_id;
+LEFT JOIN ran ON ran.participant_id = v.participant_id AND ran.drive_id = v.drive_id;
 
 -- Manoeuvre by proximity of a turn, else straight (NULL while motion has not run).
 CREATE OR REPLACE VIEW visit_maneuver AS
@@ -176,5 +176,6 @@ SELECT v.visit_id,
        CASE WHEN ran.drive_id IS NULL THEN 'motion not run' END AS missing
 FROM ok_visits v
 LEFT JOIN visit_turn t USING (visit_id)
-LEFT JOIN (SELECT DISTINCT drive_id FROM runs WHERE step = 'motion' AND status = 'ok') ran
-  ON ran.drive_id = v.drive_id;
+LEFT JOIN (SELECT DISTINCT participant_id, drive_id FROM runs
+           WHERE step = 'motion' AND status = 'ok') ran
+  ON ran.participant_id = v.participant_id AND ran.drive_id = v.drive_id;

@@ -40,16 +40,17 @@ GROUP BY ALL;
 -- Where the detector ran on every Nth frame only those frames are averaged.
 CREATE OR REPLACE VIEW traffic_density AS
 WITH step AS (
-    SELECT drive_id, coalesce(max(every_n_frames), 1) AS every_n FROM objects GROUP BY drive_id
+    SELECT participant_id, drive_id, coalesce(max(every_n_frames), 1) AS every_n
+    FROM objects GROUP BY ALL
 ), ran AS (
-    SELECT DISTINCT drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+    SELECT DISTINCT participant_id, drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
 ), f AS (
     SELECT v.visit_id, v.participant_id, v.drive_id, fr.frame, fr.ts_utc
     FROM ok_visits v
-    JOIN ran USING (drive_id)
+    JOIN ran USING (participant_id, drive_id)
     JOIN frames fr ON fr.participant_id = v.participant_id AND fr.drive_id = v.drive_id
      AND fr.camera = 'scene' AND fr.frame BETWEEN v.start_frame AND v.end_frame
-    LEFT JOIN step s ON s.drive_id = v.drive_id
+    LEFT JOIN step s ON s.participant_id = v.participant_id AND s.drive_id = v.drive_id
     WHERE fr.ts_utc IS NOT NULL AND fr.frame % coalesce(s.every_n, 1) = 0
 ), boxes AS (
     SELECT drive_id, frame, count(*) AS n_vehicles,

@@ -112,6 +112,16 @@ def test_signage_is_unknown_with_a_reason_before_objects_ran(tmp_path):
         [(None, "objects not run")]
 
 
+def test_a_run_of_another_participants_drive_with_the_same_id_does_not_count(tmp_path):
+    lake = _lake(tmp_path)
+    log = RunLog(lake)
+    for step in ("objects", "motion"):
+        log.add(step=step, status="ok", participant_id="P02", drive_id=DRIVE)
+    con = connect(lake)
+    assert con.execute("SELECT missing FROM visit_signage").fetchall() == [("objects not run",)]
+    assert con.execute("SELECT missing FROM visit_maneuver").fetchall() == [("motion not run",)]
+
+
 def test_stop_sign_leaves_the_view_after_its_last_detection(tmp_path):
     lake = _lake(tmp_path)
     _ran(lake, "objects")
