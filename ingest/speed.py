@@ -23,6 +23,7 @@ from ingest.overlay.track import Run, value_per_frame
 
 AGREE_TO_RESTART: Final = 3
 UPDATE_INTERVAL_S: Final = 1.0  # overlay speed refresh period
+REST_FIT_READINGS: Final = 3  # readings a start from (or stop to) rest is extrapolated from
 
 
 @dataclass
@@ -67,7 +68,52 @@ def speed_samples(runs: list[tuple[float, float, float]], lag_s: float) -> tuple
         if until_s - start_s > 1.5 * UPDATE_INTERVAL_S:
             times.append(until_s - lag_s - UPDATE_INTERVAL_S)
             values.append(v)
-    return np.asarray(times), np.asarray(values)
+    return _rest_edges(times, values)
+
+
+def _rest_edges(times: list[float], values: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Knots plus the moments the vehicle sets off from rest and comes to rest.
+
+    Between a reading of 0 and the first moving one, a plain ramp would have the vehicle set off
+    right after the 0 was read, up to a second early: at the speeds where it leaves a stop line
+    that runs the odometer ~0.2-0.4 m ahead. Where the next readings show the acceleration, the
+    start is put where a straight line through them (constant acceleration, up to
+    REST_FIT_READINGS readings) reaches 0; the stop, alike, from the last readings before it.
+    """
+    out_t, out_v = list(times[:1]), list(values[:1])
+    for i in range(1, len(times)):
+        t0, v0, t1, v1 = times[i - 1], values[i - 1], times[i], values[i]
+        edge_s = None
+        if v0 == 0 < v1:
+            edge_s = _zero_crossing_s(times[i:i + REST_FIT_READINGS],
+                                      values[i:i + REST_FIT_READINGS], rising=True)
+        elif v1 == 0 < v0:
+            first = max(i - REST_FIT_READINGS, 0)
+            edge_s = _zero_crossing_s(times[first:i], values[first:i], rising=False)
+        if edge_s is not None and t0 < edge_s < t1:
+            out_t.append(edge_s)
+            out_v.append(0.0)
+        out_t.append(t1)
+        out_v.append(v1)
+    return np.asarray(out_t), np.asarray(out_v)
+
+
+def _zero_crossing_s(times: list[float], values: list[float], rising: bool) -> float | None:
+    """Where a least-squares line through monotone readings reaches 0 (None if it cannot)."""
+    t, v = np.asarray(times), np.asarray(values)
+    steps = np.diff(v) if rising else -np.diff(v)
+    # keep the readings that still accelerate away from (or decelerate into) rest
+    keep = len(v) if (steps > 0).all() else int(np.argmin(steps > 0)) + 1
+    if rising:
+        t, v = t[:keep], v[:keep]
+    else:
+        t, v = t[len(v) - keep:], v[len(v) - keep:]
+    if len(t) < 2:
+        return None
+    slope, intercept = np.polyfit(t, v, 1)
+    if (slope > 0) != rising or slope == 0:
+        return None
+    return float(-intercept / slope)
 
 
 def integrate_distance(t_s: np.ndarray, knot_t_s: np.ndarray, knot_v_mps: np.ndarray) -> np.ndarray:

@@ -63,3 +63,32 @@ def test_readings_that_agree_with_each_other_restart_the_filter_after_a_bad_firs
     runs = _runs([120, 30, 30, 30, 30, 30])  # a misread first value must not poison the rest
     track = speed_track(runs, np.arange(180) / 30.0, 70, 8)
     assert set(track.speed_flag[30:]) == {"ok"}
+
+
+def _true_drive(t_s: np.ndarray, rest_from_s: float, rest_until_s: float, accel_mps2: float):
+    """Speed of a car braking to rest and setting off again at a constant rate, from 10 m/s."""
+    braking = np.clip(10.0 - accel_mps2 * (t_s - (rest_from_s - 10.0 / accel_mps2)), 0.0, 10.0)
+    leaving = np.clip(accel_mps2 * (t_s - rest_until_s), 0.0, 10.0)
+    return np.where(t_s < rest_until_s, braking, leaving)
+
+
+@pytest.mark.parametrize("release_s", [15.1, 15.35, 15.85])
+@pytest.mark.parametrize("accel_mps2", [1.0, 2.5])
+def test_the_odometer_sets_off_from_rest_when_the_car_does(release_s, accel_mps2):
+    # the overlay updates on whole seconds with the speed 0.4 s before, in whole km/h; the car
+    # halts at 10.3 s and sets off between two readings. A ramp from the last 0 read ran the
+    # odometer up to 0.44 m ahead in the 3 s after.
+    fps, lag_s = 30, 0.4
+    t = np.arange(25 * fps) / fps
+    fine_t = np.arange(0, 25, 1e-3)
+    fine_v = _true_drive(fine_t, 10.3, release_s, accel_mps2)
+    true_dist = np.interp(t, fine_t, np.concatenate([[0], np.cumsum(fine_v[1:] * 1e-3)]))
+    shown = np.round(np.interp(np.floor(t) - lag_s, fine_t, fine_v) * 3.6)
+    runs, start = [], 0
+    for k in range(1, len(t) + 1):
+        if k == len(t) or shown[k] != shown[start]:
+            runs.append(Run(start, k - 1, (float(shown[start]), "km/h")))
+            start = k
+    err = speed_track(runs, t, 70, 8, lag_s=lag_s).dist_m - true_dist
+    err -= err[int((release_s - 0.5) * fps)]  # from where the car stood
+    assert np.abs(err[int(release_s * fps):int((release_s + 3) * fps)]).max() < 0.25
