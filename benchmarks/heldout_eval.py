@@ -56,8 +56,9 @@ def main() -> None:
           f"{report['overlap_dice']['above_0_75']}")
     for key in ("scan_count_diff_bounds", "scan_count_diff_window"):
         print(f"{key}: {report[key]}")
-    if "turns" in report:
-        print(f"turns: {report['turns']}")
+    for section in ("turns", "stoplines"):
+        if section in report:
+            print(f"{section}: {report[section]}")
     print(f"failures: {report['failures']}; plots in {args.plots}; lake in {lake.root}")
 
 

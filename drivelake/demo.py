@@ -147,8 +147,13 @@ def run_demo(args: argparse.Namespace) -> int:
                (SELECT arg_min(c.crossing_frame, abs(c.crossing_frame - t.crossing_frame))
                 FROM stopline_crossings c WHERE c.drive_id = t.drive_id) AS found_frame
         FROM '{out / "truth" / "stoplines.parquet"}' t ORDER BY 1, 2""")
-    _print(con, "turns found (the simulated roads are straight: expect none)", """
-        SELECT count(*) AS turns FROM turns""")
+    _print(con, "turns vs truth arcs (bends must give none)", f"""
+        SELECT t.drive_id, t.kind, t.direction, t.start_frame, t.end_frame,
+               (SELECT arg_min(d.direction || ' ' || d.start_frame || '-' || d.end_frame,
+                               abs(d.peak_frame - (t.start_frame + t.end_frame) / 2))
+                FROM turns d WHERE d.drive_id = t.drive_id
+                  AND d.peak_frame BETWEEN t.start_frame AND t.end_frame) AS found
+        FROM '{out / "truth" / "turns.parquet"}' t ORDER BY 1, 4""")
     _print(con, "head pose against truth (yaw + = driver's left)", f"""
         SELECT h.drive_id, count(*) AS frames, round(avg(h.face_found::INT), 2) AS face_found,
                round(avg(abs(h.yaw_deg - t.yaw_deg)), 1) AS yaw_mae_deg,

@@ -13,7 +13,8 @@ from typing import Any
 import pyarrow as pa
 
 from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
-from evaluation.truth import MANEUVERS, SIGNAGE, load_truth, load_turns
+from evaluation.stoplines import stopline_measures
+from evaluation.truth import MANEUVERS, SIGNAGE, load_stoplines, load_truth, load_turns
 from evaluation.turns import turn_measures
 from warehouse import Lake, connect, records
 
@@ -88,11 +89,16 @@ def evaluate(lake: Lake, truth_path: str | Path,
     report["by_maneuver"] = {m: measures([p for p in matching.pairs if p.truth.maneuver == m])
                              for m in MANEUVERS
                              if any(p.truth.maneuver == m for p in matching.pairs)}
+    fps_of = dict(con.execute("SELECT drive_id, scene_fps FROM drives").fetchall())
     turns = load_turns(truth_path)
     if turns is not None:
-        fps_of = dict(con.execute("SELECT drive_id, scene_fps FROM drives").fetchall())
         report["turns"] = turn_measures(
             turns.to_pylist(), records(con, "SELECT drive_id, direction, start_frame, peak_frame, "
                                             "end_frame, peak_height FROM turns"), fps_of)
+    stoplines = load_stoplines(truth_path)
+    if stoplines is not None:
+        report["stoplines"] = stopline_measures(
+            stoplines.to_pylist(),
+            records(con, "SELECT drive_id, crossing_frame FROM stopline_crossings"), fps_of)
     report["truth_file"] = str(truth_path)
     return report, matching.pairs

@@ -18,6 +18,11 @@ Optionally, beside it, `turns.parquet` or `turns.csv`: every arc the drives ente
 with `drive_id`, `kind` (`turn` at an intersection, `bend` for a road curve that is not a
 turn), `direction` (`left`/`right`), `start_frame`, `end_frame`. With it the report gains a
 `turns` section (direction accuracy, start/end error, false turns on bends and straights).
+
+Optionally also `stoplines.parquet` or `stoplines.csv`: each painted stop line a drive crosses,
+with `drive_id`, `crossing_frame` and optionally `contrast` (0..1 of fresh paint; lines under
+0.5 count as faint). The report then gains a `stoplines` section (visible lines crossed within
++-3 frames, faint lines found, false crossings).
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from evaluation.stoplines import STOPLINE_COLUMNS
 from evaluation.turns import TURN_COLUMNS
 
 REQUIRED: Final = ("drive_id", "mark_id", "signage", "maneuver", "entry_frame", "exit_frame")
@@ -85,17 +91,26 @@ def load_truth(path: str | Path) -> pa.Table:
     return table
 
 
+def _beside(path: str | Path, stem: str) -> Path | None:
+    """`<stem>.parquet` or `<stem>.csv` beside the visits file; None where neither is."""
+    folder = truth_file(path).parent
+    return next((folder / n for n in (f"{stem}.parquet", f"{stem}.csv") if (folder / n).is_file()),
+                None)
+
+
 def load_turns(path: str | Path) -> pa.Table | None:
     """The truth arcs beside the visits file, checked; None where there is none."""
-    folder = truth_file(path).parent
-    for name in ("turns.parquet", "turns.csv"):
-        candidate = folder / name
-        if candidate.is_file():
-            break
-    else:
+    found = _beside(path, "turns")
+    if found is None:
         return None
-    table = _read(candidate, TURN_COLUMNS)
+    table = _read(found, TURN_COLUMNS)
     bad = sorted({str(v) for v in table["kind"].to_pylist() if v not in ("turn", "bend")})
     if bad:
-        raise TruthError(f"{candidate}: unknown kind value(s) {', '.join(bad)}")
+        raise TruthError(f"{found}: unknown kind value(s) {', '.join(bad)}")
     return table
+
+
+def load_stoplines(path: str | Path) -> pa.Table | None:
+    """The truth stop lines beside the visits file, checked; None where there are none."""
+    found = _beside(path, "stoplines")
+    return None if found is None else _read(found, STOPLINE_COLUMNS)

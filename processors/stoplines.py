@@ -13,6 +13,9 @@ Where the profile gives the camera's geometry (`[scene.camera]` height_m, hfov_d
 horizon_row_px), the 1 m is counted from where the line last was rather than from the ROI's
 bottom: a line last seen a little above it (the vehicle halted just short of it, say) still
 has that ground distance to go (our refinement; without the geometry, the paper's rule).
+A chain whose tilt sweeps by more than `max_angle_spread_deg` is refused (also ours): that is a
+lane or crosswalk edge the vehicle turns across, while a stop line it drives up to keeps its
+tilt within a degree or two.
 """
 
 from __future__ import annotations
@@ -68,7 +71,7 @@ class TiltedProfiles:
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 3
+    version: ClassVar[int] = 4
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
@@ -78,6 +81,7 @@ class StopLines(Processor):
         "min_frames": 5, "min_travel_m": 1.0, "crossing_buffer_m": 1.0,
         "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
         "max_gap_frames": 2,  # frames a chain may skip without a peak
+        "max_angle_spread_deg": 3.0,  # a chain's tilt may vary this much
     }
 
     def __init__(self, ctx: DriveContext, overrides=None):
@@ -151,8 +155,10 @@ class StopLines(Processor):
         for chain in sorted(self._sequences(), key=lambda c: c[0]["frame"]):
             first, last = int(chain[0]["frame"]), int(chain[-1]["frame"])
             travel = float(dist[last] - dist[first]) if last < len(dist) else math.nan
+            angles_deg = [q["angle_deg"] for q in chain]
             if (len(chain) < p["min_frames"] or not travel >= p["min_travel_m"]
-                    or chain[0]["row_px"] >= half or chain[-1]["row_px"] < half):
+                    or chain[0]["row_px"] >= half or chain[-1]["row_px"] < half
+                    or max(angles_deg) - min(angles_deg) > p["max_angle_spread_deg"]):
                 continue
             to_go_m = self._still_to_go_m(chain[-1]["row_px"]) + p["crossing_buffer_m"]
             beyond = np.flatnonzero(dist[last:] >= dist[last] + to_go_m)

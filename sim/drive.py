@@ -157,7 +157,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     stoplines = []
     for x in motion.intersections:
         crossing = crossing_frame(motion, x.stop_line_m)
-        if crossing < motion.n_frames:
+        if crossing < motion.n_frames and x.stop_line_contrast > 0:  # painted lines only
             stoplines.append({**keys, "mark_id": x.mark_id, "stop_line_m": x.stop_line_m,
                               "contrast": x.stop_line_contrast, "crossing_frame": crossing,
                               "halts": x.halts})

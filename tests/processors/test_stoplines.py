@@ -54,6 +54,14 @@ def test_tilted_line_is_found_at_its_angle():
     assert proc.peaks and proc.peaks[0]["angle_deg"] == pytest.approx(5.0, abs=1.0)
 
 
+def test_a_line_whose_tilt_sweeps_as_the_car_turns_across_it_is_not_a_crossing():
+    rows = list(range(4, 48, 4))
+    sweep = [_frame([r], angle_deg=a) for r, a in zip(rows, np.linspace(0.0, 6.0, len(rows)))]
+    assert _run(sweep)[1]["stopline_crossings"].num_rows == 0
+    steady = [_frame([r], angle_deg=6.0) for r in rows]
+    assert _run(steady)[1]["stopline_crossings"].num_rows == 1
+
+
 def test_line_moving_up_or_too_short_or_standing_still_is_not_a_crossing():
     up = [_frame([r]) for r in range(46, 2, -4)]
     short = [_frame([r]) for r in (10, 20, 30, 40)]  # 4 frames
