@@ -16,6 +16,7 @@ from pathlib import Path
 from drivelake.demo import PROFILE_OVERRIDES
 from evaluation import evaluate
 from evaluation.plots import table1_markdown, write_plots
+from evaluation.run import step_lines
 from ingest.marks import import_marks
 from ingest.pipeline import ingest
 from processors.engine import run
@@ -56,9 +57,8 @@ def main() -> None:
           f"{report['overlap_dice']['above_0_75']}")
     for key in ("scan_count_diff_bounds", "scan_count_diff_window"):
         print(f"{key}: {report[key]}")
-    for section in ("turns", "stoplines"):
-        if section in report:
-            print(f"{section}: {report[section]}")
+    for line in step_lines(report):
+        print(line)
     print(f"failures: {report['failures']}; plots in {args.plots}; lake in {lake.root}")
 
 

@@ -210,6 +210,7 @@ def cmd_models(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from evaluation import evaluate
     from evaluation.plots import table1_markdown, write_plots
+    from evaluation.run import step_lines
     from evaluation.truth import TruthError
     from warehouse.params import ParamsError
 
@@ -226,6 +227,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         d = report[key]
         if d["n"]:
             print(f"head-scan counts {title}: differ on {d['n_diff']} of {d['n']} visits")
+    for line in step_lines(report):
+        print(line)
     for cause, n in report["failures"].items():
         print(f"failure: {cause}: {n}")
     if args.json:

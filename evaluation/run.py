@@ -13,8 +13,10 @@ from typing import Any
 import pyarrow as pa
 
 from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
+from evaluation.objects import object_recall
 from evaluation.stoplines import stopline_measures
-from evaluation.truth import MANEUVERS, SIGNAGE, load_stoplines, load_truth, load_turns
+from evaluation.truth import (MANEUVERS, SIGNAGE, load_signage_boxes, load_stoplines, load_truth,
+                              load_turns)
 from evaluation.turns import turn_measures
 from warehouse import Lake, connect, records
 
@@ -61,6 +63,18 @@ def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
     return out
 
 
+def _looked_at(con) -> dict[str, tuple[list[tuple[int, int]], int]]:
+    """Per drive the detector ran on: the visit windows it processed and its frame stride."""
+    windows: dict[str, list[tuple[int, int]]] = {}
+    for drive_id, first, last in con.execute(
+            "SELECT drive_id, start_frame, end_frame FROM ok_visits WHERE drive_id IN "
+            "(SELECT drive_id FROM runs WHERE step = 'objects' AND status = 'ok')").fetchall():
+        windows.setdefault(drive_id, []).append((first, last))
+    stride = dict(con.execute("SELECT drive_id, coalesce(max(every_n_frames), 1) FROM objects "
+                              "GROUP BY drive_id").fetchall())
+    return {d: (w, int(stride.get(d, 1))) for d, w in windows.items()}
+
+
 def evaluate(lake: Lake, truth_path: str | Path,
              params: str | Path | None = None) -> tuple[dict[str, Any], list[Pair]]:
     """The evaluation report (the --json document) and the matched pairs behind it."""
@@ -100,5 +114,40 @@ def evaluate(lake: Lake, truth_path: str | Path,
         report["stoplines"] = stopline_measures(
             stoplines.to_pylist(),
             records(con, "SELECT drive_id, crossing_frame FROM stopline_crossings"), fps_of)
+    boxes = load_signage_boxes(truth_path)
+    if boxes is not None:
+        report["objects"] = object_recall(
+            boxes.to_pylist(), records(con, "SELECT drive_id, frame, \"class\", x0_px, y0_px, x1_px, "
+                                            "y1_px FROM objects"),
+            _looked_at(con), dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()))
     report["truth_file"] = str(truth_path)
     return report, matching.pairs
+
+
+def step_lines(report: dict[str, Any]) -> list[str]:
+    """One line each for the optional per-step sections: turns, stop lines, signage objects."""
+    lines = []
+    if (t := report.get("turns")) is not None:
+        lines.append(f"turns: {t['n_detected']}/{t['n_turns']} found, direction "
+                     f"{_pct(t['direction_accuracy'])}, start/end error median "
+                     f"{_num(t['start_error_s_median'])}/{_num(t['end_error_s_median'])} s; "
+                     f"bends without a turn {_pct(t['bends_without_turn'])} of {t['n_bends']}; "
+                     f"{t['turns_on_straights']} on straight road")
+    if (s := report.get("stoplines")) is not None:
+        lines.append(f"stop lines: {_pct(s['within_tolerance'])} of {s['n_visible']} visible within "
+                     f"+-{s['tolerance_frames']} frames (errors {s['errors_frames']}); faint "
+                     f"{s['faint_found']}/{s['n_faint']} found; {s['false_crossings']} false of "
+                     f"{s['n_detected']} crossings")
+    for cls, bins in (report.get("objects") or {}).items():
+        lines.append(f"{cls} boxes found: {_pct(bins['all']['recall'])} of {bins['all']['n_boxes']}; "
+                     + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"
+                                 for k, v in bins.items() if k != "all"))
+    return lines
+
+
+def _pct(share: float | None) -> str:
+    return "n/a" if share is None else f"{100 * share:.0f}%"
+
+
+def _num(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"

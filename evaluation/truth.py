@@ -23,6 +23,10 @@ Optionally also `stoplines.parquet` or `stoplines.csv`: each painted stop line a
 with `drive_id`, `crossing_frame` and optionally `contrast` (0..1 of fresh paint; lines under
 0.5 count as faint). The report then gains a `stoplines` section (visible lines crossed within
 +-3 frames, faint lines found, false crossings).
+
+Optionally also `signage_boxes.parquet` or `.csv`: every frame's stop-sign and traffic-light
+boxes (`drive_id`, `frame`, `class`, `x0_px`, `y0_px`, `x1_px`, `y1_px`); the report then gains
+`objects`, the detector's recall per class and box height on the frames it looked at.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from evaluation.objects import BOX_COLUMNS
 from evaluation.stoplines import STOPLINE_COLUMNS
 from evaluation.turns import TURN_COLUMNS
 
@@ -114,3 +119,9 @@ def load_stoplines(path: str | Path) -> pa.Table | None:
     """The truth stop lines beside the visits file, checked; None where there are none."""
     found = _beside(path, "stoplines")
     return None if found is None else _read(found, STOPLINE_COLUMNS)
+
+
+def load_signage_boxes(path: str | Path) -> pa.Table | None:
+    """The truth signage boxes beside the visits file, checked; None where there are none."""
+    found = _beside(path, "signage_boxes")
+    return None if found is None else _read(found, BOX_COLUMNS)

@@ -23,7 +23,7 @@ from sim.optics import windscreen_for
 from sim.scene import SceneCamera, SceneRenderer
 from sim.traffic import plan_traffic
 from sim.presets import PRESETS, Preset
-from sim.truth import scan_rows, turn_rows, visit_rows
+from sim.truth import scan_rows, signage_box_rows, turn_rows, visit_rows
 from sim.world import (Motion, Route, assign_controls, assign_leads, assign_light_arrays,
                        closest_odometer_m, crossing_frame, drive_route, gps_fixes, halt_at, halt_intervals,
                        head_pitch_track, head_yaw_track, plan_drive)
@@ -180,6 +180,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
             "halts": halts, "visits": visits, "turns": turn_rows(motion, keys),
             "scans": scan_rows(motion, keys),
+            "signage_boxes": signage_box_rows(motion, camera, keys),
             "waypoints": [{**keys, **f} for f in fixes]}
 
 

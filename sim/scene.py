@@ -86,26 +86,36 @@ class SceneCamera:
         return (self.width_px / 2 + self.focal_px * right / safe,
                 self.horizon_px - self.focal_px * (height_m - self.height_m) / safe, z)
 
-    def box_in_view(self, pose, xy: tuple[float, float], half_width_m: float, bottom_m: float,
-                    top_m: float, max_depth_m: float) -> np.ndarray:
-        """Per pose: whether any of an upright box (camera-facing) at `xy` shows in the frame."""
+    def upright_box(self, pose, xy: tuple[float, float], half_width_m: float, bottom_m: float,
+                    top_m: float) -> tuple[np.ndarray, ...]:
+        """Per pose: (x0, y0, x1, y1, depth) in pixels of an upright camera-facing box at `xy`
+        (NaN behind the camera), unclipped."""
         u, v_top, z = self.project(pose, xy, top_m)
         _, v_bottom, _ = self.project(pose, xy, bottom_m)
         half_px = self.focal_px * half_width_m / np.where(z > 1e-6, z, np.nan)
+        return u - half_px, v_top, u + half_px, v_bottom, z
+
+    def box_in_view(self, pose, xy: tuple[float, float], half_width_m: float, bottom_m: float,
+                    top_m: float, max_depth_m: float) -> np.ndarray:
+        """Per pose: whether any of an upright box (camera-facing) at `xy` shows in the frame."""
+        x0, y0, x1, y1, z = self.upright_box(pose, xy, half_width_m, bottom_m, top_m)
         with np.errstate(invalid="ignore"):
-            return ((z > 1.0) & (z < max_depth_m) & (u + half_px >= 0) & (u - half_px <= self.width_px)
-                    & (v_bottom >= 0) & (v_top <= self.height_px))
+            return ((z > 1.0) & (z < max_depth_m) & (x1 >= 0) & (x0 <= self.width_px)
+                    & (y1 >= 0) & (y0 <= self.height_px))
+
+
+STOP_SIGN_SHAPE: Final = (STOP_SIGN_RADIUS_M, STOP_SIGN_HEIGHT_M - STOP_SIGN_RADIUS_M,
+                          STOP_SIGN_HEIGHT_M + STOP_SIGN_RADIUS_M, 120.0)
+SIGNAL_SHAPE: Final = (SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M, 150.0)
+"""(half width, bottom, top, farthest drawn) in metres of the sign face and the signal head."""
 
 
 def stop_sign_in_view(camera: SceneCamera, pose, x: Intersection) -> np.ndarray:
-    return camera.box_in_view(pose, stop_sign_xy(x), STOP_SIGN_RADIUS_M,
-                              STOP_SIGN_HEIGHT_M - STOP_SIGN_RADIUS_M,
-                              STOP_SIGN_HEIGHT_M + STOP_SIGN_RADIUS_M, 120.0)
+    return camera.box_in_view(pose, stop_sign_xy(x), *STOP_SIGN_SHAPE)
 
 
 def signal_in_view(camera: SceneCamera, pose, xy: tuple[float, float]) -> np.ndarray:
-    return camera.box_in_view(pose, xy, SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M,
-                              SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M, 150.0)
+    return camera.box_in_view(pose, xy, *SIGNAL_SHAPE)
 
 
 def _lane_paint(station_m: np.ndarray, lateral_m: np.ndarray) -> np.ndarray:

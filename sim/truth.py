@@ -20,8 +20,9 @@ from typing import Final
 
 import numpy as np
 
-from sim.layout import signal_xys
-from sim.scene import SceneCamera, signal_in_view, stop_sign_in_view
+from sim.layout import signal_xys, stop_sign_xy
+from sim.scene import (SIGNAL_SHAPE, STOP_SIGN_SHAPE, VIEW_RANGE_M, SceneCamera, signal_in_view,
+                       stop_sign_in_view)
 from sim.world import (BUMPER_AHEAD_M, Intersection, Motion, closest_odometer_m, crossing_frame,
                        frame_at_odometer, halt_intervals)
 
@@ -177,4 +178,27 @@ def scan_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
         rows.append({**keys, "mark_id": mark, "direction": "left" if side[start] > 0 else "right",
                      "start_frame": int(start), "peak_frame": peak, "end_frame": int(stop - 1),
                      "peak_yaw_deg": float(yaw[peak])})
+    return rows
+
+
+def signage_box_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str]) -> list[dict]:
+    """Each frame's stop-sign faces and signal heads as drawn, clipped to the frame: what an
+    object detector should find (signs are drawn last, so nothing hides them)."""
+    pose = motion.pose()
+    rows = []
+    for x in motion.intersections:
+        if x.control == "stop_sign":
+            objects = [("stop sign", stop_sign_xy(x), STOP_SIGN_SHAPE)]
+        elif x.control == "traffic_light":
+            objects = [("traffic light", xy, SIGNAL_SHAPE) for xy in signal_xys(x)]
+        else:
+            continue
+        drawn = np.hypot(pose[0] - x.node_xy[0], pose[1] - x.node_xy[1]) < VIEW_RANGE_M
+        for cls, xy, shape in objects:
+            x0, y0, x1, y1, _ = camera.upright_box(pose, xy, *shape[:3])
+            for k in np.flatnonzero(camera.box_in_view(pose, xy, *shape) & drawn):
+                rows.append({**keys, "mark_id": x.mark_id, "frame": int(k), "class": cls,
+                             "x0_px": float(max(x0[k], 0.0)), "y0_px": float(max(y0[k], 0.0)),
+                             "x1_px": float(min(x1[k], camera.width_px)),
+                             "y1_px": float(min(y1[k], camera.height_px))})
     return rows

@@ -8,7 +8,7 @@ import pytest
 from sim.cabin import CabinRenderer
 from sim.head import render_head
 from sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
-from sim.truth import entry_exit
+from sim.truth import entry_exit, signage_box_rows
 from sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
 
 CAMERA = SceneCamera(960, 540)
@@ -176,3 +176,20 @@ def test_passing_is_the_last_exit_from_view_near_the_intersection_not_an_early_g
     in_view[0:3] = True  # a glimpse 150 m out, during some earlier turn
     in_view[60:149] = True
     assert passed_frame(motion, x, in_view) == 149
+
+
+def test_signage_boxes_are_where_the_sign_is_drawn_and_grow_as_it_nears():
+    x = Intersection("S", 150.0, 158.0, False, 1.0, "stop_sign")
+    motion = Motion(10.0, np.arange(400) / 10.0, np.arange(400) * 1.0, np.full(400, 10.0),
+                    np.zeros(400), intersections=[x])
+    rows = signage_box_rows(motion, CAMERA, {"drive_id": "d"})
+    seen = stop_sign_in_view(CAMERA, motion.pose(), x)
+    assert [r["frame"] for r in rows] == list(np.flatnonzero(seen))
+    heights = [r["y1_px"] - r["y0_px"] for r in rows]
+    assert heights[-1] > 5 * heights[0] and {r["class"] for r in rows} == {"stop sign"}
+    frame_no = rows[len(rows) // 2]["frame"]
+    box = rows[len(rows) // 2]
+    frame = SceneRenderer(CAMERA, np.random.default_rng(0), [x]).render(float(frame_no))
+    inside = frame[int(box["y0_px"]):int(box["y1_px"]) + 1, int(box["x0_px"]):int(box["x1_px"]) + 1]
+    outside = frame[int(box["y1_px"]) + 3:int(box["y1_px"]) + 12, int(box["x0_px"]):int(box["x1_px"])]
+    assert _red_share(inside, slice(None), slice(None)) > 0.3 > _red_share(outside, slice(None), slice(None))

@@ -1,0 +1,66 @@
+"""Stop-sign and traffic-light detection against drawn boxes: the paper's section 4.4 step alone.
+
+Truth lists every frame's signage boxes as drawn (`drive_id`, `frame`, `class`, `x0_px` ..
+`y1_px`). Only frames the detector looked at count: inside a processed window and on its
+every-Nth stride. A truth box is found when a detection of its class on that frame overlaps it
+by `min_iou` (intersection over union). Recall is given per class and per box height, in pixels
+at 1080 rows, since a 300x300 detector loses small boxes first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any, Final
+
+HEIGHT_BINS_PX: Final = (0, 20, 40, 80)  # at 1080 rows: <20, 20-40, 40-80, >=80
+BOX_COLUMNS: Final = ("drive_id", "frame", "class", "x0_px", "y0_px", "x1_px", "y1_px")
+
+Box = tuple[float, float, float, float]
+
+
+def iou(a: Box, b: Box) -> float:
+    """Intersection over union of two (x0, y0, x1, y1) boxes."""
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    if w <= 0 or h <= 0:
+        return 0.0
+    inter = w * h
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+def _bin(height_px: float) -> str:
+    lower = [b for b in HEIGHT_BINS_PX if height_px >= b][-1]
+    i = HEIGHT_BINS_PX.index(lower)
+    return f">={lower}" if i == len(HEIGHT_BINS_PX) - 1 else f"{lower}-{HEIGHT_BINS_PX[i + 1]}"
+
+
+def _box(row: Mapping[str, Any]) -> Box:
+    return row["x0_px"], row["y0_px"], row["x1_px"], row["y1_px"]
+
+
+def object_recall(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping[str, Any]],
+                  looked_at: Mapping[str, tuple[list[tuple[int, int]], int]],
+                  height_of: Mapping[str, int], min_iou: float = 0.3) -> dict[str, Any]:
+    """Per class: truth boxes on frames looked at, share found, and the same by height bin.
+
+    `looked_at`: per drive, its processed (first, last) frame windows and the detector's stride;
+    `height_of`: per drive, the scene frame height in pixels."""
+    by_frame: dict[tuple[str, int, str], list[Box]] = {}
+    for d in detected:
+        by_frame.setdefault((d["drive_id"], int(d["frame"]), d["class"]), []).append(_box(d))
+    counts: dict[str, dict[str, list[int]]] = {}
+    for t in truth:
+        windows, every_n = looked_at.get(t["drive_id"], ([], 1))
+        frame = int(t["frame"])
+        if frame % every_n or not any(a <= frame <= b for a, b in windows):
+            continue
+        box = _box(t)
+        found = any(iou(box, d) >= min_iou for d in by_frame.get((t["drive_id"], frame, t["class"]), []))
+        height = (box[3] - box[1]) * 1080.0 / height_of.get(t["drive_id"], 1080)
+        per_class = counts.setdefault(t["class"], {})
+        for key in ("all", _bin(height)):
+            tally = per_class.setdefault(key, [0, 0])
+            tally[0] += 1
+            tally[1] += found
+    return {cls: {key: {"n_boxes": n, "recall": hits / n} for key, (n, hits) in sorted(bins.items())}
+            for cls, bins in sorted(counts.items())}
