@@ -2,9 +2,12 @@
 
 Per frame, the ROI (500x100 at 1920x1080, from the profile, scaled) is read in gray, tilted
 from -4 to +8 deg in 1 deg steps (a shear per column: the angles are small), and averaged
-along each row; the tilt whose profile peaks highest is kept. Peaks of that normalised
-profile (0..1 of full white) with height >= 0.5, prominence >= 0.17 and width 2.5-12 px (at
-1080p) are line candidates. A real stop line appears in >= 5 consecutive frames, first in the
+along each row; the tilt whose profile peaks highest is kept. That profile is normalised to
+its own range (0 = darkest row, 1 = brightest), so the limits hold under any exposure: a worn
+line on a dark road is 0.1 of white above the asphalt, a fresh one in sun 0.5. Peaks of height
+>= 0.5, prominence >= 0.17 and width 2.5-12 px (at 1080p) are line candidates, if they also
+stand `min_contrast` (0.04 of white) above their base (on a blank road the range is noise) and
+across `min_coverage` (40 %) of the ROI's width (an arrow's stem or a letter is narrower). A real stop line appears in >= 5 consecutive frames, first in the
 top half of the ROI, moving down into the bottom half while the vehicle travels >= 1 m; the
 vehicle crosses it 1 m after its last frame. A chain may skip up to `max_gap_frames` frames
 (our addition, not the paper's): near the hood a line's rows can widen past the width limit or
@@ -64,14 +67,18 @@ class TiltedProfiles:
                              frame_height_px - 1).astype(np.intp)
         self._cols = np.broadcast_to(cols[None, None, :], self._rows.shape)
 
+    def row_samples(self, gray: np.ndarray, angle_index: int, row: int) -> np.ndarray:
+        """The gray values (0..1) along one ROI row at one tilt: one per sampled column."""
+        return gray[self._rows[angle_index, row], self._cols[angle_index, row]] / 255.0
+
     def profiles(self, gray: np.ndarray) -> np.ndarray:
-        """(angles, rows) normalised profiles (0 = black, 1 = white)."""
+        """(angles, rows) profiles: row means, 0 = black, 1 = white."""
         return gray[self._rows, self._cols].mean(axis=2, dtype=np.float32) / 255.0
 
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 4
+    version: ClassVar[int] = 5
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
@@ -82,6 +89,8 @@ class StopLines(Processor):
         "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
         "max_gap_frames": 2,  # frames a chain may skip without a peak
         "max_angle_spread_deg": 3.0,  # a chain's tilt may vary this much
+        "min_contrast": 0.04,  # a peak stands at least this far (0..1 of white) above its base
+        "min_coverage": 0.4,  # ... across at least this share of the ROI's width
     }
 
     def __init__(self, ctx: DriveContext, overrides=None):
@@ -105,11 +114,22 @@ class StopLines(Processor):
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         profiles = self._tilts.profiles(gray)
         best = int(np.argmax(profiles.max(axis=1)))
-        profile = profiles[best]
+        raw = profiles[best]
         p = self.params
-        rows, props = find_peaks(profile, height=p["min_height"], prominence=p["min_prominence"],
+        span = float(raw.max() - raw.min())
+        if span < p["min_contrast"]:
+            return
+        profile = (raw - raw.min()) / span
+        rows, props = find_peaks(profile, height=p["min_height"],
+                                 prominence=max(p["min_prominence"], p["min_contrast"] / span),
                                  width=(p["min_width_px"] * self.scale, p["max_width_px"] * self.scale))
         for i, row in enumerate(rows):
+            # the share of the ROI's width brighter than halfway up from the peak's base: a line
+            # across the lane covers it, an arrow's stem or a letter a small part
+            half_up = raw[row] - 0.5 * props["prominences"][i] * span
+            coverage = float(np.mean(self._tilts.row_samples(gray, best, int(row)) > half_up))
+            if coverage < p["min_coverage"]:
+                continue
             self.peaks.append({"frame": index, "row_px": float(row),
                                "roi_height_px": float(len(profile)),
                                "angle_deg": float(self._tilts.angles_deg[best]),

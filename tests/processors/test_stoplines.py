@@ -46,7 +46,7 @@ def test_a_line_moving_down_the_roi_is_one_crossing_one_metre_after_its_last_fra
     assert (crossing["first_frame"], crossing["last_frame"]) == (5, last)
     assert crossing["crossing_frame"] == last + 5  # 1 m at 0.2 m per frame
     assert crossing["crossing_dist_m"] == pytest.approx((last + 5) * 0.2)
-    assert all(0.6 < p["height"] <= 0.9 and 2.5 <= p["width_px"] <= 6 for p in proc.peaks)
+    assert all(p["height"] == 1.0 and 2.5 <= p["width_px"] <= 6 for p in proc.peaks)
 
 
 def test_tilted_line_is_found_at_its_angle():
@@ -83,10 +83,20 @@ def test_arrows_text_and_zebra_stripes_are_rejected():
         assert tables["stopline_crossings"].num_rows == 0
 
 
-def test_faint_line_below_the_height_criterion_is_ignored():
-    faint = [_frame([r], paint=ROAD + 30) for r in range(4, 48, 4)]
-    proc, _ = _run(faint)
-    assert proc.peaks == []
+def test_a_dim_line_on_a_dark_road_is_found_but_a_trace_of_paint_is_not():
+    # the profile is normalised to its own range: a worn line 30 levels above dark asphalt (as on
+    # the ApolloScape frames) is a line; 8 levels (0.03 of white) is below min_contrast
+    dim = [_frame([r], paint=ROAD + 30) for r in range(4, 48, 4)]
+    assert _run(dim)[1]["stopline_crossings"].num_rows == 1
+    trace = [_frame([r], paint=ROAD + 8) for r in range(4, 48, 4)]
+    assert _run(trace)[0].peaks == []
+
+
+def test_a_line_across_part_of_the_roi_only_is_not_a_line():
+    half = [_frame([r], cols=range(355, 450)) for r in range(4, 48, 4)]  # 38 % of the width
+    assert _run(half)[0].peaks == []
+    most = [_frame([r], cols=range(355, 520)) for r in range(4, 48, 4)]  # 66 %: a worn line
+    assert _run(most)[1]["stopline_crossings"].num_rows == 1
 
 
 def test_roi_outside_the_frame_is_a_clear_error():

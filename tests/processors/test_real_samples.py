@@ -1,0 +1,64 @@
+"""Stop lines and motion on real footage (../shared/realdata), against what the samples show.
+
+- Udacity `solidWhiteRight.mp4` (960x540, 25 fps): a highway, no intersection. It has no speed
+  overlay, so the drive is given a steady 27 m/s (the distance rules then can pass).
+- VTTI `Signalized_left_turn_yarbus.mp4` (2 fps renderings of a SHRP2-style forward view): a
+  signalised left turn (the file's name is its truth). The forward view sits in the plot area.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from media.video import iter_frames
+from processors.base import DriveContext
+from processors.motion import Motion
+from processors.stoplines import StopLines
+from tests.conftest import REALDATA, need_real
+
+UDACITY = REALDATA / "udacity-lanelines/test_videos/solidWhiteRight.mp4"
+VTTI_LEFT = REALDATA / "vtti-signalized-turns/Videos/Signalized_left_turn_yarbus.mp4"
+VTTI_VIEW = (slice(46, 240), slice(50, 318))  # the forward view inside the 576x288 rendering
+
+
+def _context(width_px: int, height_px: int, n: int, fps: float, speed_mps: float,
+             profile: dict) -> DriveContext:
+    t_s = 1.7e9 + np.arange(n) / fps
+    return DriveContext("P01", "real", "scene", fps, width_px, height_px, t_s,
+                        speed_mps * (t_s - t_s[0]), np.full(n, speed_mps),
+                        {"size_px": [width_px, height_px], **profile})
+
+
+def _feed(processors, grays) -> None:
+    for k, gray in enumerate(grays):
+        for proc in processors:
+            proc.frame(k, gray)
+
+
+def test_the_highway_clip_has_no_stop_line_and_no_turn():
+    grays = [cv2.cvtColor(f.bgr(), cv2.COLOR_BGR2GRAY) for f in iter_frames([need_real(UDACITY)])]
+    ctx = _context(960, 540, len(grays), 25.0, 27.0,
+                   {"stopline": {"box_px": [355, 470, 605, 520]}})  # the paper's ROI, bottom centre
+    stoplines, motion = StopLines(ctx), Motion(ctx)
+    _feed((stoplines, motion), grays)
+    window = [(0, len(grays) - 1)]
+    assert stoplines.finish(window)["stopline_crossings"].num_rows == 0
+    out = motion.finish(window)
+    assert out["turns"].num_rows == 0
+    assert np.nanmax(np.abs(out["motion"].column("yaw_rate_dps").to_numpy())) < 3.0
+
+
+def test_the_signalised_left_turn_moves_the_view_right_at_two_frames_a_second():
+    cap = cv2.VideoCapture(str(need_real(VTTI_LEFT)))
+    grays = []
+    while (frame := cap.read())[0]:
+        grays.append(cv2.cvtColor(frame[1][VTTI_VIEW], cv2.COLOR_BGR2GRAY))
+    h, w = grays[0].shape
+    motion = Motion(_context(w, h, len(grays), 2.0, 5.0, {}))
+    _feed((motion,), grays)
+    m1 = np.array([motion.m1.get(k, np.nan) for k in range(len(grays))])
+    waiting, turning = m1[1:150], m1[180:230]  # at the light, then through the turn
+    assert abs(np.nanmedian(waiting)) < 0.3
+    assert np.nanmedian(turning) > 1.5  # left = the scene slides right = positive M1
+    assert (turning > 0).mean() > 0.8
