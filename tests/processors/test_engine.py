@@ -80,3 +80,33 @@ def test_objects_processor_writes_detections_with_the_detector_named(lake):
     assert detectors in ([], [("ssd-mobilenet-v2-coco",)])  # the sim has no cars yet
     assert con.execute("SELECT count(*) FROM runs WHERE step = 'objects' AND status = 'ok'"
                        ).fetchone() == (2,)
+
+
+def test_a_corrupt_scene_video_is_reported_and_the_other_drives_complete(lake, tmp_path):
+    import pyarrow.parquet as pq
+
+    path = next(p for p in lake.files("drives") if "P01" in str(p))
+    table = pq.read_table(path, partitioning=None)
+    [video] = table.column("scene_files").to_pylist()[0]
+    broken = tmp_path / "broken_scene.mp4"
+    data = open(video, "rb").read()
+    third = len(data) // 3  # the middle third zeroed: the index survives, the frames do not
+    broken.write_bytes(data[:third] + bytes(third) + data[2 * third:])
+    table = table.set_column(table.schema.get_field_index("scene_files"), "scene_files",
+                             [[[str(broken)]]])
+    pq.write_table(table, path)
+    lines = []
+    run(lake, only=["stoplines", "motion"], echo=lines.append, progress=False)
+    con = connect(lake)
+    p01 = con.execute("SELECT step, status, message FROM runs WHERE participant_id = 'P01' "
+                      "AND step IN ('stoplines', 'motion')").fetchall()
+    assert len(p01) == 2
+    # the frames before the damage are kept, and the warning names the file, window and frame
+    assert all(status == "ok" and "broken_scene.mp4: decode failed near frame" in message
+               for _, status, message in p01)
+    assert sum("warning" in line and "window 0-" in line for line in lines) == 2
+    last = con.execute("SELECT max(frame) FROM motion WHERE participant_id = 'P01'").fetchone()[0]
+    assert 0 < last < int(p01[0][2].split("near frame ")[1].split()[0])
+    assert con.execute("SELECT count(*) FROM runs WHERE participant_id = 'P02' "
+                       "AND status = 'ok'").fetchone()[0] >= 2
+    assert con.execute("SELECT count(*) FROM motion WHERE participant_id = 'P02'").fetchone()[0] > 0
