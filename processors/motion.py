@@ -15,6 +15,11 @@ end are where the peak falls back to its base (`extent_rel_height` of its promin
 within one smoothing length of a window's edge are not complete turns and are dropped.
 Consecutive turns to the same side with at most `piecemeal_max_gap_m` travelled between them
 are one turn taken in pieces (our addition: the paper's > 3 s spacing would keep two).
+
+Footage sparser than `coarse_below_fps` (image sequences kept at 1-2 frames a second) is
+tracked by matched features instead (`processors.feature_motion`, our addition): M1 is then the
+median shift of all matches, the yaw rate divides by each pair's own time step (such sequences
+skip the stops), and there is no smoothing.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from scipy.signal import find_peaks, peak_widths
 
 from media.boxes import PROFILE_SIZES_PX
 from processors.base import DriveContext, Processor, utc
+from processors.feature_motion import FeatureShifts, column_signals
 
 FLOW_WIDTH_PX: Final = 480
 GRID_COLS, GRID_ROWS = 12, 4
@@ -81,7 +87,7 @@ def odometer_speed_mps(ctx: DriveContext, frame: int, half_window_s: float = 0.5
 
 class Motion(Processor):
     name: ClassVar[str] = "motion"
-    version: ClassVar[int] = 3
+    version: ClassVar[int] = 4
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
     defaults: ClassVar[dict[str, float]] = {
@@ -90,6 +96,7 @@ class Motion(Processor):
         "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
         "piecemeal_max_gap_m": 10.0,  # our addition: same-side turns this close are one
         "hfov_deg": 120.0,  # used when the profile's [scene.camera] does not give hfov_deg
+        "coarse_below_fps": 5.0,  # our addition: sparser footage is tracked by matched features
     }
 
     def __init__(self, ctx: DriveContext, overrides=None):
@@ -98,13 +105,26 @@ class Motion(Processor):
         hfov = float((ctx.camera_profile.get("camera") or {}).get("hfov_deg", self.params["hfov_deg"]))
         self.focal_px = (ctx.width_px / 2) / math.tan(math.radians(hfov / 2))
         self.scale = FLOW_WIDTH_PX / ctx.width_px
+        self._coarse = ctx.fps < self.params["coarse_below_fps"]
+        self._features = FeatureShifts() if self._coarse else None
         self._flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
-        self._prev: tuple[int, np.ndarray] | None = None
+        self._prev: tuple[int, object] | None = None
         self.m1: dict[int, float] = {}
         self.m2: dict[int, float] = {}
 
+    @property
+    def smooth_frames(self) -> int:
+        return 1 if self._coarse else int(self.params["smooth_frames"])
+
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         top, bottom = self.band
+        if self._coarse:
+            seen = self._features.describe(gray[top:bottom])
+            if self._prev is not None and self._prev[0] == index - 1:
+                x_px, dx_px = self._features.shifts(self._prev[1], seen)
+                self.m1[index], self.m2[index] = column_signals(x_px, dx_px, seen[2], GRID_COLS)
+            self._prev = (index, seen)
+            return
         small = cv2.resize(gray[top:bottom], None, fx=self.scale, fy=self.scale,
                            interpolation=cv2.INTER_AREA)
         small = np.ascontiguousarray(small)
@@ -114,6 +134,16 @@ class Motion(Processor):
             self.m1[index], self.m2[index] = m1, m2
         self._prev = (index, small)
 
+    def _yaw_rate_dps(self, frames: np.ndarray, m1_px: np.ndarray) -> np.ndarray:
+        """Camera yaw rate (+ left) from M1: per video frame, or per each pair's time step."""
+        per_frame_deg = np.degrees(np.arctan(m1_px / self.focal_px))
+        if not self._coarse:
+            return per_frame_deg * self.ctx.fps
+        ts = self.ctx.frame_ts_s
+        step_s = np.array([ts[k] - ts[k - 1] if k > 0 else np.nan for k in frames])
+        with np.errstate(invalid="ignore"):
+            return np.nan_to_num(per_frame_deg / np.where(step_s > 0, step_s, np.nan))
+
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         rows, turns = [], []
         for first, last in windows:
@@ -121,7 +151,7 @@ class Motion(Processor):
             m1 = np.array([self.m1.get(int(k), np.nan) for k in frames])
             m2 = np.array([self.m2.get(int(k), np.nan) for k in frames])
             m1s, m2s = self._smooth(m1), self._smooth(m2)
-            yaw_dps = np.degrees(np.arctan(m1s / self.focal_px)) * self.ctx.fps
+            yaw_dps = self._yaw_rate_dps(frames, m1s)
             for k, a, b, c, d, y in zip(frames, m1, m2, m1s, m2s, yaw_dps, strict=True):
                 if not np.isnan(a):
                     rows.append({"frame": int(k), "m1_px": a, "m2_px": b, "m1_smooth_px": c,
@@ -152,7 +182,7 @@ class Motion(Processor):
 
     def _smooth(self, values: np.ndarray) -> np.ndarray:
         filled = np.where(np.isnan(values), 0.0, values)
-        return median_filter(filled, size=int(self.params["smooth_frames"]), mode="nearest")
+        return median_filter(filled, size=self.smooth_frames, mode="nearest")
 
     def _turns(self, frames: np.ndarray, yaw_dps: np.ndarray) -> list[dict[str, object]]:
         p, ctx = self.params, self.ctx
@@ -163,7 +193,7 @@ class Motion(Processor):
         if not len(peaks):
             return []
         _, _, left, right = peak_widths(strength, peaks, rel_height=p["extent_rel_height"])
-        edge = int(p["smooth_frames"])  # the smoothing is one-sided there: no complete turn
+        edge = self.smooth_frames  # the smoothing is one-sided there: no complete turn
         out = []
         for peak, lo, hi in zip(peaks, left, right, strict=True):
             if peak < edge or peak >= len(frames) - edge:

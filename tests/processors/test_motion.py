@@ -113,3 +113,32 @@ def test_a_turn_taken_in_two_pieces_close_together_is_one_turn():
     # opposite sides are never merged
     opposite = _two_piece_motion(n, 4.0, 2.5, (25.0, -25.0)).finish([(0, n - 1)])["turns"]
     assert [t["direction"] for t in opposite.to_pylist()] == ["left", "right"]
+
+
+def test_matched_features_measure_a_big_slide_despite_a_burned_in_overlay():
+    from processors.feature_motion import FeatureShifts, column_signals
+
+    world = _texture(3)
+    before, after = world[:, 1000:1000 + W].copy(), world[:, 1000 - 150:1000 - 150 + W].copy()
+    for frame in (before, after):  # the same burned-in clock on both: it must not count
+        frame[20:60, 20:300] = 0
+        frame[28:52, 30:290:12] = 255
+    features = FeatureShifts()
+    x_px, dx_px = features.shifts(features.describe(before), features.describe(after))
+    m1, m2 = column_signals(x_px, dx_px, W, 12)
+    assert m1 == pytest.approx(150.0, abs=1.0)  # the view slid right: a left turn
+    assert m2 == pytest.approx(300.0, abs=3.0)  # |+150| + |+150| on each mirrored pair
+
+
+def test_sparse_frames_take_their_own_time_steps_for_the_yaw_rate():
+    world = _texture(4)
+    stamps = 1.7e9 + np.array([0.0, 1.0, 2.0, 12.0, 13.0])  # a 10 s gap, as when stopped
+    ctx = DriveContext("P01", "P01_x", "scene", 1.0, W, H, stamps, 5.0 * (stamps - stamps[0]),
+                       np.full(5, 5.0), {"size_px": [W, H], "motion": {"rows_px": [100, 420]},
+                                         "camera": {"hfov_deg": 90.0}})
+    motion = Motion(ctx)
+    for k in range(5):
+        motion.frame(k, np.ascontiguousarray(world[:, 1000 + 60 * k:1000 + 60 * k + W]))
+    yaw = motion.finish([(0, 4)])["motion"].column("yaw_rate_dps").to_numpy()
+    per_step = np.degrees(np.arctan(-60.0 / (W / 2)))  # the view slid left 60 px: right turn
+    assert yaw == pytest.approx([per_step, per_step, per_step / 10, per_step], abs=0.3)

@@ -4,18 +4,27 @@
   overlay, so the drive is given a steady 27 m/s (the distance rules then can pass).
 - VTTI `Signalized_left_turn_yarbus.mp4` (2 fps renderings of a SHRP2-style forward view): a
   signalised left turn (the file's name is its truth). The forward view sits in the plot area.
+- ApolloScape road05 Camera_5 stills (about one per second, none while stopped): run A goes
+  straight through a signalised intersection; run B turns. SOURCE.md's observer calls run B a
+  left turn, but its frames show a right one: the corner building ahead-right in 065504401 is
+  on the left in 065507411, and the tower at the right edge has swung to the middle.
 """
 
 from __future__ import annotations
 
+import datetime as dt
+
 import cv2
 import numpy as np
+import pytest
 
 from media.video import iter_frames
 from processors.base import DriveContext
 from processors.motion import Motion
 from processors.stoplines import StopLines
 from tests.conftest import REALDATA, need_real
+
+APOLLO = REALDATA / "apolloscape-road05-subset/ColorImage_road05"
 
 UDACITY = REALDATA / "udacity-lanelines/test_videos/solidWhiteRight.mp4"
 VTTI_LEFT = REALDATA / "vtti-signalized-turns/Videos/Signalized_left_turn_yarbus.mp4"
@@ -55,10 +64,34 @@ def test_the_signalised_left_turn_moves_the_view_right_at_two_frames_a_second():
     while (frame := cap.read())[0]:
         grays.append(cv2.cvtColor(frame[1][VTTI_VIEW], cv2.COLOR_BGR2GRAY))
     h, w = grays[0].shape
-    motion = Motion(_context(w, h, len(grays), 2.0, 5.0, {}))
+    # the band between the sky and the hood (and the frame counter below it)
+    motion = Motion(_context(w, h, len(grays), 2.0, 5.0, {"motion": {"rows_px": [20, 145]}}))
     _feed((motion,), grays)
     m1 = np.array([motion.m1.get(k, np.nan) for k in range(len(grays))])
     waiting, turning = m1[1:150], m1[180:230]  # at the light, then through the turn
     assert abs(np.nanmedian(waiting)) < 0.3
     assert np.nanmedian(turning) > 1.5  # left = the scene slides right = positive M1
     assert (turning > 0).mean() > 0.8
+
+
+def _apollo_run(first: int, last: int):
+    """The stills of one run (sorted index range), 1692 px wide, and their capture times."""
+    files = sorted(need_real(APOLLO).glob("*_Camera_5.jpg"))[first:last + 1]
+    stamps = [dt.datetime.strptime(f.name[:16], "%y%m%d_%H%M%S%f").replace(tzinfo=dt.UTC)
+              for f in files]
+    grays = [cv2.cvtColor(cv2.resize(cv2.imread(str(f)), (1692, 1355), interpolation=cv2.INTER_AREA),
+                          cv2.COLOR_BGR2GRAY) for f in files]
+    return files, np.array([s.timestamp() for s in stamps]), grays
+
+
+@pytest.mark.parametrize("run, turns", [((0, 15), []), ((16, 29), [("right", "065507411")])])
+def test_apolloscape_stills_go_straight_then_turn_right(run, turns):
+    files, t_s, grays = _apollo_run(*run)
+    n = len(grays)
+    ctx = DriveContext("P01", "apollo", "scene", 1 / float(np.median(np.diff(t_s))), 1692, 1355,
+                       t_s, 5.0 * (t_s - t_s[0]), np.full(n, 5.0),
+                       {"size_px": [1692, 1355], "camera": {"hfov_deg": 60.0}})
+    motion = Motion(ctx)  # under 5 frames a second: matched features, not dense flow
+    _feed((motion,), grays)
+    found = motion.finish([(0, n - 1)])["turns"].to_pylist()
+    assert [(t["direction"], files[t["peak_frame"]].name[7:16]) for t in found] == turns
