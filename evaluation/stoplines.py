@@ -1,7 +1,8 @@
 """Stop-line crossings against truth lines: the paper's section 4.2 step on its own.
 
 Truth lists each painted line a drive crosses (`drive_id`, `crossing_frame`, and optionally its
-`contrast`, 0..1 of fresh paint). A line is *visible* at `min_contrast` or more; fainter ones
+`contrast`, 0..1 of fresh paint; 0 = none painted, skipped). A line is *visible* at
+`min_contrast` or more; fainter ones
 are reported apart, since the paper's height and prominence limits are meant to pass them by.
 Each detected crossing goes to the nearest unclaimed truth line of its drive within
 `match_window_s`; one with no line there is a false crossing (a crosswalk stripe, an arrow).
@@ -44,7 +45,8 @@ def stopline_measures(truth: Iterable[Mapping[str, Any]], detected: Iterable[Map
     """Visible lines found within tolerance, faint lines found, and false crossings."""
     lines: dict[str, list[Mapping[str, Any]]] = {}
     for row in truth:
-        lines.setdefault(row["drive_id"], []).append(row)
+        if _contrast(row) > 0:  # contrast 0: no line painted there
+            lines.setdefault(row["drive_id"], []).append(row)
     crossings: dict[str, list[int]] = {}
     for row in detected:
         crossings.setdefault(row["drive_id"], []).append(int(row["crossing_frame"]))

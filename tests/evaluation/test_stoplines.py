@@ -16,6 +16,7 @@ TRUTH = [
     {"drive_id": "d", "crossing_frame": 700, "contrast": 0.35},   # faint
     {"drive_id": "d", "crossing_frame": 1000, "contrast": None},  # no contrast given: visible
     {"drive_id": "e", "crossing_frame": 100, "contrast": 1.0},
+    {"drive_id": "e", "crossing_frame": 900, "contrast": 0.0},    # no line painted: not a line
 ]
 
 
