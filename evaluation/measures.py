@@ -38,6 +38,7 @@ class Visit:
     visit_id: str | None = None
     window: tuple[int, int] | None = None  # scene frames of the visit (estimates)
     entry_frame: int | None = None
+    given_entry_dist_m: float | None = None  # truth: the truth file's own odometer at entry
 
     @property
     def has_bounds(self) -> bool:
@@ -166,6 +167,10 @@ def measures(pairs: Sequence[Pair]) -> dict[str, Any]:
         "entry_time_error_s": error_summary(
             (p.estimate.entry_s - p.truth.entry_s for p in bounded), WITHIN_S, "within_1s"),
         "entry_distance_error_m": error_summary(dist_errors, WITHIN_M, "within_10m"),
+        "odometer_error_at_entry_m": error_summary(
+            (p.truth.entry_dist_m - p.truth.given_entry_dist_m for p in pairs
+             if p.truth.entry_dist_m is not None and p.truth.given_entry_dist_m is not None),
+            WITHIN_M, "within_10m"),
         "overlap_dice": dice_summary(
             dice((p.truth.entry_s, p.truth.exit_s), (p.estimate.entry_s, p.estimate.exit_s))
             for p in bounded),

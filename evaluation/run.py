@@ -1,7 +1,10 @@
 """`drivelake evaluate`: read estimates through `warehouse.connect`, match, measure, report.
 
-Truth times and distances missing from the truth file come from the lake's scene-frame clock
-and odometer at the annotated frames, as the paper derived them from the known speed.
+Truth times missing from the truth file come from the lake's scene-frame clock at the annotated
+frames. Entry distances are always the lake's odometer at the annotated and the estimated
+frames, as the paper derived both from the one known speed: the error is where the bounds are,
+not how far the odometer has drifted. Where the truth file gives its own `entry_dist_m` (a
+precise odometer, or the simulator's), that drift is reported apart (`odometer_error_at_entry_m`).
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ TRUTH = """
     SELECT t.drive_id, t.mark_id, t.signage, t.maneuver, t.entry_frame,
            coalesce({entry_ts}, epoch(fe.ts_utc)) AS entry_s,
            coalesce({exit_ts}, epoch(fx.ts_utc)) AS exit_s,
-           coalesce({entry_dist}, fe.dist_m) AS entry_dist_m,
-           coalesce({exit_dist}, fx.dist_m) AS exit_dist_m
+           fe.dist_m AS entry_dist_m, fx.dist_m AS exit_dist_m,
+           {entry_dist} AS given_entry_dist_m
     FROM truth_visits t
     LEFT JOIN frames fe ON fe.drive_id = t.drive_id AND fe.camera = 'scene'
      AND fe.frame = t.entry_frame
@@ -59,7 +62,8 @@ def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
                   if with_window and r.get("start_frame") is not None else None)
         out.append(Visit(r["drive_id"], r["mark_id"], r["signage"], r["maneuver"], r["entry_s"],
                          r["exit_s"], r["entry_dist_m"], r["exit_dist_m"], r.get("reason"),
-                         r.get("visit_id"), window, r.get("entry_frame")))
+                         r.get("visit_id"), window, r.get("entry_frame"),
+                         r.get("given_entry_dist_m")))
     return out
 
 
@@ -83,8 +87,7 @@ def evaluate(lake: Lake, truth_path: str | Path,
     con.register("truth_visits", truth)
     truth_rows = records(con, TRUTH.format(
         entry_ts=_optional(truth, "entry_ts_utc", True), exit_ts=_optional(truth, "exit_ts_utc", True),
-        entry_dist=_optional(truth, "entry_dist_m", False),
-        exit_dist=_optional(truth, "exit_dist_m", False)))
+        entry_dist=_optional(truth, "entry_dist_m", False)))
     estimates = _visits(records(con, ESTIMATES), with_window=True)
     matching = match(_visits(truth_rows, with_window=False), estimates)
     window_s = con.execute("SELECT param('entry_window_s')").fetchone()[0]

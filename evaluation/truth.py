@@ -10,7 +10,7 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `maneuver` | yes | `left`, `right` or `straight` |
 | `entry_frame`, `exit_frame` | yes | scene-video frame numbers of entry and exit |
 | `entry_ts_utc`, `exit_ts_utc` | no | else taken from the lake's frame clock |
-| `entry_dist_m`, `exit_dist_m` | no | odometer from the drive's start; else from the lake |
+| `entry_dist_m` | no | your own odometer at entry (metres from the drive's start): compared with the lake's apart |
 
 `--truth` names that file, or a folder holding `visits.parquet` or `visits.csv`.
 

@@ -47,6 +47,19 @@ def test_measures_and_files_against_a_truth_csv(lake, tmp_path, capsys):
     assert "| all | 2 |" in capsys.readouterr().out
 
 
+def test_a_truth_odometer_is_compared_with_the_lakes_apart_from_the_entry_error(lake, tmp_path):
+    # the lab's own odometer says 122 m at frame 120 where the lake's says 120 m (10 m/s, 10 Hz)
+    truth = tmp_path / "truth.csv"
+    truth.write_text("drive_id,mark_id,signage,maneuver,entry_frame,exit_frame,entry_dist_m\n"
+                     f"{DRIVE},A,stop_sign,straight,120,150,122.0\n")
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", "--lake", str(lake.root), "--truth", str(truth),
+                 "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["entry_distance_error_m"]["median"] == pytest.approx(5.0)  # both on the lake's
+    assert report["odometer_error_at_entry_m"]["median"] == pytest.approx(2.0)
+
+
 @pytest.mark.parametrize("content, problem", [
     ("drive_id,mark_id\nD,A\n", "missing column(s) signage, maneuver, entry_frame, exit_frame"),
     (HEADER + "D,A,yield,straight,1,2\n", "signage ['yield'] not one of"),
