@@ -67,16 +67,21 @@ def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
     return out
 
 
-def _looked_at(con) -> dict[str, tuple[list[tuple[int, int]], int]]:
-    """Per drive the detector ran on: the visit windows it processed and its frame stride."""
+def _processed(con, step: str) -> dict[str, list[tuple[int, int]]]:
+    """Per drive `step` ran on: the visit windows it processed (every visit's, merged or not)."""
     windows: dict[str, list[tuple[int, int]]] = {}
     for drive_id, first, last in con.execute(
             "SELECT drive_id, start_frame, end_frame FROM ok_visits WHERE drive_id IN "
-            "(SELECT drive_id FROM runs WHERE step = 'objects' AND status = 'ok')").fetchall():
+            "(SELECT drive_id FROM runs WHERE step = ? AND status = 'ok')", [step]).fetchall():
         windows.setdefault(drive_id, []).append((first, last))
+    return windows
+
+
+def _looked_at(con) -> dict[str, tuple[list[tuple[int, int]], int]]:
+    """Per drive the detector ran on: its processed windows and its frame stride."""
     stride = dict(con.execute("SELECT drive_id, coalesce(max(every_n_frames), 1) FROM objects "
                               "GROUP BY drive_id").fetchall())
-    return {d: (w, int(stride.get(d, 1))) for d, w in windows.items()}
+    return {d: (w, int(stride.get(d, 1))) for d, w in _processed(con, "objects").items()}
 
 
 def evaluate(lake: Lake, truth_path: str | Path,
@@ -116,7 +121,8 @@ def evaluate(lake: Lake, truth_path: str | Path,
     if stoplines is not None:
         report["stoplines"] = stopline_measures(
             stoplines.to_pylist(),
-            records(con, "SELECT drive_id, crossing_frame FROM stopline_crossings"), fps_of)
+            records(con, "SELECT drive_id, crossing_frame FROM stopline_crossings"), fps_of,
+            processed=_processed(con, "stoplines"))
     boxes = load_signage_boxes(truth_path)
     if boxes is not None:
         report["objects"] = object_recall(
@@ -140,7 +146,8 @@ def step_lines(report: dict[str, Any]) -> list[str]:
         lines.append(f"stop lines: {_pct(s['within_tolerance'])} of {s['n_visible']} visible within "
                      f"+-{s['tolerance_frames']} frames (errors {s['errors_frames']}); faint "
                      f"{s['faint_found']}/{s['n_faint']} found; {s['false_crossings']} false of "
-                     f"{s['n_detected']} crossings")
+                     f"{s['n_detected']} crossings; {s['n_not_processed']} lines outside the "
+                     f"processed windows")
     for cls, bins in (report.get("objects") or {}).items():
         lines.append(f"{cls} boxes found: {_pct(bins['all']['recall'])} of {bins['all']['n_boxes']}; "
                      + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"

@@ -41,12 +41,24 @@ def _contrast(line: Mapping[str, Any]) -> float:
 
 def stopline_measures(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping[str, Any]],
                       fps_of: Mapping[str, float], tolerance_frames: int = 3,
-                      min_contrast: float = 0.5, match_window_s: float = 2.0) -> dict[str, Any]:
-    """Visible lines found within tolerance, faint lines found, and false crossings."""
+                      min_contrast: float = 0.5, match_window_s: float = 2.0,
+                      processed: Mapping[str, list[tuple[int, int]]] | None = None
+                      ) -> dict[str, Any]:
+    """Visible lines found within tolerance, faint lines found, and false crossings.
+
+    `processed`: per drive, the frame windows the detector ran over; lines outside them (a
+    drive that ends before its next mark is reached, say) are counted apart, not as missed."""
     lines: dict[str, list[Mapping[str, Any]]] = {}
+    not_processed = 0
     for row in truth:
-        if _contrast(row) > 0:  # contrast 0: no line painted there
-            lines.setdefault(row["drive_id"], []).append(row)
+        if _contrast(row) <= 0:  # contrast 0: no line painted there
+            continue
+        frame = row["crossing_frame"]
+        if processed is not None and not any(a <= frame <= b for a, b in
+                                             processed.get(row["drive_id"], [])):
+            not_processed += 1
+            continue
+        lines.setdefault(row["drive_id"], []).append(row)
     crossings: dict[str, list[int]] = {}
     for row in detected:
         crossings.setdefault(row["drive_id"], []).append(int(row["crossing_frame"]))
@@ -76,4 +88,5 @@ def stopline_measures(truth: Iterable[Mapping[str, Any]], detected: Iterable[Map
         "n_faint": n_faint, "faint_found": faint_found,
         "n_detected": n_detected, "false_crossings": false,
         "false_share": false / n_detected if n_detected else None,
+        "n_not_processed": not_processed,
     }

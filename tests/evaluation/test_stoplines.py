@@ -43,6 +43,13 @@ def test_visible_lines_within_tolerance_faint_ones_apart_and_false_crossings():
     assert got["false_share"] == pytest.approx(2 / 6)
 
 
+def test_lines_outside_the_processed_windows_are_counted_apart():
+    got = stopline_measures(TRUTH, [_det("d", 102)], {"d": 10.0, "e": 10.0},
+                            processed={"d": [(0, 500)]})
+    assert got["n_visible"] == 2 and got["within_tolerance"] == 0.5  # lines at 100 and 400
+    assert got["n_not_processed"] == 3  # d's lines at 700 and 1000, all of drive e's
+
+
 def test_each_detection_goes_to_the_nearest_line_once():
     lines = [{"drive_id": "d", "crossing_frame": 100}, {"drive_id": "d", "crossing_frame": 110}]
     got = stopline_measures(lines, [_det("d", 108), _det("d", 101)], {"d": 30.0})
