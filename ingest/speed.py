@@ -76,44 +76,53 @@ def _rest_edges(times: list[float], values: list[float]) -> tuple[np.ndarray, np
 
     Between a reading of 0 and the first moving one, a plain ramp would have the vehicle set off
     right after the 0 was read, up to a second early: at the speeds where it leaves a stop line
-    that runs the odometer ~0.2-0.4 m ahead. Where the next readings show the acceleration, the
-    start is put where a straight line through them (constant acceleration, up to
-    REST_FIT_READINGS readings) reaches 0; the stop, alike, from the last readings before it.
+    that runs the odometer ~0.2-0.4 m ahead. Where the next readings show the acceleration, a
+    least-squares line through them (constant acceleration, up to REST_FIT_READINGS readings)
+    gives the start, where it reaches 0, and their speeds, which at walking pace whole-unit
+    rounding makes up to 0.25 m/s wrong; the stop, alike, from the last readings before it.
     """
-    out_t, out_v = list(times[:1]), list(values[:1])
+    speeds = list(values)
+    edges: dict[int, float] = {}  # knot index -> the rest edge just before it
     for i in range(1, len(times)):
-        t0, v0, t1, v1 = times[i - 1], values[i - 1], times[i], values[i]
-        edge_s = None
-        if v0 == 0 < v1:
-            edge_s = _zero_crossing_s(times[i:i + REST_FIT_READINGS],
-                                      values[i:i + REST_FIT_READINGS], rising=True)
-        elif v1 == 0 < v0:
-            first = max(i - REST_FIT_READINGS, 0)
-            edge_s = _zero_crossing_s(times[first:i], values[first:i], rising=False)
-        if edge_s is not None and t0 < edge_s < t1:
-            out_t.append(edge_s)
+        if values[i - 1] == 0 < values[i]:
+            span = range(i, min(i + REST_FIT_READINGS, len(times)))
+        elif values[i] == 0 < values[i - 1]:
+            span = range(max(i - REST_FIT_READINGS, 0), i)
+        else:
+            continue
+        line = _rest_line([times[j] for j in span], [values[j] for j in span], values[i] > 0)
+        if line is None:
+            continue
+        slope, intercept, used = line
+        edge_s = -intercept / slope
+        if times[i - 1] < edge_s < times[i]:
+            edges[i] = edge_s
+            for j in (list(span)[:used] if values[i] > 0 else list(span)[-used:]):
+                speeds[j] = max(slope * times[j] + intercept, 0.0)
+    out_t, out_v = [], []
+    for i, (t, v) in enumerate(zip(times, speeds, strict=True)):
+        if i in edges:
+            out_t.append(edges[i])
             out_v.append(0.0)
-        out_t.append(t1)
-        out_v.append(v1)
+        out_t.append(t)
+        out_v.append(v)
     return np.asarray(out_t), np.asarray(out_v)
 
 
-def _zero_crossing_s(times: list[float], values: list[float], rising: bool) -> float | None:
-    """Where a least-squares line through monotone readings reaches 0 (None if it cannot)."""
+def _rest_line(times: list[float], values: list[float],
+               rising: bool) -> tuple[float, float, int] | None:
+    """(slope, intercept, readings used) of a least-squares line through the readings that
+    still accelerate away from (or decelerate into) rest; None if fewer than 2 do."""
     t, v = np.asarray(times), np.asarray(values)
     steps = np.diff(v) if rising else -np.diff(v)
-    # keep the readings that still accelerate away from (or decelerate into) rest
     keep = len(v) if (steps > 0).all() else int(np.argmin(steps > 0)) + 1
-    if rising:
-        t, v = t[:keep], v[:keep]
-    else:
-        t, v = t[len(v) - keep:], v[len(v) - keep:]
+    t, v = (t[:keep], v[:keep]) if rising else (t[len(v) - keep:], v[len(v) - keep:])
     if len(t) < 2:
         return None
     slope, intercept = np.polyfit(t, v, 1)
     if (slope > 0) != rising or slope == 0:
         return None
-    return float(-intercept / slope)
+    return float(slope), float(intercept), keep
 
 
 def integrate_distance(t_s: np.ndarray, knot_t_s: np.ndarray, knot_v_mps: np.ndarray) -> np.ndarray:
