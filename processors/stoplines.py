@@ -66,6 +66,7 @@ class TiltedProfiles:
         self._rows = np.clip(np.rint(rows[None, :, None] - offsets[:, None, :]), 0,
                              frame_height_px - 1).astype(np.intp)
         self._cols = np.broadcast_to(cols[None, None, :], self._rows.shape)
+        self._flat: tuple[int, np.ndarray] | None = None  # (frame width, flat pixel indices)
 
     def row_samples(self, gray: np.ndarray, angle_index: int, row: int) -> np.ndarray:
         """The gray values (0..1) along one ROI row at one tilt: one per sampled column."""
@@ -73,7 +74,11 @@ class TiltedProfiles:
 
     def profiles(self, gray: np.ndarray) -> np.ndarray:
         """(angles, rows) profiles: row means, 0 = black, 1 = white."""
-        return gray[self._rows, self._cols].mean(axis=2, dtype=np.float32) / 255.0
+        width = gray.shape[1]
+        if self._flat is None or self._flat[0] != width:  # one gather on the flat frame: ~3x
+            self._flat = (width, self._rows * width + self._cols)  # faster than 2-D indexing
+        picked = np.take(np.ascontiguousarray(gray).reshape(-1), self._flat[1])
+        return picked.mean(axis=2, dtype=np.float32) / 255.0
 
 
 class StopLines(Processor):
