@@ -1,0 +1,64 @@
+"""Re-ingest a simulated cohort's raw drives with this tree's code, re-run some processors, and
+print the per-step measures: a ~3 minute loop for processor work, against ~20 for heldout_eval.
+
+    python -m benchmarks.reprocess_cohort SRC LAKE [--only stoplines,motion]
+
+SRC is a `drivelake sim` output (a held-out run keeps one: `<tmp>/src`). LAKE is created, with
+the demo's profile settings, on the first call; later calls reuse its ingest and redo only the
+processors named. The baseline to compare with is the same command run from another commit
+(a `git worktree`, with PYTHONPATH pointing at it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from pathlib import Path
+
+from drivelake.demo import PROFILE_OVERRIDES
+from evaluation import evaluate
+from evaluation.plots import table1_markdown
+from evaluation.run import step_lines
+from ingest.marks import import_marks
+from ingest.pipeline import ingest
+from processors.engine import run
+from warehouse import Lake
+
+
+def _ingest(src: Path, lake_dir: Path) -> None:
+    """A copy of SRC with the demo's profile settings, ingested with its marks into LAKE."""
+    raw = lake_dir.parent / f"{lake_dir.name}_src"
+    shutil.copytree(src, raw)
+    for profile in raw.glob("*/profile.toml"):
+        if PROFILE_OVERRIDES not in profile.read_text():  # heldout_eval's copies have them
+            profile.write_text(profile.read_text() + PROFILE_OVERRIDES)
+    lake = Lake(lake_dir)
+    ingest(raw, lake, progress=False, echo=lambda _l: None)
+    with lake.writer():
+        import_marks(raw / "marks.csv", lake)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("src", type=Path)
+    parser.add_argument("lake", type=Path)
+    parser.add_argument("--only", default="stoplines,motion")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    if not args.lake.exists():
+        args.lake.parent.mkdir(parents=True, exist_ok=True)
+        _ingest(args.src, args.lake)
+        print(f"ingest: {time.perf_counter() - t0:.0f} s")
+    t0 = time.perf_counter()
+    failed = run(Lake(args.lake), only=args.only.split(","), force=True, workers=2,
+                 echo=lambda _l: None, progress=False)
+    print(f"{args.only}: {time.perf_counter() - t0:.0f} s, {failed} failed runs")
+    report, _ = evaluate(Lake(args.lake), args.src / "truth")
+    print(table1_markdown(report), end="")
+    for line in step_lines(report):
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
