@@ -95,3 +95,24 @@ def test_apolloscape_stills_go_straight_then_turn_right(run, turns):
     _feed((motion,), grays)
     found = motion.finish([(0, n - 1)])["turns"].to_pylist()
     assert [(t["direction"], files[t["peak_frame"]].name[7:16]) for t in found] == turns
+
+
+def test_apolloscape_stop_line_shows_in_the_roi_on_the_one_still_that_holds_it():
+    # ~1 still a second: run A's stop line (0.09 of white above the asphalt) is in the ROI
+    # just above the hood only on 065117344; the plain approach stills before it show none.
+    # No 5-frame chain can form at this rate, so this is per-frame evidence, not a crossing.
+    files, _, grays = _apollo_run(0, 15)
+    h_px, w_px = grays[0].shape
+    scale = h_px / 1080
+    bottom = round(2380 / 2710 * h_px)  # the hood's edge in these frames
+    roi = [round(w_px / 2 - 250 * scale), bottom - round(100 * scale), round(w_px / 2 + 250 * scale),
+           bottom]
+    ctx = _context(w_px, h_px, len(grays), 1.0, 8.0, {"stopline": {"box_px": roi}})
+    stoplines = StopLines(ctx)
+    _feed((stoplines,), grays)
+    with_peak = {files[p["frame"]].name[7:16] for p in stoplines.peaks}
+    assert "065117344" in with_peak
+    approach = {f.name[7:16] for f in files[7:12]}  # 065100221 .. 065114652: lanes, arrows
+    assert not with_peak & approach
+    line = [p for p in stoplines.peaks if files[p["frame"]].name[7:16] == "065117344"]
+    assert all(p["row_px"] > p["roi_height_px"] / 2 for p in line)  # in the lower half
