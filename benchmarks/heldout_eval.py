@@ -13,12 +13,10 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from drivelake.demo import PROFILE_OVERRIDES
+from benchmarks.reprocess_cohort import ingest_cohort
 from evaluation import evaluate
 from evaluation.plots import table1_markdown, write_plots
 from evaluation.run import step_lines
-from ingest.marks import import_marks
-from ingest.pipeline import ingest
 from processors.engine import run
 from sim.cli import parse_size
 from sim.cohort import simulate
@@ -38,12 +36,8 @@ def main() -> None:
     src = root / "src"
     simulate(src, args.participants, args.drives, args.seed, parse_size(args.size),
              duration_s=args.seconds, workers=2)
-    for profile in src.glob("*/profile.toml"):
-        profile.write_text(profile.read_text() + PROFILE_OVERRIDES)
     lake = Lake(root / "lake")
-    ingest(src, lake, progress=False, echo=lambda _l: None)
-    with lake.writer():
-        import_marks(src / "marks.csv", lake)
+    ingest_cohort(src, lake)
     failed = run(lake, workers=2, echo=lambda _l: None, progress=False)
     report, pairs = evaluate(lake, src / "truth")
     write_plots(report, pairs, args.plots)

@@ -26,14 +26,12 @@ from processors.engine import run
 from warehouse import Lake
 
 
-def _ingest(src: Path, lake_dir: Path) -> None:
-    """A copy of SRC with the demo's profile settings, ingested with its marks into LAKE."""
-    raw = lake_dir.parent / f"{lake_dir.name}_src"
-    shutil.copytree(src, raw)
+def ingest_cohort(raw: Path, lake: Lake) -> None:
+    """Ingest a sim cohort's raw drives, with the demo's processor settings added to each
+    profile (once), and import its marks."""
     for profile in raw.glob("*/profile.toml"):
-        if PROFILE_OVERRIDES not in profile.read_text():  # heldout_eval's copies have them
+        if PROFILE_OVERRIDES not in profile.read_text():
             profile.write_text(profile.read_text() + PROFILE_OVERRIDES)
-    lake = Lake(lake_dir)
     ingest(raw, lake, progress=False, echo=lambda _l: None)
     with lake.writer():
         import_marks(raw / "marks.csv", lake)
@@ -47,8 +45,9 @@ def main() -> None:
     args = parser.parse_args()
     t0 = time.perf_counter()
     if not args.lake.exists():
-        args.lake.parent.mkdir(parents=True, exist_ok=True)
-        _ingest(args.src, args.lake)
+        raw = args.lake.parent / f"{args.lake.name}_src"  # the profiles get edited: a copy
+        shutil.copytree(args.src, raw)
+        ingest_cohort(raw, Lake(args.lake))
         print(f"ingest: {time.perf_counter() - t0:.0f} s")
     t0 = time.perf_counter()
     failed = run(Lake(args.lake), only=args.only.split(","), force=True, workers=2,

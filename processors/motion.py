@@ -118,7 +118,8 @@ class Motion(Processor):
         self.scale = FLOW_WIDTH_PX / ctx.width_px
         self._coarse = ctx.fps < self.params["coarse_below_fps"]
         self._features = FeatureShifts() if self._coarse else None
-        self._flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+        self._flow = (None if self._coarse
+                      else cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST))
         self._prev: tuple[int, object] | None = None
         self.m1: dict[int, float] = {}
         self.m2: dict[int, float] = {}

@@ -98,7 +98,11 @@ class SceneCamera:
     def box_in_view(self, pose, xy: tuple[float, float], half_width_m: float, bottom_m: float,
                     top_m: float, max_depth_m: float) -> np.ndarray:
         """Per pose: whether any of an upright box (camera-facing) at `xy` shows in the frame."""
-        x0, y0, x1, y1, z = self.upright_box(pose, xy, half_width_m, bottom_m, top_m)
+        return self.shows(self.upright_box(pose, xy, half_width_m, bottom_m, top_m), max_depth_m)
+
+    def shows(self, box: tuple[np.ndarray, ...], max_depth_m: float) -> np.ndarray:
+        """Per pose: whether an `upright_box` result is in front, near enough and in frame."""
+        x0, y0, x1, y1, z = box
         with np.errstate(invalid="ignore"):
             return ((z > 1.0) & (z < max_depth_m) & (x1 >= 0) & (x0 <= self.width_px)
                     & (y1 >= 0) & (y0 <= self.height_px))

@@ -195,8 +195,9 @@ def signage_box_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str]) 
             continue
         drawn = np.hypot(pose[0] - x.node_xy[0], pose[1] - x.node_xy[1]) < VIEW_RANGE_M
         for cls, xy, shape in objects:
-            x0, y0, x1, y1, _ = camera.upright_box(pose, xy, *shape[:3])
-            for k in np.flatnonzero(camera.box_in_view(pose, xy, *shape) & drawn):
+            box = camera.upright_box(pose, xy, *shape[:3])
+            x0, y0, x1, y1, _ = box
+            for k in np.flatnonzero(camera.shows(box, shape[3]) & drawn):
                 rows.append({**keys, "mark_id": x.mark_id, "frame": int(k), "class": cls,
                              "x0_px": float(max(x0[k], 0.0)), "y0_px": float(max(y0[k], 0.0)),
                              "x1_px": float(min(x1[k], camera.width_px)),
