@@ -65,8 +65,10 @@ def match(truth: Sequence[Visit], estimates: Sequence[Visit]) -> Matching:
     """Each truth row to one estimate of the same drive and mark, each estimate used once.
 
     Among several passes of one mark, the visit whose window holds the truth entry frame wins,
-    else the one whose window is nearest to it. Unmatched estimates of drives that have truth
-    and a window (a plausible approach) are `extra`.
+    else the one whose window is nearest to it. Every unmatched estimate with a window (a
+    plausible approach) is `extra`, on drives with truth rows or without: a visit the truth
+    does not know is an error wherever it is. Pass only the estimates of the drives the truth
+    covers where it covers part of a lake.
     """
     free = list(estimates)
     pairs = []
@@ -76,8 +78,7 @@ def match(truth: Sequence[Visit], estimates: Sequence[Visit]) -> Matching:
         if best is not None:
             free.remove(best)
         pairs.append(Pair(t, best))
-    drives = {t.drive_id for t in truth}
-    extra = [e for e in free if e.drive_id in drives and e.window is not None]
+    extra = [e for e in free if e.window is not None]
     return Matching(pairs, extra)
 
 
@@ -126,15 +127,29 @@ def count_diff(pairs: Sequence[Pair], truth_key: str, est_key: str) -> dict[str,
             "mean_abs_diff": float(np.mean([abs(a - b) for a, b in both])) if both else None}
 
 
+MISSED: Final = "missed"
+
+
 def _accuracy(pairs: Sequence[Pair], attr: str) -> tuple[float | None, dict[str, dict[str, int]]]:
-    matched = [p for p in pairs if p.estimate is not None]
+    """Share of all truth visits labelled right, and the confusion table (truth -> estimate);
+    a truth visit with no estimated visit is wrong and counted in the `missed` column."""
     confusion: dict[str, Counter] = {}
-    for p in matched:
-        confusion.setdefault(getattr(p.truth, attr), Counter())[
-            str(getattr(p.estimate, attr))] += 1
-    right = sum(c[k] for k, c in confusion.items() for kk in c if kk == k)
-    return (right / len(matched) if matched else None,
+    for p in pairs:
+        label = MISSED if p.estimate is None else str(getattr(p.estimate, attr))
+        confusion.setdefault(getattr(p.truth, attr), Counter())[label] += 1
+    right = sum(c[k] for k, c in confusion.items())
+    return (right / len(pairs) if pairs else None,
             {k: dict(sorted(c.items())) for k, c in sorted(confusion.items())})
+
+
+def spurious_bounds(pairs: Sequence[Pair], extra: Sequence[Visit] = ()) -> dict[str, int]:
+    """Bounds estimated where the truth has none: on matched visits whose truth has no bounds
+    (e.g. uncontrolled and straight), and on extra visits no truth row knows."""
+    no_truth = [p for p in pairs if not p.truth.has_bounds]
+    return {"n_truth_without_bounds": len(no_truth),
+            "on_truth_without_bounds": sum(1 for p in no_truth
+                                           if p.estimate is not None and p.estimate.has_bounds),
+            "on_extra_visits": sum(1 for e in extra if e.has_bounds)}
 
 
 def failures(pairs: Sequence[Pair]) -> dict[str, int]:
@@ -159,6 +174,7 @@ def measures(pairs: Sequence[Pair]) -> dict[str, Any]:
     return {
         "n_truth": len(pairs),
         "n_matched": sum(p.estimate is not None for p in pairs),
+        "missed": sum(p.estimate is None for p in pairs),
         "n_with_bounds": len(bounded),
         "signage_accuracy": signage_acc,
         "signage_confusion": signage_conf,
@@ -177,6 +193,7 @@ def measures(pairs: Sequence[Pair]) -> dict[str, Any]:
         "scan_count_diff_bounds": count_diff(pairs, "scans_truth_bounds", "scans_est_bounds"),
         "scan_count_diff_window": count_diff(pairs, "scans_truth_window", "scans_est_window"),
         "failures": failures(pairs),
+        "spurious_bounds": spurious_bounds(pairs),
     }
 
 

@@ -11,15 +11,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
+import numpy as np
 import pyarrow as pa
 
-from evaluation.measures import Pair, Visit, attach_scan_counts, match, measures
+from evaluation.headpose import headpose_measures
+from evaluation.measures import (Matching, Pair, Visit, attach_scan_counts, match, measures,
+                                 spurious_bounds)
 from evaluation.objects import object_recall
+from evaluation.scans import Scan, Zones, scan_measures
 from evaluation.stoplines import stopline_measures
-from evaluation.truth import (MANEUVERS, SIGNAGE, load_signage_boxes, load_stoplines, load_truth,
-                              load_turns)
+from evaluation.truth import (MANEUVERS, SIGNAGE, load_beside, load_signage_boxes, load_stoplines,
+                              load_truth, load_turns)
 from evaluation.turns import turn_measures
 from warehouse import Lake, connect, records
 
@@ -31,16 +35,54 @@ ESTIMATES = """
 """
 
 TRUTH = """
-    SELECT t.drive_id, t.mark_id, t.signage, t.maneuver, t.entry_frame,
+    SELECT t.drive_id, t.mark_id, t.signage, t.maneuver, t.{entry} AS entry_frame,
            coalesce({entry_ts}, epoch(fe.ts_utc)) AS entry_s,
            coalesce({exit_ts}, epoch(fx.ts_utc)) AS exit_s,
            fe.dist_m AS entry_dist_m, fx.dist_m AS exit_dist_m,
            {entry_dist} AS given_entry_dist_m
     FROM truth_visits t
     LEFT JOIN frames fe ON fe.drive_id = t.drive_id AND fe.camera = 'scene'
-     AND fe.frame = t.entry_frame
+     AND fe.frame = t.{entry}
     LEFT JOIN frames fx ON fx.drive_id = t.drive_id AND fx.camera = 'scene'
-     AND fx.frame = t.exit_frame
+     AND fx.frame = t.{exit}
+"""
+PHYSICAL: Final = ("physical_entry_frame", "physical_exit_frame")
+
+# a truth head pose per cabin frame, beside what the processor gave (NULL: looked, no pose)
+HEADPOSE = """
+    SELECT t.yaw_deg AS true_yaw_deg, h.yaw_deg AS est_yaw_deg
+    FROM truth_headpose t JOIN headpose h USING (drive_id, frame)
+    WHERE t.yaw_deg IS NOT NULL
+"""
+HEADPOSE_UNSEEN = """
+    SELECT count(*) FROM truth_headpose t
+    WHERE t.drive_id IN (SELECT drive_id FROM runs WHERE step = 'headpose' AND status = 'ok')
+      AND NOT EXISTS (SELECT 1 FROM headpose h WHERE h.drive_id = t.drive_id AND h.frame = t.frame)
+"""
+TRUTH_SCANS = """
+    SELECT t.drive_id, t.direction, epoch(a.ts_utc) AS start_s, epoch(p.ts_utc) AS peak_s,
+           epoch(b.ts_utc) AS end_s, t.peak_yaw_deg
+    FROM truth_scans t
+    JOIN frames a ON a.drive_id = t.drive_id AND a.camera = 'cabin' AND a.frame = t.start_frame
+    JOIN frames p ON p.drive_id = t.drive_id AND p.camera = 'cabin' AND p.frame = t.peak_frame
+    JOIN frames b ON b.drive_id = t.drive_id AND b.camera = 'cabin' AND b.frame = t.end_frame
+"""
+EST_SCANS = """
+    SELECT drive_id, direction, epoch(start_ts_utc) AS start_s, epoch(peak_ts_utc) AS peak_s,
+           epoch(end_ts_utc) AS end_s, peak_yaw_deg FROM head_scans
+"""
+# the cabin spans the head-pose processor looked at: runs of rows less than a second apart
+LOOKED_AT_CABIN = """
+    WITH h AS (
+        SELECT h.drive_id, epoch(c.ts_utc) AS t_s FROM headpose h
+        JOIN frames c ON c.drive_id = h.drive_id AND c.camera = 'cabin' AND c.frame = h.frame
+    ), gaps AS (
+        SELECT *, coalesce(t_s - lag(t_s) OVER (PARTITION BY drive_id ORDER BY t_s) > 1.0, true)
+                  AS starts FROM h
+    ), runs AS (
+        SELECT *, sum(starts::INT) OVER (PARTITION BY drive_id ORDER BY t_s) AS run FROM gaps
+    )
+    SELECT drive_id, min(t_s), max(t_s) FROM runs GROUP BY drive_id, run
 """
 
 
@@ -84,33 +126,104 @@ def _looked_at(con) -> dict[str, tuple[list[tuple[int, int]], int]]:
     return {d: (w, int(stride.get(d, 1))) for d, w in _processed(con, "objects").items()}
 
 
+def _truth_visits(con, truth: pa.Table, entry: str, exit_col: str, given: bool) -> list[Visit]:
+    """The truth visits with times and the lake's odometer at the given entry/exit columns;
+    the truth file's own times and odometer are read only for the criteria bounds (`given`)."""
+    return _visits(records(con, TRUTH.format(
+        entry=entry, exit=exit_col,
+        entry_ts=_optional(truth, "entry_ts_utc", True) if given else "NULL",
+        exit_ts=_optional(truth, "exit_ts_utc", True) if given else "NULL",
+        entry_dist=_optional(truth, "entry_dist_m", False) if given else "NULL")),
+        with_window=False)
+
+
+def _table1(matching: Matching, peaks: dict[str, list[float]], window_s: float) -> dict[str, Any]:
+    """Every Table 1 measure over all truth visits of one truth set, overall and by category."""
+    attach_scan_counts(matching.pairs, peaks, window_s)
+    pairs = matching.pairs
+    report = measures(pairs)
+    report["spurious_bounds"] = spurious_bounds(pairs, matching.extra)
+    report["n_extra"] = len(matching.extra)
+    report["by_signage"] = {s: measures([p for p in pairs if p.truth.signage == s])
+                            for s in SIGNAGE if any(p.truth.signage == s for p in pairs)}
+    report["by_maneuver"] = {m: measures([p for p in pairs if p.truth.maneuver == m])
+                             for m in MANEUVERS if any(p.truth.maneuver == m for p in pairs)}
+    return report
+
+
+def _approach_starts(con, pairs: list[Pair], approach_m: float) -> dict[int, float | None]:
+    """Per truth visit (by position): the drive-clock second where the lake's odometer is
+    `approach_m` short of its entry; None before the drive's first frame."""
+    drives = sorted({p.truth.drive_id for p in pairs if p.truth.has_bounds})
+    tracks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for drive_id in drives:
+        rows = con.execute("SELECT dist_m, epoch(ts_utc) FROM frames WHERE drive_id = ? AND "
+                           "camera = 'scene' AND dist_m IS NOT NULL ORDER BY frame",
+                           [drive_id]).fetchnumpy()
+        tracks[drive_id] = (np.asarray(rows["dist_m"], float),
+                            np.asarray(rows[list(rows)[1]], float))
+    starts: dict[int, float | None] = {}
+    for k, p in enumerate(pairs):
+        dist, t_s = tracks.get(p.truth.drive_id, (np.array([]), np.array([])))
+        if p.truth.entry_dist_m is None or not dist.size:
+            starts[k] = None
+            continue
+        target = p.truth.entry_dist_m - approach_m
+        starts[k] = None if target < dist[0] else float(t_s[np.searchsorted(dist, target)])
+    return starts
+
+
+def _scans(con, pairs: list[Pair], scans: pa.Table) -> dict[str, Any]:
+    con.register("truth_scans", scans)
+    approach_m, window_s = con.execute(
+        "SELECT param('approach_zone_m'), param('entry_window_s')").fetchone()
+    starts = _approach_starts(con, pairs, approach_m)
+    zones = [Zones(p.truth.drive_id, starts[k], p.truth.entry_s, p.truth.exit_s, window_s)
+             for k, p in enumerate(pairs) if p.truth.has_bounds]
+    looked: dict[str, list[tuple[float, float]]] = {}
+    for drive_id, a, b in con.execute(LOOKED_AT_CABIN).fetchall():
+        looked.setdefault(drive_id, []).append((a, b))
+    truth = [Scan(**r) for r in records(con, TRUTH_SCANS)]
+    estimates = [Scan(**r) for r in records(con, EST_SCANS)]
+    return scan_measures(truth, estimates, zones, looked)
+
+
+def _headpose(con, truth_headpose: pa.Table) -> dict[str, Any]:
+    con.register("truth_headpose", truth_headpose)
+    rows = con.execute(HEADPOSE).fetchnumpy()
+    est = np.array([np.nan if v is None else v for v in rows["est_yaw_deg"]], dtype=float)
+    return headpose_measures(np.asarray(rows["true_yaw_deg"], float), est,
+                             con.execute(HEADPOSE_UNSEEN).fetchone()[0])
+
+
 def evaluate(lake: Lake, truth_path: str | Path,
              params: str | Path | None = None) -> tuple[dict[str, Any], list[Pair]]:
-    """The evaluation report (the --json document) and the matched pairs behind it."""
+    """The evaluation report (the --json document) and the matched pairs behind it.
+
+    Every truth visit counts: a missed one is wrong in every accuracy and appears as `missed`.
+    Where the truth gives physical bounds too (`physical_entry_frame`, `physical_exit_frame`),
+    the same measures against them are under `physical`.
+    """
     truth = load_truth(truth_path)
     con = connect(lake, params=params)
     con.register("truth_visits", truth)
-    truth_rows = records(con, TRUTH.format(
-        entry_ts=_optional(truth, "entry_ts_utc", True), exit_ts=_optional(truth, "exit_ts_utc", True),
-        entry_dist=_optional(truth, "entry_dist_m", False)))
     estimates = _visits(records(con, ESTIMATES), with_window=True)
-    matching = match(_visits(truth_rows, with_window=False), estimates)
+    matching = match(_truth_visits(con, truth, "entry_frame", "exit_frame", True), estimates)
     window_s = con.execute("SELECT param('entry_window_s')").fetchone()[0]
     peaks: dict[str, list[float]] = {}
     for drive_id, peak_s in con.execute(
             "SELECT drive_id, epoch(peak_ts_utc) FROM head_scans").fetchall():
         peaks.setdefault(drive_id, []).append(peak_s)
-    attach_scan_counts(matching.pairs, peaks, window_s)
-    report = measures(matching.pairs)
-    report["n_extra"] = len(matching.extra)
+    report = _table1(matching, peaks, window_s)
+    truth_drives = {p.truth.drive_id for p in matching.pairs}
     report["extra_visits"] = [e.visit_id for e in matching.extra]
+    report["n_extra_on_drives_without_truth"] = sum(
+        1 for e in matching.extra if e.drive_id not in truth_drives)
     report["missed_truth"] = [f"{p.truth.drive_id}/{p.truth.mark_id}" for p in matching.pairs
                               if p.estimate is None]
-    report["by_signage"] = {s: measures([p for p in matching.pairs if p.truth.signage == s])
-                            for s in SIGNAGE if any(p.truth.signage == s for p in matching.pairs)}
-    report["by_maneuver"] = {m: measures([p for p in matching.pairs if p.truth.maneuver == m])
-                             for m in MANEUVERS
-                             if any(p.truth.maneuver == m for p in matching.pairs)}
+    if set(PHYSICAL) <= set(truth.column_names):
+        report["physical"] = _table1(
+            match(_truth_visits(con, truth, *PHYSICAL, False), estimates), peaks, window_s)
     fps_of = dict(con.execute("SELECT drive_id, scene_fps FROM drives").fetchall())
     turns = load_turns(truth_path)
     if turns is not None:
@@ -129,6 +242,10 @@ def evaluate(lake: Lake, truth_path: str | Path,
             boxes.to_pylist(), records(con, "SELECT drive_id, frame, \"class\", x0_px, y0_px, x1_px, "
                                             "y1_px FROM objects"),
             _looked_at(con), dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()))
+    if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
+        report["headpose"] = _headpose(con, truth_headpose)
+    if (truth_scans := load_beside(truth_path, "scans")) is not None:
+        report["scans"] = _scans(con, matching.pairs, truth_scans)
     report["truth_file"] = str(truth_path)
     return report, matching.pairs
 

@@ -11,6 +11,10 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `entry_frame`, `exit_frame` | yes | scene-video frame numbers of entry and exit |
 | `entry_ts_utc`, `exit_ts_utc` | no | else taken from the lake's frame clock |
 | `entry_dist_m` | no | your own odometer at entry (metres from the drive's start): compared with the lake's apart |
+| `physical_entry_frame`, `physical_exit_frame` | no | a second set of bounds from the road's geometry (front bumper over the stop line or the crossing road's near edge; rear bumper past the junction box): reported apart as `physical` |
+
+`entry_frame`/`exit_frame` are the bounds by the paper's section 4.5 criteria, as its annotators
+marked them.
 
 `--truth` names that file, or a folder holding `visits.parquet` or `visits.csv`.
 
@@ -27,6 +31,12 @@ with `drive_id`, `crossing_frame` and optionally `contrast` (0..1 of fresh paint
 Optionally also `signage_boxes.parquet` or `.csv`: every frame's stop-sign and traffic-light
 boxes (`drive_id`, `frame`, `class`, `x0_px`, `y0_px`, `x1_px`, `y1_px`); the report then gains
 `objects`, the detector's recall per class and box height on the frames it looked at.
+
+Optionally also `headpose.parquet` or `.csv`: the true head yaw per cabin frame (`drive_id`,
+`frame`, `yaw_deg`, + = the driver's left); the report gains `headpose`, the yaw error per 15 deg
+bin and the share of frames with a pose. And `scans.parquet` or `.csv`: the true head scans
+(`drive_id`, `direction`, `start_frame`, `peak_frame`, `end_frame` in cabin frames,
+`peak_yaw_deg`); the report gains `scans`, recall, precision and peak error per zone.
 """
 
 from __future__ import annotations
@@ -38,7 +48,9 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from evaluation.headpose import HEADPOSE_COLUMNS
 from evaluation.objects import BOX_COLUMNS
+from evaluation.scans import SCAN_COLUMNS
 from evaluation.stoplines import STOPLINE_COLUMNS
 from evaluation.turns import TURN_COLUMNS
 
@@ -84,8 +96,8 @@ def load_truth(path: str | Path) -> pa.Table:
         bad = sorted({v for v in table[column].to_pylist() if v not in allowed}, key=str)
         if bad:
             raise TruthError(f"{path}: {column} {bad} not one of {', '.join(allowed)}")
-    for column in ("entry_frame", "exit_frame"):
-        if not pa.types.is_integer(table[column].type):
+    for column in ("entry_frame", "exit_frame", "physical_entry_frame", "physical_exit_frame"):
+        if column in table.column_names and not pa.types.is_integer(table[column].type):
             try:
                 table = table.set_column(table.schema.get_field_index(column), column,
                                          table[column].cast(pa.int64()))
@@ -125,3 +137,13 @@ def load_signage_boxes(path: str | Path) -> pa.Table | None:
     """The truth signage boxes beside the visits file, checked; None where there are none."""
     found = _beside(path, "signage_boxes")
     return None if found is None else _read(found, BOX_COLUMNS)
+
+
+BESIDE_COLUMNS: Final = {"headpose": HEADPOSE_COLUMNS, "scans": SCAN_COLUMNS}
+
+
+def load_beside(path: str | Path, stem: str) -> pa.Table | None:
+    """An optional truth table beside the visits file (`headpose`, `scans`), checked for its
+    columns; None where there is none."""
+    found = _beside(path, stem)
+    return None if found is None else _read(found, BESIDE_COLUMNS[stem])

@@ -33,7 +33,10 @@ def test_measures_and_files_against_a_truth_csv(lake, tmp_path, capsys):
     report = json.loads(out.read_text())
     assert (report["n_truth"], report["n_matched"]) == (2, 1)
     assert report["missed_truth"] == [f"{DRIVE}/Z"]
-    assert report["signage_accuracy"] == 1.0 and report["maneuver_accuracy"] == 1.0
+    # the missed visit Z is wrong in both accuracies and has its own column
+    assert report["signage_accuracy"] == 0.5 and report["maneuver_accuracy"] == 0.5
+    assert report["signage_confusion"]["traffic_light"] == {"missed": 1}
+    assert report["missed"] == 1
     assert report["entry_time_error_s"]["median"] == pytest.approx(0.5)
     assert report["entry_distance_error_m"]["median"] == pytest.approx(5.0)
     assert report["overlap_dice"]["median"] == pytest.approx(2.5 / 3.0)

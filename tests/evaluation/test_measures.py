@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from evaluation.measures import (Visit, attach_scan_counts, dice, error_summary, match,
-                                 measures)
+                                 measures, spurious_bounds)
 
 
 def _v(mark, entry_s, exit_s, signage="stop_sign", maneuver="straight", entry_m=None,
@@ -60,9 +60,12 @@ def test_measures_of_a_small_study():
     pairs = match(truth, est).pairs
     m = measures(pairs)
     assert (m["n_truth"], m["n_matched"], m["n_with_bounds"]) == (4, 3, 2)
-    assert m["signage_accuracy"] == pytest.approx(2 / 3)
+    # over all 4 truth visits: D, missed, is wrong in both and sits in the `missed` column
+    assert m["signage_accuracy"] == pytest.approx(2 / 4)
     assert m["signage_confusion"]["traffic_light"] == {"stop_sign": 1, "traffic_light": 1}
-    assert m["maneuver_accuracy"] == pytest.approx(2 / 3)
+    assert m["signage_confusion"]["none"] == {"missed": 1}
+    assert m["maneuver_accuracy"] == pytest.approx(2 / 4)
+    assert m["missed"] == 1
     assert m["entry_time_error_s"]["median"] == pytest.approx(1.75)
     assert m["entry_time_error_s"]["within_1s"] == pytest.approx(0.5)
     assert m["entry_distance_error_m"]["median"] == pytest.approx(16.0)
@@ -89,3 +92,33 @@ def test_scan_counts_inside_truth_and_estimated_bounds_and_around_entry():
     assert (pairs[0].scans_truth_bounds, pairs[0].scans_est_bounds) == (1, 1)
     assert (pairs[0].scans_truth_window, pairs[0].scans_est_window) == (2, 0)
     assert measures(pairs)["scan_count_diff_window"]["n_diff"] == 1
+
+
+def test_a_missed_visit_lowers_accuracy():
+    truth = [_v("A", 100.0, 110.0, frame=1), _v("B", 200.0, 210.0, frame=2)]
+    found_both = measures(match(truth, [_v("A", 100.0, 110.0, window=(0, 9)),
+                                        _v("B", 200.0, 210.0, window=(0, 9))]).pairs)
+    found_one = measures(match(truth, [_v("A", 100.0, 110.0, window=(0, 9))]).pairs)
+    assert found_both["signage_accuracy"] == 1.0
+    assert found_one["signage_accuracy"] == 0.5 and found_one["maneuver_accuracy"] == 0.5
+    assert found_one["signage_confusion"]["stop_sign"] == {"missed": 1, "stop_sign": 1}
+
+
+def test_spurious_bounds_where_the_truth_has_none_are_counted():
+    truth = [_v("A", None, None, "none", "straight", frame=1),
+             _v("B", None, None, "none", "straight", frame=2)]
+    est = [_v("A", 50.0, 60.0, "none", "straight", window=(0, 9)),
+           _v("B", None, None, "none", "straight", window=(0, 9)),
+           _v("X", 10.0, 20.0, window=(0, 9), visit_id="X1")]
+    matching = match(truth, est)
+    assert measures(matching.pairs)["spurious_bounds"]["on_truth_without_bounds"] == 1
+    assert spurious_bounds(matching.pairs, matching.extra) == {
+        "n_truth_without_bounds": 2, "on_truth_without_bounds": 1, "on_extra_visits": 1}
+
+
+def test_an_extra_visit_on_a_drive_without_truth_is_counted():
+    truth = [_v("A", 100.0, 110.0, frame=1, drive="D1")]
+    est = [_v("A", 100.0, 110.0, window=(0, 9), drive="D1", visit_id="A1"),
+           _v("A", 5.0, 9.0, window=(0, 9), drive="D2", visit_id="D2A"),
+           _v("Q", None, None, window=None, drive="D2", visit_id="gone")]  # no window: no pass
+    assert [e.visit_id for e in match(truth, est).extra] == ["D2A"]
