@@ -15,8 +15,8 @@ from pathlib import Path
 
 from benchmarks.reprocess_cohort import ingest_cohort
 from evaluation import evaluate
-from evaluation.plots import table1_markdown, write_plots
-from evaluation.run import step_lines
+from evaluation.plots import write_plots
+from evaluation.run import report_lines
 from processors.engine import run
 from sim.cli import parse_size
 from sim.cohort import simulate
@@ -43,17 +43,10 @@ def main() -> None:
     write_plots(report, pairs, args.plots)
     print(f"held-out cohort: seed {args.seed}, {args.participants} x {args.drives} drives x "
           f"{args.seconds:g} s at {args.size}; {failed} failed processor runs; "
-          f"{report['n_truth']} truth visits, {report['n_matched']} matched, "
-          f"{report['n_with_bounds']} with bounds, {report['n_extra']} extra")
-    print(table1_markdown(report), end="")
-    print(f"entry within 1 s: {report['entry_time_error_s']['within_1s']}, within 10 m: "
-          f"{report['entry_distance_error_m']['within_10m']}, Dice > 0.75: "
-          f"{report['overlap_dice']['above_0_75']}")
-    for key in ("scan_count_diff_bounds", "scan_count_diff_window"):
-        print(f"{key}: {report[key]}")
-    for line in step_lines(report):
+          f"{report['n_truth']} truth visits")
+    for line in report_lines(report):
         print(line)
-    print(f"failures: {report['failures']}; plots in {args.plots}; lake in {lake.root}")
+    print(f"plots in {args.plots}; lake in {lake.root}")
 
 
 if __name__ == "__main__":

@@ -18,8 +18,7 @@ from pathlib import Path
 
 from drivelake.demo import PROFILE_OVERRIDES
 from evaluation import evaluate
-from evaluation.plots import table1_markdown
-from evaluation.run import step_lines
+from evaluation.run import report_lines
 from ingest.marks import import_marks
 from ingest.pipeline import ingest
 from processors.engine import run
@@ -54,8 +53,7 @@ def main() -> None:
                  echo=lambda _l: None, progress=False)
     print(f"{args.only}: {time.perf_counter() - t0:.0f} s, {failed} failed runs")
     report, _ = evaluate(Lake(args.lake), args.src / "truth")
-    print(table1_markdown(report), end="")
-    for line in step_lines(report):
+    for line in report_lines(report):
         print(line)
 
 

@@ -209,8 +209,8 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from evaluation import evaluate
-    from evaluation.plots import table1_markdown, write_plots
-    from evaluation.run import step_lines
+    from evaluation.plots import write_plots
+    from evaluation.run import report_lines
     from evaluation.truth import TruthError
     from warehouse.params import ParamsError
 
@@ -219,18 +219,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     except (TruthError, ParamsError, RuntimeError) as exc:  # RuntimeError: a broken SQL layer
         _err(str(exc).splitlines()[0])
         return EXIT_FAIL
-    print(f"{report['n_truth']} truth visits, {report['n_matched']} matched, "
-          f"{report['n_with_bounds']} with estimated bounds, {report['n_extra']} extra visits")
-    print(table1_markdown(report), end="")
-    for key, title in (("scan_count_diff_bounds", "inside the bounds"),
-                       ("scan_count_diff_window", "within +-entry_window_s of entry")):
-        d = report[key]
-        if d["n"]:
-            print(f"head-scan counts {title}: differ on {d['n_diff']} of {d['n']} visits")
-    for line in step_lines(report):
+    for line in report_lines(report):
         print(line)
-    for cause, n in report["failures"].items():
-        print(f"failure: {cause}: {n}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2, default=str))
         print(f"json -> {args.json}")

@@ -71,19 +71,17 @@ def _print(con, title: str, query: str) -> None:
 
 def _evaluate(lake: Lake, out: Path) -> None:
     from evaluation import evaluate
-    from evaluation.plots import table1_markdown, write_plots
+    from evaluation.plots import write_plots
+    from evaluation.run import report_lines
 
     report, pairs = evaluate(lake, out / "truth")
     plots = lake.root.parent / "demo_evaluation"
     (plots / "evaluation.json").parent.mkdir(parents=True, exist_ok=True)
     (plots / "evaluation.json").write_text(json.dumps(report, indent=2, default=str))
     write_plots(report, pairs, plots)
-    print(f"\nevaluation against the simulator's truth ({report['n_truth']} truth visits, "
-          f"{report['n_matched']} matched, {report['n_with_bounds']} with bounds, "
-          f"{report['n_extra']} extra)")
-    print(table1_markdown(report), end="")
-    for cause, n in report["failures"].items():
-        print(f"  no bounds: {cause}: {n}")
+    print("\nevaluation against the simulator's truth")
+    for line in report_lines(report):
+        print(f"  {line}")
     print(f"  figures, Table 1 and JSON in {plots}")
 
 

@@ -250,8 +250,43 @@ def evaluate(lake: Lake, truth_path: str | Path,
     return report, matching.pairs
 
 
+TRUTH_NOTE: Final = (
+    "truth: 'criteria' applies the paper's section 4.5 rules to the exact simulated geometry; "
+    "'physical' is bumper over the stop line (or the crossing road's near edge) to rear bumper "
+    "out of the junction box. Neither is a human annotation: the paper's row is three "
+    "annotators marking real video, exit 'by best judgment'.")
+
+
+def report_lines(report: dict[str, Any]) -> list[str]:
+    """The evaluation as a person reads it: counts, Table 1 against each truth, then one line
+    per step (turns, stop lines, objects, head pose, scans) and the failures."""
+    from evaluation.plots import table1_markdown
+
+    lines = [f"{report['n_truth']} truth visits, {report['n_matched']} matched "
+             f"({report['missed']} missed), {report['n_with_bounds']} with estimated bounds, "
+             f"{report['n_extra']} extra visits ({report['n_extra_on_drives_without_truth']} on "
+             f"drives without truth)"]
+    for name, part in (("criteria", report), ("physical", report.get("physical"))):
+        if part is None:
+            continue
+        sp = part["spurious_bounds"]
+        lines += [f"Table 1 against the {name} truth:", table1_markdown(part).rstrip("\n"),
+                  f"spurious bounds ({name}): {sp['on_truth_without_bounds']} of "
+                  f"{sp['n_truth_without_bounds']} truth visits without bounds, "
+                  f"{sp['on_extra_visits']} on extra visits"]
+    lines.append(TRUTH_NOTE)
+    for key, title in (("scan_count_diff_bounds", "inside the bounds"),
+                       ("scan_count_diff_window", "within +-entry_window_s of entry")):
+        if (d := report[key])["n"]:
+            lines.append(f"head-scan counts {title}: differ on {d['n_diff']} of {d['n']} visits")
+    lines += step_lines(report)
+    lines += [f"failure: {cause}: {n}" for cause, n in report["failures"].items()]
+    return lines
+
+
 def step_lines(report: dict[str, Any]) -> list[str]:
-    """One line each for the optional per-step sections: turns, stop lines, signage objects."""
+    """One line each for the optional per-step sections: turns, stop lines, signage objects,
+    head pose (one line overall, one with the bins) and scans per zone."""
     lines = []
     if (t := report.get("turns")) is not None:
         lines.append(f"turns: {t['n_detected']}/{t['n_turns']} found, direction "
@@ -269,6 +304,19 @@ def step_lines(report: dict[str, Any]) -> list[str]:
         lines.append(f"{cls} boxes found: {_pct(bins['all']['recall'])} of {bins['all']['n_boxes']}; "
                      + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"
                                  for k, v in bins.items() if k != "all"))
+    if (h := report.get("headpose")) is not None:
+        a = h["all"]
+        lines.append(f"head pose: yaw MAE {_num(a['mae_deg'])} deg, RMSE {_num(a['rmse_deg'])} "
+                     f"deg, pose on {_pct(a['with_pose'])} of {a['n_frames']} frames looked at")
+        lines.append("head pose yaw MAE by true yaw (deg; share with a pose): " + ", ".join(
+            f"{k} {_num(v['mae_deg'])} ({_pct(v['with_pose'])})"
+            for k, v in h["by_yaw_bin"].items()))
+    if (sc := report.get("scans")) is not None:
+        lines.append("head scans vs truth: " + "; ".join(
+            f"{zone} recall {_pct(sc[zone]['recall'])} of {sc[zone]['n_truth']}, precision "
+            f"{_pct(sc[zone]['precision'])} of {sc[zone]['n_estimated']}, peak error "
+            f"{_num(sc[zone]['peak_error_deg_mean'])} deg"
+            for zone in ("processed", "approach", "inside", "near_entry")))
     return lines
 
 
