@@ -106,7 +106,7 @@ class Motion(Processor):
         "min_peak_height": 0.25, "min_peak_prominence": 0.175, "min_peak_spacing_s": 3.0,
         "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
         "piecemeal_max_gap_m": 10.0,  # our addition: same-side turns this close are one
-        "hfov_deg": 120.0,  # used when the profile's [scene.camera] does not give hfov_deg
+        "hfov_deg": 110.0,  # a typical dashcam's, where the profile's [scene.camera] gives none
         "coarse_below_fps": 5.0,  # our addition: sparser footage is tracked by matched features
     }
 

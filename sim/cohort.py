@@ -6,7 +6,6 @@ import csv
 import datetime as dt
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Final
@@ -18,6 +17,7 @@ import pyarrow.parquet as pq
 from sim.drive import DriveSpec, profile_toml, write_drive
 from sim.presets import PRESETS
 from sim.overlay import OverlayStyle
+from sim.vehicle import draw_vehicle
 from sim.world import M_PER_DEG_LAT, Route
 
 # Overlay styles and home regions by participant, so the cohort spans real-world variety.
@@ -31,12 +31,13 @@ MARK_ERROR_M: Final = 3.0
 
 def _specs(participants: int, drives: int, rng: np.random.Generator, size: tuple[int, int],
            fps: float, duration_s: float, segment_s: float | None,
-           preset: str) -> list[DriveSpec]:
+           preset: str, seed: int) -> list[DriveSpec]:
     chosen = PRESETS[preset]
     specs = []
     for p in range(participants):
         style, zone, (lat0, lon0) = STYLES[p % len(STYLES)]
         pid = f"P{p + 1:02d}"
+        vehicle = draw_vehicle(np.random.default_rng([seed, 11, p]), chosen)  # its own stream
         day = dt.datetime(2026, 5, 4, 7, 30) + dt.timedelta(days=int(rng.integers(0, 20)))
         for d in range(drives):
             start = (day + dt.timedelta(days=d * 3, hours=float(rng.uniform(0, 9)))).replace(
@@ -44,8 +45,8 @@ def _specs(participants: int, drives: int, rng: np.random.Generator, size: tuple
             route = Route(lat0 + rng.uniform(-0.02, 0.02), lon0 + rng.uniform(-0.02, 0.02),
                           float(rng.uniform(0, 360)))
             specs.append(DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
-                                   replace(style, speed_lag_s=chosen.speed_lag_s), route,
-                                   int(rng.integers(0, 2**31)), segment_s, chosen))
+                                   style, route,
+                                   int(rng.integers(0, 2**31)), segment_s, chosen, vehicle))
     return specs
 
 
@@ -60,7 +61,7 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
     """
     out = Path(out)
     rng = np.random.default_rng(seed)
-    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset)
+    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset, seed)
     for spec in specs:
         if spec.folder == "drive_01":
             (out / spec.participant_id).mkdir(parents=True, exist_ok=True)

@@ -19,11 +19,13 @@ import numpy as np
 from media.encode import H264Writer
 from sim import overlay
 from sim.cabin import CabinRenderer
+from sim.lighting import lighting_for
 from sim.optics import windscreen_for
-from sim.scene import SceneCamera, SceneRenderer
+from sim.scene import SceneRenderer
 from sim.traffic import plan_traffic
 from sim.presets import PRESETS, Preset
 from sim.truth import scan_rows, signage_box_rows, turn_rows, visit_rows
+from sim.vehicle import Vehicle, draw_vehicle, user_calibration
 from sim.world import (Motion, Route, assign_controls, assign_leads, assign_light_arrays,
                        closest_odometer_m, crossing_frame, drive_route, gps_fixes, halt_at, halt_intervals,
                        head_pitch_track, head_yaw_track, plan_drive)
@@ -43,6 +45,7 @@ class DriveSpec:
     seed: int
     segment_s: float | None = None
     preset: Preset = PRESETS["default"]
+    vehicle: Vehicle = draw_vehicle(np.random.default_rng(0), PRESETS["default"])
 
     @property
     def cabin_size(self) -> tuple[int, int]:
@@ -73,7 +76,8 @@ class _SegmentedWriter:
                 self._writer.close()
             name = (f"{self.stem}_{self._count // self.segment_frames:03d}.mp4"
                     if self.segment_frames else f"{self.stem}.mp4")
-            self._writer = H264Writer(self.folder / name, self.spec.fps, *self.size)
+            self._writer = H264Writer(self.folder / name, self.spec.fps, *self.size,
+                                      crf=self.spec.vehicle.crf)
         self._writer.write(bgr)
         self._count += 1
 
@@ -86,7 +90,7 @@ def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
     """Speed the overlay shows per frame: sampled lagged at each overlay tick, held a second."""
     frac = spec.start_local.microsecond / 1e6
     tick_of_frame = np.floor(frac + motion.t_s)  # overlay second index of each frame
-    sample_t = np.clip(tick_of_frame - frac - spec.style.speed_lag_s, 0.0, None)
+    sample_t = np.clip(tick_of_frame - frac - spec.vehicle.speed_lag_s, 0.0, None)
     true_at_tick = np.interp(sample_t, motion.t_s, motion.speed_mps)
     return np.array([spec.style.shown_speed(v) for v in true_at_tick])
 
@@ -102,11 +106,13 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     motion = drive_route(rng, replace(plan, intersections=controlled), spec.duration_s, spec.fps)
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
-    camera = SceneCamera(*spec.scene_size)
+    camera = spec.vehicle.scene_camera(spec.scene_size)
     traffic = plan_traffic(np.random.default_rng([spec.seed, 5]), motion)
     windscreen = windscreen_for(np.random.default_rng([spec.seed, 6]), spec.preset.glare_share,
                                 spec.preset.wiper_share)
-    scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic)
+    lighting = lighting_for(np.random.default_rng([spec.seed, 12]), spec.preset.dusk_share,
+                            spec.preset.night_share, spec.preset.vignette)
+    scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic, lighting)
     red_until = {x.mark_id: halt[1] + 1 for x in motion.intersections
                  if x.control == "traffic_light" and (halt := halt_at(motion, x))}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
@@ -172,6 +178,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "n_frames": motion.n_frames, "time_zone": spec.time_zone,
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
              "speed_unit": spec.style.speed_unit, "cabin_yaw_offset_deg": camera_offset_deg,
+             "lighting": lighting.name, "camera_height_m": camera.height_m,
+             "hfov_deg": camera.hfov_deg, "horizon_row_px": camera.horizon_px,
+             "hood_row_px": camera.hood_row_px, "speed_lag_s": spec.vehicle.speed_lag_s,
+             "crf": spec.vehicle.crf,
              "scene_clock_box_px": list(scene_lay.clock_box_px),
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
     halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
@@ -189,7 +199,8 @@ def _box(box) -> str:
 
 
 def _camera_toml(name: str, size: tuple[int, int], style: overlay.OverlayStyle) -> str:
-    """A camera's size, file pattern and overlay section, as the simulator draws them."""
+    """A camera's size, file pattern and overlay section, as a user reads them off a frame;
+    the overlay's lag is left at the tool's default (no user measures it)."""
     lay = overlay.layout(*size, style)
     return f"""[{name}]
 size_px = [{size[0]}, {size[1]}]
@@ -200,17 +211,13 @@ date_box_px = {_box(lay.date_box_px)}
 speed_box_px = {_box(lay.speed_box_px)}
 date_order = "{style.date_order}"
 speed_unit = "{style.speed_unit}"
-speed_lag_s = {style.speed_lag_s}
 """
 
 
 def profile_toml(spec: DriveSpec) -> str:
-    """The participant's vehicle profile, matching what the simulator renders."""
-    camera = SceneCamera(*spec.scene_size)
-    sw, sh = spec.scene_size
-    roi_h, roi_w = round(100 * sh / 1080), round(500 * sw / 1920)  # the paper's ROI at 1080p
-    roi = [sw // 2 - roi_w // 2, camera.hood_row_px - roi_h - 2, sw // 2 + roi_w // 2,
-           camera.hood_row_px - 2]
+    """The participant's vehicle profile as its study team would write it (sim.vehicle): the
+    spec sheet's camera values with their errors, a stop-line box drawn by eye."""
+    user = user_calibration(np.random.default_rng([spec.seed, 13]), spec.vehicle, spec.scene_size)
     cw, ch = spec.cabin_size
     head = [cw * 0.42 - ch * 0.28, ch * 0.42 - ch * 0.21, cw * 0.42 + ch * 0.28, ch * 0.42 + ch * 0.21]
     return f"""# drivelake vehicle profile (written by drivelake sim)
@@ -218,11 +225,10 @@ vehicle = "sim {spec.participant_id}"
 time_zone = "{spec.time_zone}"
 
 {_camera_toml("scene", spec.scene_size, spec.style)}[scene.stopline]
-box_px = {_box(roi)}
+box_px = {_box(user.stopline_box_px)}
 [scene.camera]
-height_m = {camera.height_m}
-hfov_deg = {camera.hfov_deg}
-horizon_row_px = {camera.horizon_px:.1f}
+height_m = {user.height_m}
+hfov_deg = {user.hfov_deg}
 
 {_camera_toml("cabin", spec.cabin_size, spec.style)}[cabin.head_crop]
 box_px = {_box(head)}

@@ -24,7 +24,6 @@ class OverlayStyle:
     date_order: str = "YMD"  # YMD | DMY | MDY
     twelve_hour: bool = False
     speed_unit: str = "km/h"
-    speed_lag_s: float = 0.6
 
     def date_text(self, when: dt.datetime) -> str:
         return when.strftime({"YMD": "%Y-%m-%d", "DMY": "%d/%m/%Y", "MDY": "%m/%d/%Y"}[self.date_order])

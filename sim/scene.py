@@ -190,8 +190,10 @@ def _approach_marks(x: Intersection, s: np.ndarray, right_m: np.ndarray,
 class SceneRenderer:
     def __init__(self, camera: SceneCamera, rng: np.random.Generator,
                  intersections: list[Intersection], path: Path | None = None,
-                 traffic: Traffic | None = None):
+                 traffic: Traffic | None = None, lighting=None):
         self.camera = camera
+        self.lighting = lighting  # sim.lighting.Lighting: dusk or night, vignetting
+        self._noise_rng = np.random.default_rng(7)  # sensor noise: its own stream
         self.traffic = traffic
         self.path = path or STRAIGHT_ROUTE
         self.intersections = intersections
@@ -241,10 +243,13 @@ class SceneRenderer:
         for x in near:
             if x.control == "stop_sign":
                 self._draw_stop_sign(frame, pose, x)
-            elif x.control == "traffic_light":
+        frame[cam.hood_row_px:] = self._hood
+        if self.lighting is not None:
+            frame = self.lighting.apply(frame, cam, odometer_m, self._noise_rng)
+        for x in near:  # signal lamps emit their own light: drawn after the scene's lighting
+            if x.control == "traffic_light":
                 for station_m in signal_stations(x):
                     self._draw_signal(frame, pose, x, station_m, x.mark_id in red)
-        frame[cam.hood_row_px:] = self._hood
         return frame
 
     def _ground(self, odometer_m: float, pose: tuple[float, float, float],

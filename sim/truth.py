@@ -1,10 +1,17 @@
-"""Truth of each visit as an annotator applying the paper's section 4.5 criteria would mark it.
+"""Truth of each visit, from the simulated geometry: two sets of bounds per visit.
 
-The simulator knows the geometry exactly, so the criteria are applied to it directly:
+`physical_*`: entry where the front bumper crosses the painted stop line, or where no line is
+painted, the near curb line of the crossing road; exit where the rear bumper leaves the
+junction: past the far curb line of the crossing road going straight, past the end of the
+turn's arc at the exit lane when turning.
+
+`criteria_*` (also written as `entry_frame`/`exit_frame`, the columns an annotator fills): the
+paper's section 4.5 criteria applied to the exact geometry, for comparability with its Table 1;
+the distances it names are stated here with their section, on the true odometer:
 - stop sign: entry at the frame the sign leaves the camera's view as the ego passes; exit at the
   turn's end, or 30 m on going straight;
-- traffic light: entry at the stop-line crossing or the first movement after a halt near
-  the line, whichever is later; without a painted line, 15 m before the vehicle passes a
+- traffic light: entry at the stop-line crossing or the first movement after the ego's halt
+  for this light (behind the line, or behind a car waiting there), whichever is later; without a painted line, 15 m before the vehicle passes a
   single mid-intersection signal (it leaves the view), or when it passes the near array of
   several; exit at the turn's end, else 15 m after passing a single array, 2.5 m after
   passing the last of several;
@@ -23,14 +30,15 @@ import numpy as np
 from sim.layout import signal_xys, stop_sign_xy
 from sim.scene import (SIGNAL_SHAPE, STOP_SIGN_SHAPE, VIEW_RANGE_M, SceneCamera, signal_in_view,
                        stop_sign_in_view)
-from sim.world import (BUMPER_AHEAD_M, Intersection, Motion, closest_odometer_m, crossing_frame,
-                       frame_at_odometer, halt_intervals)
+from sim.network import ROAD_HALF_WIDTH_M
+from sim.world import (BUMPER_AHEAD_M, REAR_BEHIND_M, Intersection, Motion, closest_odometer_m,
+                       crossing_frame, frame_at_odometer, halt_at)
 
-STOP_EXIT_AFTER_M: Final = 30.0
-SIGNAL_ENTRY_BEFORE_M: Final = 15.0
-SIGNAL_EXIT_AFTER_M: Final = 15.0
-SIGNAL_MULTI_EXIT_AFTER_M: Final = 2.5
-HALT_NEAR_LINE_M: Final = 10.0
+# the distances the paper's section 4.5 names for its entry and exit criteria
+STOP_EXIT_AFTER_M: Final = 30.0  # stop sign, no turn: exit 30 m after entry
+SIGNAL_ENTRY_BEFORE_M: Final = 15.0  # one array, no line: entry 15 m before passing it
+SIGNAL_EXIT_AFTER_M: Final = 15.0  # one array, no turn: exit 15 m after passing it
+SIGNAL_MULTI_EXIT_AFTER_M: Final = 2.5  # several arrays, no turn: 2.5 m after the last
 
 
 PASS_WINDOW_M: Final = (100.0, 60.0)  # before and after the closest approach
@@ -50,13 +58,10 @@ def passed_frame(motion: Motion, x: Intersection, in_view: np.ndarray) -> int | 
 
 
 def release_frame(motion: Motion, x: Intersection) -> int | None:
-    """First moving frame after a halt with the front bumper within HALT_NEAR_LINE_M before
-    the line."""
-    for a, b in halt_intervals(motion):
-        bumper_m = motion.odometer_m[a] + BUMPER_AHEAD_M
-        if x.stop_line_m - HALT_NEAR_LINE_M <= bumper_m <= x.stop_line_m and b + 1 < motion.n_frames:
-            return b + 1
-    return None
+    """First moving frame after the ego's halt for this intersection (at its line, or behind
+    the car waiting there): the world knows why it halted, no distance rule needed."""
+    halt = halt_at(motion, x)
+    return halt[1] + 1 if halt is not None and halt[1] + 1 < motion.n_frames else None
 
 
 def turn_frames(motion: Motion, x: Intersection) -> tuple[int | None, int | None]:
@@ -102,6 +107,29 @@ def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[in
     return None, None
 
 
+def physical_bounds(motion: Motion, x: Intersection) -> tuple[int | None, int | None]:
+    """(entry, exit) frames by the vehicle's body: the front bumper over the painted stop line,
+    else over the near curb line of the crossing road; the rear bumper past its far curb line
+    going straight, or past the end of the turn's arc at the exit lane; None outside the drive."""
+    if closest_odometer_m(motion, x) is None:
+        return None, None
+    if x.stop_line_contrast > 0:
+        entry: int | None = crossing_frame(motion, x.stop_line_m)
+    else:
+        px, py, h = motion.pose()
+        station_m, _ = x.approach.local(px + BUMPER_AHEAD_M * np.cos(h),
+                                        py + BUMPER_AHEAD_M * np.sin(h))
+        over = np.flatnonzero(station_m >= x.centre_m - ROAD_HALF_WIDTH_M)
+        entry = int(over[0]) if over.size else None
+    if x.turn_end_m is not None:
+        exit_frame = frame_at_odometer(motion, x.turn_end_m + REAR_BEHIND_M)
+    else:
+        exit_frame = frame_at_odometer(motion, x.centre_m + ROAD_HALF_WIDTH_M + REAR_BEHIND_M)
+    if entry is None or entry >= motion.n_frames or exit_frame is None:
+        return None, None
+    return entry, exit_frame
+
+
 def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
                ts_of_frame) -> list[dict[str, object]]:
     """One truth row per intersection the drive reaches (passes its closest point)."""
@@ -113,8 +141,11 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
         if entry is None or exit_frame is None:
             entry = exit_frame = None
         turn_start, turn_end = turn_frames(motion, x)
+        physical_entry, physical_exit = physical_bounds(motion, x)
         rows.append({**keys, "mark_id": x.mark_id, "kind": x.kind, "signage": x.control,
                      "maneuver": x.maneuver, "entry_frame": entry, "exit_frame": exit_frame,
+                     "criteria_entry_frame": entry, "criteria_exit_frame": exit_frame,
+                     "physical_entry_frame": physical_entry, "physical_exit_frame": physical_exit,
                      "entry_ts_utc": ts_of_frame(entry) if entry is not None else None,
                      "exit_ts_utc": ts_of_frame(exit_frame) if exit_frame is not None else None,
                      "entry_dist_m": float(motion.odometer_m[entry]) if entry is not None else None,

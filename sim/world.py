@@ -26,6 +26,7 @@ HALT_S: Final = (1.5, 3.5)
 LATERAL_ACCEL_MPS2: Final = 2.0  # the ego slows to sqrt(this * radius) in a turn
 HALT_BEFORE_LINE_M: Final = 1.0  # the front bumper stops this far before the line
 BUMPER_AHEAD_M: Final = 2.8  # the front bumper is this far ahead of the scene camera
+REAR_BEHIND_M: Final = 1.7  # and the rear bumper this far behind it (a 4.5 m car)
 STRAIGHT_NORTH: Final = Piece(0.0, 1.0, 0.0, 0.0, math.pi / 2)  # the default ego line
 STRAIGHT_ROUTE: Final = Path((replace(STRAIGHT_NORTH, length_m=1e6),))
 

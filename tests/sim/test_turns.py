@@ -9,11 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.network import EGO_LATERAL_M
+from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from sim.presets import PRESETS
 from sim.scene import SceneCamera
-from sim.truth import entry_exit, turn_frames, turn_rows
-from sim.world import Motion, plan_intersections
+from sim.truth import entry_exit, physical_bounds, turn_frames, turn_rows
+from sim.world import BUMPER_AHEAD_M, REAR_BEHIND_M, Motion, crossing_frame, plan_intersections
 
 
 @pytest.fixture(scope="module")
@@ -120,3 +120,43 @@ def test_hard_turns_some_piecemeal_with_a_creep_between_two_half_arcs():
         a, b = x.pause_m
         mid = _heading_deg(path, (a + b) / 2) - _heading_deg(path, x.stop_line_m - 1.0)
         assert abs(abs(mid) - 45.0) < 1e-6 and 3.0 <= b - a <= 6.0
+
+
+def test_physical_bounds_going_straight_run_from_the_line_to_the_rear_bumper_past_the_far_curb(
+        planned):
+    path, xs = planned
+    x = next(x for x in xs if x.maneuver == "straight" and x.kind == "4way" and x.centre_m > 100)
+    painted = replace(x, stop_line_contrast=1.0, control="none")
+    motion = _drive_through(painted, path=path)
+    entry, exit_frame = physical_bounds(motion, painted)
+    odo = motion.odometer_m
+    assert entry == crossing_frame(motion, x.stop_line_m)
+    far_curb_m = x.centre_m + ROAD_HALF_WIDTH_M
+    assert odo[exit_frame] - REAR_BEHIND_M >= far_curb_m > odo[exit_frame - 1] - REAR_BEHIND_M
+    # no line painted: the front bumper over the crossing road's near curb instead
+    bare = replace(painted, stop_line_contrast=0.0)
+    entry, _ = physical_bounds(motion, bare)
+    near_curb_m = x.centre_m - ROAD_HALF_WIDTH_M
+    assert odo[entry] + BUMPER_AHEAD_M >= near_curb_m > odo[entry - 1] + BUMPER_AHEAD_M
+
+
+def test_physical_exit_of_a_turn_is_the_rear_bumper_past_the_arc_and_differs_from_the_criteria(
+        planned):
+    path, xs = planned
+    turn = next(x for x in xs if x.maneuver == "left" and x.kind == "4way" and x.centre_m > 100)
+    sign = replace(turn, control="stop_sign", stop_line_contrast=1.0)
+    motion = _drive_through(sign, path=path)
+    entry, exit_frame = physical_bounds(motion, sign)
+    assert motion.odometer_m[exit_frame] >= turn.turn_end_m + REAR_BEHIND_M
+    assert motion.odometer_m[exit_frame - 1] < turn.turn_end_m + REAR_BEHIND_M
+    criteria = entry_exit(motion, sign, SceneCamera(960, 540))
+    assert criteria[1] < exit_frame  # the criteria end the visit at the arc's end
+    assert criteria[0] != entry  # a stop sign's entry is where it leaves the view
+
+
+def test_physical_bounds_exist_going_straight_through_an_uncontrolled_intersection(planned):
+    path, xs = planned
+    x = next(x for x in xs if x.maneuver == "straight" and x.centre_m > 100)
+    none = replace(x, control="none")
+    entry, exit_frame = physical_bounds(_drive_through(none, path=path), none)
+    assert entry is not None and exit_frame > entry
