@@ -1,16 +1,21 @@
-"""The README's results: the whole pipeline on a held-out simulated cohort against its truth.
+"""The README's results: the whole pipeline on held-out simulated cohorts against their truth.
 
-    python -m benchmarks.heldout_eval [--seed 99] [--participants 2] [--drives 2] [--seconds 55]
+    python -m benchmarks.heldout_eval [--seed 5150] [--presets default,hard] [--participants 3]
+                                      [--drives 6] [--seconds 55] [--plots heldout_evaluation]
 
-A cohort the demo never saw (another seed), with the demo's processor settings, goes through
-sim -> ingest -> marks -> process -> evaluate; prints Table 1 beside the paper's row and the
-failures, and writes the figures to --plots.
+Per preset, a cohort no rule was tuned on (seed 5150 was first used for this table) goes
+through sim -> ingest -> marks -> process -> evaluate with the demo's processor settings; prints
+Table 1 against the criteria and the physical truth, head pose per yaw bin, scans per zone and
+the per-step lines, and writes `<plots>/<preset>/` (figures and evaluation.json). The cohorts
+and lakes stay in a temporary folder, printed at the end, for `benchmarks.reprocess_cohort`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
+import time
 from pathlib import Path
 
 from benchmarks.reprocess_cohort import ingest_cohort
@@ -23,30 +28,39 @@ from sim.cohort import simulate
 from warehouse import Lake
 
 
+def heldout(preset: str, args: argparse.Namespace, root: Path) -> None:
+    t0 = time.perf_counter()
+    src = root / preset / "src"
+    simulate(src, args.participants, args.drives, args.seed, parse_size(args.size),
+             duration_s=args.seconds, workers=2, preset=preset)
+    lake = Lake(root / preset / "lake")
+    ingest_cohort(src, lake)
+    failed = run(lake, workers=2, echo=lambda _l: None, progress=False)
+    report, pairs = evaluate(lake, src / "truth")
+    plots = Path(args.plots) / preset
+    write_plots(report, pairs, plots)
+    (plots / "evaluation.json").write_text(json.dumps(report, indent=2, default=str))
+    print(f"\n## held-out cohort, preset {preset}: seed {args.seed}, {args.participants} x "
+          f"{args.drives} drives x {args.seconds:g} s at {args.size}; {failed} failed processor "
+          f"runs; {time.perf_counter() - t0:.0f} s")
+    for line in report_lines(report):
+        print(line)
+    print(f"plots in {plots}; cohort in {src}; lake in {lake.root}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=99)
-    parser.add_argument("--participants", type=int, default=2)
-    parser.add_argument("--drives", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=5150)
+    parser.add_argument("--presets", default="default,hard")
+    parser.add_argument("--participants", type=int, default=3)
+    parser.add_argument("--drives", type=int, default=6)
     parser.add_argument("--seconds", type=float, default=55.0)
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--plots", default="heldout_evaluation")
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="drivelake_heldout_"))
-    src = root / "src"
-    simulate(src, args.participants, args.drives, args.seed, parse_size(args.size),
-             duration_s=args.seconds, workers=2)
-    lake = Lake(root / "lake")
-    ingest_cohort(src, lake)
-    failed = run(lake, workers=2, echo=lambda _l: None, progress=False)
-    report, pairs = evaluate(lake, src / "truth")
-    write_plots(report, pairs, args.plots)
-    print(f"held-out cohort: seed {args.seed}, {args.participants} x {args.drives} drives x "
-          f"{args.seconds:g} s at {args.size}; {failed} failed processor runs; "
-          f"{report['n_truth']} truth visits")
-    for line in report_lines(report):
-        print(line)
-    print(f"plots in {args.plots}; lake in {lake.root}")
+    for preset in args.presets.split(","):
+        heldout(preset, args, root)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ class Visit:
     window: tuple[int, int] | None = None  # scene frames of the visit (estimates)
     entry_frame: int | None = None
     given_entry_dist_m: float | None = None  # truth: the truth file's own odometer at entry
+    lighting: str | None = None  # truth: day, dusk or night, where the truth says
 
     @property
     def has_bounds(self) -> bool:

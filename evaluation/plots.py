@@ -66,6 +66,7 @@ def table1_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
     groups = [("all", report)]
     groups += [(f"signage {k}", v) for k, v in report["by_signage"].items()]
     groups += [(f"maneuver {k}", v) for k, v in report["by_maneuver"].items()]
+    groups += [(f"lighting {k}", v) for k, v in report.get("by_lighting", {}).items()]
     rows = [{"label": label, "n": m["n_truth"], "signage": _pct(m["signage_accuracy"]),
              "maneuver": _pct(m["maneuver_accuracy"]), "entry_s": _iqr(m["entry_time_error_s"]),
              "entry_m": _iqr(m["entry_distance_error_m"]), "dice": _iqr(m["overlap_dice"])}

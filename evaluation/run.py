@@ -39,7 +39,7 @@ TRUTH = """
            coalesce({entry_ts}, epoch(fe.ts_utc)) AS entry_s,
            coalesce({exit_ts}, epoch(fx.ts_utc)) AS exit_s,
            fe.dist_m AS entry_dist_m, fx.dist_m AS exit_dist_m,
-           {entry_dist} AS given_entry_dist_m
+           {entry_dist} AS given_entry_dist_m, {lighting} AS lighting
     FROM truth_visits t
     LEFT JOIN frames fe ON fe.drive_id = t.drive_id AND fe.camera = 'scene'
      AND fe.frame = t.{entry}
@@ -105,7 +105,7 @@ def _visits(rows: list[dict[str, Any]], with_window: bool) -> list[Visit]:
         out.append(Visit(r["drive_id"], r["mark_id"], r["signage"], r["maneuver"], r["entry_s"],
                          r["exit_s"], r["entry_dist_m"], r["exit_dist_m"], r.get("reason"),
                          r.get("visit_id"), window, r.get("entry_frame"),
-                         r.get("given_entry_dist_m")))
+                         r.get("given_entry_dist_m"), r.get("lighting")))
     return out
 
 
@@ -133,7 +133,8 @@ def _truth_visits(con, truth: pa.Table, entry: str, exit_col: str, given: bool) 
         entry=entry, exit=exit_col,
         entry_ts=_optional(truth, "entry_ts_utc", True) if given else "NULL",
         exit_ts=_optional(truth, "exit_ts_utc", True) if given else "NULL",
-        entry_dist=_optional(truth, "entry_dist_m", False) if given else "NULL")),
+        entry_dist=_optional(truth, "entry_dist_m", False) if given else "NULL",
+        lighting=_optional(truth, "lighting", False))),
         with_window=False)
 
 
@@ -148,6 +149,10 @@ def _table1(matching: Matching, peaks: dict[str, list[float]], window_s: float) 
                             for s in SIGNAGE if any(p.truth.signage == s for p in pairs)}
     report["by_maneuver"] = {m: measures([p for p in pairs if p.truth.maneuver == m])
                              for m in MANEUVERS if any(p.truth.maneuver == m for p in pairs)}
+    lights = sorted({p.truth.lighting for p in pairs if p.truth.lighting is not None})
+    if lights:
+        report["by_lighting"] = {k: measures([p for p in pairs if p.truth.lighting == k])
+                                 for k in lights}
     return report
 
 

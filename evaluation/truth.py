@@ -11,6 +11,7 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `entry_frame`, `exit_frame` | yes | scene-video frame numbers of entry and exit |
 | `entry_ts_utc`, `exit_ts_utc` | no | else taken from the lake's frame clock |
 | `entry_dist_m` | no | your own odometer at entry (metres from the drive's start): compared with the lake's apart |
+| `lighting` | no | `day`, `dusk` or `night`: Table 1 gains a row for each |
 | `physical_entry_frame`, `physical_exit_frame` | no | a second set of bounds from the road's geometry (front bumper over the stop line or the crossing road's near edge; rear bumper past the junction box): reported apart as `physical` |
 
 `entry_frame`/`exit_frame` are the bounds by the paper's section 4.5 criteria, as its annotators

@@ -186,10 +186,12 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "scene_speed_box_px": list(scene_lay.speed_box_px)}
     halts = [{**keys, "start_frame": a, "end_frame": b} for a, b in halt_intervals(motion)]
     visits = visit_rows(motion, camera, keys, lambda k: spec.start_utc + dt.timedelta(
-        seconds=float(motion.t_s[k])))
+        seconds=float(motion.t_s[k])), lighting.name)
     return {"drives": [drive], "frames": frames, "stoplines": stoplines, "marks": marks,
             "halts": halts, "visits": visits, "turns": turn_rows(motion, keys),
             "scans": scan_rows(motion, keys),
+            "headpose": [{**keys, "frame": k, "yaw_deg": float(motion.yaw_deg[k]),
+                          "pitch_deg": float(pitch_deg[k])} for k in range(motion.n_frames)],
             "signage_boxes": signage_box_rows(motion, camera, keys),
             "waypoints": [{**keys, **f} for f in fixes]}
 

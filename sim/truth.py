@@ -131,7 +131,7 @@ def physical_bounds(motion: Motion, x: Intersection) -> tuple[int | None, int | 
 
 
 def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
-               ts_of_frame) -> list[dict[str, object]]:
+               ts_of_frame, lighting: str = "day") -> list[dict[str, object]]:
     """One truth row per intersection the drive reaches (passes its closest point)."""
     rows = []
     for x in motion.intersections:
@@ -142,7 +142,8 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
             entry = exit_frame = None
         turn_start, turn_end = turn_frames(motion, x)
         physical_entry, physical_exit = physical_bounds(motion, x)
-        rows.append({**keys, "mark_id": x.mark_id, "kind": x.kind, "signage": x.control,
+        rows.append({**keys, "mark_id": x.mark_id, "kind": x.kind, "lighting": lighting,
+                     "signage": x.control,
                      "maneuver": x.maneuver, "entry_frame": entry, "exit_frame": exit_frame,
                      "criteria_entry_frame": entry, "criteria_exit_frame": exit_frame,
                      "physical_entry_frame": physical_entry, "physical_exit_frame": physical_exit,

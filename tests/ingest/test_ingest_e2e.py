@@ -55,12 +55,23 @@ def test_overlay_time_and_speed_read_back_exactly(ingested, cohort):
     assert same_time == n and same_speed == n
 
 
-def test_distance_follows_the_true_odometer(ingested, cohort):
+def test_distance_follows_the_true_odometer_delayed_by_the_overlays_lag(ingested, cohort):
+    """The profile does not give the overlay's lag (no user knows it), so the lake's odometer
+    is the true one as the overlay saw it: `speed_lag_s` late, and integrated right."""
     con = connect(ingested)
-    worst_m, total_m = con.execute(f"""
-        SELECT max(abs(f.dist_m - t.odometer_m)), max(t.odometer_m)
-        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
-    assert worst_m < 0.02 * total_m + 0.5
+    lags = dict(con.execute(f"SELECT drive_id, speed_lag_s FROM {_truth(cohort, 'drives')}")
+                .fetchall())
+    for drive_id, lag_s in lags.items():
+        rows = con.execute(f"""
+            SELECT f.dist_m, t.odometer_m, epoch(t.ts_utc) AS t_s
+            FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)
+            WHERE f.drive_id = ? AND f.camera = 'scene' ORDER BY f.frame""", [drive_id]).fetchnumpy()
+        t_s = rows["t_s"] - rows["t_s"][0]
+        seen_m = np.interp(t_s - lag_s, t_s, rows["odometer_m"])
+        settled = np.flatnonzero(t_s > lag_s + 1.0)  # the overlay shows speeds of the drive
+        travelled_m = rows["dist_m"][settled] - rows["dist_m"][settled[0]]
+        worst_m = np.abs(travelled_m - (seen_m[settled] - seen_m[settled[0]])).max()
+        assert worst_m < 0.02 * rows["odometer_m"].max() + 0.5, drive_id
 
 
 def test_waypoints_and_drive_metadata(ingested, cohort):
