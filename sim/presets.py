@@ -37,7 +37,7 @@ class Preset:
     camera_height_m: tuple[float, float] = (1.2, 1.5)
     hfov_deg: tuple[float, float] = (100.0, 130.0)
     horizon_share: tuple[float, float] = (0.38, 0.46)  # pitch: horizon row / frame height
-    hood_gap_share: tuple[float, float] = (0.16, 0.24)  # hood edge row - horizon row, / height
+    hood_past_bumper_m: tuple[float, float] = (0.5, 2.5)  # nearest ground seen over the hood
     crf: tuple[int, int] = (21, 27)  # H.264 quality: higher is more compressed
     # each drive's light (sim.lighting)
     dusk_share: float = 0.15
@@ -51,13 +51,13 @@ PRESETS: Final[dict[str, Preset]] = {
                    camera_offset_deg=(0.0, 0.0), curve_share=0.0,
                    crosswalk_share=0.0, arrow_share=0.0, text_share=0.0, worn_share=0.0,
                    piecemeal_share=0.0, camera_height_m=(1.3, 1.3), hfov_deg=(115.0, 115.0),
-                   horizon_share=(0.42, 0.42), hood_gap_share=(0.18, 0.18), crf=(23, 23),
+                   horizon_share=(0.42, 0.42), hood_past_bumper_m=(0.9, 0.9), crf=(23, 23),
                    dusk_share=0.0, night_share=0.0, vignette=(0.0, 0.0)),
     "default": Preset("default"),
     "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
                    halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08,
                    speed_lag_s=(0.2, 1.5), camera_height_m=(1.1, 1.7), hfov_deg=(90.0, 140.0),
-                   horizon_share=(0.34, 0.50), hood_gap_share=(0.14, 0.28), crf=(25, 33),
+                   horizon_share=(0.34, 0.50), hood_past_bumper_m=(0.3, 4.0), crf=(25, 33),
                    dusk_share=0.2, night_share=0.3, vignette=(0.1, 0.45),
                    cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0), curve_share=0.6,
                    maneuver_weights=(0.2, 0.2, 0.6), spacing_m=(95.0, 160.0), piecemeal_share=0.4,

@@ -10,17 +10,19 @@ and a stop-line box drawn on a frame by eye (its bottom within 15 px at 1080 row
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Final
 
 import numpy as np
 
 from sim.presets import Preset
 from sim.scene import SceneCamera
+from sim.world import BUMPER_AHEAD_M
 
 HEIGHT_ERROR_M: Final = 0.10  # a tape measure from the road to the lens
 HFOV_ERROR_DEG: Final = 5.0  # spec sheets quote diagonal or rounded fields of view
 ROI_EDGE_ERROR_PX_1080: Final = 15.0  # a box drawn by eye on a 1080-row frame
+MAX_HOOD_SHARE: Final = 0.85  # a hood never fills more of the frame than this
 ROI_PX_1080: Final = (500, 100)  # the paper's stop-line ROI, width x height at 1080p (4.2)
 
 
@@ -31,19 +33,22 @@ class Vehicle:
     height_m: float
     hfov_deg: float
     horizon_share: float  # pitch: the horizon row as a share of the frame height
-    hood_share: float  # the hood's edge row as a share of the frame height
+    hood_ground_m: float  # the nearest ground seen over the hood, ahead of the camera
     speed_lag_s: float
     crf: int  # H.264 quality of the recordings (higher: more compression)
 
     def scene_camera(self, size: tuple[int, int]) -> SceneCamera:
-        return SceneCamera(*size, height_m=self.height_m, hfov_deg=self.hfov_deg,
-                           horizon_share=self.horizon_share, hood_share=self.hood_share)
+        """The camera at this frame size; its hood edge is the row of the nearest ground seen."""
+        lens = SceneCamera(*size, height_m=self.height_m, hfov_deg=self.hfov_deg,
+                           horizon_share=self.horizon_share)
+        hood_row = lens.row_of_distance(self.hood_ground_m)
+        return replace(lens, hood_share=min(hood_row / size[1], MAX_HOOD_SHARE))
 
 
 def draw_vehicle(rng: np.random.Generator, preset: Preset) -> Vehicle:
-    horizon = float(rng.uniform(*preset.horizon_share))
     return Vehicle(float(rng.uniform(*preset.camera_height_m)), float(rng.uniform(*preset.hfov_deg)),
-                   horizon, horizon + float(rng.uniform(*preset.hood_gap_share)),
+                   float(rng.uniform(*preset.horizon_share)),
+                   BUMPER_AHEAD_M + float(rng.uniform(*preset.hood_past_bumper_m)),
                    float(rng.uniform(*preset.speed_lag_s)),
                    int(rng.integers(*preset.crf, endpoint=True)))
 
