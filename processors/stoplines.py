@@ -12,10 +12,14 @@ top half of the ROI, moving down into the bottom half while the vehicle travels 
 vehicle crosses it 1 m after its last frame. A chain may skip up to `max_gap_frames` frames
 (our addition, not the paper's): near the hood a line's rows can widen past the width limit or
 a wiper can hide it for a frame or two, and ending the chain there would put the crossing early.
-Where the profile gives the camera's geometry (`[scene.camera]` height_m, hfov_deg,
-horizon_row_px), the 1 m is counted from where the line last was rather than from the ROI's
-bottom: a line last seen a little above it (the vehicle halted just short of it, say) still
-has that ground distance to go (our refinement; without the geometry, the paper's rule).
+Where the profile gives the camera's geometry (`[scene.camera]` height_m, hfov_deg, and
+horizon_row_px or else the horizon estimated from the video's vanishing point,
+`processors.calibration`), the 1 m is counted from where the line last was rather than from the
+ROI's bottom: a line last seen a little above it (the vehicle halted just short of it, say)
+still has that ground distance to go. With `bumper_ahead_m` too (camera to front bumper, a tape
+measure's reading), the crossing is where the bumper reaches the line's ground position, not
+1 m on: the paper's 1 m holds only for a camera whose hood hides about 1 m past the bumper (our
+refinements; without the geometry, the paper's rule).
 A chain whose tilt sweeps by more than `max_angle_spread_deg` is refused (also ours): that is a
 lane or crosswalk edge the vehicle turns across, while a stop line it drives up to keeps its
 tilt within a degree or two.
@@ -31,6 +35,7 @@ import pyarrow as pa
 from scipy.signal import find_peaks
 
 from processors.base import DriveContext, Processor, profile_box, utc
+from processors.calibration import HorizonEstimator
 
 REFERENCE_HEIGHT_PX: Final = 1080.0
 COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
@@ -41,16 +46,21 @@ def roi_box(ctx: DriveContext) -> tuple[int, int, int, int]:
     return profile_box(ctx, "stopline")
 
 
-def ground_distance(ctx: DriveContext):
-    """row -> metres ahead on a flat road, from the profile's [scene.camera]; None if absent."""
+def ground_distance(ctx: DriveContext, horizon_row_px: float | None = None):
+    """row -> metres ahead on a flat road, from the profile's `[scene.camera]` height_m and
+    hfov_deg and its horizon_row_px, else `horizon_row_px` (estimated from the video, in this
+    video's pixels); None without all three."""
     camera = ctx.camera_profile.get("camera") or {}
-    if not {"height_m", "hfov_deg", "horizon_row_px"} <= set(camera):
+    if not {"height_m", "hfov_deg"} <= set(camera):
         return None
     ref_h = (ctx.camera_profile.get("size_px") or [ctx.width_px, ctx.height_px])[1]
-    horizon = float(camera["horizon_row_px"]) * ctx.height_px / ref_h
+    if "horizon_row_px" in camera:
+        horizon_row_px = float(camera["horizon_row_px"]) * ctx.height_px / ref_h
+    if horizon_row_px is None:
+        return None
     focal = (ctx.width_px / 2) / math.tan(math.radians(float(camera["hfov_deg"]) / 2))
     height = float(camera["height_m"])
-    return lambda row: focal * height / max(row - horizon, 1e-3)
+    return lambda row: focal * height / max(row - horizon_row_px, 1e-3)
 
 
 class TiltedProfiles:
@@ -83,7 +93,7 @@ class TiltedProfiles:
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 5
+    version: ClassVar[int] = 6
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
@@ -107,16 +117,26 @@ class StopLines(Processor):
         self._tilts = TiltedProfiles(self.box, ctx.height_px,
                                      np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
         self.peaks: list[dict[str, float]] = []
-        self._ground = ground_distance(ctx)
+        camera = ctx.camera_profile.get("camera") or {}
+        self._horizon = None if "horizon_row_px" in camera else HorizonEstimator(self.box[3])
+        self._bumper_m = camera.get("bumper_ahead_m")
 
-    def _still_to_go_m(self, row_in_roi_px: float) -> float:
-        """Ground distance from a line at this ROI row to the ROI's bottom (0 without geometry)."""
-        if self._ground is None:
-            return 0.0
+    def _to_go_m(self, ground, row_in_roi_px: float) -> float:
+        """Travel from the frame a line was last seen at this ROI row until the front bumper is
+        on it: its ground distance less the camera-to-bumper distance where the profile gives
+        `bumper_ahead_m`; else the paper's `crossing_buffer_m` past the ROI's bottom, plus the
+        ground between the line's row and that bottom (0 without the camera's geometry)."""
         y0, y1 = self.box[1], self.box[3]
-        return max(self._ground(y0 + row_in_roi_px) - self._ground(float(y1)), 0.0)
+        if ground is None:
+            return self.params["crossing_buffer_m"]
+        if self._bumper_m is not None:
+            return max(ground(y0 + row_in_roi_px) - float(self._bumper_m), 0.0)
+        return (max(ground(y0 + row_in_roi_px) - ground(float(y1)), 0.0)
+                + self.params["crossing_buffer_m"])
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
+        if self._horizon is not None:
+            self._horizon.add(gray)
         profiles = self._tilts.profiles(gray)
         best = int(np.argmax(profiles.max(axis=1)))
         raw = profiles[best]
@@ -176,6 +196,7 @@ class StopLines(Processor):
         p, ctx = self.params, self.ctx
         dist = ctx.frame_dist_m
         half = (self.box[3] - self.box[1]) / 2
+        ground = ground_distance(ctx, self._horizon.row_px() if self._horizon else None)
         crossings = []
         for chain in sorted(self._sequences(), key=lambda c: c[0]["frame"]):
             first, last = int(chain[0]["frame"]), int(chain[-1]["frame"])
@@ -185,7 +206,7 @@ class StopLines(Processor):
                     or chain[0]["row_px"] >= half or chain[-1]["row_px"] < half
                     or max(angles_deg) - min(angles_deg) > p["max_angle_spread_deg"]):
                 continue
-            to_go_m = self._still_to_go_m(chain[-1]["row_px"]) + p["crossing_buffer_m"]
+            to_go_m = self._to_go_m(ground, chain[-1]["row_px"])
             beyond = np.flatnonzero(dist[last:] >= dist[last] + to_go_m)
             crossing = last + int(beyond[0]) if len(beyond) else len(dist) - 1
             crossings.append({"crossing_no": len(crossings) + 1, "first_frame": first,

@@ -231,6 +231,7 @@ box_px = {_box(user.stopline_box_px)}
 [scene.camera]
 height_m = {user.height_m}
 hfov_deg = {user.hfov_deg}
+bumper_ahead_m = {user.bumper_ahead_m}
 
 {_camera_toml("cabin", spec.cabin_size, spec.style)}[cabin.head_crop]
 box_px = {_box(head)}

@@ -4,7 +4,7 @@ would write it.
 The truth (camera height, field of view, pitch, hood line, the speed overlay's lag, the
 encoder's quality) is drawn per vehicle from the preset's ranges. The profile gets only what a
 person knows: spec-sheet values with the errors of a tape measure and a data sheet (height
-+-10 cm, field of view +-5 deg), no horizon row, the overlay's lag left at the tool's default,
++-10 cm, camera to bumper +-20 cm, field of view +-5 deg), no horizon row, the overlay's lag left at the tool's default,
 and a stop-line box drawn on a frame by eye (its bottom within 15 px at 1080 rows of the hood).
 """
 
@@ -21,6 +21,7 @@ from sim.world import BUMPER_AHEAD_M
 
 HEIGHT_ERROR_M: Final = 0.10  # a tape measure from the road to the lens
 HFOV_ERROR_DEG: Final = 5.0  # spec sheets quote diagonal or rounded fields of view
+BUMPER_ERROR_M: Final = 0.2  # a tape measure from the camera to the front bumper
 ROI_EDGE_ERROR_PX_1080: Final = 15.0  # a box drawn by eye on a 1080-row frame
 MAX_HOOD_SHARE: Final = 0.85  # a hood never fills more of the frame than this
 ROI_PX_1080: Final = (500, 100)  # the paper's stop-line ROI, width x height at 1080p (4.2)
@@ -59,6 +60,7 @@ class UserCalibration:
 
     height_m: float
     hfov_deg: float
+    bumper_ahead_m: float  # camera to front bumper, along the car
     stopline_box_px: tuple[int, int, int, int]
 
 
@@ -72,5 +74,6 @@ def user_calibration(rng: np.random.Generator, vehicle: Vehicle,
     bottom = int(min(max(bottom, roi_h), h))
     height = round(vehicle.height_m + rng.uniform(-HEIGHT_ERROR_M, HEIGHT_ERROR_M), 1)
     hfov = float(round(vehicle.hfov_deg + rng.uniform(-HFOV_ERROR_DEG, HFOV_ERROR_DEG)))
-    return UserCalibration(height, hfov, (w // 2 - roi_w // 2, bottom - roi_h, w // 2 + roi_w // 2,
-                                          bottom))
+    bumper = round(BUMPER_AHEAD_M + rng.uniform(-BUMPER_ERROR_M, BUMPER_ERROR_M), 1)
+    return UserCalibration(height, hfov, bumper, (w // 2 - roi_w // 2, bottom - roi_h,
+                                                  w // 2 + roi_w // 2, bottom))

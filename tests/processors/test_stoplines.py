@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
 from processors.base import DriveContext
+from processors.calibration import HorizonEstimator
 from processors.stoplines import StopLines, TiltedProfiles
 
 W, H = 960, 540
@@ -134,3 +136,48 @@ def test_with_camera_geometry_the_metre_counts_from_where_the_line_was_last_seen
     assert plain["last_frame"] == refined["last_frame"] == 14  # last seen at row 40
     assert plain["crossing_frame"] == 14 + 5  # 1 m at 0.2 m per frame
     assert refined["crossing_frame"] == 14 + 7  # 1.26 m
+
+
+def test_with_the_bumper_distance_the_crossing_is_where_the_bumper_reaches_the_line():
+    # the line is last seen at row 339, 3.21 m ahead of the camera (see above); the bumper is
+    # 2.45 m ahead: 0.76 m to go, 4 frames at 0.2 m a frame
+    geometry = {"height_m": 1.3, "hfov_deg": 120.0, "horizon_row_px": 226.8,
+                "bumper_ahead_m": 2.45}
+    frames = [_frame()] * 5 + [_frame([r]) for r in range(4, 44, 4)] + [_frame()] * 20
+    ctx = _ctx(len(frames))
+    ctx.camera_profile["camera"] = geometry
+    got = _run(frames, ctx)[1]["stopline_crossings"].to_pylist()[0]
+    assert got["last_frame"] == 14 and got["crossing_frame"] == 14 + 4  # 0.78 m: 4 frames
+
+
+def _road_frame(horizon_px: float, rng) -> np.ndarray:
+    """Two lane edges and a curb line meeting at (480, horizon_px), over a noisy road."""
+    gray = rng.normal(90, 6, (H, W)).clip(0, 255).astype(np.uint8)
+    for x_bottom in (120, 700, 900):
+        cv2.line(gray, (x_bottom, H - 1), (480, int(horizon_px)), 230, 3)
+    gray[: int(horizon_px)] = 170  # sky hides the lines' far ends
+    return gray
+
+
+def test_the_horizon_is_estimated_from_where_the_road_edges_meet():
+    rng = np.random.default_rng(0)
+    est = HorizonEstimator(bottom_px=H, every_n=1)
+    for _ in range(10):
+        est.add(_road_frame(231.0, rng))
+    assert est.row_px() == pytest.approx(231.0, abs=2.0)
+    assert HorizonEstimator(H).row_px() is None  # nothing seen: no estimate
+
+
+def test_without_a_horizon_in_the_profile_the_crossing_uses_the_estimated_one():
+    rng = np.random.default_rng(1)
+    frames = ([_road_frame(226.8, rng)] * 5
+              + [np.maximum(_frame([r]), _road_frame(226.8, rng)) for r in range(4, 44, 4)]
+              + [_road_frame(226.8, rng)] * 20)
+    ctx = _ctx(len(frames))
+    ctx.camera_profile["camera"] = {"height_m": 1.3, "hfov_deg": 120.0, "bumper_ahead_m": 2.45}
+    proc = StopLines(ctx)
+    proc._horizon.every_n = 1
+    for k, gray in enumerate(frames):
+        proc.frame(k, gray)
+    got = proc.finish([(0, len(frames) - 1)])["stopline_crossings"].to_pylist()
+    assert [c["crossing_frame"] for c in got] == [14 + 4]

@@ -54,7 +54,7 @@ def test_the_profile_holds_nominal_values_not_the_true_calibration(preset):
         spec = _spec(seed, preset)
         profile = tomllib.loads(profile_toml(spec))
         camera, truth = profile["scene"]["camera"], spec.vehicle
-        assert set(camera) == {"height_m", "hfov_deg"}  # no horizon row: nobody knows it
+        assert set(camera) == {"height_m", "hfov_deg", "bumper_ahead_m"}  # no horizon row
         assert "speed_lag_s" not in profile["scene"]["overlay"]  # left at the tool's default
         height_err.append(camera["height_m"] - truth.height_m)
         hfov_err.append(camera["hfov_deg"] - truth.hfov_deg)
