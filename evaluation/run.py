@@ -63,9 +63,9 @@ TRUTH_SCANS = """
     SELECT t.drive_id, t.direction, epoch(a.ts_utc) AS start_s, epoch(p.ts_utc) AS peak_s,
            epoch(b.ts_utc) AS end_s, t.peak_yaw_deg
     FROM truth_scans t
-    JOIN frames a ON a.drive_id = t.drive_id AND a.camera = 'cabin' AND a.frame = t.start_frame
-    JOIN frames p ON p.drive_id = t.drive_id AND p.camera = 'cabin' AND p.frame = t.peak_frame
-    JOIN frames b ON b.drive_id = t.drive_id AND b.camera = 'cabin' AND b.frame = t.end_frame
+    LEFT JOIN frames a ON a.drive_id = t.drive_id AND a.camera = 'cabin' AND a.frame = t.start_frame
+    LEFT JOIN frames p ON p.drive_id = t.drive_id AND p.camera = 'cabin' AND p.frame = t.peak_frame
+    LEFT JOIN frames b ON b.drive_id = t.drive_id AND b.camera = 'cabin' AND b.frame = t.end_frame
 """
 EST_SCANS = """
     SELECT drive_id, direction, epoch(start_ts_utc) AS start_s, epoch(peak_ts_utc) AS peak_s,
@@ -188,9 +188,12 @@ def _scans(con, pairs: list[Pair], scans: pa.Table) -> dict[str, Any]:
     looked: dict[str, list[tuple[float, float]]] = {}
     for drive_id, a, b in con.execute(LOOKED_AT_CABIN).fetchall():
         looked.setdefault(drive_id, []).append((a, b))
-    truth = [Scan(**r) for r in records(con, TRUTH_SCANS)]
+    rows = records(con, TRUTH_SCANS)
+    truth = [Scan(**r) for r in rows if None not in (r["start_s"], r["peak_s"], r["end_s"])]
     estimates = [Scan(**r) for r in records(con, EST_SCANS)]
-    return scan_measures(truth, estimates, zones, looked)
+    report = scan_measures(truth, estimates, zones, looked)
+    report["n_truth_without_cabin_frames"] = len(rows) - len(truth)  # no cabin video in the lake
+    return report
 
 
 def _headpose(con, truth_headpose: pa.Table) -> dict[str, Any]:
@@ -257,9 +260,9 @@ def evaluate(lake: Lake, truth_path: str | Path,
 
 TRUTH_NOTE: Final = (
     "truth: 'criteria' applies the paper's section 4.5 rules to the exact simulated geometry; "
-    "'physical' is bumper over the stop line (or the crossing road's near edge) to rear bumper "
-    "out of the junction box. Neither is a human annotation: the paper's row is three "
-    "annotators marking real video, exit 'by best judgment'.")
+    "'physical' is the front bumper over the stop line (or the crossing road's near curb) to the "
+    "rear bumper past the far curb (or the turn's arc). Neither is a human annotation: the "
+    "paper's row is three annotators marking real video, exit 'by best judgment'.")
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:

@@ -80,3 +80,27 @@ def test_a_broken_truth_file_is_named_with_its_problem(lake, tmp_path, capsys, c
 def test_a_truth_folder_without_visits_is_refused(lake, tmp_path, capsys):
     assert main(["evaluate", "--lake", str(lake.root), "--truth", str(tmp_path)]) == 1
     assert "no visits.parquet or visits.csv" in capsys.readouterr().err
+
+
+def test_physical_bounds_and_lighting_are_reported_beside_the_criteria(lake, tmp_path):
+    folder = tmp_path / "truth"
+    folder.mkdir()
+    (folder / "visits.csv").write_text(
+        "drive_id,mark_id,signage,maneuver,entry_frame,exit_frame,physical_entry_frame,"
+        f"physical_exit_frame,lighting\n{DRIVE},A,stop_sign,straight,120,150,125,140,night\n")
+    (folder / "scans.csv").write_text(
+        "drive_id,direction,start_frame,peak_frame,end_frame,peak_yaw_deg\n"
+        f"{DRIVE},left,100,110,120,45.0\n")
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", "--lake", str(lake.root), "--truth", str(folder),
+                 "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    # estimated bounds 125..155: criteria entry 0.5 s early, physical entry exact
+    assert report["entry_time_error_s"]["median"] == pytest.approx(0.5)
+    assert report["physical"]["entry_time_error_s"]["median"] == pytest.approx(0.0)
+    assert report["physical"]["overlap_dice"]["median"] == pytest.approx(2 * 15 / (15 + 30))
+    assert report["by_lighting"]["night"]["n_truth"] == 1
+    assert report["spurious_bounds"]["on_extra_visits"] == 0 and report["missed"] == 0
+    # this lake has no cabin video: the truth scan cannot be looked at, and says so
+    assert report["scans"]["n_truth_without_cabin_frames"] == 1
+    assert report["scans"]["processed"]["n_truth"] == 0
