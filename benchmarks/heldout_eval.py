@@ -1,7 +1,8 @@
 """The README's results: the whole pipeline on held-out simulated cohorts against their truth.
 
     python -m benchmarks.heldout_eval [--seed 5150] [--presets default,hard] [--participants 3]
-                                      [--drives 6] [--seconds 55] [--plots heldout_evaluation]
+                                      [--drives 6] [--seconds 55] [--fps 30]
+                                      [--plots heldout_evaluation]
 
 Per preset, a cohort no rule was tuned on (seed 5150 was first used for this table) goes
 through sim -> ingest -> marks -> process -> evaluate with the demo's processor settings; prints
@@ -32,7 +33,7 @@ def heldout(preset: str, args: argparse.Namespace, root: Path) -> None:
     t0 = time.perf_counter()
     src = root / preset / "src"
     simulate(src, args.participants, args.drives, args.seed, parse_size(args.size),
-             duration_s=args.seconds, workers=2, preset=preset)
+             fps=args.fps, duration_s=args.seconds, workers=2, preset=preset)
     lake = Lake(root / preset / "lake")
     ingest_cohort(src, lake)
     failed = run(lake, workers=2, echo=lambda _l: None, progress=False)
@@ -41,7 +42,8 @@ def heldout(preset: str, args: argparse.Namespace, root: Path) -> None:
     write_plots(report, pairs, plots)
     (plots / "evaluation.json").write_text(json.dumps(report, indent=2, default=str))
     print(f"\n## held-out cohort, preset {preset}: seed {args.seed}, {args.participants} x "
-          f"{args.drives} drives x {args.seconds:g} s at {args.size}; {failed} failed processor "
+          f"{args.drives} drives x {args.seconds:g} s at {args.size}, {args.fps:g} fps; {failed} "
+          f"failed processor "
           f"runs; {time.perf_counter() - t0:.0f} s")
     for line in report_lines(report):
         print(line)
@@ -56,6 +58,7 @@ def main() -> None:
     parser.add_argument("--drives", type=int, default=6)
     parser.add_argument("--seconds", type=float, default=55.0)
     parser.add_argument("--size", default="960x540")
+    parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--plots", default="heldout_evaluation")
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="drivelake_heldout_"))
