@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import zoneinfo
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +45,8 @@ class DriveSpec:
     seed: int
     segment_s: float | None = None
     preset: Preset = PRESETS["default"]
-    vehicle: Vehicle = draw_vehicle(np.random.default_rng(0), PRESETS["default"])
+    vehicle: Vehicle = field(
+        default_factory=lambda: draw_vehicle(np.random.default_rng(0), PRESETS["default"]))
 
     @property
     def cabin_size(self) -> tuple[int, int]:

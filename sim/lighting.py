@@ -62,13 +62,15 @@ class Lighting:
         static, fade, (yy, xx) = self._static_gain(camera)
         gain = static.copy()
         if self.lamps:
-            for ahead_m in LAMP_SPACING_M - (odometer_m % LAMP_SPACING_M) + LAMP_SPACING_M * np.arange(4):
+            next_m = LAMP_SPACING_M - (odometer_m % LAMP_SPACING_M)
+            for ahead_m in next_m + LAMP_SPACING_M * np.arange(4):
                 if ahead_m < 3.0:
                     continue
                 row = camera.row_of_distance(ahead_m)
                 col = camera.width_px / 2 + camera.focal_px * LAMP_SIDE_M / ahead_m
                 r_px = camera.focal_px * LAMP_POOL_M / ahead_m
-                gain += self.lamps * np.exp(-((xx - col) ** 2 + ((yy - row) * 3) ** 2) / (r_px ** 2))
+                pool = ((xx - col) ** 2 + ((yy - row) * 3) ** 2) / r_px ** 2
+                gain += self.lamps * np.exp(-pool)
         return cv2.resize(gain * fade, (camera.width_px, camera.height_px),
                           interpolation=cv2.INTER_LINEAR)
 

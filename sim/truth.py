@@ -11,9 +11,9 @@ the distances it names are stated here with their section, on the true odometer:
 - stop sign: entry at the frame the sign leaves the camera's view as the ego passes; exit at the
   turn's end, or 30 m on going straight;
 - traffic light: entry at the stop-line crossing or the first movement after the ego's halt
-  for this light (behind the line, or behind a car waiting there), whichever is later; without a painted line, 15 m before the vehicle passes a
-  single mid-intersection signal (it leaves the view), or when it passes the near array of
-  several; exit at the turn's end, else 15 m after passing a single array, 2.5 m after
+  for this light (behind the line, or behind a car waiting there), whichever is later;
+  without a painted line, 15 m before the vehicle passes a single mid-intersection signal (it
+  leaves the view), or when it passes the near array of several; exit at the turn's end, else 15 m after passing a single array, 2.5 m after
   passing the last of several;
 - none: the turn's start and end; going straight there is no objective entry (the paper
   excludes these): no bounds.

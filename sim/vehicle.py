@@ -4,8 +4,9 @@ would write it.
 The truth (camera height, field of view, pitch, hood line, the speed overlay's lag, the
 encoder's quality) is drawn per vehicle from the preset's ranges. The profile gets only what a
 person knows: spec-sheet values with the errors of a tape measure and a data sheet (height
-+-10 cm, camera to bumper +-20 cm, field of view +-5 deg), no horizon row, the overlay's lag left at the tool's default,
-and a stop-line box drawn on a frame by eye (its bottom within 15 px at 1080 rows of the hood).
++-10 cm, camera to bumper +-20 cm, field of view +-5 deg), no horizon row, the overlay's lag
+left at the tool's default, and a stop-line box drawn on a frame by eye (its bottom within
+15 px at 1080 rows of the hood).
 """
 
 from __future__ import annotations
@@ -47,8 +48,8 @@ class Vehicle:
 
 
 def draw_vehicle(rng: np.random.Generator, preset: Preset) -> Vehicle:
-    return Vehicle(float(rng.uniform(*preset.camera_height_m)), float(rng.uniform(*preset.hfov_deg)),
-                   float(rng.uniform(*preset.horizon_share)),
+    return Vehicle(float(rng.uniform(*preset.camera_height_m)),
+                   float(rng.uniform(*preset.hfov_deg)), float(rng.uniform(*preset.horizon_share)),
                    BUMPER_AHEAD_M + float(rng.uniform(*preset.hood_past_bumper_m)),
                    float(rng.uniform(*preset.speed_lag_s)),
                    int(rng.integers(*preset.crf, endpoint=True)))
