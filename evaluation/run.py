@@ -181,7 +181,7 @@ def _approach_starts(con, pairs: list[Pair], approach_m: float) -> dict[int, flo
 def _scans(con, pairs: list[Pair], scans: pa.Table) -> dict[str, Any]:
     con.register("truth_scans", scans)
     approach_m, window_s = con.execute(
-        "SELECT param('approach_zone_m'), param('entry_window_s')").fetchone()
+        "SELECT param('approach_zone_m'), param('entry_window_s')").fetchall()[0]
     starts = _approach_starts(con, pairs, approach_m)
     zones = [Zones(p.truth.drive_id, starts[k], p.truth.entry_s, p.truth.exit_s, window_s)
              for k, p in enumerate(pairs) if p.truth.has_bounds]
@@ -201,7 +201,7 @@ def _headpose(con, truth_headpose: pa.Table) -> dict[str, Any]:
     rows = con.execute(HEADPOSE).fetchnumpy()
     est = np.array([np.nan if v is None else v for v in rows["est_yaw_deg"]], dtype=float)
     return headpose_measures(np.asarray(rows["true_yaw_deg"], float), est,
-                             con.execute(HEADPOSE_UNSEEN).fetchone()[0])
+                             con.execute(HEADPOSE_UNSEEN).fetchall()[0][0])
 
 
 def evaluate(lake: Lake, truth_path: str | Path,
@@ -217,7 +217,7 @@ def evaluate(lake: Lake, truth_path: str | Path,
     con.register("truth_visits", truth)
     estimates = _visits(records(con, ESTIMATES), with_window=True)
     matching = match(_truth_visits(con, truth, "entry_frame", "exit_frame", True), estimates)
-    window_s = con.execute("SELECT param('entry_window_s')").fetchone()[0]
+    window_s = con.execute("SELECT param('entry_window_s')").fetchall()[0][0]
     peaks: dict[str, list[float]] = {}
     for drive_id, peak_s in con.execute(
             "SELECT drive_id, epoch(peak_ts_utc) FROM head_scans").fetchall():
