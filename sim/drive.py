@@ -45,8 +45,9 @@ class DriveSpec:
     seed: int
     segment_s: float | None = None
     preset: Preset = PRESETS["default"]
+    # the `easy` preset's one fixed camera unless the cohort draws the participant's own
     vehicle: Vehicle = field(
-        default_factory=lambda: draw_vehicle(np.random.default_rng(0), PRESETS["default"]))
+        default_factory=lambda: draw_vehicle(np.random.default_rng(0), PRESETS["easy"]))
 
     @property
     def cabin_size(self) -> tuple[int, int]:

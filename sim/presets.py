@@ -50,7 +50,7 @@ PRESETS: Final[dict[str, Preset]] = {
                    gps_outlier_share=0.0, speed_lag_s=(0.3, 0.3), cabin_light=(0.9, 1.0),
                    camera_offset_deg=(0.0, 0.0), curve_share=0.0,
                    crosswalk_share=0.0, arrow_share=0.0, text_share=0.0, worn_share=0.0,
-                   piecemeal_share=0.0, camera_height_m=(1.3, 1.3), hfov_deg=(115.0, 115.0),
+                   piecemeal_share=0.0, camera_height_m=(1.3, 1.3), hfov_deg=(120.0, 120.0),
                    horizon_share=(0.42, 0.42), hood_past_bumper_m=(0.9, 0.9), crf=(23, 23),
                    dusk_share=0.0, night_share=0.0, vignette=(0.0, 0.0)),
     "default": Preset("default"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import re
 
 import pytest
 
@@ -20,6 +21,23 @@ SEEDS = {"drive_56": 56, "drive_57": 57, "drive_106": 106}
 SECONDS = 24.0
 
 
+def _exact_calibration(profile: str, spec: DriveSpec) -> str:
+    """The profile with the vehicle's true calibration: the stop-line ROI just above the hood
+    edge, the camera's height, field of view and horizon, the overlay's lag. These tests check
+    the processors' rules; the held-out benchmark measures them with what a user would know."""
+    w, h = spec.scene_size
+    camera = spec.vehicle.scene_camera(spec.scene_size)
+    hood = camera.hood_row_px
+    roi_w, roi_h = round(500 * w / 1920), round(100 * h / 1080)
+    box = f"box_px = [{w // 2 - roi_w // 2}, {hood - roi_h - 2}, {w // 2 + roi_w // 2}, {hood - 2}]"
+    profile = re.sub(r"(\[scene\.stopline\]\n)box_px = \[[^\]]*\]",
+                     lambda m: m.group(1) + box, profile)
+    profile = re.sub(r"height_m = .*\nhfov_deg = .*\n",
+                     f"height_m = {camera.height_m}\nhfov_deg = {camera.hfov_deg}\n"
+                     f"horizon_row_px = {camera.horizon_px}\n", profile)
+    return re.sub(r"(speed_unit = .*\n)", rf"\1speed_lag_s = {spec.vehicle.speed_lag_s}\n", profile)
+
+
 @pytest.fixture(scope="module")
 def processed(tmp_path_factory):
     src = tmp_path_factory.mktemp("simsrc")
@@ -29,7 +47,7 @@ def processed(tmp_path_factory):
                          SECONDS, 30.0, (640, 360), OverlayStyle(),
                          Route(42.0, -71.0 + i * 0.01, 0.0), seed)
         (src / "P01").mkdir(exist_ok=True)
-        (src / "P01" / "profile.toml").write_text(profile_toml(spec))
+        (src / "P01" / "profile.toml").write_text(_exact_calibration(profile_toml(spec), spec))
         rows = write_drive(src, spec)
         truth += [{**row, "folder": folder} for row in rows["stoplines"]]
         turns += rows["turns"]
