@@ -42,6 +42,9 @@ GRID_COLS, GRID_ROWS = 12, 4
 MPH: Final = 0.44704
 
 
+MIN_BAND_SHARE: Final = 0.25  # of the frame height: the flow band is never thinner
+
+
 def motion_band(ctx: DriveContext) -> tuple[int, int]:
     """Rows of the flow band: `[scene.motion] rows_px` if given, else a band ending at the hood
     line (the stop-line ROI's bottom, else 5/6 of the height), 640/1080 of the height tall but
@@ -61,6 +64,9 @@ def motion_band(ctx: DriveContext) -> tuple[int, int]:
     camera = ctx.camera_profile.get("camera") or {}
     horizon = camera["horizon_row_px"] * sy if "horizon_row_px" in camera else 0.45 * ctx.height_px
     top = max(bottom - ctx.height_px * 640 / 1080, horizon - 0.6 * max(bottom - horizon, 0.0))
+    # a hood high in the frame, or a horizon guessed below it, leaves a sliver too thin for the
+    # flow's pyramid (OpenCV's DIS crashed the process on one 27 px tall): keep a quarter
+    top = min(top, bottom - ctx.height_px * MIN_BAND_SHARE)
     return max(0, round(top)), bottom
 
 
