@@ -118,7 +118,9 @@ class StopLines(Processor):
                                      np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
         self.peaks: list[dict[str, float]] = []
         camera = ctx.camera_profile.get("camera") or {}
-        self._horizon = None if "horizon_row_px" in camera else HorizonEstimator(self.box[3])
+        # the horizon is estimated only where it is missing and the rest of the geometry is there
+        wants_horizon = {"height_m", "hfov_deg"} <= set(camera) and "horizon_row_px" not in camera
+        self._horizon = HorizonEstimator(self.box[3]) if wants_horizon else None
         self._bumper_m = camera.get("bumper_ahead_m")
 
     def _to_go_m(self, ground, row_in_roi_px: float) -> float:
