@@ -11,22 +11,22 @@ from __future__ import annotations
 
 import argparse
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.ingest_throughput import clip, decode_only
+from ingest.profile import Profile, load_profile
 from media.video import iter_frames, probe
 from processors.base import DriveContext
 from processors.headpose import Headpose
 from sim.cli import parse_size
 
 
-def timed_headpose(video: list[Path], profile: dict, every_n: int) -> tuple[int, float]:
+def timed_headpose(video: list[Path], profile: Profile, every_n: int) -> tuple[int, float]:
     info = probe(video[0])
     ctx = DriveContext("bench", "bench", "cabin", info.fps, info.width_px, info.height_px,
-                       np.empty(0), np.empty(0), np.empty(0), profile["cabin"])
+                       np.empty(0), np.empty(0), np.empty(0), profile.camera("cabin"))
     proc = Headpose(ctx, {"every_n_frames": every_n})
     t0 = time.perf_counter()
     n = 0
@@ -45,7 +45,7 @@ def main() -> None:
     participant = clip(args.seconds, parse_size(args.size))
     drive = next(p for p in participant.iterdir() if p.is_dir())
     video = sorted(drive.glob("cabin*.mp4"))
-    profile = tomllib.loads((participant / "profile.toml").read_text())
+    profile = load_profile(participant / "profile.toml")
     n_dec, t_dec = decode_only(video)
     info = probe(video[0])
     print(f"cabin clip: {info.width_px}x{info.height_px}, {n_dec} frames")

@@ -21,7 +21,8 @@ from benchmarks.ingest_throughput import clip_from_args, decode_only
 from ingest.pipeline import ingest
 from media.video import iter_frames
 from processors.base import DriveContext
-from processors.engine import PROCESSORS, plan, process_drive
+from processors.engine import plan, process_drive
+from processors.registry import PROCESSORS
 from warehouse import Lake
 
 SAMPLE_FRAMES = 150
@@ -32,8 +33,8 @@ def per_processor_ms(job, name: str) -> float:
     frames = job.cameras[cls.camera]
     ctx = DriveContext(job.participant_id, job.drive_id, cls.camera, frames.fps, frames.width_px,
                        frames.height_px, frames.ts_s, frames.dist_m, frames.speed_mps,
-                       job.profile.get(cls.camera, {}))
-    proc = cls(ctx, (job.profile.get("processors") or {}).get(name))
+                       job.profile.camera(cls.camera))
+    proc = cls(ctx, job.profile.overrides(name))
     decoded = []
     for frame in iter_frames([Path(f) for f in frames.files]):
         decoded.append((frame.index, frame.gray().copy(), frame.bgr() if cls.needs_colour else None))
@@ -49,7 +50,7 @@ def main() -> None:
     args, participant = clip_from_args(__doc__.splitlines()[0])
     lake = Lake(tempfile.mkdtemp(prefix="drivelake_bench_pipeline_"))
     ingest(participant.parent, lake, progress=False, echo=lambda _l: None)
-    [job], _ = plan(lake, full=True)
+    [job], _, _ = plan(lake, full=True)
     scene = [Path(f) for f in job.cameras["scene"].files]
     cabin = [Path(f) for f in job.cameras["cabin"].files]
     n_s, t_s = decode_only(scene)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import shutil
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 from benchmarks.ingest_throughput import clip_from_args, decode_only
@@ -29,11 +28,11 @@ def main() -> None:
     args, participant = clip_from_args(__doc__)
     lake = Lake(tempfile.mkdtemp(prefix="drivelake_bench_lake_"))
     ingest(participant.parent, lake, progress=False, echo=lambda _l: None)
-    [job], _ = plan(lake, full=True)
+    [job], _, _ = plan(lake, full=True)
     frames = job.cameras["scene"]
     ctx = DriveContext(job.participant_id, job.drive_id, "scene", frames.fps, frames.width_px,
                        frames.height_px, frames.ts_s, frames.dist_m, frames.speed_mps,
-                       tomllib.loads((participant / "profile.toml").read_text())["scene"])
+                       job.profile.camera("scene"))
     video = [Path(f) for f in frames.files]
     n_dec, t_dec = decode_only(video)
     processors = [StopLines(ctx), Motion(ctx)]

@@ -17,9 +17,17 @@ def _err(message: str) -> None:
 
 
 def _lake(args: argparse.Namespace):
+    """The lake a writing command fills (created where missing)."""
     from warehouse import Lake
 
     return Lake(args.lake)
+
+
+def _existing_lake(args: argparse.Namespace):
+    """The lake a reading command reads: LakeError (one line) where there is none."""
+    from warehouse import Lake
+
+    return Lake(args.lake).require()
 
 
 def cmd_ingest(args: argparse.Namespace) -> int:
@@ -32,7 +40,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
                     echo=lambda line: print(line, file=sys.stderr), force=args.force)
     print(f"ingested {len(report.ingested)} drive(s), {len(report.current)} already current, "
           f"{len(report.failed)} failed, {len(report.problems)} warning(s) -> {_lake(args).root}")
-    return EXIT_OK if report.ingested or report.current else EXIT_FAIL
+    return EXIT_FAIL if report.failed else EXIT_OK
 
 
 def _print_relation(rows: list[tuple], columns: list[str], fmt: str) -> None:
@@ -58,11 +66,11 @@ def _print_relation(rows: list[tuple], columns: list[str], fmt: str) -> None:
 def cmd_sql(args: argparse.Namespace) -> int:
     import duckdb
 
-    from warehouse import connect
+    from warehouse import connect, connection_mode
     from warehouse.params import ParamsError
 
     try:
-        con = connect(_lake(args), params=args.params)
+        con = connect(_existing_lake(args), params=args.params)
     except (ParamsError, RuntimeError) as exc:  # a broken params file or SQL layer
         _err(str(exc).splitlines()[0])
         return EXIT_FAIL
@@ -73,6 +81,9 @@ def cmd_sql(args: argparse.Namespace) -> int:
         return EXIT_FAIL
     columns = [d[0] for d in relation.description or []]
     _print_relation(relation.fetchall() if columns else [], columns, args.format)
+    mode, reason = connection_mode(con)
+    if mode == "live":
+        print(f"note: {reason}", file=sys.stderr)
     return EXIT_OK
 
 
@@ -80,12 +91,17 @@ def cmd_catalog(args: argparse.Namespace) -> int:
     from warehouse import export_catalog
     from warehouse.params import ParamsError
 
+    from warehouse.catalog import READABLE_BY
+
     try:
-        out = export_catalog(_lake(args), args.file, params=args.params)
+        out, live = export_catalog(_existing_lake(args), args.file, params=args.params)
     except ParamsError as exc:
         _err(str(exc))
         return EXIT_FAIL
-    print(f"wrote {out} (views over {_lake(args).root}); open with: duckdb {out}")
+    if live:
+        print(f"note: {live}", file=sys.stderr)
+    print(f"wrote {out} (views over {_lake(args).root}; readable by {READABLE_BY}); "
+          f"open with: duckdb {out}")
     return EXIT_OK
 
 
@@ -215,7 +231,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from warehouse.params import ParamsError
 
     try:
-        report, pairs = evaluate(_lake(args), args.truth, args.params)
+        report, pairs = evaluate(_existing_lake(args), args.truth, args.params)
     except (TruthError, ParamsError, RuntimeError) as exc:  # RuntimeError: a broken SQL layer
         _err(str(exc).splitlines()[0])
         return EXIT_FAIL
@@ -236,7 +252,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     from media.video import VideoError
     from warehouse import connect
 
-    lake = _lake(args)
+    lake = _existing_lake(args)
     target = args.drive or args.visit_id
     if not target:
         _err("name a VISIT_ID (see visit_summary) or --drive DRIVE_ID")
@@ -253,6 +269,17 @@ def cmd_view(args: argparse.Namespace) -> int:
         print(f"open it with: rerun {path}")
         return EXIT_OK
     return show(path, args.serve, args.port)
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from drivelake.status import lake_status, status_lines
+
+    status = lake_status(_existing_lake(args))
+    if args.json:
+        print(json.dumps(status, indent=2, default=str))
+    else:
+        print("\n".join(status_lines(status)))
+    return EXIT_OK
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -344,6 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write the measures as JSON here")
     p.add_argument("--plots", help="folder for figure10.png, table1.md, table1.png")
     p.add_argument("--params", help="TOML of parameter overrides")
+    p = add("status", cmd_status, "drives, processors current/stale/failed, visits, "
+                                  "marks without passes and the last errors")
+    p.add_argument("--json", action="store_true", help="the same as one JSON document")
     p = add("view", cmd_view, "write or show a Rerun recording of a visit (or a whole drive)")
     p.add_argument("visit_id", nargs="?")
     p.add_argument("--drive", help="show this whole drive, decimated, with every visit marked")
@@ -363,9 +393,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _err("interrupted; the lake keeps its previous complete files")
         return 130
     except Exception as exc:  # the one-line contract: no traceback for expected failures
-        from warehouse import LakeLocked
+        from ingest.profile import ProfileError
+        from warehouse import LakeError
 
-        if isinstance(exc, LakeLocked | FileNotFoundError | PermissionError):
+        if isinstance(exc, LakeError | ProfileError | FileNotFoundError | PermissionError):
             _err(str(exc))
             return EXIT_FAIL
         raise

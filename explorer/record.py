@@ -9,7 +9,6 @@ cleaned track, the mark and the entry/exit points; a text panel holds the visit_
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Final
@@ -20,7 +19,7 @@ import rerun as rr
 from explorer.blueprint import blueprint
 from explorer.clip import cut
 from explorer.data import ExplorerData
-from media.boxes import profile_box
+from ingest.profile import load_profile
 
 APP_ID: Final = "drivelake"
 MAX_DRIVE_FRAMES: Final = 1800  # a whole drive is decimated to at most this many frames
@@ -87,10 +86,10 @@ def _scene_overlays(rec: rr.RecordingStream, data: ExplorerData, shown: np.ndarr
     _per_frame_boxes(rec, "scene/video/objects", shown, data.tables["objects"], f, "scene",
                      lambda r: f"{r['class']} {r['score']:.2f}",
                      lambda r: CLASS_COLOURS.get(r["class"], (200, 200, 200)))
-    profile = tomllib.loads(Path(data.drive["profile_file"]).read_text()).get("scene", {})
-    if (profile.get("stopline") or {}).get("box_px"):
-        x0, y0, x1, y1 = profile_box(profile, "stopline", "scene", (
-            data.drive["scene_width_px"], data.drive["scene_height_px"]))
+    scene = load_profile(data.drive["profile_file"]).camera("scene")
+    if scene.stopline_box_px is not None:
+        x0, y0, x1, y1 = scene.box("stopline", "scene", data.drive["scene_width_px"],
+                                   data.drive["scene_height_px"])
         rec.log("scene/video/stopline_roi", rr.Boxes2D(array=[x0, y0, x1 - x0, y1 - y0],
                                                        array_format=rr.Box2DFormat.XYWH,
                                                        labels="stop-line ROI",

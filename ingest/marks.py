@@ -11,11 +11,13 @@ from __future__ import annotations
 import csv
 import json
 import re
+import sys
 from pathlib import Path
 
 import pyarrow as pa
 
 from warehouse import Lake
+from warehouse.derive import refresh
 
 
 class MarksError(ValueError):
@@ -87,7 +89,8 @@ def read_marks(path: str | Path) -> list[dict[str, object]]:
 
 
 def import_marks(path: str | Path, lake: Lake) -> int:
-    """Validate `path` and write it as one file of the marks table; returns the mark count."""
+    """Validate `path` and write it as one file of the marks table, then bring the drives'
+    visits (derived tables) up to date; returns the mark count. The caller holds the lock."""
     rows = read_marks(path)
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(path).resolve().stem)
     existing = lake.read("marks").to_pylist()
@@ -98,4 +101,5 @@ def import_marks(path: str | Path, lake: Lake) -> int:
             raise MarksError(f"{path}: mark id {row['mark_id']!r} already imported from "
                              f"{taken[row['mark_id']]}")
     lake.write_batch("marks", pa.Table.from_pylist(rows), stem)
+    refresh(lake, echo=lambda line: print(line, file=sys.stderr))
     return len(rows)

@@ -24,10 +24,11 @@ from ingest.discover import DriveSource, camera_files, discover
 from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
 from ingest.overlay.parse import parse_clock
 from ingest.overlay.reader import OverlayRead, read_overlay
-from ingest.profile import Profile, ProfileError, load_profile
+from ingest.profile import PROFILE_NAME, Profile, ProfileError, load_profile
 from ingest.speed import SpeedTrack, speed_track
 from media.video import VideoError, VideoInfo, fingerprint, iter_frames, probe
 from warehouse import Lake, RunLog, params_hash
+from warehouse.derive import refresh
 from warehouse.schemas import UTC_TS, WAYPOINTS
 
 INGEST_VERSION: Final = "ingest-2"  # bump when the same input would give other rows
@@ -166,10 +167,13 @@ def file_fingerprints(src: DriveSource) -> dict[Path, str | None]:
     return {f: fingerprint(f) if f.exists() else None for f in files}
 
 
-def source_hash(fingerprints: dict[Path, str | None]) -> str:
-    """What a drive's ingest depends on: code version and the fingerprint of every input file."""
-    return params_hash({"version": INGEST_VERSION,
-                        "files": {f.name: fp for f, fp in fingerprints.items()}})
+def source_hash(fingerprints: dict[Path, str | None], profile: Profile) -> str:
+    """What a drive's ingest depends on: code version, the fingerprint of every video and log,
+    and the profile's overlay, clock and file sections (a processor's section edited leaves
+    the frames as they are)."""
+    return params_hash({"version": INGEST_VERSION, "profile": profile.ingest_sections(),
+                        "files": {f.name: fp for f, fp in fingerprints.items()
+                                  if f.name != PROFILE_NAME}})
 
 
 def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
@@ -179,13 +183,15 @@ def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
 
 
 def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
-                 fingerprints: dict[Path, str | None] | None = None) -> tuple[str, list[str]]:
+                 fingerprints: dict[Path, str | None] | None = None,
+                 profile: Profile | None = None) -> tuple[str, list[str]]:
     """Ingest one drive; returns its drive_id and the problems it was ingested with."""
     fingerprints = fingerprints if fingerprints is not None else file_fingerprints(src)
-    try:
-        profile = load_profile(src.profile_file)
-    except ProfileError as exc:
-        raise DriveError(str(exc)) from None
+    if profile is None:
+        try:
+            profile = load_profile(src.profile_file)
+        except ProfileError as exc:
+            raise DriveError(str(exc)) from None
     problems: list[str] = []
     scene_files = camera_files(src.videos, profile.cameras["scene"].file_glob)
     if not scene_files:
@@ -242,7 +248,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     drive_row = {
         **keys, "drive_date": drive_date, "start_utc": start_utc, "end_utc": end_utc,
         "duration_s": (end_utc - start_utc).total_seconds(), "time_zone": profile.time_zone,
-        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(fingerprints),
+        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(fingerprints, profile),
         "profile_file": str(Path(profile.path).resolve()),
         "profile_fingerprint": fingerprints[src.profile_file],
         "log_file": str(src.log_file.resolve()) if src.log_file else None,
@@ -258,6 +264,16 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     lake.write_drive("drives", pa.Table.from_pylist([drive_row]), src.participant_id,
                      drive_date, drive_id)
     return drive_id, problems
+
+
+def _failed(report: IngestReport, runs: RunLog, source: DriveSource, started: dt.datetime,
+            t0: float, line: str, echo: Callable[[str], None]) -> None:
+    """Report and record a drive that could not be ingested."""
+    report.failed.append(line)
+    echo(f"error: {line}")
+    runs.add(step="ingest", status="failed", participant_id=source.participant_id,
+             code_version=INGEST_VERSION, source=str(source.folder), started_utc=started,
+             duration_s=time.perf_counter() - t0, message=line)
 
 
 def ingest(src: str | Path, lake: Lake, progress: bool = True,
@@ -281,7 +297,12 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
             t0 = time.perf_counter()
             started = dt.datetime.now(dt.UTC)
             fingerprints = file_fingerprints(source)
-            stamp = source_hash(fingerprints)
+            try:
+                profile = load_profile(source.profile_file)
+            except ProfileError as exc:
+                _failed(report, runs, source, started, t0, str(exc), echo)
+                continue
+            stamp = source_hash(fingerprints, profile)
             known = current.get(str(source.folder.resolve()))
             if known and known[0] == stamp:
                 report.current.append(known[1])
@@ -291,14 +312,9 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                          duration_s=time.perf_counter() - t0, message="current")
                 continue
             try:
-                drive_id, problems = ingest_drive(source, lake, progress, fingerprints)
+                drive_id, problems = ingest_drive(source, lake, progress, fingerprints, profile)
             except (DriveError, OSError) as exc:
-                line = str(exc)
-                report.failed.append(line)
-                echo(f"error: {line}")
-                runs.add(step="ingest", status="failed", participant_id=source.participant_id,
-                         code_version=INGEST_VERSION, source=str(source.folder),
-                         started_utc=started, duration_s=time.perf_counter() - t0, message=line)
+                _failed(report, runs, source, started, t0, str(exc), echo)
                 continue
             report.ingested.append(drive_id)
             report.problems += problems
@@ -308,4 +324,5 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                      drive_id=drive_id, code_version=INGEST_VERSION, params=stamp,
                      source=str(source.folder), started_utc=started,
                      duration_s=time.perf_counter() - t0, message="; ".join(problems))
+        refresh(lake, echo, runs)
     return report

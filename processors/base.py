@@ -3,7 +3,9 @@
 The engine decodes each window once and calls `frame()` of every processor of that camera
 with the same gray frame; `finish()` turns what was gathered into the processor's tables.
 Parameters have the paper's defaults and may be overridden by the vehicle profile's
-`[processors.<name>]` table; the hash of the parameters in force is stored on every row.
+`[processors.<name>]` table; the hash of the parameters in force is stored on every row. Each
+processor states what of its camera's profile it reads (`profile_inputs`): the engine hashes
+that into its stamp, so an edited ROI re-runs the processors that use it and no other.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
-from media.boxes import profile_box as media_profile_box
+from ingest.profile import CameraSpec
 from warehouse import params_hash
 
 
@@ -39,7 +41,7 @@ class DriveContext:
     frame_ts_s: np.ndarray  # Unix seconds per frame of this camera (NaN where unfitted)
     frame_dist_m: np.ndarray  # odometer per frame (NaN where unknown)
     frame_speed_mps: np.ndarray
-    camera_profile: dict[str, Any]  # the profile's [scene] / [cabin] table (raw)
+    camera_spec: CameraSpec  # the profile's [scene] / [cabin] section
 
     @property
     def keys(self) -> dict[str, str]:
@@ -49,8 +51,7 @@ class DriveContext:
 def profile_box(ctx: DriveContext, table_name: str) -> tuple[int, int, int, int]:
     """The profile's `[<camera>.<table_name>] box_px` in this video's pixels (ValueError if
     missing or outside the frame)."""
-    return media_profile_box(ctx.camera_profile, table_name, ctx.camera,
-                             (ctx.width_px, ctx.height_px))
+    return ctx.camera_spec.box(table_name, ctx.camera, ctx.width_px, ctx.height_px)
 
 
 class Processor(ABC):
@@ -79,6 +80,18 @@ class Processor(ABC):
     @classmethod
     def params_hash_for(cls, overrides: dict[str, Any] | None) -> str:
         return params_hash({**cls.defaults, **(overrides or {}), "_version": cls.version})
+
+    @classmethod
+    def stamp_for(cls, camera_spec: CameraSpec, overrides: dict[str, Any] | None) -> str:
+        """The hash of everything configurable this processor reads: its parameters and its
+        camera's profile sections."""
+        return params_hash({"params": cls.params_hash_for(overrides),
+                            "profile": cls.profile_inputs(camera_spec)})
+
+    @classmethod
+    def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
+        """What of its camera's profile section the processor reads (none by default)."""
+        return {}
 
     @property
     def provenance(self) -> dict[str, str]:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import datetime as dt
 import shutil
 import time
-import tomllib
 import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -24,18 +23,14 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
+from ingest.profile import Profile, ProfileError, load_profile
 from media.video import VideoError, iter_window
 from processors.base import DriveContext, Processor
-from processors.executors import make_executor
-from processors.headpose import Headpose
+from processors.executors import check_executor, make_executor
 from processors.model_cache import ModelError
-from processors.motion import Motion
-from processors.objects import Objects
-from processors.stoplines import StopLines
+from processors.registry import PROCESSORS
 from warehouse import Lake, RunLog, connect, params_hash
-
-PROCESSORS: dict[str, type[Processor]] = {p.name: p for p in (StopLines, Motion, Objects,
-                                                                   Headpose)}
+from warehouse.derive import refresh
 
 
 @dataclass
@@ -56,19 +51,20 @@ class DriveJob:
     participant_id: str
     drive_id: str
     drive_date: dt.date
-    profile: dict[str, Any]
+    profile: Profile | None  # None where it could not be read (see `error`)
     cameras: dict[str, CameraFrames]
     windows: list[tuple[int, int]]  # scene frame ranges
     processors: list[str]
     stamps: dict[str, str] = field(default_factory=dict)  # processor -> params hash in force
     lake_root: str = ""
     staging: str = ""  # where the worker writes result files for the parent to commit
+    error: str = ""  # why the drive cannot be processed at all
 
 
 @dataclass
 class ProcessorResult:
     name: str
-    status: str  # ok | failed
+    status: str  # ok | no_input (the drive has no video for it) | failed
     message: str = ""
     tables: dict[str, pa.Table] = field(default_factory=dict)
     duration_s: float = 0.0
@@ -121,8 +117,9 @@ def _camera_frames(con, drive_id: str, camera: str, row: dict[str, Any]) -> Came
 
 
 def plan(lake: Lake, only: list[str] | None = None, full: bool = False,
-         force: bool = False) -> tuple[list[DriveJob], list[str]]:
-    """Jobs for every drive with something to do, and one line per drive that was skipped."""
+         force: bool = False) -> tuple[list[DriveJob], list[str], list[DriveJob]]:
+    """Jobs for every drive with something to do, one line per drive that was skipped, and
+    the jobs that cannot run (their `error` says why: an unusable profile)."""
     names = only or list(PROCESSORS)
     for name in names:
         if name not in PROCESSORS:
@@ -133,14 +130,16 @@ def plan(lake: Lake, only: list[str] | None = None, full: bool = False,
                             WHERE reason IS NULL""").fetchall()
     done = {(r[0], r[1]): (r[2], r[3]) for r in con.execute("""
         SELECT drive_id, step, arg_max(params_hash, started_utc), arg_max(code_version, started_utc)
-        FROM runs WHERE status = 'ok' AND drive_id IS NOT NULL GROUP BY 1, 2""").fetchall()}
-    jobs, notes = [], []
+        FROM runs WHERE status IN ('ok', 'no_input') AND drive_id IS NOT NULL GROUP BY 1, 2
+        """).fetchall()}
+    jobs, notes, broken = [], [], []
     for row in drives.to_pylist():
         drive_id = row["drive_id"]
         try:
-            profile = tomllib.loads(open(row["profile_file"]).read())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            notes.append(f"{row['profile_file']}: profile unreadable ({exc}); {drive_id} skipped")
+            profile = load_profile(row["profile_file"])
+        except ProfileError as exc:
+            broken.append(DriveJob(row["participant_id"], drive_id, row["drive_date"], None, {},
+                                   [], names, {n: "" for n in names}, error=str(exc)))
             continue
         cameras = {c: f for c in ("scene", "cabin") if (f := _camera_frames(con, drive_id, c, row))}
         if "scene" not in cameras:
@@ -153,9 +152,9 @@ def plan(lake: Lake, only: list[str] | None = None, full: bool = False,
                        windows, [])
         for name in names:
             cls = PROCESSORS[name]
-            overrides = (profile.get("processors") or {}).get(name, {})
-            stamp = params_hash({"params": cls.params_hash_for(overrides), "windows": windows,
-                                 "source": row["source_hash"]})
+            stamp = params_hash({"inputs": cls.stamp_for(profile.camera(cls.camera),
+                                                          profile.overrides(name)),
+                                 "windows": windows, "source": row["source_hash"]})
             if not force and done.get((drive_id, name)) == (stamp, f"{name}:{cls.version}"):
                 continue
             job.processors.append(name)
@@ -164,7 +163,7 @@ def plan(lake: Lake, only: list[str] | None = None, full: bool = False,
             jobs.append(job)
         else:
             notes.append(f"{drive_id}: current")
-    return jobs, notes
+    return jobs, notes, broken
 
 
 def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
@@ -175,16 +174,16 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
         frames = job.cameras.get(camera)
         if not names:
             continue
-        if frames is None:
-            results += [ProcessorResult(n, "failed", f"{job.drive_id}: no {camera} video") for n in names]
+        if frames is None:  # a drive property (no cabin camera fitted), not a failure
+            results += [ProcessorResult(n, "no_input", f"no {camera} video") for n in names]
             continue
         ctx = DriveContext(job.participant_id, job.drive_id, camera, frames.fps, frames.width_px,
                            frames.height_px, frames.ts_s, frames.dist_m, frames.speed_mps,
-                           job.profile.get(camera, {}))
+                           job.profile.camera(camera))
         live: dict[str, Processor] = {}
         for name in names:
             try:
-                live[name] = PROCESSORS[name](ctx, (job.profile.get("processors") or {}).get(name))
+                live[name] = PROCESSORS[name](ctx, job.profile.overrides(name))
             except (ValueError, FileNotFoundError, ModelError) as exc:
                 results.append(ProcessorResult(name, "failed", f"{job.drive_id}: {name}: {exc}"))
         t0 = time.perf_counter()
@@ -243,16 +242,39 @@ def _outcome_results(job: DriveJob, outcome) -> list[ProcessorResult]:
 def run(lake: Lake, only: list[str] | None = None, full: bool = False, workers: int = 1,
         force: bool = False, echo: Callable[[str], None] = print, progress: bool = True,
         executor: str = "local", scheduler: str | None = None) -> int:
-    """Process the lake; returns the number of failed processor runs."""
-    jobs, notes = plan(lake, only, full, force)
+    """Process the lake and print a per-drive, per-processor summary; returns the number of
+    failed processor runs (a drive without a cabin video is `no_input`, not a failure)."""
+    check_executor(executor)
+    jobs, notes, broken = plan(lake.require(), only, full, force)
     for note in notes:
         echo(f"note: {note}")
+    summary: dict[str, dict[str, str]] = {}
     failures = 0
     with lake.writer():
         staging = lake.staging_dir()
         for job in jobs:
             job.lake_root, job.staging = str(lake.root), str(staging)
         runs = RunLog(lake)
+
+        def record(job: DriveJob, result: ProcessorResult) -> None:
+            nonlocal failures
+            if result.status == "failed":
+                failures += 1
+                echo(f"error: {result.message.splitlines()[0]}")
+            elif result.message:
+                echo(f"{'note' if result.status == 'no_input' else 'warning'}: "
+                     f"{job.drive_id}: {result.name}: {result.message}")
+            summary.setdefault(job.drive_id, {})[result.name] = result.status
+            cls = PROCESSORS[result.name]
+            scene = job.cameras.get("scene")
+            runs.add(step=result.name, status=result.status, participant_id=job.participant_id,
+                     drive_id=job.drive_id, code_version=f"{cls.name}:{cls.version}",
+                     params=job.stamps[result.name], source=",".join(scene.files) if scene else "",
+                     duration_s=result.duration_s, message=result.message[:2000])
+
+        for job in broken:
+            for name in job.processors:
+                record(job, ProcessorResult(name, "failed", job.error))
         outcomes = make_executor(executor, workers, len(jobs), scheduler).map_unordered(
             process_and_stage, jobs)
         for job, outcome in tqdm(outcomes, total=len(jobs), desc="process", unit="drive",
@@ -262,15 +284,28 @@ def run(lake: Lake, only: list[str] | None = None, full: bool = False, workers: 
                     for table, path in result.staged.items():
                         lake.commit_drive(table, Path(path), job.participant_id, job.drive_date,
                                           job.drive_id)
-                else:
-                    failures += 1
-                    echo(f"error: {result.message.splitlines()[0]}")
-                if result.message and result.status == "ok":
-                    echo(f"warning: {job.drive_id}: {result.name}: {result.message}")
-                cls = PROCESSORS[result.name]
-                runs.add(step=result.name, status=result.status, participant_id=job.participant_id,
-                         drive_id=job.drive_id, code_version=f"{cls.name}:{cls.version}",
-                         params=job.stamps[result.name], source=",".join(job.cameras["scene"].files),
-                         duration_s=result.duration_s, message=result.message[:2000])
+                record(job, result)
         shutil.rmtree(staging, ignore_errors=True)
+        _refresh_derived(lake, runs, echo)
+    for line in summary_lines(summary, only or list(PROCESSORS)):
+        echo(line)
     return failures
+
+
+def _refresh_derived(lake: Lake, runs: RunLog, echo: Callable[[str], None]) -> None:
+    rewritten = refresh(lake, echo, runs)
+    if rewritten:
+        n_views = sum(len(v) for v in rewritten.values())
+        echo(f"derived tables: {n_views} rewritten over {len(rewritten)} drive(s)")
+
+
+def summary_lines(summary: dict[str, dict[str, str]], names: list[str]) -> list[str]:
+    """One row per drive that was worked on: each processor's outcome (`-`: current)."""
+    if not summary:
+        return []
+    width = max(len(d) for d in summary)
+    lines = [f"{'drive':<{width}}  " + "  ".join(f"{n:<9}" for n in names)]
+    for drive_id in sorted(summary):
+        lines.append(f"{drive_id:<{width}}  " + "  ".join(
+            f"{summary[drive_id].get(n, '-'):<9}" for n in names))
+    return lines

@@ -7,6 +7,7 @@ the processors knows which executor runs them; `make_executor` is the one place 
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -89,10 +90,17 @@ class DaskExecutor:
                 cluster.close()
 
 
+def check_executor(kind: str) -> None:
+    """ValueError, before any work starts, for an executor that is unknown or not installed."""
+    if kind not in ("local", "dask"):
+        raise ValueError(f"--executor {kind!r}: local | dask")
+    if kind == "dask" and importlib.util.find_spec("distributed") is None:
+        raise ValueError("--executor dask needs the dask extra: pip install 'drivelake[dask]'")
+
+
 def make_executor(kind: str, workers: int, n_jobs: int, scheduler: str | None = None) -> Executor:
     """`local` (default: a spawn pool when several workers and jobs, else in-process) or `dask`."""
+    check_executor(kind)
     if kind == "dask":
         return DaskExecutor(scheduler, workers if workers > 1 else None)
-    if kind != "local":
-        raise ValueError(f"--executor {kind!r}: local | dask")
     return SerialExecutor() if workers <= 1 or n_jobs <= 1 else LocalPoolExecutor(workers)

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 import pyarrow as pa
 
+from ingest.profile import CameraSpec
 from processors.base import DriveContext, Processor, profile_box
 from processors.faces import FaceBox, FaceDetector, build_face_detector
 from processors.pose_models import PoseModel, build_pose_model
@@ -146,6 +147,10 @@ class Headpose(Processor):
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
         "yaw_sign": 1.0, "every_n_frames": 1, "offset_min_speed_mps": 8.0,
         "offset_min_frames": 30}
+
+    @classmethod
+    def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
+        return {"size_px": camera_spec.size_px, "head_crop_box_px": camera_spec.head_crop_box_px}
 
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)

@@ -25,7 +25,7 @@ skip the stops), and there is no smoothing.
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Final
+from typing import Any, ClassVar, Final
 
 import cv2
 import numpy as np
@@ -33,7 +33,7 @@ import pyarrow as pa
 from scipy.ndimage import median_filter
 from scipy.signal import find_peaks, peak_widths
 
-from media.boxes import PROFILE_SIZES_PX
+from ingest.profile import CameraSpec
 from processors.base import DriveContext, Processor, utc
 from processors.feature_motion import FeatureShifts, column_signals
 
@@ -50,19 +50,19 @@ def motion_band(ctx: DriveContext) -> tuple[int, int]:
     line (the stop-line ROI's bottom, else 5/6 of the height), 640/1080 of the height tall but
     reaching no higher above the horizon than 0.6x the horizon-to-hood span (the sky and
     rooftops carry no usable flow)."""
-    ref_h = ctx.camera_profile.get("size_px", PROFILE_SIZES_PX[ctx.camera])[1]
-    sy = ctx.height_px / ref_h
-    if "motion" in ctx.camera_profile and "rows_px" in ctx.camera_profile["motion"]:
-        top, bottom = (round(v * sy) for v in ctx.camera_profile["motion"]["rows_px"])
+    spec = ctx.camera_spec
+    sy = ctx.height_px / spec.size_px[1]
+    if spec.motion_rows_px is not None:
+        top, bottom = (round(v * sy) for v in spec.motion_rows_px)
         if not 0 <= top < bottom - 4 * GRID_ROWS <= ctx.height_px:
-            raise ValueError(f"[scene.motion] rows_px {ctx.camera_profile['motion']['rows_px']} "
+            raise ValueError(f"[scene.motion] rows_px {list(spec.motion_rows_px)} "
                              f"is not a band inside the {ctx.height_px}-row frame")
         return top, bottom
-    box = (ctx.camera_profile.get("stopline") or {}).get("box_px")
+    box = spec.stopline_box_px
     bottom = round(box[3] * sy) if box else round(ctx.height_px * 5 / 6)
     bottom = min(max(bottom, ctx.height_px // 2), ctx.height_px)
-    camera = ctx.camera_profile.get("camera") or {}
-    horizon = camera["horizon_row_px"] * sy if "horizon_row_px" in camera else 0.45 * ctx.height_px
+    horizon_px = spec.geometry.horizon_row_px
+    horizon = horizon_px * sy if horizon_px is not None else 0.45 * ctx.height_px
     top = max(bottom - ctx.height_px * 640 / 1080, horizon - 0.6 * max(bottom - horizon, 0.0))
     # a hood high in the frame, or a horizon guessed below it, leaves a sliver too thin for the
     # flow's pyramid (OpenCV's DIS crashed the process on one 27 px tall): keep a quarter
@@ -116,10 +116,20 @@ class Motion(Processor):
         "coarse_below_fps": 5.0,  # our addition: sparser footage is tracked by matched features
     }
 
+    @classmethod
+    def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
+        """The band's rows (given, or from the hood line under the ROI and the horizon) and
+        the field of view; the ROI's columns do not matter here."""
+        box = camera_spec.stopline_box_px
+        return {"size_px": camera_spec.size_px, "motion_rows_px": camera_spec.motion_rows_px,
+                "hood_row_px": box[3] if box else None,
+                "horizon_row_px": camera_spec.geometry.horizon_row_px,
+                "hfov_deg": camera_spec.geometry.hfov_deg}
+
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
         self.band = motion_band(ctx)
-        hfov = float((ctx.camera_profile.get("camera") or {}).get("hfov_deg", self.params["hfov_deg"]))
+        hfov = ctx.camera_spec.geometry.hfov_deg or self.params["hfov_deg"]
         self.focal_px = (ctx.width_px / 2) / math.tan(math.radians(hfov / 2))
         self.scale = FLOW_WIDTH_PX / ctx.width_px
         self._coarse = ctx.fps < self.params["coarse_below_fps"]

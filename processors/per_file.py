@@ -5,7 +5,6 @@ A researcher checks a model on their own footage before ingesting months of it.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,32 +12,21 @@ import cv2
 
 import numpy as np
 
+from ingest.profile import Profile, load_profile
 from media.video import is_image, iter_frames
-from media.boxes import profile_box
-from processors.base import Processor
 from processors.headpose import Headpose, HeadposeEstimator
 from processors.objects import Objects, detector_for
 
 
-def _profile(profile: str | Path | None) -> dict:
-    if not profile:
-        return {}
-    try:
-        return tomllib.loads(Path(profile).read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{profile}: not valid TOML ({exc})") from None
-
-
-def _params(cls: type[Processor], profile: str | Path | None, data: dict) -> dict:
-    try:
-        return cls.merged_params((data.get("processors") or {}).get(cls.name, {}))
-    except ValueError as exc:
-        raise ValueError(f"{profile}: {exc}") from None
+def _profile(path: str | Path | None) -> Profile | None:
+    """The profile at `path` (it needs no time zone or overlay here), or None."""
+    return load_profile(path, for_ingest=False) if path else None
 
 
 def detector_from_profile(profile: str | Path | None):
     """The detector the profile's `[processors.objects]` configures (default: packaged SSD)."""
-    return detector_for(_params(Objects, profile, _profile(profile)))
+    parsed = _profile(profile)
+    return detector_for(Objects.merged_params(parsed.overrides("objects") if parsed else None))
 
 
 def _frames(path: Path, every_n: int) -> Iterator[tuple[int, np.ndarray]]:
@@ -60,17 +48,17 @@ def headpose_file(path: str | Path, profile: str | Path | None = None,
     the head box and whether the face was found. The crop is the profile's `[cabin.head_crop]`,
     else the whole frame; yaw is as the model sees it (no per-drive forward offset)."""
     path = Path(path)
-    data = _profile(profile)
-    params = _params(Headpose, profile, data)
+    parsed = _profile(profile)
+    params = Headpose.merged_params(parsed.overrides("headpose") if parsed else None)
+    cabin = parsed.cameras.get("cabin") if parsed else None
     estimator = None
     for index, bgr in _frames(path, every_n):
         if estimator is None:
             h, w = bgr.shape[:2]
-            cabin = data.get("cabin") or {}
             crop = (0, 0, w, h)
-            if "head_crop" in cabin:
+            if cabin is not None and cabin.head_crop_box_px is not None:
                 try:
-                    crop = profile_box(cabin, "head_crop", "cabin", (w, h))
+                    crop = cabin.box("head_crop", "cabin", w, h)
                 except ValueError as exc:
                     raise ValueError(f"{profile}: {exc}") from None
             estimator = HeadposeEstimator(params, crop)

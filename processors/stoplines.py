@@ -28,12 +28,14 @@ tilt within a degree or two.
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Final
+from dataclasses import asdict
+from typing import Any, ClassVar, Final
 
 import numpy as np
 import pyarrow as pa
 from scipy.signal import find_peaks
 
+from ingest.profile import CameraSpec
 from processors.base import DriveContext, Processor, profile_box, utc
 from processors.calibration import HorizonEstimator
 
@@ -50,16 +52,15 @@ def ground_distance(ctx: DriveContext, horizon_row_px: float | None = None):
     """row -> metres ahead on a flat road, from the profile's `[scene.camera]` height_m and
     hfov_deg and its horizon_row_px, else `horizon_row_px` (estimated from the video, in this
     video's pixels); None without all three."""
-    camera = ctx.camera_profile.get("camera") or {}
-    if not {"height_m", "hfov_deg"} <= set(camera):
+    camera = ctx.camera_spec.geometry
+    if camera.height_m is None or camera.hfov_deg is None:
         return None
-    ref_h = (ctx.camera_profile.get("size_px") or [ctx.width_px, ctx.height_px])[1]
-    if "horizon_row_px" in camera:
-        horizon_row_px = float(camera["horizon_row_px"]) * ctx.height_px / ref_h
+    if camera.horizon_row_px is not None:
+        horizon_row_px = camera.horizon_row_px * ctx.height_px / ctx.camera_spec.size_px[1]
     if horizon_row_px is None:
         return None
-    focal = (ctx.width_px / 2) / math.tan(math.radians(float(camera["hfov_deg"]) / 2))
-    height = float(camera["height_m"])
+    focal = (ctx.width_px / 2) / math.tan(math.radians(camera.hfov_deg / 2))
+    height = camera.height_m
     return lambda row: focal * height / max(row - horizon_row_px, 1e-3)
 
 
@@ -108,6 +109,11 @@ class StopLines(Processor):
         "min_coverage": 0.4,  # ... across at least this share of the ROI's width
     }
 
+    @classmethod
+    def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
+        return {"size_px": camera_spec.size_px, "stopline_box_px": camera_spec.stopline_box_px,
+                "geometry": asdict(camera_spec.geometry)}
+
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
         p = self.params
@@ -117,11 +123,12 @@ class StopLines(Processor):
         self._tilts = TiltedProfiles(self.box, ctx.height_px,
                                      np.linspace(p["angle_min_deg"], p["angle_max_deg"], n))
         self.peaks: list[dict[str, float]] = []
-        camera = ctx.camera_profile.get("camera") or {}
+        camera = ctx.camera_spec.geometry
         # the horizon is estimated only where it is missing and the rest of the geometry is there
-        wants_horizon = {"height_m", "hfov_deg"} <= set(camera) and "horizon_row_px" not in camera
+        wants_horizon = (camera.height_m is not None and camera.hfov_deg is not None
+                         and camera.horizon_row_px is None)
         self._horizon = HorizonEstimator(self.box[3]) if wants_horizon else None
-        self._bumper_m = camera.get("bumper_ahead_m")
+        self._bumper_m = camera.bumper_ahead_m
 
     def _to_go_m(self, ground, row_in_roi_px: float) -> float:
         """Travel from the frame a line was last seen at this ROI row until the front bumper is
@@ -132,7 +139,7 @@ class StopLines(Processor):
         if ground is None:
             return self.params["crossing_buffer_m"]
         if self._bumper_m is not None:
-            return max(ground(y0 + row_in_roi_px) - float(self._bumper_m), 0.0)
+            return max(ground(y0 + row_in_roi_px) - self._bumper_m, 0.0)
         return (max(ground(y0 + row_in_roi_px) - ground(float(y1)), 0.0)
                 + self.params["crossing_buffer_m"])
 

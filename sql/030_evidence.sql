@@ -2,6 +2,34 @@
 -- Reads the processor tables; a visit whose processors have not run gets NULL evidence and a
 -- `missing` note, never an error.
 
+-- Per drive with scene frames, why each processor's evidence is absent (NULL where it is there): never run,
+-- failed on every try, or no video for it (a drive without a cabin camera).
+CREATE OR REPLACE VIEW stg_processor_missing AS
+WITH last AS (
+    SELECT participant_id, drive_id, step,
+           bool_or(status = 'ok') AS ever_ok,
+           arg_max(status, started_utc) AS status, arg_max(message, started_utc) AS message
+    FROM runs
+    WHERE drive_id IS NOT NULL AND step IN ('stoplines', 'motion', 'objects', 'headpose')
+    GROUP BY ALL
+), state AS (
+    SELECT d.participant_id, d.drive_id, s.step,
+           CASE WHEN l.ever_ok THEN NULL
+                WHEN l.status = 'no_input' THEN s.step || ': ' || l.message
+                WHEN l.status = 'failed' THEN s.step || ' failed'
+                ELSE s.step || ' not run' END AS missing
+    FROM stg_drive_keys d
+    CROSS JOIN (VALUES ('stoplines'), ('motion'), ('objects'), ('headpose')) s(step)
+    LEFT JOIN last l ON l.participant_id = d.participant_id AND l.drive_id = d.drive_id
+     AND l.step = s.step
+)
+SELECT participant_id, drive_id,
+       max(missing) FILTER (WHERE step = 'stoplines') AS stoplines_missing,
+       max(missing) FILTER (WHERE step = 'motion') AS motion_missing,
+       max(missing) FILTER (WHERE step = 'objects') AS objects_missing,
+       max(missing) FILTER (WHERE step = 'headpose') AS headpose_missing
+FROM state GROUP BY ALL;
+
 -- Halts: runs of still scene frames lasting >= halt_min_s. Where motion ran, a frame is still
 -- when M2 (scaled to reference_height_px) is at most halt_max_m2_px and the overlay speed,
 -- which trails a stop by up to a second or two, is at most halt_speed_slack_mps; without
@@ -149,11 +177,11 @@ WITH counts AS (
     FROM ok_visits v LEFT JOIN visit_sign_detections s USING (visit_id)
     GROUP BY v.visit_id
 ), ran AS (
-    SELECT DISTINCT participant_id, drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+    SELECT participant_id, drive_id, objects_missing FROM stg_processor_missing
 )
 SELECT c.*,
        CASE
-           WHEN ran.drive_id IS NULL THEN NULL
+           WHEN ran.objects_missing IS NOT NULL THEN NULL
            WHEN greatest(stop_sign_frames, traffic_light_frames) <= param('signage_min_frames')
                THEN 'none'
            WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
@@ -161,7 +189,7 @@ SELECT c.*,
        END AS signage,
        coalesce(t.tracked_last_frame, stop_sign_last_frame) + c.every_n_frames
            AS stop_sign_out_of_view_frame,
-       CASE WHEN ran.drive_id IS NULL THEN 'objects not run' END AS missing
+       ran.objects_missing AS missing
 FROM counts c
 JOIN ok_visits v USING (visit_id)
 LEFT JOIN visit_stop_sign_track t USING (visit_id)
@@ -170,12 +198,9 @@ LEFT JOIN ran ON ran.participant_id = v.participant_id AND ran.drive_id = v.driv
 -- Manoeuvre by proximity of a turn, else straight (NULL while motion has not run).
 CREATE OR REPLACE VIEW visit_maneuver AS
 SELECT v.visit_id,
-       CASE WHEN ran.drive_id IS NULL THEN NULL ELSE coalesce(t.direction, 'straight') END
-           AS maneuver,
+       CASE WHEN p.motion_missing IS NULL THEN coalesce(t.direction, 'straight') END AS maneuver,
        t.turn_start_frame, t.turn_peak_frame, t.turn_end_frame,
-       CASE WHEN ran.drive_id IS NULL THEN 'motion not run' END AS missing
+       p.motion_missing AS missing
 FROM ok_visits v
 LEFT JOIN visit_turn t USING (visit_id)
-LEFT JOIN (SELECT DISTINCT participant_id, drive_id FROM runs
-           WHERE step = 'motion' AND status = 'ok') ran
-  ON ran.participant_id = v.participant_id AND ran.drive_id = v.drive_id;
+LEFT JOIN stg_processor_missing p USING (participant_id, drive_id);

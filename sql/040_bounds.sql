@@ -113,14 +113,27 @@ JOIN halts h ON h.participant_id = v.participant_id AND h.drive_id = v.drive_id
  AND abs(h.dist_m - s.crossing_dist_m) <= param('halt_near_line_m')
 GROUP BY v.visit_id;
 
+-- What the rules of a visit need but did not get: the signage (objects), the manoeuvre
+-- (motion) and, at a traffic light, the stop line. Where anything is missing the bounds are
+-- NULL with the reason, never taken from a lower rule.
+CREATE OR REPLACE VIEW evidence_missing AS
+SELECT v.visit_id,
+       coalesce(g.missing, m.missing,
+                CASE WHEN g.signage = 'traffic_light' THEN p.stoplines_missing END) AS missing
+FROM ok_visits v
+LEFT JOIN visit_signage g USING (visit_id)
+LEFT JOIN visit_maneuver m USING (visit_id)
+LEFT JOIN stg_processor_missing p USING (participant_id, drive_id);
+
 CREATE OR REPLACE VIEW bounds AS
 WITH joined AS (
-    SELECT v.participant_id, v.drive_id, v.visit_id, g.signage, m.maneuver,
+    SELECT v.participant_id, v.drive_id, v.visit_id, g.signage AS shown_signage,
+           CASE WHEN e.missing IS NULL THEN g.signage END AS signage, m.maneuver,
            m.turn_start_frame, m.turn_end_frame, s.crossing_frame, r.release_frame,
            lp.pass_frame AS target_frame, g.stop_sign_out_of_view_frame,
-           coalesce(la.n_arrays, 1) AS n_arrays, la.near_pass_frame,
-           coalesce(g.missing, m.missing) AS missing
+           coalesce(la.n_arrays, 1) AS n_arrays, la.near_pass_frame, e.missing
     FROM ok_visits v
+    JOIN evidence_missing e USING (visit_id)
     LEFT JOIN visit_signage g USING (visit_id)
     LEFT JOIN visit_maneuver m USING (visit_id)
     LEFT JOIN visit_stopline s USING (visit_id)
@@ -196,7 +209,7 @@ WITH joined AS (
            target_frame AS exit_frame, at_ts_utc AS exit_ts_utc, at_dist_m AS exit_dist_m
     FROM odometer_at_frame('exit_frames')
 )
-SELECT participant_id, drive_id, visit_id, signage, maneuver,
+SELECT participant_id, drive_id, visit_id, shown_signage AS signage, maneuver,
        entry_frame, entry_ts_utc, entry_dist_m, entry_rule,
        exit_frame, exit_ts_utc, exit_dist_m, exit_rule,
        CASE

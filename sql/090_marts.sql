@@ -1,6 +1,18 @@
 -- marts: one row per visit, and the cohort by participant and month.
+-- Scan counts are NULL where the head pose was not measured (`scans_missing` says why: no
+-- cabin video, head pose not run or failed); 0 means measured and none.
 
 CREATE OR REPLACE VIEW visit_summary AS
+WITH scans AS (
+    SELECT visit_id,
+           count(*) FILTER (WHERE in_approach) AS n_approach,
+           count(*) FILTER (WHERE in_bounds) AS n_inside,
+           count(*) FILTER (WHERE near_entry) AS n_near_entry,
+           max(abs(peak_yaw_deg)) FILTER (WHERE in_approach) AS max_yaw_approach_deg,
+           max(abs(peak_yaw_deg)) FILTER (WHERE in_bounds) AS max_yaw_inside_deg,
+           max(abs(peak_yaw_deg)) FILTER (WHERE near_entry) AS max_yaw_near_entry_deg
+    FROM visit_scans GROUP BY visit_id
+)
 SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, m.label AS mark_label,
        b.signage, b.maneuver,
        b.entry_frame, b.entry_ts_utc, b.entry_dist_m, b.entry_rule,
@@ -10,19 +22,19 @@ SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, m.labe
        (SELECT count(*) FROM halts h WHERE h.participant_id = v.participant_id
           AND h.drive_id = v.drive_id AND h.end_frame >= v.start_frame
           AND h.start_frame <= v.end_frame) AS n_halts,
-       count(s.scan_id) FILTER (WHERE s.in_approach) AS scans_approach,
-       count(s.scan_id) FILTER (WHERE s.in_bounds) AS scans_inside,
-       count(s.scan_id) FILTER (WHERE s.near_entry) AS scans_near_entry,
-       max(abs(s.peak_yaw_deg)) FILTER (WHERE s.in_approach) AS max_yaw_approach_deg,
-       max(abs(s.peak_yaw_deg)) FILTER (WHERE s.in_bounds) AS max_yaw_inside_deg,
-       max(abs(s.peak_yaw_deg)) FILTER (WHERE s.near_entry) AS max_yaw_near_entry_deg,
+       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_approach, 0) END AS scans_approach,
+       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_inside, 0) END AS scans_inside,
+       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_near_entry, 0) END
+           AS scans_near_entry,
+       s.max_yaw_approach_deg, s.max_yaw_inside_deg, s.max_yaw_near_entry_deg,
+       p.headpose_missing AS scans_missing,
        coalesce(v.reason, b.reason) AS reason
 FROM visits v
 LEFT JOIN drives d USING (participant_id, drive_id)
 LEFT JOIN marks m USING (mark_id)
 LEFT JOIN bounds b USING (visit_id)
-LEFT JOIN visit_scans s USING (visit_id)
-GROUP BY ALL;
+LEFT JOIN scans s USING (visit_id)
+LEFT JOIN stg_processor_missing p USING (participant_id, drive_id);
 
 CREATE OR REPLACE VIEW participant_month AS
 SELECT participant_id, strftime(drive_date, '%Y-%m') AS month, signage, maneuver,
@@ -43,7 +55,7 @@ WITH step AS (
     SELECT participant_id, drive_id, coalesce(max(every_n_frames), 1) AS every_n
     FROM objects GROUP BY ALL
 ), ran AS (
-    SELECT DISTINCT participant_id, drive_id FROM runs WHERE step = 'objects' AND status = 'ok'
+    SELECT participant_id, drive_id FROM stg_processor_missing WHERE objects_missing IS NULL
 ), f AS (
     SELECT v.visit_id, v.participant_id, v.drive_id, fr.frame, fr.ts_utc
     FROM ok_visits v

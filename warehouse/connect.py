@@ -1,7 +1,14 @@
-"""DuckDB access to the lake: one view per table, then every `sql/*.sql` file in order."""
+"""DuckDB access to the lake: one view per table, then every `sql/*.sql` file in order.
+
+Where every drive's derived tables are current (`warehouse.derive`), the per-drive views read
+them and `connect()` costs the same for 1 drive as for 10,000; otherwise, or with parameters
+other than the lake's, the views are computed live and the connection says so
+(`connection_mode`).
+"""
 
 from __future__ import annotations
 
+import datetime as dt
 import os
 from importlib import resources
 from pathlib import Path
@@ -10,6 +17,8 @@ from typing import Any, Final
 import duckdb
 import pyarrow as pa
 
+from warehouse.derive import (DERIVED_VIEWS, DriveKey, derived_scan_glob, schema_path,
+                              sql_statements, stale_drives, statement_view)
 from warehouse.lake import Lake
 from warehouse.params import Param, load_params, params_file
 from warehouse.schemas import TABLES, TableSpec
@@ -20,6 +29,8 @@ _DUCK_TYPES = {
     pa.timestamp("us", tz="UTC"): "TIMESTAMPTZ", pa.timestamp("us"): "TIMESTAMP",
     pa.list_(pa.string()): "VARCHAR[]",
 }
+# where the lake's files stand in for the views: `derived` (the per-drive tables), `live`
+CONNECTION_MODE: Final = "drivelake_connection"
 
 
 def _duck_type(arrow_type: pa.DataType) -> str:
@@ -33,19 +44,49 @@ def _quote(path: str) -> str:
     return "'" + path.replace("'", "''") + "'"
 
 
-def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConnection) -> str:
-    """SELECT of the declared columns, typed, from the table's files (or an empty typed set)."""
-    if not lake.files(table_spec.name):
-        cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {f.name}" for f in table_spec.schema)
-        return f"SELECT {cols} WHERE false"
-    hive = "true" if table_spec.per_drive else "false"
-    scan = (f"read_parquet({_quote(lake.table_glob(table_spec.name))}, "
-            f"hive_partitioning={hive}, union_by_name=true)")
+def _empty_select(table_spec: TableSpec) -> str:
+    cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {f.name}" for f in table_spec.schema)
+    return f"SELECT {cols} WHERE false"
+
+
+def _typed_select(table_spec: TableSpec, scan: str, con: duckdb.DuckDBPyConnection) -> str:
+    """The declared columns, typed, from `scan` (NULL for columns its files lack)."""
     present = {row[0] for row in con.execute(f"DESCRIBE SELECT * FROM {scan}").fetchall()}
     cols = ", ".join(
         f.name if f.name in present else f"CAST(NULL AS {_duck_type(f.type)}) AS {f.name}"
         for f in table_spec.schema)
     return f"SELECT {cols} FROM {scan}"
+
+
+def _scan(glob: str, hive: bool = False) -> str:
+    """The files of a glob, by column name; `hive`: with the partition columns of the path
+    (which lets a filter on participant skip other participants' files)."""
+    return (f"read_parquet({_quote(glob)}, hive_partitioning={str(hive).lower()}, "
+            f"union_by_name=true)")
+
+
+def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConnection,
+                    drive: DriveKey | None = None, persistent: bool = False) -> str:
+    """SELECT of the declared columns, typed, from the table's files (or an empty typed set).
+
+    `drive`: only that drive's rows (its one file; `runs` filtered). `persistent`: the glob
+    also matches the table's schema file, so a view exported while the table was empty finds
+    the files that arrive later.
+    """
+    if drive is not None and table_spec.per_drive:
+        path = lake.drive_path(table_spec.name, drive.participant_id,
+                               dt.date.fromisoformat(drive.drive_date), drive.drive_id)
+        if not path.exists():
+            return _empty_select(table_spec)
+        return _typed_select(table_spec, _scan(str(path)), con)
+    if not lake.files(table_spec.name) and not (
+            persistent and schema_path(lake.table_dir(table_spec.name), table_spec.per_drive).exists()):
+        return _empty_select(table_spec)
+    select = _typed_select(table_spec, _scan(lake.table_glob(table_spec.name),
+                                             table_spec.per_drive), con)
+    if drive is not None and table_spec.name == "runs":
+        select += f" WHERE drive_id = {_quote(drive.drive_id)}"
+    return select
 
 
 def sql_files() -> list[tuple[str, str]]:
@@ -64,24 +105,47 @@ def define_params(con: duckdb.DuckDBPyConnection, params: list[Param]) -> None:
     con.execute("CREATE OR REPLACE MACRO param(n) AS (SELECT value FROM params WHERE name = n)")
 
 
-def define_views(con: duckdb.DuckDBPyConnection, lake: Lake,
-                 params: str | os.PathLike | None = None, live: bool = True) -> None:
+def define_views(con: duckdb.DuckDBPyConnection, lake: Lake, params: list[Param],
+                 live: bool = True, drive: DriveKey | None = None,
+                 derived: bool = False, persistent: bool = False) -> None:
     """Create the params, the table views and then the layered SQL views on `con`.
 
-    Unless `live`, each file's heavy views are materialized before the next file binds to them
-    (both the binding and the queries of later layers then stay cheap).
+    `derived`: each per-drive view that has derived files reads them instead of its SQL (and
+    the views after it bind to those files). Otherwise, unless `live`, each file's heavy views
+    are materialized before the next file binds to them (both the binding and the queries of
+    later layers then stay cheap; binding the layers live takes DuckDB seconds). `drive`: the
+    tables hold that drive alone (how the derived tables are computed). `persistent`: views
+    for a database file (no temporary snapshots; each table's glob matches its schema file).
     """
-    define_params(con, load_params(params_file(lake.root, params)))
+    define_params(con, params)
     for table_spec in TABLES.values():
         con.execute(f"CREATE OR REPLACE VIEW {table_spec.name} AS "
-                    f"{_table_view_sql(lake, table_spec, con)}")
+                    f"{_table_view_sql(lake, table_spec, con, drive, persistent)}")
     for name, text in sql_files():
         try:
+            if derived:
+                _define_derived(con, lake, text, persistent)
+                continue
             con.execute(text)
             if not live:
                 materialize(con, [v for v in MATERIALIZED if _defines(text, v)])
         except duckdb.Error as exc:
             raise RuntimeError(f"sql/{name}: {exc}") from exc
+
+
+def _define_derived(con: duckdb.DuckDBPyConnection, lake: Lake, text: str,
+                    persistent: bool) -> None:
+    """One SQL file's statements, the per-drive views read from their derived files; the
+    frame-level views (odometer, positions) stay live, so connecting reads no frame."""
+    for statement in sql_statements(text):
+        view = statement_view(statement)
+        glob = derived_scan_glob(lake, view, persistent) if view in DERIVED_VIEWS else None
+        if glob:
+            con.execute(f"CREATE OR REPLACE VIEW {view} AS SELECT * FROM {_scan(glob)}")
+            continue
+        con.execute(statement)
+        if view in DERIVED_VIEWS and not persistent:  # no files: an empty lake, cheap to snapshot
+            materialize(con, [view])
 
 
 def _defines(sql_text: str, view: str) -> bool:
@@ -90,9 +154,10 @@ def _defines(sql_text: str, view: str) -> bool:
 
 # Intermediate views that later views read many times, in dependency order. DuckDB inlines a
 # view wherever it is named, so without this `visit_summary` recomputes `visits` ~8 times.
-MATERIALIZED: Final = ("stg_drive_keys", "stg_scene_odometer", "stg_odometer_blocks", "stg_passes", "visits", "halts", "visit_sign_detections",
-                       "visit_stop_sign_track", "visit_signage", "visit_maneuver", "visit_stopline", "visit_light_density",
-                       "visit_light_arrays", "bounds",
+MATERIALIZED: Final = ("stg_drive_keys", "stg_scene_odometer", "stg_odometer_blocks",
+                       "stg_passes", "visits", "halts", "visit_sign_detections",
+                       "visit_stop_sign_track", "visit_signage", "visit_maneuver",
+                       "visit_stopline", "visit_light_density", "visit_light_arrays", "bounds",
                        "head_scans", "visit_scans")
 
 
@@ -113,21 +178,47 @@ def materialize(con: duckdb.DuckDBPyConnection, names: list[str]) -> None:
         con.execute("RESET disabled_optimizers")
 
 
+def set_mode(con: duckdb.DuckDBPyConnection, mode: str, reason: str | None) -> None:
+    con.execute(f"CREATE OR REPLACE TABLE {CONNECTION_MODE} AS SELECT ? AS mode, ? AS reason",
+                [mode, reason])
+
+
+def connection_mode(con: duckdb.DuckDBPyConnection) -> tuple[str, str | None]:
+    """('derived', None), or ('live', why the views are computed on this connection)."""
+    return con.execute(f"SELECT mode, reason FROM {CONNECTION_MODE}").fetchone()
+
+
+def live_reason(lake: Lake, params: list[Param]) -> str | None:
+    """Why the derived tables cannot stand in for the views; None where they can."""
+    if [p.value for p in params] != [p.value for p in load_params(params_file(lake.root))]:
+        return "parameters differ from the lake's: every view computed live"
+    stale = stale_drives(lake, params)
+    if stale:
+        return (f"{len(stale)} drive(s) with derived tables out of date (e.g. "
+                f"{stale[0].drive_id}; `drivelake process` refreshes them): computed live")
+    return None
+
+
 def connect(lake: str | os.PathLike | Lake | None = None,
             params: str | os.PathLike | None = None,
             live: bool = False) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB connection over the lake's Parquet files with every view defined.
 
     `params`: a TOML file of parameter overrides (else $DRIVELAKE_PARAMS, else
-    <lake>/params.toml, else the paper's defaults). The heavy intermediate views are computed
-    once at connect time (a snapshot of the lake and the parameters); `live=True` keeps every
-    view live instead (slower queries, but an UPDATE of `params` takes effect at once).
+    <lake>/params.toml, else the paper's defaults). The per-drive views read the derived
+    tables where they are current for these parameters; otherwise the heavy views are
+    computed at connect time (a snapshot), or, with `live=True`, kept live (slower queries,
+    but an UPDATE of `params` takes effect at once). `connection_mode(con)` says which.
     """
     lake = lake if isinstance(lake, Lake) else Lake(lake)
+    chosen = load_params(params_file(lake.root, params))
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")
     con.execute("SET parquet_metadata_cache = true")
-    define_views(con, lake, params, live)
+    reason = "live=True: every view computed on this connection" if live else \
+        live_reason(lake, chosen)
+    define_views(con, lake, chosen, live=live, derived=reason is None)
+    set_mode(con, "derived" if reason is None else "live", reason)
     return con
 
 
@@ -137,23 +228,3 @@ def records(con: duckdb.DuckDBPyConnection, query: str,
     relation = con.execute(query, params or [])
     names = [d[0] for d in relation.description]
     return [dict(zip(names, row, strict=True)) for row in relation.fetchall()]
-
-
-def export_catalog(lake: str | os.PathLike | Lake | None, out_file: str | os.PathLike,
-                   params: str | os.PathLike | None = None) -> Path:
-    """Write a DuckDB database file holding only views over the lake (absolute paths).
-
-    The duckdb CLI, DBeaver or R can open it; re-export after new tables first get data.
-    """
-    lake = lake if isinstance(lake, Lake) else Lake(lake)
-    out = Path(out_file).resolve()
-    tmp = out.with_name(f".{out.name}.tmp")
-    for stale in (tmp, Path(str(tmp) + ".wal")):
-        stale.unlink(missing_ok=True)
-    con = duckdb.connect(str(tmp))
-    try:
-        define_views(con, lake, params)
-    finally:
-        con.close()
-    os.replace(tmp, out)
-    return out

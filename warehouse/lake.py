@@ -17,12 +17,12 @@ import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Final
+from typing import BinaryIO, Final
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from warehouse.schemas import TableSpec, spec
+from warehouse.schemas import TABLES, TableSpec, spec
 
 LAKE_ENV: Final = "DRIVELAKE_LAKE"
 DEFAULT_LAKE_DIR: Final = "drivelake_lake"
@@ -31,7 +31,11 @@ STAGING: Final = ".staging"  # files written by workers, committed (renamed) by 
 LOCK_WAIT_S: Final = 30.0
 
 
-class LakeLocked(RuntimeError):
+class LakeError(RuntimeError):
+    """A lake that cannot be used as asked; the message names the folder and what to do."""
+
+
+class LakeLocked(LakeError):
     """Another writer holds the lake."""
 
 
@@ -68,14 +72,15 @@ def _conform(table: pa.Table, table_spec: TableSpec) -> pa.Table:
     return out.replace_schema_metadata(meta)
 
 
-def write_parquet_atomic(table: pa.Table, path: Path) -> None:
-    """Write `table` to `path` so that `path` is either the old file or the complete new one."""
+@contextmanager
+def _atomic_file(path: Path) -> Iterator[BinaryIO]:
+    """A file handle whose content replaces `path` only once it is complete (temp, fsync,
+    rename): a reader or a crash sees the old file or the whole new one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
     try:
         with open(tmp, "wb") as fh:
-            pq.write_table(table, fh, row_group_size=ROW_GROUP_ROWS, compression="zstd",
-                           write_statistics=True)
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -85,11 +90,37 @@ def write_parquet_atomic(table: pa.Table, path: Path) -> None:
     _fsync_dir(path.parent)
 
 
+def write_parquet_atomic(table: pa.Table, path: Path) -> None:
+    """Write `table` to `path` atomically."""
+    with _atomic_file(path) as fh:
+        pq.write_table(table, fh, row_group_size=ROW_GROUP_ROWS, compression="zstd",
+                       write_statistics=True)
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write a small file (a stamp) atomically."""
+    with _atomic_file(path) as fh:
+        fh.write(data)
+
+
 class Lake:
     """A lake rooted at one folder; the only code that knows paths and partitions."""
 
     def __init__(self, root: str | os.PathLike | None = None):
         self.root = resolve_root(root)
+
+    def require(self) -> Lake:
+        """This lake, if it exists: every reading command starts here (a typo is an error,
+        not an empty result)."""
+        if self.root.is_file():
+            raise LakeError(f"{self.root}: a file, not a lake folder (--lake names a folder)")
+        if not self.root.is_dir():
+            raise LakeError(f"{self.root}: no lake here (check --lake or $DRIVELAKE_LAKE; "
+                            f"`drivelake ingest SRC --lake {self.root}` creates one)")
+        if not any((self.root / t).is_dir() for t in TABLES):
+            raise LakeError(f"{self.root}: not a drivelake lake (none of its tables); "
+                            f"`drivelake ingest SRC --lake {self.root}` fills it")
+        return self
 
     def table_dir(self, name: str) -> Path:
         return self.root / spec(name).name
@@ -102,8 +133,10 @@ class Lake:
         return str(self.table_dir(name) / self._pattern(name))
 
     def files(self, name: str) -> list[Path]:
+        """The table's data files (not the `_schema.parquet` a catalog export leaves)."""
         base = self.table_dir(name)
-        return sorted(base.glob(self._pattern(name))) if base.exists() else []
+        return sorted(p for p in base.glob(self._pattern(name))
+                      if not p.name.startswith("_")) if base.exists() else []
 
     def drive_path(self, name: str, participant_id: str, drive_date: dt.date, drive_id: str) -> Path:
         return (self.table_dir(name) / f"participant_id={participant_id}"
@@ -165,9 +198,16 @@ class Lake:
     def writer(self, wait_s: float | None = None) -> Iterator[Lake]:
         """Hold the lake's single-writer lock; raise LakeLocked after `wait_s` (default 30 s)."""
         wait_s = LOCK_WAIT_S if wait_s is None else wait_s
-        self.root.mkdir(parents=True, exist_ok=True)
+        if self.root.is_file():
+            raise LakeError(f"{self.root}: a file, not a lake folder (--lake names a folder)")
         lock_path = self.root / ".writer.lock"
-        with open(lock_path, "a+") as fh:
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fh = open(lock_path, "a+")
+        except OSError as exc:
+            raise LakeError(f"{self.root}: cannot write to the lake ({exc.strerror}); "
+                            f"writing needs a folder you may write to") from None
+        with fh:
             deadline = time.monotonic() + wait_s
             while True:
                 try:

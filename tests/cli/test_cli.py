@@ -39,7 +39,7 @@ def test_catalog_export_opens_in_duckdb(ingested, tmp_path, capsys):
     out = tmp_path / "study.duckdb"
     assert main(["catalog", "export", str(out), "--lake", str(ingested)]) == 0
     con = duckdb.connect(str(out), read_only=True)
-    assert con.execute("SELECT count(*) FROM frame_pairs").fetchone()[0] == 360
+    assert con.execute("SELECT count(*) FROM frames").fetchone()[0] == 720
 
 
 def test_mark_import_and_bad_marks(tmp_path, capsys):

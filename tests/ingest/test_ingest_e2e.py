@@ -82,8 +82,9 @@ def test_waypoints_and_drive_metadata(ingested, cohort):
                                 len(scene_fingerprints), time_zone IS NOT NULL FROM drives
                          WHERE participant_id = 'P01'""").fetchone()
     assert row == ("h264", 180, 180, 640, 1, True)
-    status = con.execute("SELECT status, count(*) FROM runs GROUP BY 1").fetchall()
-    assert status == [("ok", 2)]
+    status = con.execute("SELECT step, status, count(*) FROM runs GROUP BY ALL ORDER BY 1"
+                         ).fetchall()
+    assert status == [("derive", "ok", 2), ("ingest", "ok", 2)]
 
 
 def test_reingest_leaves_byte_identical_tables(ingested, cohort, tmp_path):

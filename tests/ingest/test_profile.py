@@ -45,3 +45,56 @@ def test_broken_profiles_name_file_and_key(edit, key):
     with pytest.raises(ProfileError) as err:
         parse_profile(edit(GOOD), "P01/profile.toml")
     assert str(err.value).startswith("P01/profile.toml: ") and key in str(err.value)
+
+
+@pytest.mark.parametrize("edit, key, problem", [
+    (lambda t: "colour = 3\n" + t, "[colour]", "unknown key"),
+    (lambda t: t + "\n[ingest]\nmax_sped_mps = 30\n", "[ingest.max_sped_mps]", "unknown key"),
+    (lambda t: t.replace("[cabin.head_crop]", "[cabin.head_crp]"), "[cabin.head_crp]",
+     "unknown key"),
+    (lambda t: t + "\n[processors.flow]\nx = 1\n", "[processors.flow]", "unknown key"),
+    (lambda t: t + "\n[processors.objects]\nmin_scor = 0.4\n", "[processors.objects.min_scor]",
+     "unknown key"),
+    (lambda t: t + "\n[processors.objects]\nmin_score = \"high\"\n",
+     "[processors.objects.min_score]", "must be a number, got 'high'"),
+    (lambda t: t + "\n[scene.camera]\nheight_m = \"1.4 m\"\n", "[scene.camera.height_m]",
+     "must be a number"),
+    (lambda t: t.replace('time_zone = "America/New_York"', "time_zone = -5"), "[time_zone]",
+     "(a string), got -5"),
+])
+def test_unknown_keys_and_wrong_types_are_refused_with_the_key(edit, key, problem):
+    with pytest.raises(ProfileError) as err:
+        parse_profile(edit(GOOD), "P01/profile.toml")
+    assert str(err.value).startswith(f"P01/profile.toml: {key} ") and problem in str(err.value)
+
+
+def test_the_parsed_profile_is_typed_and_frozen():
+    profile = parse_profile(GOOD + "\n[scene.stopline]\nbox_px = [710, 740, 1210, 840]\n"
+                                   "[scene.camera]\nheight_m = 1.4\nhfov_deg = 120\n"
+                                   "[processors.objects]\nevery_n_frames = 3\n")
+    scene = profile.cameras["scene"]
+    assert scene.stopline_box_px == (710.0, 740.0, 1210.0, 840.0)
+    assert scene.geometry.height_m == 1.4 and scene.geometry.hfov_deg == 120.0
+    assert scene.geometry.horizon_row_px is None
+    assert scene.box("stopline", "scene", 960, 540) == (355, 370, 605, 420)
+    assert profile.overrides("objects") == {"every_n_frames": 3} and profile.overrides("motion") == {}
+    with pytest.raises(AttributeError):
+        scene.size_px = (1, 1)
+
+
+def test_ingest_hashes_the_overlay_and_clock_sections_only():
+    base = parse_profile(GOOD)
+    roi = parse_profile(GOOD + "\n[scene.stopline]\nbox_px = [710, 740, 1210, 840]\n"
+                               "[processors.motion]\nsmooth_frames = 9\n")
+    overlay = parse_profile(GOOD.replace("[1500, 1030, 1900, 1080]", "[1480, 1030, 1900, 1080]"))
+    zone = parse_profile(GOOD.replace("America/New_York", "America/Chicago"))
+    assert roi.ingest_sections() == base.ingest_sections()
+    assert overlay.ingest_sections() != base.ingest_sections()
+    assert zone.ingest_sections() != base.ingest_sections()
+
+
+def test_a_profile_for_one_file_needs_no_time_zone_or_overlay():
+    profile = parse_profile("[cabin.head_crop]\nbox_px = [440, 210, 840, 510]\n", for_ingest=False)
+    assert profile.cameras["cabin"].head_crop_box_px == (440.0, 210.0, 840.0, 510.0)
+    with pytest.raises(ProfileError, match=r"\[time_zone\] missing"):
+        parse_profile("[cabin.head_crop]\nbox_px = [440, 210, 840, 510]\n")

@@ -39,13 +39,13 @@ def test_process_writes_every_processor_table_and_records_runs(lake):
 
 def test_a_second_run_skips_what_is_current_and_force_redoes_it(lake):
     run(lake, only=["motion"], echo=lambda _l: None, progress=False)
-    jobs, notes = plan(lake, only=["motion"])
+    jobs, notes, _ = plan(lake, only=["motion"])
     assert jobs == [] and all(n.endswith("current") for n in notes)
     assert len(plan(lake, only=["motion"], force=True)[0]) == 2
     assert len(plan(lake, only=["motion", "stoplines"])[0]) == 2  # stoplines never ran
 
 
-def test_a_broken_roi_fails_that_processor_only(lake, cohort):
+def test_a_broken_profile_fails_that_drive_by_file_and_key_and_the_others_run(lake, cohort):
     profile = lake.read("drives").to_pylist()[0]["profile_file"]
     broken = lake.root / "broken.toml"
     text = open(profile).read()
@@ -61,11 +61,12 @@ def test_a_broken_roi_fails_that_processor_only(lake, cohort):
                              [[str(broken)]])
     pq.write_table(table, path)
     lines = []
-    assert run(lake, only=["stoplines", "motion"], echo=lines.append, progress=False) == 1
-    assert any("stoplines" in line and "box_px" in line for line in lines)
+    assert run(lake, only=["stoplines", "motion"], echo=lines.append, progress=False) == 2
+    errors = [line for line in lines if line.startswith("error:")]
+    assert len(errors) == 2 and all("broken.toml: [scene.stopline.box_px]" in e for e in errors)
     con = connect(lake)
-    assert con.execute("SELECT count(DISTINCT drive_id) FROM motion").fetchone() == (2,)
-    assert con.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone() == (1,)
+    assert con.execute("SELECT count(DISTINCT drive_id) FROM motion").fetchone() == (1,)
+    assert con.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone() == (2,)
 
 
 def test_unknown_processor_name_is_refused(lake):
@@ -110,3 +111,31 @@ def test_a_corrupt_scene_video_is_reported_and_the_other_drives_complete(lake, t
     assert con.execute("SELECT count(*) FROM runs WHERE participant_id = 'P02' "
                        "AND status = 'ok'").fetchone()[0] >= 2
     assert con.execute("SELECT count(*) FROM motion WHERE participant_id = 'P02'").fetchone()[0] > 0
+
+
+def _narrow_box(text: str, after: str, key: str, by_px: float) -> str:
+    """The profile text with the first `key = [x0, y0, x1, y1]` after `after` narrowed."""
+    start = text.index(key, text.index(after))
+    line = text[start:text.index("\n", start)]
+    x0, y0, x1, y1 = (float(v) for v in line.split("[")[1].rstrip("]").split(","))
+    return text.replace(line, f"{key} = [{x0 + by_px}, {y0}, {x1 - by_px}, {y1}]")
+
+
+def test_an_roi_edit_makes_stoplines_stale_and_an_overlay_edit_makes_ingest_stale(cohort_copy,
+                                                                                  tmp_path):
+    from ingest.pipeline import ingest
+
+    lake = Lake(tmp_path / "lake")
+    quiet = {"echo": lambda _l: None, "progress": False}
+    ingest(cohort_copy, lake, **quiet)
+    assert run(lake, only=["stoplines", "motion"], **quiet) == 0
+    profile = cohort_copy / "P01" / "profile.toml"
+    profile.write_text(_narrow_box(profile.read_text(), "[scene.stopline]", "box_px", 10))
+    jobs, notes, _ = plan(lake, only=["stoplines", "motion"])
+    assert [(j.participant_id, j.processors) for j in jobs] == [("P01", ["stoplines"])]
+    assert len(notes) == 1 and notes[0].startswith("P02") and notes[0].endswith("current")
+    again = ingest(cohort_copy, lake, **quiet)
+    assert len(again.current) == 2 and not again.ingested  # the frames are as they were
+    profile.write_text(_narrow_box(profile.read_text(), "[scene.overlay]", "speed_box_px", 2))
+    again = ingest(cohort_copy, lake, **quiet)
+    assert [d.split("_")[0] for d in again.ingested] == ["P01"] and len(again.current) == 1

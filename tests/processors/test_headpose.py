@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from ingest.profile import CameraSpec
 from processors.base import DriveContext
 from processors.engine import cabin_windows
 from processors.faces import FaceBox
@@ -93,7 +94,7 @@ def test_cabin_windows_cover_the_scene_windows_time_span():
 
 def _ctx(box, size=(1280, 720)):
     return DriveContext("p", "d", "cabin", 30.0, 640, 360, np.empty(0), np.empty(0), np.empty(0),
-                        {"size_px": list(size), "head_crop": {"box_px": box}})
+                        CameraSpec(size, "cabin*", head_crop_box_px=box))
 
 
 def test_a_head_crop_outside_the_frame_is_refused_by_name():

@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ingest.profile import camera_section
 from processors.base import DriveContext
 from processors.motion import Motion, block_signals
 
 W, H = 960, 540
+SPEC = camera_section("scene", {"size_px": [W, H], "motion": {"rows_px": [100, 420]},
+                                  "camera": {"hfov_deg": 120.0}})
 FPS = 30.0
 
 
@@ -17,8 +20,7 @@ def _ctx(n: int, speed_mps: float = 8.0) -> DriveContext:
                         frame_ts_s=1.7e9 + np.arange(n) / FPS,
                         frame_dist_m=np.arange(n) * speed_mps / FPS,
                         frame_speed_mps=np.full(n, speed_mps),
-                        camera_profile={"size_px": [W, H], "motion": {"rows_px": [100, 420]},
-                                        "camera": {"hfov_deg": 120.0}})
+                        camera_spec=SPEC)
 
 
 def _texture(seed: int = 0) -> np.ndarray:
@@ -134,8 +136,9 @@ def test_sparse_frames_take_their_own_time_steps_for_the_yaw_rate():
     world = _texture(4)
     stamps = 1.7e9 + np.array([0.0, 1.0, 2.0, 12.0, 13.0])  # a 10 s gap, as when stopped
     ctx = DriveContext("P01", "P01_x", "scene", 1.0, W, H, stamps, 5.0 * (stamps - stamps[0]),
-                       np.full(5, 5.0), {"size_px": [W, H], "motion": {"rows_px": [100, 420]},
-                                         "camera": {"hfov_deg": 90.0}})
+                       np.full(5, 5.0), camera_section("scene", {
+                           "size_px": [W, H], "motion": {"rows_px": [100, 420]},
+                           "camera": {"hfov_deg": 90.0}}))
     motion = Motion(ctx)
     for k in range(5):
         motion.frame(k, np.ascontiguousarray(world[:, 1000 + 60 * k:1000 + 60 * k + W]))

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from media.video import iter_frames
+from ingest.profile import camera_section
 from processors.base import DriveContext
 from processors.motion import Motion
 from processors.stoplines import StopLines
@@ -36,7 +37,7 @@ def _context(width_px: int, height_px: int, n: int, fps: float, speed_mps: float
     t_s = 1.7e9 + np.arange(n) / fps
     return DriveContext("P01", "real", "scene", fps, width_px, height_px, t_s,
                         speed_mps * (t_s - t_s[0]), np.full(n, speed_mps),
-                        {"size_px": [width_px, height_px], **profile})
+                        camera_section("scene", {"size_px": [width_px, height_px], **profile}))
 
 
 def _feed(processors, grays) -> None:
@@ -90,7 +91,8 @@ def test_apolloscape_stills_go_straight_then_turn_right(run, turns):
     n = len(grays)
     ctx = DriveContext("P01", "apollo", "scene", 1 / float(np.median(np.diff(t_s))), 1692, 1355,
                        t_s, 5.0 * (t_s - t_s[0]), np.full(n, 5.0),
-                       {"size_px": [1692, 1355], "camera": {"hfov_deg": 60.0}})
+                       camera_section("scene", {"size_px": [1692, 1355],
+                                                "camera": {"hfov_deg": 60.0}}))
     motion = Motion(ctx)  # under 5 frames a second: matched features, not dense flow
     _feed((motion,), grays)
     found = motion.finish([(0, n - 1)])["turns"].to_pylist()

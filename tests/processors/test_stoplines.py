@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from ingest.profile import CameraGeometry, CameraSpec
 from processors.base import DriveContext
 from processors.calibration import HorizonEstimator
 from processors.stoplines import StopLines, TiltedProfiles
@@ -15,11 +16,12 @@ ROI = [355, 300, 605, 350]  # 250x50 at 960x540 = the paper's 500x100 at 1080p
 ROAD = 90
 
 
-def _ctx(n: int, step_m: float = 0.2, roi=ROI) -> DriveContext:
+def _ctx(n: int, step_m: float = 0.2, roi=ROI, geometry: dict | None = None) -> DriveContext:
+    spec = CameraSpec((W, H), "scene*", stopline_box_px=roi,
+                      geometry=CameraGeometry(**(geometry or {})))
     return DriveContext("P01", "P01_x", "scene", 30.0, W, H,
                         frame_ts_s=1.7e9 + np.arange(n) / 30.0, frame_dist_m=np.arange(n) * step_m,
-                        frame_speed_mps=np.full(n, step_m * 30),
-                        camera_profile={"size_px": [W, H], "stopline": {"box_px": roi}})
+                        frame_speed_mps=np.full(n, step_m * 30), camera_spec=spec)
 
 
 def _frame(rows=(), thickness=3, angle_deg=0.0, paint=220, cols=None) -> np.ndarray:
@@ -130,8 +132,7 @@ def test_with_camera_geometry_the_metre_counts_from_where_the_line_was_last_seen
     geometry = {"height_m": 1.3, "hfov_deg": 120.0, "horizon_row_px": 226.8}
     frames = [_frame()] * 5 + [_frame([r]) for r in range(4, 44, 4)] + [_frame()] * 20
     plain = _run(frames)[1]["stopline_crossings"].to_pylist()[0]
-    ctx = _ctx(len(frames))
-    ctx.camera_profile["camera"] = geometry
+    ctx = _ctx(len(frames), geometry=geometry)
     refined = _run(frames, ctx)[1]["stopline_crossings"].to_pylist()[0]
     assert plain["last_frame"] == refined["last_frame"] == 14  # last seen at row 40
     assert plain["crossing_frame"] == 14 + 5  # 1 m at 0.2 m per frame
@@ -144,8 +145,7 @@ def test_with_the_bumper_distance_the_crossing_is_where_the_bumper_reaches_the_l
     geometry = {"height_m": 1.3, "hfov_deg": 120.0, "horizon_row_px": 226.8,
                 "bumper_ahead_m": 2.45}
     frames = [_frame()] * 5 + [_frame([r]) for r in range(4, 44, 4)] + [_frame()] * 20
-    ctx = _ctx(len(frames))
-    ctx.camera_profile["camera"] = geometry
+    ctx = _ctx(len(frames), geometry=geometry)
     got = _run(frames, ctx)[1]["stopline_crossings"].to_pylist()[0]
     assert got["last_frame"] == 14 and got["crossing_frame"] == 14 + 4  # 0.78 m: 4 frames
 
@@ -173,8 +173,7 @@ def test_without_a_horizon_in_the_profile_the_crossing_uses_the_estimated_one():
     frames = ([_road_frame(226.8, rng)] * 5
               + [np.maximum(_frame([r]), _road_frame(226.8, rng)) for r in range(4, 44, 4)]
               + [_road_frame(226.8, rng)] * 20)
-    ctx = _ctx(len(frames))
-    ctx.camera_profile["camera"] = {"height_m": 1.3, "hfov_deg": 120.0, "bumper_ahead_m": 2.45}
+    ctx = _ctx(len(frames), geometry={"height_m": 1.3, "hfov_deg": 120.0, "bumper_ahead_m": 2.45})
     proc = StopLines(ctx)
     proc._horizon.every_n = 1
     for k, gray in enumerate(frames):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.sql.test_evidence import _detections, _lake, _ran, _write
+from tests.sql.test_evidence import DRIVE, _detections, _lake, _ran, _write
 from warehouse import connect
 
 STOP_SIGN = _detections("stop sign", range(100, 125), 1500, 400, 1560, 460)  # leaves view at 125
@@ -18,7 +18,7 @@ LINE = [{"crossing_no": 1, "crossing_frame": 140, "crossing_dist_m": 140.0}]
 def _bounds(tmp_path, objects=(), turns=(), crossings=(), halt=None):
     speed = (lambda k: 0.0 if halt[0] <= k <= halt[1] else 8.0) if halt else (lambda k: 8.0)
     lake = _lake(tmp_path, speed=speed)
-    _ran(lake, "objects", "motion")
+    _ran(lake, "objects", "motion", "stoplines")
     rows = [dict(r, det_no=n) for n, r in enumerate(objects)]
     if rows:
         _write(lake, "objects", rows)
@@ -73,9 +73,24 @@ def test_a_visit_whose_processors_have_not_run_has_a_reason_not_an_error(tmp_pat
     assert row == (None, "objects not run")
 
 
-def test_entry_distance_parameter_changes_the_result_without_sql_edits(tmp_path):
+def test_at_a_light_bounds_wait_for_the_stop_line_processor(tmp_path):
+    from warehouse import RunLog
+
     lake = _lake(tmp_path)
     _ran(lake, "objects", "motion")
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(LIGHT)])
+    query = "SELECT signage, entry_frame, exit_frame, reason FROM bounds"
+    assert connect(lake).execute(query).fetchone() == ("traffic_light", None, None,
+                                                       "stoplines not run")
+    RunLog(lake).add(step="stoplines", status="failed", participant_id="P01", drive_id=DRIVE)
+    assert connect(lake).execute(query).fetchone()[3] == "stoplines failed"
+    _ran(lake, "stoplines")  # ran and found no line: the array rule decides
+    assert connect(lake).execute(query).fetchone() == ("traffic_light", 115, 145, None)
+
+
+def test_entry_distance_parameter_changes_the_result_without_sql_edits(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion", "stoplines")
     _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(LIGHT)])
     region = tmp_path / "region.toml"
     region.write_text("light_single_entry_before_m = 25\n")
@@ -99,7 +114,7 @@ def test_two_light_arrays_enter_at_the_density_minimum_and_exit_past_the_last(tm
     near = _growing(range(100, 130), 900, 300, 20, 80)  # passed at 130
     far = [dict(r, det_no=1) for r in _growing(range(118, 166), 960, 250, 8, 80)]  # passed at 166
     lake = _lake(tmp_path)
-    _ran(lake, "objects", "motion")
+    _ran(lake, "objects", "motion", "stoplines")
     _write(lake, "objects", near + far)
     con = connect(lake)
     arrays = con.execute("SELECT n_arrays, first_peak_frame, second_peak_frame, near_pass_frame "
@@ -113,7 +128,7 @@ def test_two_light_arrays_enter_at_the_density_minimum_and_exit_past_the_last(tm
 
 def test_one_array_has_one_density_peak(tmp_path):
     lake = _lake(tmp_path)
-    _ran(lake, "objects", "motion")
+    _ran(lake, "objects", "motion", "stoplines")
     _write(lake, "objects", _growing(range(100, 130), 900, 300, 20, 80))
     con = connect(lake)
     assert con.execute("SELECT n_arrays FROM visit_light_arrays").fetchone() == (1,)
@@ -135,7 +150,7 @@ def _two_arrays():
 def test_several_arrays_with_a_line_or_a_turn(tmp_path, turns, crossings, halt, expected):
     speed = (lambda k: 0.0 if halt[0] <= k <= halt[1] else 8.0) if halt else (lambda k: 8.0)
     lake = _lake(tmp_path, speed=speed)
-    _ran(lake, "objects", "motion")
+    _ran(lake, "objects", "motion", "stoplines")
     _write(lake, "objects", _two_arrays())
     if turns:
         _write(lake, "turns", list(turns))

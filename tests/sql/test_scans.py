@@ -42,7 +42,7 @@ def test_scans_need_five_frames_past_threshold_and_compound_scans_keep_their_pea
 
 def test_visit_scans_by_zone_and_the_visit_summary(tmp_path):
     lake = _lake(tmp_path)
-    _ran(lake, "objects", "motion")
+    _ran(lake, "objects", "motion", "headpose")
     _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(STOP_SIGN)])  # entry 125
     _cabin(lake, _yaw((108, [30, 40, 60, 40, 30]),  # peak 110: approach zone and near entry
                       (138, [-30, -45, -70, -45, -30]),  # peak 140: inside and near entry
@@ -66,3 +66,24 @@ def test_summary_keeps_flagged_visits_with_their_reason(tmp_path):
     row = connect(lake).execute("SELECT visit_id IS NOT NULL, entry_frame, reason "
                                 "FROM visit_summary").fetchone()
     assert row == (True, None, "objects not run")
+
+
+def test_scan_counts_are_null_where_the_head_pose_was_not_measured_and_zero_where_none(tmp_path):
+    from warehouse import RunLog
+
+    def summary(lake):
+        return connect(lake).execute("SELECT entry_frame, scans_approach, scans_inside, "
+                                     "scans_missing FROM visit_summary").fetchone()
+
+    lake = _lake(tmp_path / "a")
+    _ran(lake, "objects", "motion")
+    _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(STOP_SIGN)])
+    assert summary(lake) == (125, None, None, "headpose not run")
+    RunLog(lake).add(step="headpose", status="no_input", participant_id="P01", drive_id=DRIVE,
+                     message="no cabin video")
+    assert summary(lake) == (125, None, None, "headpose: no cabin video")
+    RunLog(lake).add(step="headpose", status="failed", participant_id="P01", drive_id=DRIVE)
+    assert summary(lake) == (125, None, None, "headpose failed")
+    _ran(lake, "headpose")
+    _cabin(lake, {})  # measured: the driver looked ahead throughout
+    assert summary(lake) == (125, 0, 0, None)

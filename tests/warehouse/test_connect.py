@@ -26,7 +26,7 @@ def test_empty_lake_has_typed_views_for_every_table(tmp_path):
     assert con.execute("SELECT count(*) FROM frames").fetchone() == (0,)
     types = dict(con.execute("SELECT column_name, column_type FROM (DESCRIBE frames)").fetchall())
     assert types["ts_utc"] == "TIMESTAMP WITH TIME ZONE" and types["frame"] == "BIGINT"
-    assert con.execute("SELECT count(*) FROM frame_pairs").fetchone() == (0,)
+    assert con.execute("SELECT count(*) FROM visit_summary").fetchone() == (0,)
 
 
 def test_views_read_all_drives_and_prune_by_participant(tmp_path):
@@ -50,24 +50,15 @@ def test_column_missing_from_every_file_reads_as_null(tmp_path):
     assert row == (None, None)
 
 
-def test_frame_pairs_joins_each_scene_frame_to_the_cabin_frame_at_or_before_it(tmp_path):
-    lake = Lake(tmp_path)
-    table = pa.concat_tables([_frames("P01_a", "scene", 100.0, 5), _frames("P01_a", "cabin", 100.05, 5)])
-    lake.write_drive("frames", table, "P01", dt.date(2026, 1, 1), "P01_a")
-    pairs = connect(lake).execute(
-        "SELECT scene_frame, cabin_frame, round(pair_gap_s, 3) FROM frame_pairs ORDER BY 1").fetchall()
-    assert pairs == [(0, None, None), (1, 0, 0.05), (2, 1, 0.05), (3, 2, 0.05), (4, 3, 0.05)]
-
-
 def test_sql_files_are_applied_in_name_order():
     names = [n for n, _ in sql_files()]
-    assert names == sorted(names) and names[0].startswith("010_")
+    assert names == sorted(names) and names[0].startswith("015_")
 
 
 def test_exported_catalog_opens_in_a_plain_duckdb_client(tmp_path):
     lake = Lake(tmp_path / "lake")
     lake.write_drive("frames", _frames("P01_a", "scene", 0, 4), "P01", dt.date(2026, 1, 1), "P01_a")
-    out = export_catalog(lake, tmp_path / "study.duckdb")
+    out, _ = export_catalog(lake, tmp_path / "study.duckdb")
     con = duckdb.connect(str(out), read_only=True)
     assert con.execute("SELECT count(*) FROM frames").fetchone() == (4,)
-    assert con.execute("SELECT count(*) FROM frame_pairs").fetchone() == (4,)
+    assert con.execute("SELECT count(*) FROM frame_positions").fetchone() == (4,)

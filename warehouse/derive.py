@@ -1,0 +1,343 @@
+"""Per-drive derived tables: the SQL layers computed once per drive, kept as Parquet.
+
+Whatever the views compute per drive (visits, halts, evidence, bounds, scans, the visit
+summary, traffic density) is computed by `refresh()` with DuckDB from the same `sql/*.sql`
+files, one drive at a time, and written under `<lake>/derived/<view>/participant_id=…/
+drive_date=…/<drive_id>.parquet`. Each view's stamp hashes what it reads, followed through
+the views and macros it names: their SQL, the parameters they name, the drive's files of the
+tables they read (size and modification time), the marks files and the drive's last
+processor runs. A view is rewritten only where its stamp changed, and each drive's stamps are
+kept in `<lake>/derived/_stamps/<drive_id>.json`, written after its files.
+
+`connect()` reads these files where every drive's stamps are current (its cost then does not
+grow with the frames), and otherwise computes the views live and says so.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import os
+import re
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from functools import cache
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Final
+
+import duckdb
+
+from warehouse.lake import Lake, write_bytes_atomic
+from warehouse.params import Param, load_params, params_file
+from warehouse.runs import RunLog, params_hash
+from warehouse.schemas import TABLES
+
+DERIVED_DIR: Final = "derived"
+STAMPS_DIR: Final = "_stamps"
+# an empty file with a table's (or view's) columns, left by a catalog export so that its
+# globs always match; in a partition of its own where the table has partitions
+SCHEMA_FILE: Final = "_schema.parquet"
+SCHEMA_PARTITION: Final = ("participant_id=_schema", "drive_date=1970-01-01")
+# the per-drive views, in dependency order; frame-level views (odometer, positions) stay live
+DERIVED_VIEWS: Final = (
+    "visits", "halts", "visit_stopline", "visit_turn", "visit_sign_detections",
+    "visit_stop_sign_track", "visit_signage", "visit_maneuver", "visit_light_pass",
+    "visit_light_density", "visit_light_arrays", "visit_halt_release", "bounds", "head_scans",
+    "visit_scans", "visit_summary", "traffic_density")
+_OBJECT = re.compile(r"CREATE OR REPLACE (?:VIEW|MACRO) (\w+)")
+_PARAM = re.compile(r"param\('(\w+)'\)")
+
+
+@dataclass(frozen=True)
+class DriveKey:
+    participant_id: str
+    drive_date: str  # ISO date, as in the partition path
+    drive_id: str
+
+
+@dataclass(frozen=True)
+class SqlObject:
+    """One view or macro of the SQL files: its text, the names it reads and its parameters."""
+
+    name: str
+    text: str
+    reads: frozenset[str]
+    params: frozenset[str]
+
+
+def sql_statements(text: str) -> Iterator[str]:
+    """The statements of a SQL file, comments removed (the files hold no ';' in strings)."""
+    bare = re.sub(r"--[^\n]*", "", text)
+    yield from (s.strip() for s in bare.split(";") if s.strip())
+
+
+def statement_view(statement: str) -> str | None:
+    """The view or macro a statement defines."""
+    match = _OBJECT.match(statement)
+    return match.group(1) if match else None
+
+
+def schema_path(folder: Path, per_drive: bool) -> Path:
+    return folder.joinpath(*SCHEMA_PARTITION, SCHEMA_FILE) if per_drive else folder / SCHEMA_FILE
+
+
+def _data_files(folder: Path) -> list[Path]:
+    return [p for p in folder.glob("*/*/*.parquet") if not p.name.startswith("_")]
+
+
+def derived_scan_glob(lake: Lake, view: str, persistent: bool = False) -> str | None:
+    """The glob of a derived view's files; None where it has none (nor, `persistent`, a
+    schema file)."""
+    folder = derived_dir(lake) / view
+    if _data_files(folder) or (persistent and schema_path(folder, True).exists()):
+        return derived_glob(lake, view)
+    return None
+
+
+@cache
+def sql_objects() -> dict[str, SqlObject]:
+    """Every view and macro the SQL files define, with what each names directly."""
+    from warehouse.connect import sql_files
+
+    bodies = {}
+    for _, text in sql_files():
+        for statement in sql_statements(text):
+            if name := statement_view(statement):
+                bodies[name] = statement
+    known = set(bodies) | set(TABLES)
+    return {name: SqlObject(name, body,
+                            frozenset(n for n in known - {name}
+                                      if re.search(rf"\b{n}\b", body)),
+                            frozenset(_PARAM.findall(body)))
+            for name, body in bodies.items()}
+
+
+@cache
+def closure(name: str) -> frozenset[str]:
+    """The views, macros and tables `name` reads, directly or through others."""
+    objects = sql_objects()
+    seen: set[str] = set()
+    todo = [name]
+    while todo:
+        current = todo.pop()
+        for dep in objects[current].reads if current in objects else ():
+            if dep not in seen:
+                seen.add(dep)
+                todo.append(dep)
+    return frozenset(seen)
+
+
+def derived_dir(lake: Lake) -> Path:
+    return lake.root / DERIVED_DIR
+
+
+def derived_path(lake: Lake, view: str, drive: DriveKey) -> Path:
+    return (derived_dir(lake) / view / f"participant_id={drive.participant_id}"
+            / f"drive_date={drive.drive_date}" / f"{drive.drive_id}.parquet")
+
+
+def derived_glob(lake: Lake, view: str) -> str:
+    return str(derived_dir(lake) / view / "*" / "*" / "*.parquet")
+
+
+def _stamps_path(lake: Lake, drive_id: str) -> Path:
+    return derived_dir(lake) / STAMPS_DIR / f"{drive_id}.json"
+
+
+def lake_drives(lake: Lake) -> list[DriveKey]:
+    """The drives of the lake, from the `drives` table's partition paths (no file is read)."""
+    out = []
+    for path in lake.files("drives"):
+        pid = path.parent.parent.name.split("=", 1)[1]
+        day = path.parent.name.split("=", 1)[1]
+        out.append(DriveKey(pid, day, path.stem))
+    return out
+
+
+def _file_sig(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
+@dataclass(frozen=True)
+class StampInputs:
+    """What the stamps of every drive are made of, read once."""
+
+    params: dict[str, float]
+    marks: tuple[tuple[str, tuple[int, int] | None], ...]
+    runs: dict[str, dict[str, str]]  # drive_id -> step -> last status
+
+    @classmethod
+    def read(cls, lake: Lake, params: list[Param]) -> StampInputs:
+        marks = tuple((p.name, _file_sig(p)) for p in lake.files("marks"))
+        runs: dict[str, dict[str, str]] = {}
+        files = lake.files("runs")
+        if files:
+            con = duckdb.connect()
+            rows = con.execute(
+                "SELECT drive_id, step, arg_max(status, started_utc) FROM read_parquet(?) "
+                "WHERE drive_id IS NOT NULL AND step NOT IN ('ingest', 'derive') GROUP BY ALL",
+                [[str(f) for f in files]]).fetchall()
+            for drive_id, step, status in rows:
+                runs.setdefault(drive_id, {})[step] = status
+        return cls({p.name: p.value for p in params}, marks, runs)
+
+
+@cache
+def _view_inputs(view: str) -> tuple[str, tuple[str, ...], tuple[str, ...], bool, bool]:
+    """What a view's stamp is made of, beyond the drive: the hash of its SQL and of what it
+    reads, the parameters and per-drive tables it reads, and whether it reads marks, runs."""
+    objects = sql_objects()
+    names = closure(view) | {view}
+    sql = params_hash({n: objects[n].text for n in sorted(names & set(objects))})
+    params = tuple(sorted({p for n in names & set(objects) for p in objects[n].params}))
+    tables = tuple(sorted(t for t in names if t in TABLES and TABLES[t].per_drive))
+    return sql, params, tables, "marks" in names, "runs" in names
+
+
+def view_stamps(lake: Lake, drive: DriveKey, inputs: StampInputs) -> dict[str, str]:
+    """Each derived view's stamp for one drive."""
+    day = dt.date.fromisoformat(drive.drive_date)
+    sigs = {t: _file_sig(lake.drive_path(t, drive.participant_id, day, drive.drive_id))
+            for t, spec in TABLES.items() if spec.per_drive}
+    runs = repr(sorted(inputs.runs.get(drive.drive_id, {}).items()))
+    out = {}
+    for view in DERIVED_VIEWS:
+        sql, params, tables, marks, reads_runs = _view_inputs(view)
+        parts = [sql, repr([inputs.params[p] for p in params]), repr([sigs[t] for t in tables]),
+                 repr(inputs.marks) if marks else "", runs if reads_runs else ""]
+        out[view] = hashlib.sha256("\x1f".join(parts).encode()).hexdigest()[:16]
+    return out
+
+
+def stored_stamps(lake: Lake, drive_id: str) -> dict[str, str]:
+    try:
+        return json.loads(_stamps_path(lake, drive_id).read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+def stale_drives(lake: Lake, params: list[Param]) -> list[DriveKey]:
+    """The drives whose derived tables do not match their inputs (or are missing)."""
+    inputs = StampInputs.read(lake, params)
+    return [d for d in lake_drives(lake)
+            if stored_stamps(lake, d.drive_id) != view_stamps(lake, d, inputs)]
+
+
+def _drive_connection(lake: Lake, drive: DriveKey, params: list[Param]):
+    """A DuckDB connection whose tables hold one drive (and every mark), all views defined."""
+    from warehouse.connect import define_views
+
+    con = duckdb.connect()
+    con.execute("SET TimeZone = 'UTC'")
+    define_views(con, lake, params, live=False, drive=drive)
+    return con
+
+
+def derive_drive(lake: Lake, drive: DriveKey, params: list[Param], views: list[str],
+                 staging: Path) -> dict[str, Path]:
+    """Compute the drive's views and write the named ones into `staging`."""
+    con = _drive_connection(lake, drive, params)
+    out = {}
+    try:
+        for view in views:
+            path = staging / view / f"{drive.drive_id}.parquet"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            con.execute(f"COPY (SELECT * FROM {view}) TO '{path}' "
+                        "(FORMAT parquet, COMPRESSION zstd)")
+            out[view] = path
+    finally:
+        con.close()
+    return out
+
+
+def _derive_job(job: tuple[str, DriveKey, list[Param], list[str], str]) -> dict[str, Path]:
+    """A worker's side of `refresh`: one drive's views into the staging folder."""
+    root, drive, params, views, staging = job
+    return derive_drive(Lake(root), drive, params, views, Path(staging))
+
+
+def refresh(lake: Lake, echo: Callable[[str], None] = print, runs: RunLog | None = None,
+            workers: int = 1) -> dict[str, list[str]]:
+    """Bring every drive's derived tables up to date; the caller holds the writer lock.
+
+    Returns drive_id -> the views rewritten (drives already current are left out). Derived
+    files of drives no longer in the lake are removed. `workers` > 1 computes drives in that
+    many spawned processes; this process alone moves their files into place.
+    """
+    params = load_params(params_file(lake.root))
+    inputs = StampInputs.read(lake, params)
+    drives = lake_drives(lake)
+    runs = runs or RunLog(lake)
+    staging = lake.staging_dir()
+    todo = []
+    for drive in drives:
+        wanted = view_stamps(lake, drive, inputs)
+        have = stored_stamps(lake, drive.drive_id)
+        views = [v for v in DERIVED_VIEWS if have.get(v) != wanted[v]
+                 or not derived_path(lake, v, drive).exists()]
+        if views:
+            todo.append((drive, views, {**have, **wanted}))
+    rewritten: dict[str, list[str]] = {}
+    jobs = [(str(lake.root), d, params, v, str(staging)) for d, v, _ in todo]
+    try:
+        if workers > 1 and len(jobs) > 1:
+            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+            outcomes = pool.map(_safe_derive, jobs)
+        else:
+            pool, outcomes = None, map(_safe_derive, jobs)
+        t0 = time.perf_counter()
+        for (drive, views, stamps), staged in zip(todo, outcomes, strict=True):
+            if isinstance(staged, str):
+                line = f"{drive.drive_id}: derived tables not computed ({staged})"
+                echo(f"error: {line}")
+                runs.add(step="derive", status="failed", participant_id=drive.participant_id,
+                         drive_id=drive.drive_id, message=line)
+                continue
+            for view, path in staged.items():
+                target = derived_path(lake, view, drive)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(path, target)
+            write_bytes_atomic(_stamps_path(lake, drive.drive_id),
+                               json.dumps(stamps, sort_keys=True).encode())
+            rewritten[drive.drive_id] = views
+            runs.add(step="derive", status="ok", participant_id=drive.participant_id,
+                     drive_id=drive.drive_id, code_version="derive:1",
+                     params=params_hash(inputs.params), duration_s=time.perf_counter() - t0,
+                     message=f"rewrote {len(views)} of {len(DERIVED_VIEWS)}: {', '.join(views)}")
+            t0 = time.perf_counter()
+        if pool is not None:
+            pool.shutdown()
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    _drop_orphans(lake, {d.drive_id for d in drives})
+    return rewritten
+
+
+def _safe_derive(job) -> dict[str, Path] | str:
+    """`_derive_job`, with a SQL failure as its one-line message (the other drives go on)."""
+    try:
+        return _derive_job(job)
+    except (duckdb.Error, RuntimeError) as exc:
+        return str(exc).splitlines()[0]
+
+
+def _drop_orphans(lake: Lake, drive_ids: set[str]) -> None:
+    """Derived files and stamps of drives that left the lake."""
+    root = derived_dir(lake)
+    if not root.exists():
+        return
+    for path in root.glob("*/*/*/*.parquet"):
+        if path.stem not in drive_ids and not path.name.startswith("_"):
+            path.unlink()
+    for path in (root / STAMPS_DIR).glob("*.json"):
+        if path.stem not in drive_ids:
+            path.unlink()
