@@ -32,8 +32,8 @@ def _write_schema_files(lake: Lake) -> None:
     con = duckdb.connect()
     for view in DERIVED_VIEWS:
         if glob := derived_scan_glob(lake, view):
-            empty = con.execute(f"SELECT * FROM read_parquet('{glob}', hive_partitioning=false) "
-                                f"LIMIT 0").to_arrow_table()
+            empty = con.sql(f"SELECT * FROM read_parquet('{glob}', hive_partitioning=false) "
+                            f"LIMIT 0").to_arrow_table()
             write_parquet_atomic(empty, schema_path(derived_dir(lake) / view, True))
 
 

@@ -191,20 +191,23 @@ def test_bad_input_is_one_line_naming_the_file_and_others_still_ingest(cohort_co
         assert any(expect in line for line in lines), lines
     con = connect(tmp_path / "lake")
     ingested = {r[0] for r in con.execute("SELECT participant_id FROM drives").fetchall()}
-    assert "P02" in ingested and code == 0
+    assert "P02" in ingested
+    failed = "P01" not in ingested
+    assert code == (1 if failed else 0)  # a drive that failed fails the command; the rest land
     if fatal is True:
-        assert "P01" not in ingested and any(line.startswith("error: ") for line in lines)
+        assert failed and any(line.startswith("error: ") for line in lines)
     if fatal is False:
-        assert "P01" in ingested
+        assert not failed
 
 
 def test_truncated_video_keeps_what_decodes_and_says_so(cohort_copy, tmp_path):
     scene = _break(cohort_copy, "truncated_mp4")
     code, _, err = _run(cohort_copy, tmp_path / "lake")
-    assert code == 0 and str(scene) in err
+    assert str(scene) in err
     con = connect(tmp_path / "lake")
     rows = con.execute("SELECT scene_frames FROM drives WHERE participant_id = 'P01'").fetchall()
     assert rows == [] or rows[0][0] < 180  # either refused or only the decodable frames
+    assert code == (1 if rows == [] else 0)
 
 
 def test_nothing_ingestable_exits_non_zero(tmp_path):

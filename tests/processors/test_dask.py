@@ -95,8 +95,9 @@ def test_a_killed_worker_and_a_failing_drive_end_done_or_failed_and_a_rerun_comp
         os.rename(h, f)
     lines.clear()
     assert run(lake, only=PROCESSORS + ["objects"], echo=lines.append, progress=False) == 0
-    assert [line for line in lines if "current" in line] == \
-        [line for line in lines if broken_drive not in line]  # only the failed drive re-ran
+    notes = [line for line in lines if line.startswith("note:")]
+    assert notes and all("current" in line and broken_drive not in line for line in notes)
+    assert sum(line.startswith(broken_drive) for line in lines) == 1  # its summary row: re-ran
     assert connect(lake).execute(f"SELECT count(*) FROM motion WHERE drive_id = '{broken_drive}'"
                                  ).fetchone()[0] > 0
     _no_partial_files(lake)

@@ -32,7 +32,7 @@ def test_process_writes_every_processor_table_and_records_runs(lake):
     assert [(m[1], m[2], m[3]) for m in motion] == [(179, 1, 179)] * 2  # no marks: whole drives
     runs = con.execute("SELECT step, status, count(*) FROM runs WHERE step != 'ingest' "
                        "GROUP BY ALL ORDER BY ALL").fetchall()
-    assert runs == [("motion", "ok", 2), ("stoplines", "ok", 2)]
+    assert runs == [("derive", "ok", 4), ("motion", "ok", 2), ("stoplines", "ok", 2)]
     prov = con.execute("SELECT DISTINCT processor FROM motion").fetchall()
     assert prov == [(f"motion:{Motion.version}",)]
 

@@ -34,7 +34,8 @@ def _spec(size=(960, 540)) -> DriveSpec:
 def test_stop_line_shows_in_the_profile_roi_rows_the_geometry_predicts(tmp_path):
     spec = _spec()
     (tmp_path / "profile.toml").write_text(profile_toml(spec))
-    x0, y0, x1, y1 = load_profile(tmp_path / "profile.toml").cameras["scene"].stopline_box_px
+    x0, y0, x1, y1 = (round(v) for v in
+                      load_profile(tmp_path / "profile.toml").cameras["scene"].stopline_box_px)
     camera = SceneCamera(*spec.scene_size)
     line = Intersection("m", stop_line_m=50.0, centre_m=58.0, halts=False, stop_line_contrast=1.0)
     renderer = SceneRenderer(camera, np.random.default_rng(0), [line])
