@@ -17,11 +17,11 @@ from typing import Final
 
 from warehouse import Lake, connect
 
-# seed 2332: its four 55 s drives pass 13 intersections of all three kinds (4-way, T, Y): 2 stop
-# signs (right, straight), 4 signalised (left, right, straight), 7 uncontrolled (left, right,
-# straight)
-COHORT: Final = {"participants": 2, "drives": 2, "seed": 2332, "size": (960, 540),
-                 "duration_s": 55.0}
+# seed 2457 (picked from the route plans alone, before any was processed): its four 40 s drives
+# at 15 frames a second pass 8 intersections: 2 stop signs, 3 signalised, 3 uncontrolled, with
+# left, right and straight turns, by day and at night
+COHORT: Final = {"participants": 2, "drives": 2, "seed": 2457, "size": (960, 540), "fps": 15.0,
+                 "duration_s": 40.0}
 STAMP: Final = "demo.json"
 # the demo's processor settings, written into each participant's profile: the COCO detector on
 # every 3rd scene frame (the signage rule accounts for it) with a second pass on the upper
@@ -52,7 +52,8 @@ def _simulate_if_needed(out: Path) -> None:
           f"({COHORT['duration_s']:.0f} s each) into {out}")
     with tqdm(total=COHORT["participants"] * COHORT["drives"], unit="drive") as bar:
         simulate(out, COHORT["participants"], COHORT["drives"], COHORT["seed"], COHORT["size"],
-                 duration_s=COHORT["duration_s"], on_drive=lambda _d: bar.update(), workers=2)
+                 fps=COHORT["fps"], duration_s=COHORT["duration_s"],
+                 on_drive=lambda _d: bar.update(), workers=2)
     for profile in out.glob("*/profile.toml"):
         profile.write_text(profile.read_text() + PROFILE_OVERRIDES)
     stamp.write_text(wanted)
