@@ -135,7 +135,7 @@ def main() -> None:
     print(f"connection mode: {connection_mode(con)}")
     (n_frames,), t_base = _timed(lambda: con.execute("SELECT count(*) FROM frames").fetchone())
     rows, t_all = _timed(lambda: con.execute(
-        "SELECT count(*), count(entry_frame), sum(scans_approach) FROM visit_summary").fetchone())
+        "SELECT count(*), count(entry_frame), sum(scans_inside) FROM visit_summary").fetchone())
     one = con.execute("SELECT visit_id FROM visits LIMIT 1 OFFSET ?", [rows[0] // 2]).fetchone()[0]
     _, t_one = _timed(lambda: con.execute("SELECT * FROM visit_summary WHERE visit_id = ?",
                                           [one]).fetchall())
@@ -146,7 +146,7 @@ def main() -> None:
     shutil.rmtree(staging)
     print(f"baseline count(*) over {n_frames} frames: {t_base * 1000:.0f} ms")
     print(f"connect: {t_connect:.2f} s; visit_summary, all {rows[0]} visits ({rows[1]} with "
-          f"bounds, {rows[2]} approach scans): {t_all:.3f} s; connect + query "
+          f"bounds, {rows[2]} scans inside them): {t_all:.3f} s; connect + query "
           f"{t_connect + t_all:.2f} s (target <= 1 s); ratio to the frame count "
           f"{(t_connect + t_all) / t_base:.1f}x")
     print(f"visit_summary, one visit: {t_one * 1000:.0f} ms (target <= 30 ms)")

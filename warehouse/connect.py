@@ -58,11 +58,12 @@ def _typed_select(table_spec: TableSpec, scan: str, con: duckdb.DuckDBPyConnecti
     return f"SELECT {cols} FROM {scan}"
 
 
-def _scan(glob: str, hive: bool = False) -> str:
-    """The files of a glob, by column name; `hive`: with the partition columns of the path
-    (which lets a filter on participant skip other participants' files)."""
+def _scan(glob: str, hive: bool = False, by_name: bool = True) -> str:
+    """The files of a glob; `hive`: with the partition columns of the path (which lets a
+    filter on participant skip other participants' files); `by_name`: files may differ in
+    their columns (older writers), at the price of reading every file's schema to bind."""
     return (f"read_parquet({_quote(glob)}, hive_partitioning={str(hive).lower()}, "
-            f"union_by_name=true)")
+            f"union_by_name={str(by_name).lower()})")
 
 
 def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConnection,
@@ -82,8 +83,8 @@ def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConne
     if not lake.files(table_spec.name) and not (
             persistent and schema_path(lake.table_dir(table_spec.name), table_spec.per_drive).exists()):
         return _empty_select(table_spec)
-    select = _typed_select(table_spec, _scan(lake.table_glob(table_spec.name),
-                                             table_spec.per_drive), con)
+    select = _typed_select(table_spec, _scan(lake.table_glob(table_spec.name), table_spec.per_drive,
+                                             by_name=not lake.uniform(table_spec.name)), con)
     if drive is not None and table_spec.name == "runs":
         select += f" WHERE drive_id = {_quote(drive.drive_id)}"
     return select
@@ -141,7 +142,9 @@ def _define_derived(con: duckdb.DuckDBPyConnection, lake: Lake, text: str,
         view = statement_view(statement)
         glob = derived_scan_glob(lake, view, persistent) if view in DERIVED_VIEWS else None
         if glob:
-            con.execute(f"CREATE OR REPLACE VIEW {view} AS SELECT * FROM {_scan(glob)}")
+            # one SQL wrote every file of a view: one schema, bound from the first file
+            con.execute(f"CREATE OR REPLACE VIEW {view} AS SELECT * FROM "
+                        f"{_scan(glob, by_name=False)}")
             continue
         con.execute(statement)
         if view in DERIVED_VIEWS and not persistent:  # no files: an empty lake, cheap to snapshot

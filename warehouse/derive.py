@@ -15,7 +15,6 @@ grow with the frames), and otherwise computes the views live and says so.
 
 from __future__ import annotations
 
-import datetime as dt
 import hashlib
 import json
 import os
@@ -86,15 +85,23 @@ def schema_path(folder: Path, per_drive: bool) -> Path:
     return folder.joinpath(*SCHEMA_PARTITION, SCHEMA_FILE) if per_drive else folder / SCHEMA_FILE
 
 
-def _data_files(folder: Path) -> list[Path]:
-    return [p for p in folder.glob("*/*/*.parquet") if not p.name.startswith("_")]
+def _has_data(folder: Path) -> bool:
+    """Whether a derived view's folder holds a drive's file (stops at the first)."""
+    if not folder.is_dir():
+        return False
+    for participant in os.scandir(folder):
+        for day in os.scandir(participant.path) if participant.is_dir() else ():
+            if any(f.name.endswith(".parquet") and not f.name.startswith("_")
+                   for f in os.scandir(day.path)):
+                return True
+    return False
 
 
 def derived_scan_glob(lake: Lake, view: str, persistent: bool = False) -> str | None:
     """The glob of a derived view's files; None where it has none (nor, `persistent`, a
     schema file)."""
     folder = derived_dir(lake) / view
-    if _data_files(folder) or (persistent and schema_path(folder, True).exists()):
+    if _has_data(folder) or (persistent and schema_path(folder, True).exists()):
         return derived_glob(lake, view)
     return None
 
@@ -159,9 +166,9 @@ def lake_drives(lake: Lake) -> list[DriveKey]:
     return out
 
 
-def _file_sig(path: Path) -> tuple[int, int] | None:
+def _file_sig(path: str) -> tuple[int, int] | None:
     try:
-        st = path.stat()
+        st = os.stat(path)
     except FileNotFoundError:
         return None
     return st.st_size, st.st_mtime_ns
@@ -177,7 +184,7 @@ class StampInputs:
 
     @classmethod
     def read(cls, lake: Lake, params: list[Param]) -> StampInputs:
-        marks = tuple((p.name, _file_sig(p)) for p in lake.files("marks"))
+        marks = tuple((p.name, _file_sig(str(p))) for p in lake.files("marks"))
         runs: dict[str, dict[str, str]] = {}
         files = lake.files("runs")
         if files:
@@ -205,8 +212,9 @@ def _view_inputs(view: str) -> tuple[str, tuple[str, ...], tuple[str, ...], bool
 
 def view_stamps(lake: Lake, drive: DriveKey, inputs: StampInputs) -> dict[str, str]:
     """Each derived view's stamp for one drive."""
-    day = dt.date.fromisoformat(drive.drive_date)
-    sigs = {t: _file_sig(lake.drive_path(t, drive.participant_id, day, drive.drive_id))
+    tail = (f"participant_id={drive.participant_id}{os.sep}drive_date={drive.drive_date}"
+            f"{os.sep}{drive.drive_id}.parquet")  # Lake.drive_path, without pathlib's cost
+    sigs = {t: _file_sig(os.path.join(lake.root, t, tail))
             for t, spec in TABLES.items() if spec.per_drive}
     runs = repr(sorted(inputs.runs.get(drive.drive_id, {}).items()))
     out = {}

@@ -27,6 +27,7 @@ from warehouse.schemas import TABLES, TableSpec, spec
 LAKE_ENV: Final = "DRIVELAKE_LAKE"
 DEFAULT_LAKE_DIR: Final = "drivelake_lake"
 ROW_GROUP_ROWS: Final = 64_000
+VERSIONS_FILE: Final = "_schema_versions"  # which schema versions a table's files were written in
 STAGING: Final = ".staging"  # files written by workers, committed (renamed) by the lock holder
 LOCK_WAIT_S: Final = 30.0
 
@@ -166,11 +167,31 @@ class Lake:
         write_parquet_atomic(conformed, path)
         return path
 
+    def _note_version(self, name: str) -> None:
+        """Record the schema version of a file about to land in table `name`. The record starts
+        with the table's first file; a table that has files but no record (an older writer)
+        never gets one, so its files are always read as possibly different."""
+        record = self.table_dir(name) / VERSIONS_FILE
+        version = str(spec(name).version)
+        if record.exists():
+            known = set(record.read_text().split())
+            if version not in known:
+                write_bytes_atomic(record, "\n".join(sorted(known | {version})).encode())
+        elif not self.files(name):
+            write_bytes_atomic(record, version.encode())
+
+    def uniform(self, name: str) -> bool:
+        """Whether every file of table `name` has the current declared schema (readers may
+        then bind to one file's schema instead of every file's)."""
+        record = self.table_dir(name) / VERSIONS_FILE
+        return record.exists() and record.read_text().split() == [str(spec(name).version)]
+
     def commit_drive(self, name: str, staged: Path, participant_id: str, drive_date: dt.date,
                      drive_id: str) -> Path:
         """Move a staged file into the table (atomic rename); drop the drive's stale copies."""
         path = self.drive_path(name, participant_id, drive_date, drive_id)
         path.parent.mkdir(parents=True, exist_ok=True)
+        self._note_version(name)
         os.replace(staged, path)
         _fsync_dir(path.parent)
         for stale in self.table_dir(name).glob(f"participant_id={participant_id}/*/{drive_id}.parquet"):
@@ -185,6 +206,7 @@ class Lake:
             raise ValueError(f"{name} is a per-drive table")
         conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
         path = self.table_dir(name) / f"{file_stem}.parquet"
+        self._note_version(name)
         write_parquet_atomic(conformed, path)
         return path
 
