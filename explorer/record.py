@@ -185,7 +185,8 @@ def _events(rec: rr.RecordingStream, data: ExplorerData) -> int:
 def _summary_text(data: ExplorerData) -> str:
     keys = ("visit_id", "signage", "maneuver", "entry_frame", "entry_rule", "exit_frame",
             "exit_rule", "time_inside_s", "dist_inside_m", "n_halts", "scans_approach",
-            "scans_inside", "scans_near_entry", "max_yaw_near_entry_deg", "reason")
+            "scans_inside", "scans_near_entry", "max_yaw_near_entry_deg", "scans_missing",
+            "reason")
     parts = [f"# {data.window.visit_id or data.window.drive_id}"]
     for row in data.summary:
         parts.append("\n".join(f"- **{k}**: {row.get(k)}" for k in keys))

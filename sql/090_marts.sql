@@ -1,6 +1,7 @@
 -- marts: one row per visit, and the cohort by participant and month.
--- Scan counts are NULL where the head pose was not measured (`scans_missing` says why: no
--- cabin video, head pose not run or failed); 0 means measured and none.
+-- Scan counts are NULL where they were not measured (`scans_missing` says why: no cabin
+-- video, head pose not run or failed, or no bounds to measure the zones from); 0 means
+-- measured and none.
 
 CREATE OR REPLACE VIEW visit_summary AS
 WITH scans AS (
@@ -22,19 +23,22 @@ SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, m.labe
        (SELECT count(*) FROM halts h WHERE h.participant_id = v.participant_id
           AND h.drive_id = v.drive_id AND h.end_frame >= v.start_frame
           AND h.start_frame <= v.end_frame) AS n_halts,
-       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_approach, 0) END AS scans_approach,
-       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_inside, 0) END AS scans_inside,
-       CASE WHEN p.headpose_missing IS NULL THEN coalesce(s.n_near_entry, 0) END
+       CASE WHEN z.scans_missing IS NULL THEN coalesce(s.n_approach, 0) END AS scans_approach,
+       CASE WHEN z.scans_missing IS NULL THEN coalesce(s.n_inside, 0) END AS scans_inside,
+       CASE WHEN z.scans_missing IS NULL THEN coalesce(s.n_near_entry, 0) END
            AS scans_near_entry,
        s.max_yaw_approach_deg, s.max_yaw_inside_deg, s.max_yaw_near_entry_deg,
-       p.headpose_missing AS scans_missing,
+       z.scans_missing,
        coalesce(v.reason, b.reason) AS reason
 FROM visits v
 LEFT JOIN drives d USING (participant_id, drive_id)
 LEFT JOIN marks m USING (mark_id)
 LEFT JOIN bounds b USING (visit_id)
 LEFT JOIN scans s USING (visit_id)
-LEFT JOIN stg_processor_missing p USING (participant_id, drive_id);
+LEFT JOIN stg_processor_missing p USING (participant_id, drive_id)
+CROSS JOIN LATERAL (  -- the zones are measured from entry: none without bounds
+    SELECT coalesce(p.headpose_missing,
+                    CASE WHEN b.entry_frame IS NULL THEN 'no bounds' END) AS scans_missing) z;
 
 CREATE OR REPLACE VIEW participant_month AS
 SELECT participant_id, strftime(drive_date, '%Y-%m') AS month, signage, maneuver,

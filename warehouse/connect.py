@@ -11,7 +11,6 @@ from __future__ import annotations
 import datetime as dt
 import os
 from importlib import resources
-from pathlib import Path
 from typing import Any, Final
 
 import duckdb

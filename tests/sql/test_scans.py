@@ -87,3 +87,12 @@ def test_scan_counts_are_null_where_the_head_pose_was_not_measured_and_zero_wher
     _ran(lake, "headpose")
     _cabin(lake, {})  # measured: the driver looked ahead throughout
     assert summary(lake) == (125, 0, 0, None)
+
+
+def test_a_visit_without_bounds_has_no_zones_to_count_scans_in(tmp_path):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects", "motion", "stoplines", "headpose")  # measured: no sign, no turn
+    _cabin(lake, _yaw((108, [30, 40, 60, 40, 30])))
+    row = connect(lake).execute("SELECT entry_frame, scans_approach, scans_inside, scans_missing, "
+                                "reason FROM visit_summary").fetchone()
+    assert row == (None, None, None, "no bounds", "none_straight")
