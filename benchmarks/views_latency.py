@@ -151,7 +151,7 @@ def main() -> None:
           f"{(t_connect + t_all) / t_base:.1f}x")
     print(f"visit_summary, one visit: {t_one * 1000:.0f} ms (target <= 30 ms)")
     print(f"one drive's derived tables recomputed: {t_drive:.2f} s")
-    if args.drives * args.visits_per_drive <= 20_000:
+    if rows[0] <= 20_000:  # live binding and snapshots take minutes beyond
         live, t_live = _timed(lambda: connect(lake, live=False, params=_other_params(lake)))
         _, t_live_q = _timed(lambda: live.execute("SELECT count(*) FROM visit_summary").fetchone())
         print(f"the same with the views computed live (other parameters): connect "

@@ -212,9 +212,7 @@ def _view_inputs(view: str) -> tuple[str, tuple[str, ...], tuple[str, ...], bool
 
 def view_stamps(lake: Lake, drive: DriveKey, inputs: StampInputs) -> dict[str, str]:
     """Each derived view's stamp for one drive."""
-    tail = (f"participant_id={drive.participant_id}{os.sep}drive_date={drive.drive_date}"
-            f"{os.sep}{drive.drive_id}.parquet")  # Lake.drive_path, without pathlib's cost
-    sigs = {t: _file_sig(os.path.join(lake.root, t, tail))
+    sigs = {t: _file_sig(lake.drive_file(t, drive.participant_id, drive.drive_date, drive.drive_id))
             for t, spec in TABLES.items() if spec.per_drive}
     runs = repr(sorted(inputs.runs.get(drive.drive_id, {}).items()))
     out = {}

@@ -140,8 +140,13 @@ class Lake:
                       if not p.name.startswith("_")) if base.exists() else []
 
     def drive_path(self, name: str, participant_id: str, drive_date: dt.date, drive_id: str) -> Path:
-        return (self.table_dir(name) / f"participant_id={participant_id}"
-                / f"drive_date={drive_date.isoformat()}" / f"{drive_id}.parquet")
+        return Path(self.drive_file(name, participant_id, drive_date.isoformat(), drive_id))
+
+    def drive_file(self, name: str, participant_id: str, drive_date: str, drive_id: str) -> str:
+        """`drive_path` as a string from an ISO date (cheap enough for every drive of a study
+        on every connect)."""
+        return os.path.join(self.root, name, f"participant_id={participant_id}",
+                            f"drive_date={drive_date}", f"{drive_id}.parquet")
 
     def write_drive(self, name: str, table: pa.Table, participant_id: str,
                     drive_date: dt.date, drive_id: str) -> Path:
