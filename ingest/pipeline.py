@@ -161,6 +161,35 @@ def _camera_problems(camera: str, result: CameraResult) -> list[str]:
     return out
 
 
+def _span(start: dt.datetime, end: dt.datetime) -> str:
+    return f"{start:%Y-%m-%d %H:%M:%S}-{end:%H:%M:%S} UTC" if start.date() == end.date() else (
+        f"{start:%Y-%m-%d %H:%M:%S} - {end:%Y-%m-%d %H:%M:%S} UTC")
+
+
+def log_overlap_problems(log: DriveLog, start_utc: dt.datetime,
+                         end_utc: dt.datetime) -> list[str]:
+    """The log's usable time span checked against the video's: none in common is an error
+    (a wrong camera clock or time zone, or another drive's log); a part in common a warning
+    with the share of the video the log covers. Fixes outside the video stay in the lake,
+    but the views never make a visit of them."""
+    times = [w.ts_utc for w in log.waypoints if w.usable]
+    if not times:
+        return []
+    log_start, log_end = min(times), max(times)
+    video_s = max((end_utc - start_utc).total_seconds(), 1e-6)
+    common_s = (min(end_utc, log_end) - max(start_utc, log_start)).total_seconds()
+    spans = f"log {_span(log_start, log_end)}, video {_span(start_utc, end_utc)}"
+    if common_s < 0 or (common_s == 0 and video_s > 1e-6):
+        raise DriveError(f"{log.path}: the drive log does not overlap the video ({spans}); "
+                         f"check the camera clock and the profile's time_zone, or move the log "
+                         f"to its own drive")
+    share = min(1.0, common_s / video_s)
+    if share < 0.999:
+        return [f"{log.path}: the drive log covers {share:.0%} of the video ({spans}); "
+                f"marks passed outside it give no visit"]
+    return []
+
+
 def file_fingerprints(src: DriveSource) -> dict[Path, str | None]:
     """The content fingerprint of every input file of a drive (read once per ingest)."""
     files = [src.profile_file, *src.videos] + ([src.log_file] if src.log_file else [])
@@ -232,6 +261,8 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     valid = np.flatnonzero(~np.isnan(scene.clock.utc_s))
     start_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[0]]), dt.UTC)
     end_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[-1]]), dt.UTC)
+    if log is not None:
+        problems += log_overlap_problems(log, start_utc, end_utc)
     drive_id = f"{src.participant_id}_{start_utc.strftime('%Y%m%dT%H%M%S')}"
     drive_date = start_utc.astimezone(zoneinfo.ZoneInfo(profile.time_zone)).date()
     keys = {"participant_id": src.participant_id, "drive_id": drive_id}

@@ -23,7 +23,8 @@ WHERE f.camera = 'scene' AND f.ts_utc IS NOT NULL AND f.dist_m IS NOT NULL;
 -- t) lies in the last block starting at or before it.
 CREATE OR REPLACE VIEW stg_odometer_blocks AS
 WITH b AS (
-    SELECT drive_no, block, min(dist_m) AS lo_m, max(dist_m) AS hi_m, min(time_s) AS lo_s
+    SELECT drive_no, block, min(dist_m) AS lo_m, max(dist_m) AS hi_m, min(time_s) AS lo_s,
+           max(time_s) AS hi_s
     FROM stg_scene_odometer GROUP BY ALL
 )
 SELECT *,

@@ -10,8 +10,9 @@
 -- 3. The approach point's position along the segment is carried onto the odometer (`dist_m`
 --    of the scene frames at the two fixes), which is steadier than GPS time when speed varies;
 --    the window is the scene frames within visit_half_window_m of that odometer value.
--- 4. Passes that come no nearer than visit_max_approach_m, or whose nearest segment spans a
---    GPS gap, or whose drive has no odometer, are kept with a `reason` and no window.
+-- 4. Passes whose closest approach falls outside the video's time span (a log that ran longer
+--    than the camera), that come no nearer than visit_max_approach_m, whose nearest segment
+--    spans a GPS gap, or whose drive has no odometer, are kept with a `reason` and no window.
 
 CREATE OR REPLACE MACRO east_m(lon, mark_lat, mark_lon) AS
     6371008.8 * radians(lon - mark_lon) * cos(radians(mark_lat));
@@ -109,7 +110,8 @@ GROUP BY ALL;
 
 CREATE OR REPLACE VIEW visits AS
 WITH drive_odo AS (
-    SELECT k.participant_id, k.drive_id, min(b.lo_m) AS first_odo_m, max(b.hi_m) AS drive_dist_m
+    SELECT k.participant_id, k.drive_id, min(b.lo_m) AS first_odo_m, max(b.hi_m) AS drive_dist_m,
+           min(b.lo_s) AS video_start_s, max(b.hi_s) AS video_end_s
     FROM stg_odometer_blocks b JOIN stg_drive_keys k USING (drive_no)
     GROUP BY ALL
 ), fix_probes AS (  -- the odometer at both fixes of the nearest segment
@@ -130,6 +132,8 @@ WITH drive_odo AS (
            + p.frac * (coalesce(f.b_odo_m, d.first_odo_m) - coalesce(f.a_odo_m, d.first_odo_m))
                AS closest_dist_m,
            CASE
+               WHEN epoch(p.a_ts) + p.frac * p.span_s NOT BETWEEN d.video_start_s AND d.video_end_s
+                   THEN 'outside_video'
                WHEN p.approach_m > param('visit_max_approach_m') THEN 'too_far'
                WHEN p.span_s > param('visit_max_gps_gap_s') THEN 'gps_gap'
                WHEN d.first_odo_m IS NULL THEN 'no_odometer'
@@ -163,9 +167,10 @@ SELECT c.participant_id, c.drive_id,
        w.closest_frame, w.closest_ts_utc, c.closest_dist_m,
        w.start_frame, w.start_ts_utc, w.start_dist_m,
        b.at_frame AS end_frame, b.at_ts_utc AS end_ts_utc, b.at_dist_m AS end_dist_m,
-       coalesce(c.closest_dist_m - param('visit_half_window_m') < 0, false) AS clipped_start,
-       coalesce(c.closest_dist_m + param('visit_half_window_m') > c.drive_dist_m, false)
-           AS clipped_end,
+       CASE WHEN c.reason IS NULL  -- NULL: no window, so nothing to clip
+           THEN c.closest_dist_m - param('visit_half_window_m') < 0 END AS clipped_start,
+       CASE WHEN c.reason IS NULL
+           THEN c.closest_dist_m + param('visit_half_window_m') > c.drive_dist_m END AS clipped_end,
        c.reason
 FROM closest c
 LEFT JOIN win w USING (participant_id, drive_id, mark_id, pass_no)

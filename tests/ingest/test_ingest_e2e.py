@@ -166,6 +166,15 @@ def _break(src: Path, how: str) -> Path:
         lines.append("2026-99-99T00:00:00Z,1,2")
         log.write_text("\n".join(lines) + "\n")
         return log
+    if how in ("log_years_off", "log_partial"):
+        log = drive / "drive_log.csv"
+        header, *rows = log.read_text().splitlines()
+        if how == "log_partial":  # the logger started half-way through the video
+            rows = rows[len(rows) // 2:]
+        else:  # the camera clock was 7 years off the logger's
+            rows = [row.replace("2026-", "2019-", 1) for row in rows]
+        log.write_text("\n".join([header, *rows]) + "\n")
+        return log
     if how == "broken_profile":
         profile = src / "P01" / "profile.toml"
         profile.write_text(profile.read_text().replace("clock_box_px", "clock_box"))
@@ -177,7 +186,9 @@ def _break(src: Path, how: str) -> Path:
     ("truncated_mp4", None, None),  # decided below: either fails or keeps the readable frames
     ("zero_byte", True, "empty file (0 bytes)"),
     ("missing_cabin", False, "no cabin video"),
-    ("junk_log", False, "unparseable line(s)"),
+    ("junk_log", False, "2 line(s) rejected: line 3 ("),
+    ("log_years_off", True, "the drive log does not overlap the video (log 2019-"),
+    ("log_partial", False, "% of the video"),
     ("broken_profile", True, "[scene.overlay"),
 ])
 def test_bad_input_is_one_line_naming_the_file_and_others_still_ingest(cohort_copy, tmp_path,

@@ -23,8 +23,9 @@ def _north(lat_m: float, east_m: float = 0.0) -> tuple[float, float]:
 
 
 def _drive(lake: Lake, odometer, fixes_every_s: float = 2.0, skip=(), duration_s: float = 40.0,
-           frames: bool = True) -> None:
-    """A drive at 10 Hz frames whose position along a north-south road is odometer(t)."""
+           frames: bool = True, video_s: tuple[float, float] | None = None) -> None:
+    """A drive at 10 Hz frames whose position along a north-south road is odometer(t); the
+    camera records `video_s` (from, to) of the log's time, all of it by default."""
     keys = {"participant_id": "P01", "drive_id": DRIVE}
     fix_times = [t for t in [i * fixes_every_s for i in range(int(duration_s / fixes_every_s) + 1)]
                  if not any(a <= t <= b for a, b in skip)]
@@ -35,10 +36,14 @@ def _drive(lake: Lake, odometer, fixes_every_s: float = 2.0, skip=(), duration_s
                      "lon_deg": lon, "flag": "ok", "usable": True})
     lake.write_drive("waypoints", pa.Table.from_pylist(rows), "P01", DAY, DRIVE)
     if frames:
-        n = int(duration_s * 10) + 1
+        v0, v1 = video_s or (0.0, duration_s)
+        n = int(round((v1 - v0) * 10)) + 1
+        odo0 = abs_travel(odometer, v0)
         lake.write_drive("frames", pa.Table.from_pylist([
-            {**keys, "camera": "scene", "frame": k, "ts_utc": T0 + dt.timedelta(seconds=k / 10),
-             "dist_m": abs_travel(odometer, k / 10)} for k in range(n)]), "P01", DAY, DRIVE)
+            {**keys, "camera": "scene", "frame": k,
+             "ts_utc": T0 + dt.timedelta(seconds=v0 + k / 10),
+             "dist_m": round(abs_travel(odometer, v0 + k / 10) - odo0, 6)} for k in range(n)]),
+            "P01", DAY, DRIVE)
 
 
 def abs_travel(odometer, t: float, step: float = 0.01) -> float:
@@ -96,6 +101,19 @@ def test_implausible_passes_are_kept_with_a_reason(tmp_path):
     rows = {r[0]: r for r in _visits(lake)}
     assert rows["far"][5] == "too_far" and rows["far"][3] is None
     assert rows["gap"][5] == "gps_gap"
+
+
+def test_a_log_longer_than_the_video_gives_visits_only_where_the_video_runs(tmp_path):
+    """The phantom-visit case: the logger ran 5 min, the camera 10 s in the middle of it."""
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t, duration_s=300.0, video_s=(150.0, 160.0))
+    _marks(lake, ("before", 500.05, 0.0), ("during", 1550.05, 0.0), ("after", 1660.05, 0.0))
+    rows = {r[0]: r for r in connect(lake).execute(
+        "SELECT mark_id, closest_frame, start_frame, end_frame, clipped_start, clipped_end, "
+        "reason FROM visits").fetchall()}
+    assert rows["during"] == ("during", 51, 0, 100, True, True, None)
+    assert rows["before"] == ("before", None, None, None, None, None, "outside_video")
+    assert rows["after"][1:4] == (None, None, None) and rows["after"][6] == "outside_video"
 
 
 def test_drive_without_frames_gives_a_reason_not_an_error(tmp_path):
