@@ -21,17 +21,19 @@ from tqdm import tqdm
 
 from ingest.clock import ClockFit, fit_clock
 from ingest.discover import DriveSource, camera_files, discover
+from ingest.drive_clock import ClockChoice, ClockSourceError, clock_without_overlay, log_speed_track
 from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
 from ingest.overlay.parse import parse_clock
+from ingest.motion_signal import MotionSignal
 from ingest.overlay.reader import OverlayRead, read_overlay
-from ingest.profile import PROFILE_NAME, Profile, ProfileError, load_profile
+from ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
 from ingest.speed import SpeedTrack, speed_track
 from media.video import VideoError, VideoInfo, fingerprint, iter_frames, probe
 from warehouse import Lake, RunLog, params_hash
 from warehouse.derive import refresh
 from warehouse.schemas import UTC_TS, WAYPOINTS
 
-INGEST_VERSION: Final = "ingest-2"  # bump when the same input would give other rows
+INGEST_VERSION: Final = "ingest-3"  # bump when the same input would give other rows
 
 
 class DriveError(RuntimeError):
@@ -42,9 +44,13 @@ class DriveError(RuntimeError):
 class CameraResult:
     files: list[Path]
     info: VideoInfo
-    read: OverlayRead | None  # None: no overlay on this camera
+    read: OverlayRead | None  # None: no overlay read on this camera
     clock: ClockFit
     speed: SpeedTrack
+    pts_s: np.ndarray
+    segment: np.ndarray
+    clock_choice: ClockChoice | None = None  # the scene camera's
+    decode_error: str | None = None
 
 
 @dataclass
@@ -64,41 +70,86 @@ def _local_array(shown: list[dt.datetime | None]) -> pa.Array:
     return pa.array(shown, type=pa.timestamp("us"))
 
 
-def _read_camera(files: list[Path], profile: Profile, camera: str,
-                 bar: tqdm, scene_clock: ClockFit | None = None,
-                 scene_pts: np.ndarray | None = None) -> CameraResult:
-    spec = profile.cameras[camera]
-    infos = [probe(f) for f in files]
-    info = infos[0]
-    bar.reset(total=sum(i.n_frames for i in infos) or None)
-    bar.set_description(f"{camera}")
-    if spec.overlay is None:
-        pts, seg = [], []
+def _decode_plain(files: list[Path], bar: tqdm,
+                  motion: MotionSignal | None) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """Container times and segments of every frame (feeding `motion`), and a decode error
+    part-way (the frames before it are kept)."""
+    pts, seg = [], []
+    try:
         for frame in iter_frames(files):
             pts.append(frame.pts_s)
             seg.append(frame.segment)
+            if motion is not None:
+                motion.push(frame.gray(), frame.pts_s)
             bar.update()
-        pts_a = np.asarray(pts)
-        assert scene_clock is not None and scene_pts is not None
-        utc = np.interp(pts_a, scene_pts, scene_clock.utc_s)  # same start assumed: flagged
-        clock = ClockFit(np.interp(pts_a, scene_pts, scene_clock.local_s), utc,
-                         ["no_overlay"] * len(pts_a), 0, 0, 0)
-        read = None
+    except VideoError as exc:
+        if not pts:
+            raise
+        return np.asarray(pts), np.asarray(seg, np.int16), str(exc)
+    return np.asarray(pts), np.asarray(seg, np.int16), None
+
+
+def _motion_rows(spec: CameraSpec, info: VideoInfo) -> tuple[int, int] | None:
+    if spec.motion_rows_px is None or not info.height_px:
+        return None
+    scale = info.height_px / spec.size_px[1]
+    return int(spec.motion_rows_px[0] * scale), int(spec.motion_rows_px[1] * scale)
+
+
+def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profile: Profile,
+                                log: DriveLog | None, folder: Path,
+                                bar: tqdm) -> tuple[CameraResult, list[str]]:
+    spec = profile.camera("scene")
+    motion = MotionSignal(_motion_rows(spec, infos[0]))
+    pts, seg, decode_error = _decode_plain(files, bar, motion)
+    try:
+        clock, choice, problems = clock_without_overlay(
+            pts, motion.values(), log, profile, files, folder, infos[0].creation_time)
+    except ClockSourceError as exc:
+        raise DriveError(str(exc)) from None
+    speed = log_speed_track(clock.utc_s, log)
+    return CameraResult(files, infos[0], None, clock, speed, pts, seg, choice,
+                        decode_error), problems
+
+
+def _read_camera(files: list[Path], profile: Profile, camera: str, bar: tqdm,
+                 scene: CameraResult | None = None) -> CameraResult:
+    """Read one camera whose clock is its own overlay or, without one, the scene's (by
+    container time, assumed to start together: flagged `no_overlay`)."""
+    spec = profile.camera(camera)
+    infos = [probe(f) for f in files]
+    bar.reset(total=sum(i.n_frames for i in infos) or None)
+    bar.set_description(f"{camera}")
+    if spec.overlay is None:
+        assert scene is not None
+        pts, seg, decode_error = _decode_plain(files, bar, None)
+        utc = np.interp(pts, scene.pts_s, scene.clock.utc_s)
+        clock = ClockFit(np.interp(pts, scene.pts_s, scene.clock.local_s), utc,
+                         ["no_overlay"] * len(pts), 0, 0, 0)
         speed = speed_track(None, utc, profile.max_speed_mps, profile.max_accel_mps2)
-        return CameraResult(files, info, read, clock, speed)
+        return CameraResult(files, infos[0], None, clock, speed, pts, seg,
+                            decode_error=decode_error)
     read = read_overlay(files, spec, on_frame=lambda _f: bar.update())
     clock = fit_clock(read.overlay_times(), read.pts_s, read.segment, profile.time_zone)
     speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps,
                         profile.max_accel_mps2, spec.overlay.speed_lag_s)
-    return CameraResult(files, info, read, clock, speed)
+    ok_share = float(np.mean([f == "ok" for f in clock.time_flag])) if clock.time_flag else 0.0
+    choice = ClockChoice("overlay", f"{clock.n_ticks} second ticks; time read on "
+                                    f"{ok_share:.0%} of frames", round(ok_share, 4))
+    return CameraResult(files, infos[0], read, clock, speed, read.pts_s, read.segment, choice,
+                        read.decode_error)
+
+
+def _uses_overlay(profile: Profile) -> bool:
+    return profile.camera("scene").overlay is not None and profile.clock.source in ("auto",
+                                                                                   "overlay")
 
 
 def _frames_table(camera: str, result: CameraResult, keys: dict[str, str],
                   dist_m: np.ndarray) -> pa.Table:
     n = len(result.clock.utc_s)
-    pts = result.read.pts_s if result.read else np.full(n, np.nan)
+    pts, segment = result.pts_s, result.segment
     shown = result.read.overlay_times() if result.read else [None] * n
-    segment = result.read.segment if result.read else np.zeros(n, np.int16)
     return pa.table({
         "participant_id": [keys["participant_id"]] * n, "drive_id": [keys["drive_id"]] * n,
         "camera": [camera] * n, "frame": np.arange(n, dtype=np.int64),
@@ -143,8 +194,8 @@ def _clock_hint(read: OverlayRead | None) -> str:
 
 def _camera_problems(camera: str, result: CameraResult) -> list[str]:
     out = []
-    if result.read and result.read.decode_error:
-        out.append(result.read.decode_error)
+    if result.decode_error:
+        out.append(result.decode_error)
     files = result.files[0] if len(result.files) == 1 else result.files[0].parent
     clock = result.clock
     n = len(clock.time_flag)
@@ -222,10 +273,10 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
         except ProfileError as exc:
             raise DriveError(str(exc)) from None
     problems: list[str] = []
-    scene_files = camera_files(src.videos, profile.cameras["scene"].file_glob)
+    scene_files = camera_files(src.videos, profile.camera("scene").file_glob)
     if not scene_files:
         raise DriveError(f"{src.folder}: no scene video matching "
-                         f"{profile.cameras['scene'].file_glob!r}")
+                         f"{profile.camera('scene').file_glob!r}")
     log: DriveLog | None = None
     if src.log_file is None:
         problems.append(f"{src.folder}: no drive log (*.csv or *.gpx); waypoints left empty")
@@ -237,7 +288,12 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
             problems.append(f"{exc}; waypoints left empty")
     with tqdm(total=None, unit="frame", leave=False, disable=not progress) as bar:
         try:
-            scene = _read_camera(scene_files, profile, "scene", bar)
+            if _uses_overlay(profile):
+                scene = _read_camera(scene_files, profile, "scene", bar)
+            else:
+                scene, clock_problems = _read_scene_without_overlay(
+                    scene_files, [probe(f) for f in scene_files], profile, log, src.folder, bar)
+                problems += clock_problems
         except VideoError as exc:
             raise DriveError(str(exc)) from None
         if np.isnan(scene.clock.utc_s).all():
@@ -251,8 +307,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
                                 f"{profile.cameras['cabin'].file_glob!r}")
             else:
                 try:
-                    cabin = _read_camera(cabin_files, profile, "cabin", bar, scene.clock,
-                                         scene.read.pts_s if scene.read else None)
+                    cabin = _read_camera(cabin_files, profile, "cabin", bar, scene)
                 except VideoError as exc:
                     problems.append(f"{exc} (cabin left out)")
     problems += _camera_problems("scene", scene)
@@ -286,6 +341,9 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
         "log_fingerprint": fingerprints[src.log_file] if log else None,
         **_camera_columns("scene", scene, fingerprints),
         **_camera_columns("cabin", cabin, fingerprints),
+        "clock_source": scene.clock_choice.source if scene.clock_choice else None,
+        "clock_evidence": scene.clock_choice.evidence if scene.clock_choice else None,
+        "clock_confidence": scene.clock_choice.confidence if scene.clock_choice else None,
         "n_waypoints": len(log.waypoints) if log else 0,
         "dist_m": float(np.nanmax(scene_dist)) if not np.isnan(scene_dist).all() else None,
         "problems": problems,

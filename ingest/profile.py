@@ -23,7 +23,8 @@ from media.boxes import PROFILE_SIZES_PX, inside, scale_box
 
 PROFILE_NAME: Final = "profile.toml"
 CAMERAS: Final = ("scene", "cabin")
-TOP_KEYS: Final = ("vehicle", "time_zone", "ingest", "processors", *CAMERAS)
+TOP_KEYS: Final = ("vehicle", "time_zone", "clock", "ingest", "processors", *CAMERAS)
+CLOCK_SOURCES: Final = ("auto", "overlay", "log", "creation_time", "file_name", "start_utc")
 
 
 class ProfileError(ValueError):
@@ -41,6 +42,16 @@ class OverlaySpec:
     date_order: str = "YMD"
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
+
+
+@dataclass(frozen=True)
+class ClockSpec:
+    """`[clock]`: where the drive clock comes from when the scene has no overlay (or always,
+    with `source`); `file_time_pattern` is a strptime pattern found in the scene file name
+    (local time, e.g. '%Y%m%d_%H%M%S')."""
+
+    source: str = "auto"
+    file_time_pattern: str | None = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,7 @@ class Profile:
     max_speed_mps: float = 70.0
     max_accel_mps2: float = 8.0
     processors: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    clock: ClockSpec = field(default_factory=ClockSpec)
 
     def camera(self, name: str) -> CameraSpec:
         """The camera's section, or the defaults where the profile has none."""
@@ -103,7 +115,8 @@ class Profile:
 
     def ingest_sections(self) -> dict[str, Any]:
         """Everything ingest reads: the clock and speed come from these alone."""
-        return {"time_zone": self.time_zone, "max_speed_mps": self.max_speed_mps,
+        return {"time_zone": self.time_zone, "clock": asdict(self.clock),
+                "max_speed_mps": self.max_speed_mps,
                 "max_accel_mps2": self.max_accel_mps2,
                 "cameras": {n: {"size_px": c.size_px, "file_glob": c.file_glob,
                                 "overlay": asdict(c.overlay) if c.overlay else None}
@@ -161,6 +174,21 @@ def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> O
     if "clock_box_px" not in boxes:
         raise _fail(path, f"{key}.clock_box_px", "missing (the overlay must show the time)")
     return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=lag)
+
+
+def _clock(path: Path | str, value: Any) -> ClockSpec:
+    table = _table(path, "clock", value, ("source", "file_time_pattern"))
+    source = table.get("source", "auto")
+    if source not in CLOCK_SOURCES:
+        raise _fail(path, "clock.source", f"must be one of {', '.join(CLOCK_SOURCES)}, "
+                                          f"got {source!r}")
+    pattern = table.get("file_time_pattern")
+    if pattern is not None and (not isinstance(pattern, str) or "%" not in pattern):
+        raise _fail(path, "clock.file_time_pattern",
+                    f"must be a strptime pattern such as '%Y%m%d_%H%M%S', got {pattern!r}")
+    if source == "file_name" and pattern is None:
+        raise _fail(path, "clock.file_time_pattern", "missing (source = 'file_name' needs it)")
+    return ClockSpec(source, pattern)
 
 
 def _geometry(path: Path | str, key: str, value: Any) -> CameraGeometry:
@@ -265,10 +293,10 @@ def parse_profile(text: str, path: Path | str = PROFILE_NAME, *, for_ingest: boo
         except (zoneinfo.ZoneInfoNotFoundError, ValueError):
             raise _fail(path, "time_zone", f"unknown time zone {tz!r}") from None
     cameras = {name: _camera(path, name, data[name]) for name in CAMERAS if name in data}
-    if for_ingest and "scene" not in cameras:
-        raise _fail(path, "scene", "missing (the scene camera's overlay and layout)")
-    if for_ingest and cameras["scene"].overlay is None:
-        raise _fail(path, "scene.overlay", "missing (the drive clock comes from the scene overlay)")
+    clock = _clock(path, data.get("clock", {}))
+    if clock.source == "overlay" and cameras.get("scene", default_camera("scene")).overlay is None:
+        raise _fail(path, "scene.overlay", "missing ([clock] source = 'overlay' reads the drive "
+                                           "clock from it)")
     limits = _table(path, "ingest", data.get("ingest", {}), ("max_speed_mps", "max_accel_mps2"))
     numbers = {}
     for key, default in (("max_speed_mps", 70.0), ("max_accel_mps2", 8.0)):
@@ -280,7 +308,7 @@ def parse_profile(text: str, path: Path | str = PROFILE_NAME, *, for_ingest: boo
         raise _fail(path, "vehicle", f"must be a string, got {vehicle!r}")
     processors = _processors(path, data.get("processors", {}),
                              processor_defaults() if defaults is None else defaults)
-    return Profile(str(path), vehicle, tz or "", cameras, processors=processors,
+    return Profile(str(path), vehicle, tz or "", cameras, processors=processors, clock=clock,
                    **numbers)
 
 

@@ -21,10 +21,12 @@ class H264Writer:
     """Append BGR frames to an H.264 (yuv420p) MP4 file; frame k gets pts k / fps."""
 
     def __init__(self, path: str | Path, fps: float, width_px: int, height_px: int,
-                 crf: int = 23, preset: str = "veryfast", gop: int = 60):
+                 crf: int = 23, preset: str = "veryfast", gop: int = 60,
+                 metadata: dict[str, str] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._container = av.open(str(self.path), mode="w")
+        self._container.metadata.update(metadata or {})  # e.g. creation_time, as cameras write
         self._rate = fps_fraction(fps)
         self._stream = self._container.add_stream("libx264", rate=self._rate)
         self._stream.width, self._stream.height = width_px, height_px

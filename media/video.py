@@ -37,6 +37,7 @@ class VideoInfo:
     fps: float
     n_frames: int  # from the container header; 0 when it does not say
     duration_s: float
+    creation_time: str | None = None  # the container's `creation_time` tag, as written
 
 
 @dataclass(frozen=True)
@@ -98,8 +99,10 @@ def probe(path: os.PathLike | str) -> VideoInfo:
         fps = float(rate) if rate else 0.0
         duration_s = float(stream.duration * stream.time_base) if stream.duration else (
             container.duration / 1e6 if container.duration else 0.0)
+        created = container.metadata.get("creation_time") or stream.metadata.get("creation_time")
         return VideoInfo(str(path), stream.codec_context.name, stream.codec_context.width,
-                         stream.codec_context.height, fps, int(stream.frames or 0), duration_s)
+                         stream.codec_context.height, fps, int(stream.frames or 0), duration_s,
+                         created)
     finally:
         container.close()
 

@@ -39,7 +39,7 @@ DRIVE_KEYS: Final = ("participant_id", "drive_id")
 
 DRIVES = TableSpec(
     name="drives",
-    version=1,
+    version=2,
     sort_keys=DRIVE_KEYS,
     schema=_fields(
         ("participant_id", pa.string()),
@@ -69,6 +69,9 @@ DRIVES = TableSpec(
         ("cabin_width_px", pa.int32()),
         ("cabin_height_px", pa.int32()),
         ("cabin_frames", pa.int64()),
+        ("clock_source", pa.string()),  # overlay | log | creation_time | file_name | start_utc
+        ("clock_evidence", pa.string()),
+        ("clock_confidence", pa.float64()),  # overlay: share of frames read; log: peak r
         ("n_waypoints", pa.int64()),
         ("dist_m", pa.float64()),
         ("problems", pa.list_(pa.string())),

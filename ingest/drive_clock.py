@@ -1,0 +1,186 @@
+"""The drive clock of a scene video without a burned-in overlay, from the best source there is.
+
+In order (`[clock] source = "auto"`), or the one the profile names:
+1. `log`: the drive log's times, the video placed in them by its image motion against the
+   logged speed (`ingest.align`); frame-accurate where the speed varies.
+2. `creation_time`: the container's tag (taken as UTC, as the MP4 format defines it; it marks
+   the start of the recording on most cameras).
+3. `file_name`: a local time in the first scene file's name, by `[clock] file_time_pattern`.
+4. `start_utc`: an ISO 8601 time in `start_utc.txt` in the drive folder.
+A coarse source (2-4) is whole seconds at best and says so in its evidence; where the log
+alignment is tried and fails, its evidence is reported beside the source used.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import re
+import zoneinfo
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from ingest.align import Alignment, align_video_to_log, log_speed
+from ingest.clock import ClockFit
+from ingest.drivelog import DriveLog
+from ingest.logformats import parse_time
+from ingest.profile import Profile
+from ingest.speed import SpeedTrack, integrate_distance
+
+START_UTC_FILE: Final = "start_utc.txt"
+_STRPTIME_RE: Final = {"%Y": r"\d{4}", "%y": r"\d{2}", "%m": r"\d{2}", "%d": r"\d{2}",
+                       "%H": r"\d{2}", "%I": r"\d{2}", "%M": r"\d{2}", "%S": r"\d{2}",
+                       "%f": r"\d{1,6}", "%j": r"\d{3}", "%b": r"[A-Za-z]{3}",
+                       "%p": r"(?:AM|PM|am|pm)", "%%": "%"}
+
+
+class ClockSourceError(ValueError):
+    """No usable clock source; the message names the file and what to add."""
+
+
+@dataclass(frozen=True)
+class ClockChoice:
+    source: str  # overlay | log | creation_time | file_name | start_utc
+    evidence: str
+    confidence: float | None  # the alignment's r for `log`; NULL where nothing measures it
+
+
+def pattern_regex(pattern: str) -> re.Pattern[str]:
+    """A regex that finds text a strptime `pattern` could parse."""
+    parts = re.split(r"(%.)", pattern)
+    return re.compile("".join(_STRPTIME_RE.get(p, re.escape(p)) if p.startswith("%") and len(p) == 2
+                              else re.escape(p) for p in parts if p))
+
+
+def file_name_time(path: Path, pattern: str) -> dt.datetime | None:
+    """The naive local time `pattern` finds in `path`'s name, or None."""
+    match = pattern_regex(pattern).search(path.name)
+    if not match:
+        return None
+    try:
+        return dt.datetime.strptime(match.group(0), pattern)
+    except ValueError:
+        return None
+
+
+def local_to_utc(value: dt.datetime, time_zone: str) -> dt.datetime:
+    return value.replace(tzinfo=zoneinfo.ZoneInfo(time_zone)).astimezone(dt.UTC)
+
+
+def utc_to_local_s(utc_s: np.ndarray, time_zone: str) -> np.ndarray:
+    """Unix seconds -> seconds since 1970-01-01 in local wall time (offset per distinct hour)."""
+    zone = zoneinfo.ZoneInfo(time_zone)
+    out = np.full_like(utc_s, np.nan)
+    ok = np.isfinite(utc_s)
+    hours = np.floor(utc_s[ok] / 3600.0)
+    offsets = {h: dt.datetime.fromtimestamp(h * 3600.0, zone).utcoffset().total_seconds()
+               for h in np.unique(hours)}
+    out[ok] = utc_s[ok] + np.array([offsets[h] for h in hours])
+    return out
+
+
+def _start_utc_file(folder: Path) -> dt.datetime | None:
+    path = folder / START_UTC_FILE
+    if not path.exists():
+        return None
+    try:
+        return parse_time(path.read_text().strip())
+    except (ValueError, OSError) as exc:
+        raise ClockSourceError(f"{path}: {exc}; write one ISO 8601 time such as "
+                               f"2026-05-04T12:00:00Z") from None
+
+
+def _log_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray, str]:
+    usable = [w for w in log.waypoints if w.usable]
+    t = np.array([w.ts_utc.timestamp() for w in usable])
+    speed = np.array([np.nan if w.log_speed_mps is None else w.log_speed_mps for w in usable])
+    lat = np.array([w.lat_deg for w in usable])
+    lon = np.array([w.lon_deg for w in usable])
+    return log_speed(t, lat, lon, speed)
+
+
+def _coarse_start(profile: Profile, files: list[Path], folder: Path,
+                  creation_time: str | None) -> tuple[str, dt.datetime, str] | None:
+    """(source, start UTC, evidence) of the first coarse source the drive has."""
+    wanted = profile.clock.source
+    if wanted in ("auto", "creation_time") and creation_time:
+        try:
+            return ("creation_time", parse_time(creation_time),
+                    f"{files[0]}: container creation_time {creation_time} (whole seconds)")
+        except ValueError:
+            pass
+    pattern = profile.clock.file_time_pattern
+    if wanted in ("auto", "file_name") and pattern:
+        local = file_name_time(files[0], pattern)
+        if local is not None:
+            return ("file_name", local_to_utc(local, profile.time_zone),
+                    f"{files[0].name} read with {pattern!r} as {profile.time_zone} time")
+    if wanted in ("auto", "start_utc"):
+        start = _start_utc_file(folder)
+        if start is not None:
+            return "start_utc", start, f"{folder / START_UTC_FILE}"
+    return None
+
+
+def _what_to_add(profile: Profile, folder: Path) -> str:
+    wanted = profile.clock.source
+    hints = {"log": "a drive log whose speed varies while the video runs",
+             "creation_time": "a container creation_time tag",
+             "file_name": f"a scene file name matching {profile.clock.file_time_pattern!r}",
+             "start_utc": f"{folder / START_UTC_FILE} with the start time"}
+    if wanted != "auto":
+        return hints[wanted]
+    return ("one of: [scene.overlay] boxes (run `drivelake overlay detect`), a drive log whose "
+            "speed varies, a container creation_time, [clock] file_time_pattern, or "
+            f"{folder / START_UTC_FILE}")
+
+
+def clock_without_overlay(pts_s: np.ndarray, motion: np.ndarray, log: DriveLog | None,
+                          profile: Profile, files: list[Path], folder: Path,
+                          creation_time: str | None) -> tuple[ClockFit, ClockChoice, list[str]]:
+    """The fitted clock of a scene video without overlay, the source used and any caveats."""
+    problems: list[str] = []
+    alignment: Alignment | None = None
+    if log is not None and profile.clock.source in ("auto", "log"):
+        t, v, _ = _log_arrays(log)
+        alignment = align_video_to_log(pts_s, motion, t, v)
+        if alignment is not None and (alignment.ok or profile.clock.source == "log"):
+            if not alignment.ok:
+                problems.append(f"{log.path}: low-confidence alignment to the video used, as "
+                                f"[clock] source = 'log' asks ({alignment.evidence()})")
+            utc_s = pts_s + alignment.offset_s
+            return (_fit(utc_s, profile.time_zone, "log_aligned"),
+                    ClockChoice("log", alignment.evidence(), round(alignment.peak_r, 4)), problems)
+        reason = alignment.evidence() if alignment else "the log and the video cannot overlap"
+        problems.append(f"{log.path}: the video could not be placed in the log by its speed "
+                        f"({reason})")
+    coarse = _coarse_start(profile, files, folder, creation_time)
+    if coarse is None:
+        tried = f" ({problems[-1]})" if problems else ""
+        raise ClockSourceError(f"{files[0]}: no drive clock: the scene has no overlay and "
+                               f"no clock source was found{tried}; add {_what_to_add(profile, folder)}")
+    source, start, evidence = coarse
+    utc_s = pts_s - pts_s[0] + start.timestamp()
+    return _fit(utc_s, profile.time_zone, source), ClockChoice(source, evidence, None), problems
+
+
+def _fit(utc_s: np.ndarray, time_zone: str, flag: str) -> ClockFit:
+    return ClockFit(utc_to_local_s(utc_s, time_zone), utc_s, [flag] * len(utc_s), 0, 0, 0)
+
+
+def log_speed_track(utc_s: np.ndarray, log: DriveLog | None) -> SpeedTrack:
+    """Speed and odometer from the log where the video has no overlay speed: the logged speed
+    (or the speed between fixes) at each frame's time; NaN, flag `no_log`, outside the log."""
+    n = len(utc_s)
+    shown = np.full(n, np.nan)
+    if log is None or not any(w.usable for w in log.waypoints):
+        return SpeedTrack(shown, np.full(n, np.nan), ["no_log"] * n, np.full(n, np.nan))
+    t, v, source = _log_arrays(log)
+    inside = np.isfinite(utc_s) & (utc_s >= t[0]) & (utc_s <= t[-1])
+    speed = np.where(inside, np.interp(utc_s, t, v), np.nan)
+    flag = "log" if source == "log speed" else "gps_positions"
+    flags = [flag if ok else "no_log" for ok in inside]
+    dist = integrate_distance(np.where(inside, utc_s, np.nan), t, v)
+    return SpeedTrack(shown, speed, flags, dist)
