@@ -6,10 +6,11 @@ by a second, which biases the offset. Instead, at each candidate offset the vide
 (smoothed over `SMOOTH_S`) is read at the log's own sample times and the Pearson correlation
 with the logged speeds is taken (scale-free, so the mount's pixels-per-metre does not matter).
 Offsets are scanned every `COARSE_STEP_S`, then refined every `FINE_STEP_S` around the best.
-Confidence is the peak correlation and the spread of the offsets that fit about as well: those
-whose Fisher-z is within two standard errors (1/sqrt(n - 3), n log samples) of the peak's. A
-drive at constant speed has no feature to align on, fits many offsets, and says so instead of
-guessing; a distant second match widens the spread just the same.
+Confidence is the peak correlation and a spread, the larger of two: how far off the offsets lie
+that fit about as well (Fisher-z within one standard error, 1/sqrt(n - 3), of the peak's: a
+drive at constant speed fits many offsets, a distant second match widens it), and how far the
+best offset moves when the log samples are bootstrapped (a few noisy samples can make a sharp,
+wrong peak). A spread beyond `MAX_SPREAD_S` declines instead of guessing.
 """
 
 from __future__ import annotations
@@ -27,7 +28,11 @@ SMOOTH_S: Final = 0.4
 MIN_OVERLAP_SHARE: Final = 0.6  # of the video that must lie inside the log at an offset
 MIN_SAMPLES: Final = 6  # log samples inside the video at an offset
 MIN_PEAK_R: Final = 0.5
-MAX_SPREAD_S: Final = 0.5  # half the span of the offsets that fit as well as the best
+FIT_BAND_SE: Final = 1.0  # offsets within this many standard errors of the peak fit as well
+BOOTSTRAP_RUNS: Final = 40
+BOOTSTRAP_RANGE_S: Final = 3.0  # each resample's best offset is sought this far either side
+BOOTSTRAP_STEP_S: Final = 0.05
+MAX_SPREAD_S: Final = 0.5
 
 
 @dataclass(frozen=True)
@@ -36,7 +41,7 @@ class Alignment:
 
     offset_s: float
     peak_r: float
-    spread_s: float  # half the span of the offsets that fit as well as the best
+    spread_s: float  # how far the offset may be off (see the module docstring)
     n_samples: int
     overlap_share: float
 
@@ -69,9 +74,10 @@ class _Scorer:
         self.log_t, self.log_v = log_t_s, log_speed_mps
         self.duration_s = float(video_t_s[-1] - video_t_s[0])
 
-    def __call__(self, offset_s: float) -> tuple[float, float, int]:
+    def __call__(self, offset_s: float,
+                 weights: np.ndarray | None = None) -> tuple[float, float, int]:
         """(r, share of the video inside the log, log samples used) with the video starting
-        at `offset_s`."""
+        at `offset_s`; `weights` (one per log sample) give a bootstrap resample's counts."""
         start, end = offset_s + self.t[0], offset_s + self.t[-1]
         lo, hi = np.searchsorted(self.log_t, [start, end])
         share = (min(end, self.log_t[-1]) - max(start, self.log_t[0])) / max(self.duration_s, 1e-9)
@@ -79,24 +85,48 @@ class _Scorer:
             return np.nan, max(0.0, share), hi - lo
         a = np.interp(self.log_t[lo:hi] - offset_s, self.t, self.m)
         b = self.log_v[lo:hi]
-        a, b = a - a.mean(), b - b.mean()
-        denom = np.sqrt((a * a).sum() * (b * b).sum())
-        r = float((a * b).sum() / denom) if denom > 0 else np.nan
+        w = np.ones(hi - lo) if weights is None else weights[lo:hi]
+        if w.sum() <= 0:
+            return np.nan, min(1.0, share), hi - lo
+        a, b = a - np.average(a, weights=w), b - np.average(b, weights=w)
+        denom = np.sqrt((w * a * a).sum() * (w * b * b).sum())
+        r = float((w * a * b).sum() / denom) if denom > 0 else np.nan
         return r, min(1.0, share), hi - lo
 
 
-def _best(scorer: _Scorer, offsets: np.ndarray) -> tuple[np.ndarray, int]:
-    r = np.array([scorer(o)[0] for o in offsets])
+def _best(scorer: _Scorer, offsets: np.ndarray,
+          weights: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    r = np.array([scorer(o, weights)[0] for o in offsets])
     return r, (int(np.nanargmax(r)) if not np.isnan(r).all() else -1)
 
 
-def align_video_to_log(video_pts_s: np.ndarray, motion: np.ndarray, log_t_s: np.ndarray,
+def _bootstrap_spread_s(scorer: _Scorer, offset_s: float) -> float:
+    """Half the 90% range of the best offset over resamples of the log samples (seeded:
+    the same input gives the same answer)."""
+    rng = np.random.default_rng(0)
+    n = len(scorer.log_t)
+    offsets = offset_s + np.arange(-BOOTSTRAP_RANGE_S, BOOTSTRAP_RANGE_S + BOOTSTRAP_STEP_S / 2,
+                                   BOOTSTRAP_STEP_S)
+    found = []
+    for _ in range(BOOTSTRAP_RUNS):
+        _, best = _best(scorer, offsets, rng.multinomial(n, np.full(n, 1.0 / n)).astype(float))
+        if best >= 0:
+            found.append(offsets[best])
+    if len(found) < BOOTSTRAP_RUNS // 2:
+        return BOOTSTRAP_RANGE_S
+    low, high = np.quantile(found, [0.05, 0.95])
+    return float(max(high - offset_s, offset_s - low))
+
+
+def align_video_to_log(motion_t_s: np.ndarray, motion: np.ndarray, log_t_s: np.ndarray,
                        log_speed_mps: np.ndarray) -> Alignment | None:
-    """The offset of the video in the log's time (both in seconds), or None where the two
-    cannot overlap enough to tell."""
-    t, m = _smoothed(np.asarray(video_pts_s, float), np.asarray(motion, float))
+    """The offset of video time in the log's time (`log_t = video_t + offset_s`), or None
+    where the two cannot overlap enough to tell. `motion_t_s` are the video times the motion
+    values describe (`MotionSignal.times_s`)."""
+    t, m = _smoothed(np.asarray(motion_t_s, float), np.asarray(motion, float))
     keep = np.isfinite(log_t_s) & np.isfinite(log_speed_mps)
-    log_t, log_v = np.asarray(log_t_s, float)[keep], np.asarray(log_speed_mps, float)[keep]
+    log_t = np.asarray(log_t_s, float)[keep]
+    log_v = np.asarray(log_speed_mps, float)[keep]
     if len(t) < 2 or len(log_t) < MIN_SAMPLES:
         return None
     scorer = _Scorer(t, m, log_t, log_v)
@@ -111,10 +141,11 @@ def align_video_to_log(video_pts_s: np.ndarray, motion: np.ndarray, log_t_s: np.
     offset_s = float(fine[fine_best])
     peak_r, share, n = scorer(offset_s)
     z = np.arctanh(np.clip(r, -0.999999, 0.999999))
-    z_peak = np.arctanh(min(peak_r, 0.999999))
-    fits = coarse[z >= z_peak - 2.0 / np.sqrt(max(n - 3, 1))]
-    spread_s = float(max(fits.max() - offset_s, offset_s - fits.min(), COARSE_STEP_S / 2))
-    return Alignment(offset_s, peak_r, spread_s, n, float(share))
+    z_peak = min(np.arctanh(min(peak_r, 0.999999)), float(np.nanmax(z)))
+    fits = coarse[z >= z_peak - FIT_BAND_SE / np.sqrt(max(n - 3, 1))]
+    spread_s = float(max(fits.max() - offset_s, offset_s - fits.min(), COARSE_STEP_S / 2,
+                         _bootstrap_spread_s(scorer, offset_s)))
+    return Alignment(offset_s, peak_r, spread_s, int(n), float(share))
 
 
 def log_speed(t_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,

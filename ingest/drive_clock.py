@@ -26,6 +26,7 @@ from ingest.align import Alignment, align_video_to_log, log_speed
 from ingest.clock import ClockFit
 from ingest.drivelog import DriveLog
 from ingest.logformats import parse_time
+from ingest.motion_signal import MotionSignal
 from ingest.profile import Profile
 from ingest.speed import SpeedTrack, integrate_distance
 
@@ -92,7 +93,8 @@ def _start_utc_file(folder: Path) -> dt.datetime | None:
                                f"2026-05-04T12:00:00Z") from None
 
 
-def _log_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray, str]:
+def log_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray, str]:
+    """(times in Unix s, speeds, source) of the usable fixes: logged or from positions."""
     usable = [w for w in log.waypoints if w.usable]
     t = np.array([w.ts_utc.timestamp() for w in usable])
     speed = np.array([np.nan if w.log_speed_mps is None else w.log_speed_mps for w in usable])
@@ -137,15 +139,15 @@ def _what_to_add(profile: Profile, folder: Path) -> str:
             f"{folder / START_UTC_FILE}")
 
 
-def clock_without_overlay(pts_s: np.ndarray, motion: np.ndarray, log: DriveLog | None,
+def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog | None,
                           profile: Profile, files: list[Path], folder: Path,
                           creation_time: str | None) -> tuple[ClockFit, ClockChoice, list[str]]:
     """The fitted clock of a scene video without overlay, the source used and any caveats."""
     problems: list[str] = []
     alignment: Alignment | None = None
     if log is not None and profile.clock.source in ("auto", "log"):
-        t, v, _ = _log_arrays(log)
-        alignment = align_video_to_log(pts_s, motion, t, v)
+        t, v, _ = log_arrays(log)
+        alignment = align_video_to_log(motion.times_s(), motion.values(), t, v)
         if alignment is not None and (alignment.ok or profile.clock.source == "log"):
             if not alignment.ok:
                 problems.append(f"{log.path}: low-confidence alignment to the video used, as "
@@ -177,7 +179,7 @@ def log_speed_track(utc_s: np.ndarray, log: DriveLog | None) -> SpeedTrack:
     shown = np.full(n, np.nan)
     if log is None or not any(w.usable for w in log.waypoints):
         return SpeedTrack(shown, np.full(n, np.nan), ["no_log"] * n, np.full(n, np.nan))
-    t, v, source = _log_arrays(log)
+    t, v, source = log_arrays(log)
     inside = np.isfinite(utc_s) & (utc_s >= t[0]) & (utc_s <= t[-1])
     speed = np.where(inside, np.interp(utc_s, t, v), np.nan)
     flag = "log" if source == "log speed" else "gps_positions"

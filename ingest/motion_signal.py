@@ -2,9 +2,12 @@
 
 Without a burned-in overlay the video has no clock of its own; its image motion is what ties
 it to the drive log's speed (see `ingest.align`). Dense optical flow (Farneback, OpenCV) on a
-small copy of the road band below the horizon and above the hood: its median magnitude grows
-with speed (by a factor set by the mount, which the alignment does not need) and drops to the
-noise floor when the car stands, whatever the other traffic does.
+small copy of the whole frame (or the profile's `[scene.motion]` rows): the magnitude at its
+FAST_QUANTILE, i.e. of the nearest scenery streaming past. A flat hood, a dashboard, an empty
+sky and a burned-in overlay show no motion at any speed; as long as they fill less than that
+share of the frame they do not pull the signal down, whatever the mount. It grows with speed
+(by a factor set by the mount and the scenery, which the alignment does not need) and drops to
+the noise floor when the car stands.
 """
 
 from __future__ import annotations
@@ -15,21 +18,22 @@ import cv2
 import numpy as np
 
 FLOW_WIDTH_PX: Final = 160  # flow on a copy this wide: ~1 ms a frame, ample for a median
-DEFAULT_BAND: Final = (0.55, 0.85)  # share of the height: below the horizon, above most hoods
+FAST_QUANTILE: Final = 0.9
 
 
 class MotionSignal:
-    """Feed luma frames in order; `values()` gives the motion of each (NaN for the first)."""
+    """Feed luma frames in order; `values()` gives the motion between each frame and the one
+    before (NaN for the first), `times_s()` the midpoint times it describes."""
 
     def __init__(self, rows_px: tuple[int, int] | None = None):
         self._rows = rows_px
         self._last: np.ndarray | None = None
         self._last_t: float | None = None
         self._out: list[float] = []
+        self._times: list[float] = []
 
     def _band(self, gray: np.ndarray) -> np.ndarray:
-        h = gray.shape[0]
-        top, bottom = self._rows or (int(DEFAULT_BAND[0] * h), int(DEFAULT_BAND[1] * h))
+        top, bottom = self._rows or (0, gray.shape[0])
         band = gray[top:bottom]
         scale = FLOW_WIDTH_PX / band.shape[1]
         return cv2.resize(band, (FLOW_WIDTH_PX, max(8, round(band.shape[0] * scale))),
@@ -39,11 +43,15 @@ class MotionSignal:
         small = self._band(gray)
         value = np.nan
         if self._last is not None and self._last_t is not None and pts_s > self._last_t:
-            flow = cv2.calcOpticalFlowFarneback(self._last, small, None, 0.5, 2, 9, 2, 5, 1.1, 0)
+            flow = cv2.calcOpticalFlowFarneback(self._last, small, None, 0.5, 3, 9, 3, 5, 1.1, 0)
             magnitude = np.hypot(flow[..., 0], flow[..., 1])
-            value = float(np.median(magnitude)) / (pts_s - self._last_t)
+            value = float(np.quantile(magnitude, FAST_QUANTILE)) / (pts_s - self._last_t)
         self._out.append(value)
+        self._times.append(pts_s if self._last_t is None else 0.5 * (pts_s + self._last_t))
         self._last, self._last_t = small, pts_s
 
     def values(self) -> np.ndarray:
         return np.asarray(self._out, dtype=np.float64)
+
+    def times_s(self) -> np.ndarray:
+        return np.asarray(self._times, dtype=np.float64)

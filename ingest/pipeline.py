@@ -104,7 +104,7 @@ def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profi
     pts, seg, decode_error = _decode_plain(files, bar, motion)
     try:
         clock, choice, problems = clock_without_overlay(
-            pts, motion.values(), log, profile, files, folder, infos[0].creation_time)
+            pts, motion, log, profile, files, folder, infos[0].creation_time)
     except ClockSourceError as exc:
         raise DriveError(str(exc)) from None
     speed = log_speed_track(clock.utc_s, log)

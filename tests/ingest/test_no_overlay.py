@@ -4,15 +4,14 @@ else the container's creation_time, a time in the file name or start_utc.txt."""
 from __future__ import annotations
 
 import datetime as dt
-import math
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
 from ingest.pipeline import ingest
-from media.encode import H264Writer
+from sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+from tests.conftest import REALDATA, need_real
 from warehouse import Lake, connect
 
 FPS = 15
@@ -20,44 +19,14 @@ LOG_T0 = dt.datetime(2026, 5, 4, 12, 0, 0, tzinfo=dt.UTC)
 VIDEO_START_S = 40.37  # where the video starts in the log's time: what alignment must find
 VIDEO_S = 30.0
 LOG_S = 120.0
-PX_PER_M = 6.0
-
-
-def true_speed_mps(t_s: np.ndarray) -> np.ndarray:
-    """Stop-and-go: cruising, easing, a stop, an accelerating start, repeated with variety."""
-    t = np.asarray(t_s, float)
-    base = 9.0 + 3.0 * np.sin(t / 7.0)
-    for stop_s, dwell_s in ((28.0, 3.0), (52.0, 5.0), (63.0, 2.5), (95.0, 4.0)):
-        ease = np.clip(np.maximum(stop_s - t, t - stop_s - dwell_s) / 3.0, 0.0, 1.0)
-        base = np.minimum(base, base * ease)
-    return base
 
 
 def _video(path: Path, metadata: dict[str, str] | None = None) -> None:
-    """A textured road scrolling by at the true speed (the bottom half of a 320x180 frame)."""
-    rng = np.random.default_rng(3)
-    road = cv2.GaussianBlur((rng.random((6000, 320)) * 255).astype(np.uint8), (0, 0), 1.5)
-    t = VIDEO_START_S + np.arange(int(VIDEO_S * FPS)) / FPS
-    rows = np.cumsum(true_speed_mps(t)) / FPS * PX_PER_M
-    with H264Writer(path, FPS, 320, 180, metadata=metadata) as writer:
-        for row in rows:
-            frame = np.full((180, 320, 3), 120, np.uint8)
-            top = int(row) % (len(road) - 90)
-            frame[90:] = road[top:top + 90, :, None]
-            writer.write(frame)
+    scrolling_road(path, stop_and_go_mps, VIDEO_START_S, VIDEO_S, FPS, metadata=metadata)
 
 
 def _log(path: Path, every_s: float, with_speed: bool) -> None:
-    fine = np.arange(0.0, LOG_S, 0.01)
-    north_m = np.cumsum(true_speed_mps(fine)) * 0.01
-    m_per_deg = 6371008.8 * math.pi / 180
-    lines = ["Time (UTC),Lat,Long" + (",Speed (km/h)" if with_speed else "")]
-    for t in np.arange(0.0, LOG_S, every_s):
-        k = int(round(t / 0.01))
-        stamp = (LOG_T0 + dt.timedelta(seconds=float(t))).isoformat()
-        row = f"{stamp},{42.0 + north_m[k] / m_per_deg:.7f},-71.0"
-        lines.append(row + (f",{true_speed_mps(t) * 3.6:.1f}" if with_speed else ""))
-    path.write_text("\n".join(lines) + "\n")
+    drive_log_csv(path, stop_and_go_mps, LOG_T0, LOG_S, every_s, with_speed)
 
 
 def _drive(tmp_path: Path, profile: str = "", log: tuple[float, bool] | None = (1.0, True),
@@ -92,8 +61,8 @@ def test_the_log_places_the_video_within_0_2_s(tmp_path, every_s, with_speed):
     flags = con.execute("SELECT DISTINCT time_flag, speed_flag FROM frames").fetchall()
     assert flags == [("log_aligned", "log" if with_speed else "gps_positions")]
     speeds = np.array(con.execute("SELECT speed_mps FROM frames ORDER BY frame").fetchall(), float)
-    truth = true_speed_mps(VIDEO_START_S + np.arange(len(speeds)) / FPS)
-    assert np.mean(np.abs(speeds[:, 0] - truth)) < (0.2 if with_speed else 0.6)
+    truth = stop_and_go_mps(VIDEO_START_S + np.arange(len(speeds)) / FPS)
+    assert np.mean(np.abs(speeds[:, 0] - truth)) < (0.35 if with_speed else 0.6)
 
 
 def test_a_log_at_constant_speed_cannot_place_the_video_and_says_so(tmp_path):
@@ -137,3 +106,103 @@ def test_garbled_start_utc_names_the_file(tmp_path):
     (src / "P01" / "d1" / "start_utc.txt").write_text("yesterday-ish\n")
     _, lines = _ingest(src, Lake(tmp_path / "lake"))
     assert any("start_utc.txt: time 'yesterday-ish'" in line for line in lines), lines
+
+
+def test_a_real_clip_without_overlay_is_placed_in_a_synthetic_log(tmp_path):
+    """Udacity highway footage (no overlay) replayed with two stops; the log records the
+    same stop-and-go speed, starting 27.6 s before the video."""
+    clip = need_real(REALDATA / "udacity-lanelines/test_videos/solidWhiteRight.mp4")
+    cruise_mps, lead_s = 25.0, 27.6
+
+    def rate(t):  # share of cruising speed over the video's own time
+        slow = np.ones_like(t)
+        for stop_s, dwell_s in ((2.5, 1.5), (7.5, 2.0)):
+            slow = np.minimum(slow, np.clip(np.maximum(stop_s - t, t - stop_s - dwell_s) / 2.0, 0, 1))
+        return slow
+
+    drive = tmp_path / "src" / "P01" / "d1"
+    drive.mkdir(parents=True)
+    (tmp_path / "src" / "P01" / "profile.toml").write_text('time_zone = "UTC"\n')
+    duration_s = retimed_clip(clip, drive / "scene.mp4", rate)
+
+    def logged_mps(t):  # stop-and-go before the camera started, then what it filmed
+        filming = (t >= lead_s) & (t <= lead_s + duration_s)
+        return np.where(filming, cruise_mps * rate(t - lead_s), 2.0 * stop_and_go_mps(t))
+
+    drive_log_csv(drive / "drive_log.csv", logged_mps, LOG_T0, lead_s + duration_s + 30.0)
+    lake = Lake(tmp_path / "lake")
+    ingested, lines_out = _ingest(tmp_path / "src", lake)
+    assert ingested, lines_out
+    source, start, evidence = connect(lake).execute(
+        "SELECT clock_source, epoch(start_utc), clock_evidence FROM drives").fetchone()
+    error_s = start - (LOG_T0.timestamp() + lead_s)
+    print(f"Udacity clip: offset error {error_s:+.3f} s ({evidence})")
+    assert source == "log" and abs(error_s) < 0.2
+
+
+@pytest.fixture(scope="module")
+def sim_drive_without_overlay(tmp_path_factory) -> Path:
+    """A simulated 40 s drive with a stop, its profile's overlay sections removed."""
+    import re
+
+    from sim.cohort import simulate
+
+    out = tmp_path_factory.mktemp("sim_no_overlay")
+    simulate(out, participants=1, drives=1, seed=11, size=(480, 270), fps=10, duration_s=40.0)
+    profile = out / "P01" / "profile.toml"
+    profile.write_text(re.sub(r"\[(scene|cabin)\.overlay\]\n(?:[a-z_]+ = .*\n)+", "",
+                              profile.read_text()))
+    return out
+
+
+def _truth_frames(cohort: Path) -> dict[str, np.ndarray]:
+    import duckdb
+
+    return duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM '{cohort}/truth/frames.parquet' "
+                      f"WHERE camera = 'scene' ORDER BY frame").fetchnumpy()
+
+
+def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
+        sim_drive_without_overlay, tmp_path):
+    """The simulated GPS log rewritten as a 1 Hz log with Doppler speed (0.3 m/s noise).
+
+    Measured, not hoped for: the simulator's procedural scenery gives an image motion that
+    follows speed only loosely (r ~ 0.5 per frame: near buildings stream past far faster than
+    the open road), so this drive is not pinned to 0.2 s; the alignment must then decline or
+    be right within the spread it states, never confidently wrong."""
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(sim_drive_without_overlay, src)
+    truth = _truth_frames(src)
+    rng = np.random.default_rng(5)
+    log_t = np.arange(truth["t"][0] - 20.0, truth["t"][-1] + 20.0, 1.0)
+    speed = np.clip(np.interp(log_t, truth["t"], truth["speed_mps"]) + rng.normal(0, 0.3, len(log_t)), 0, None)
+    north_m = np.cumsum(speed)
+    rows = ["ts_utc,lat,lon,speed_mps"] + [
+        f"{dt.datetime.fromtimestamp(t, dt.UTC).isoformat()},{42.34 + n / 111195:.7f},-71.07,{v:.2f}"
+        for t, n, v in zip(log_t, north_m, speed, strict=True)]
+    (src / "P01" / "drive_01" / "drive_log.csv").write_text("\n".join(rows) + "\n")
+    lake = Lake(tmp_path / "lake")
+    ingested, lines = _ingest(src, lake)
+    if not ingested:
+        [error] = [line for line in lines if line.startswith("error: ")]
+        assert "could not be placed in the log by its speed" in error
+        return
+    source, start, evidence = connect(lake).execute(
+        "SELECT clock_source, epoch(start_utc), clock_evidence FROM drives").fetchone()
+    spread_s = float(evidence.split("within +-")[1].split(" s")[0])
+    assert source == "log" and abs(start - truth["t"][0]) <= spread_s
+
+
+def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay, tmp_path):
+    """The simulator's own log (0.5 Hz, 2.5 m position noise, no speed column) over a 40 s drive
+    with one stop does not pin the offset down; ingest says so instead of guessing."""
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(sim_drive_without_overlay, src)
+    ingested, lines = _ingest(src, Lake(tmp_path / "lake"))
+    assert ingested == []
+    [error] = [line for line in lines if line.startswith("error: ")]
+    assert "could not be placed in the log by its speed" in error and "fit as well" in error

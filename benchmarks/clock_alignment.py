@@ -1,0 +1,140 @@
+"""How well a video without an overlay is placed in its drive log, over many logs.
+
+    python -m benchmarks.clock_alignment [--trials 15] [--sim-seconds 40]
+
+Three videos with a known speed profile: a synthetic scrolling road (exact), the real Udacity
+highway clip replayed with two stops (`sim.motion_clips.retimed_clip`), and a simulated city
+drive (its overlay ignored). Each video's image motion is computed once; then, per trial, a
+drive log of the same speed is drawn with a random lead (5-30 s before the video), a random
+sample phase and noise, in four kinds: 1 Hz with Doppler speed (0.3 m/s noise), 0.5 Hz with
+speed, 0.5 Hz positions only (2.5 m noise), and that last one cut to lie inside the video.
+
+Per video and log kind it prints the median and 90th percentile of |offset error|, how many
+trials were accepted (`ok`), how many accepted ones were within 0.2 s, and how many accepted
+ones were more than 1 s off (confidently wrong: must be 0). Baseline: the alignment's own cost
+against decoding the video once (the motion pass rides on the ingest decode).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import tempfile
+import time
+from pathlib import Path
+
+import duckdb
+import numpy as np
+
+from ingest.align import align_video_to_log
+from ingest.drive_clock import log_arrays
+from ingest.drivelog import read_drive_log
+from ingest.motion_signal import MotionSignal
+from media.video import iter_frames
+from sim.cohort import simulate
+from sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+
+UDACITY = (Path(__file__).resolve().parents[2] / "shared" / "realdata" / "udacity-lanelines"
+           / "test_videos" / "solidWhiteRight.mp4")
+LOG_KINDS = {"1 Hz + speed": (1.0, True, False), "0.5 Hz + speed": (2.0, True, False),
+             "0.5 Hz positions": (2.0, False, False), "positions, inside": (2.0, False, True)}
+T0 = dt.datetime(2026, 5, 4, 12, tzinfo=dt.UTC)
+
+
+def motion_of(path: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """(times, motion, seconds for decode + motion, seconds for decode only)."""
+    t0 = time.perf_counter()
+    signal = MotionSignal()
+    for frame in iter_frames([path]):
+        signal.push(frame.gray(), frame.pts_s)
+    with_motion = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for frame in iter_frames([path]):
+        frame.gray()
+    return signal.times_s(), signal.values(), with_motion, time.perf_counter() - t0
+
+
+def udacity_rate(t: np.ndarray) -> np.ndarray:
+    slow = np.ones_like(t)
+    for stop_s, dwell_s in ((2.5, 1.5), (7.5, 2.0)):
+        slow = np.minimum(slow, np.clip(np.maximum(stop_s - t, t - stop_s - dwell_s) / 2.0, 0, 1))
+    return slow
+
+
+def videos(root: Path, sim_seconds: float) -> dict[str, tuple[Path, object]]:
+    """name -> (video, speed over the video's own time)."""
+    out = {}
+    scrolling_road(root / "synthetic.mp4", stop_and_go_mps, 40.0, 30.0, 15)
+    out["synthetic"] = (root / "synthetic.mp4", lambda t: stop_and_go_mps(40.0 + t))
+    if UDACITY.exists():
+        retimed_clip(UDACITY, root / "udacity.mp4", udacity_rate)
+        out["udacity"] = (root / "udacity.mp4", lambda t: 25.0 * udacity_rate(t))
+    simulate(root / "sim", participants=1, drives=1, seed=11, size=(480, 270), fps=10,
+             duration_s=sim_seconds)
+    truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM "
+                       f"'{root / 'sim' / 'truth' / 'frames.parquet'}' WHERE camera = 'scene' "
+                       f"ORDER BY frame").fetchnumpy()
+    out["simulated city"] = (root / "sim" / "P01" / "drive_01" / "scene.mp4",
+                             lambda t: np.interp(t, truth["t"] - truth["t"][0], truth["speed_mps"]))
+    return out
+
+
+def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
+          motion: tuple[np.ndarray, np.ndarray], rng: np.random.Generator) -> tuple[float, bool]:
+    """(offset error in s, accepted) for one random log."""
+    every_s, with_speed, inside = kind
+    lead_s = float(rng.uniform(5.0, 30.0))
+    phase_s = float(rng.uniform(0.0, every_s))
+    other = float(rng.uniform(0.0, 100.0))
+
+    def logged(t):
+        filming = (t >= lead_s) & (t <= lead_s + duration_s)
+        return np.where(filming, speed(np.clip(t - lead_s, 0, duration_s)),
+                        stop_and_go_mps(t + other))
+
+    path = root / "log.csv"
+    start = T0 + dt.timedelta(seconds=phase_s)
+    drive_log_csv(path, lambda t: logged(t + phase_s), start, lead_s + duration_s + 20.0,
+                  every_s, with_speed, gps_noise_m=0.0 if with_speed else 2.5,
+                  seed=int(rng.integers(1 << 30)))
+    t, v, _ = log_arrays(read_drive_log(path))
+    if inside:
+        keep = (t > T0.timestamp() + lead_s + 1.5) & (t < T0.timestamp() + lead_s + duration_s - 2.0)
+        t, v = t[keep], v[keep]
+    found = align_video_to_log(*motion, t, v)
+    if found is None:
+        return np.nan, False
+    return found.offset_s - (T0.timestamp() + lead_s), found.ok
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=15)
+    parser.add_argument("--sim-seconds", type=float, default=40.0)
+    args = parser.parse_args()
+    root = Path(tempfile.mkdtemp(prefix="drivelake_align_"))
+    rng = np.random.default_rng(0)
+    print(f"{'video':16s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} {'ok<0.2s':>8s} "
+          f"{'ok>1s':>6s}")
+    for name, (path, speed) in videos(root, args.sim_seconds).items():
+        times, motion, with_motion_s, decode_s = motion_of(path)
+        duration_s = float(times[-1])
+        align_s = []
+        for label, kind in LOG_KINDS.items():
+            errors, accepted = [], []
+            for _ in range(args.trials):
+                t0 = time.perf_counter()
+                error, ok = trial(root, speed, duration_s, kind, (times, motion), rng)
+                align_s.append(time.perf_counter() - t0)
+                errors.append(abs(error))
+                accepted.append(ok)
+            e, ok = np.array(errors), np.array(accepted)
+            print(f"{name:16s} {label:18s} {np.nanmedian(e):7.3f} {np.nanquantile(e, 0.9):6.3f} "
+                  f"{ok.sum():3d}/{len(ok):<2d} {np.sum(ok & (e < 0.2)):5d}/{ok.sum():<2d} "
+                  f"{np.sum(ok & (e > 1.0)):6d}")
+        print(f"{'':16s} decode {decode_s:.2f} s, decode + motion {with_motion_s:.2f} s "
+              f"(ratio {decode_s / with_motion_s:.2f}); one alignment {np.median(align_s):.2f} s")
+
+
+if __name__ == "__main__":
+    main()
