@@ -2,6 +2,7 @@
 
     SRC/<participant_id>/profile.toml          the vehicle profile
     SRC/<participant_id>/<drive>/scene*.mp4     scene video, one file or ordered segments
+                                                (or an image sequence: stills named by time)
     SRC/<participant_id>/<drive>/cabin*.mp4     cabin video (optional)
     SRC/<participant_id>/<drive>/*.csv|*.gpx    the telematics drive log
     SRC/<participant_id>/<drive>/profile.toml   optional, overrides the participant's
@@ -19,6 +20,7 @@ from typing import Final
 
 from ingest.drivelog import LOG_SUFFIXES
 from ingest.profile import PROFILE_NAME
+from media.video import IMAGE_SUFFIXES, is_image
 
 VIDEO_SUFFIXES: Final = (".mp4", ".mov", ".avi", ".mkv", ".m4v", ".ts")
 PARTICIPANT_RE: Final = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
@@ -39,9 +41,12 @@ def natural_key(path: Path) -> list[object]:
 
 
 def camera_files(videos: list[Path], glob: str) -> list[Path]:
-    """The ordered segment files of one camera, by the profile's file glob."""
-    return sorted((v for v in videos if fnmatch.fnmatch(v.name.lower(), glob.lower())),
-                  key=natural_key)
+    """The ordered segment files of one camera, by the profile's file glob: its videos, or,
+    where none match, its stills (an image sequence)."""
+    matched = sorted((v for v in videos if fnmatch.fnmatch(v.name.lower(), glob.lower())),
+                     key=natural_key)
+    moving = [v for v in matched if not is_image(v)]
+    return moving or matched
 
 
 def _drives_of(participant: Path) -> list[DriveSource]:
@@ -49,7 +54,8 @@ def _drives_of(participant: Path) -> list[DriveSource]:
     drives = []
     for folder in sorted((p for p in participant.iterdir() if p.is_dir()), key=natural_key):
         files = [f for f in folder.iterdir() if f.is_file() and not f.name.startswith(".")]
-        videos = sorted((f for f in files if f.suffix.lower() in VIDEO_SUFFIXES), key=natural_key)
+        videos = sorted((f for f in files if f.suffix.lower() in VIDEO_SUFFIXES + tuple(IMAGE_SUFFIXES)),
+                        key=natural_key)
         logs = sorted((f for f in files if f.suffix.lower() in LOG_SUFFIXES), key=natural_key)
         if not videos and not logs:
             continue

@@ -139,6 +139,27 @@ def _what_to_add(profile: Profile, folder: Path) -> str:
             f"{folder / START_UTC_FILE}")
 
 
+def image_sequence_clock(files: list[Path], profile: Profile) -> tuple[ClockFit, ClockChoice]:
+    """Each still's capture time from its file name (`[clock] file_time_pattern`, local time);
+    a name it does not fit leaves that frame unfitted (`unreadable`)."""
+    pattern = profile.clock.file_time_pattern
+    if pattern is None:
+        raise ClockSourceError(f"{files[0].parent}: an image sequence needs [clock] "
+                               f"file_time_pattern, the capture time in each file name "
+                               f"(e.g. '%y%m%d_%H%M%S%f' for {files[0].name})")
+    times = [file_name_time(f, pattern) for f in files]
+    utc_s = np.array([np.nan if t is None else local_to_utc(t, profile.time_zone).timestamp()
+                      for t in times])
+    if np.isnan(utc_s).all():
+        raise ClockSourceError(f"{files[0]}: no file name of the image sequence fits "
+                               f"[clock] file_time_pattern {pattern!r}")
+    clock = _fit(utc_s, profile.time_zone, "file_name")
+    clock.time_flag = ["file_name" if np.isfinite(u) else "unreadable" for u in utc_s]
+    n_read = int(np.isfinite(utc_s).sum())
+    return clock, ClockChoice("file_name", f"capture time of {n_read}/{len(files)} stills from "
+                                           f"their names ({pattern!r}, {profile.time_zone})", None)
+
+
 def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog | None,
                           profile: Profile, files: list[Path], folder: Path,
                           creation_time: str | None) -> tuple[ClockFit, ClockChoice, list[str]]:

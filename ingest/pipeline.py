@@ -21,14 +21,15 @@ from tqdm import tqdm
 
 from ingest.clock import ClockFit, fit_clock
 from ingest.discover import DriveSource, camera_files, discover
-from ingest.drive_clock import ClockChoice, ClockSourceError, clock_without_overlay, log_speed_track
+from ingest.drive_clock import (ClockChoice, ClockSourceError, clock_without_overlay,
+                                image_sequence_clock, log_speed_track)
 from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
 from ingest.overlay.parse import parse_clock
 from ingest.motion_signal import MotionSignal
 from ingest.overlay.reader import OverlayRead, read_overlay
 from ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
 from ingest.speed import SpeedTrack, speed_track
-from media.video import VideoError, VideoInfo, fingerprint, iter_frames, probe
+from media.video import VideoError, VideoInfo, fingerprint, is_image_sequence, iter_frames, probe
 from warehouse import Lake, RunLog, params_hash
 from warehouse.derive import refresh
 from warehouse.schemas import UTC_TS, WAYPOINTS
@@ -100,11 +101,18 @@ def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profi
                                 log: DriveLog | None, folder: Path,
                                 bar: tqdm) -> tuple[CameraResult, list[str]]:
     spec = profile.camera("scene")
-    motion = MotionSignal(_motion_rows(spec, infos[0]))
+    stills = is_image_sequence(files)
+    motion = None if stills else MotionSignal(_motion_rows(spec, infos[0]))
     pts, seg, decode_error = _decode_plain(files, bar, motion)
     try:
-        clock, choice, problems = clock_without_overlay(
-            pts, motion, log, profile, files, folder, infos[0].creation_time)
+        if motion is None:
+            clock, choice = image_sequence_clock(files[: len(pts)], profile)
+            problems = []
+            first = np.flatnonzero(np.isfinite(clock.utc_s))[0]
+            pts = clock.utc_s - clock.utc_s[first]  # container time of a still: its capture time
+        else:
+            clock, choice, problems = clock_without_overlay(
+                pts, motion, log, profile, files, folder, infos[0].creation_time)
     except ClockSourceError as exc:
         raise DriveError(str(exc)) from None
     speed = log_speed_track(clock.utc_s, log)
@@ -178,7 +186,8 @@ def _camera_columns(prefix: str, result: CameraResult | None,
         return {}
     return {f"{prefix}_files": [str(Path(f).resolve()) for f in result.files],
             f"{prefix}_fingerprints": [fingerprints[f] for f in result.files],
-            f"{prefix}_codec": result.info.codec, f"{prefix}_fps": result.info.fps,
+            f"{prefix}_codec": result.info.codec,
+            f"{prefix}_fps": None if is_image_sequence(result.files) else result.info.fps,
             f"{prefix}_width_px": result.info.width_px, f"{prefix}_height_px": result.info.height_px,
             f"{prefix}_frames": len(result.clock.utc_s)}
 
@@ -288,7 +297,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
             problems.append(f"{exc}; waypoints left empty")
     with tqdm(total=None, unit="frame", leave=False, disable=not progress) as bar:
         try:
-            if _uses_overlay(profile):
+            if _uses_overlay(profile) and not is_image_sequence(scene_files):
                 scene = _read_camera(scene_files, profile, "scene", bar)
             else:
                 scene, clock_problems = _read_scene_without_overlay(

@@ -1,7 +1,9 @@
 """Video decoding shared by ingest, processors and the explorer (PyAV, threaded decode).
 
 A camera's recording may be split into ordered segment files; `iter_frames` walks them as one
-stream with a continuous frame index and container time.
+stream with a continuous frame index and container time. A camera may also be an image
+sequence (stills logged at their capture times): one frame per file, in the order given, whose
+container time is its index (the capture time is in the file name; ingest reads it there).
 """
 
 from __future__ import annotations
@@ -89,6 +91,20 @@ def _open(path: Path) -> av.container.InputContainer:
     return container
 
 
+def _image_frame(path: Path) -> av.VideoFrame:
+    container = _open(path)
+    try:
+        return next(container.decode(container.streams.video[0]))
+    except (av.error.FFmpegError, StopIteration) as exc:
+        raise VideoError(path, f"cannot decode image ({exc})") from None
+    finally:
+        container.close()
+
+
+def is_image_sequence(paths: Sequence[os.PathLike | str]) -> bool:
+    return bool(paths) and all(is_image(p) for p in paths)
+
+
 def probe(path: os.PathLike | str) -> VideoInfo:
     """Codec, size, rate and frame count from the container header."""
     path = Path(path)
@@ -114,6 +130,10 @@ def iter_frames(paths: Sequence[os.PathLike | str]) -> Iterator[Frame]:
     frame time plus one frame). A decode error mid-file raises VideoError after the frames
     decoded so far have been yielded.
     """
+    if is_image_sequence(paths):
+        for index, raw_path in enumerate(paths):
+            yield Frame(index, 0, float(index), _image_frame(Path(raw_path)))
+        return
     index, offset_s = 0, 0.0
     for segment, raw_path in enumerate(paths):
         path = Path(raw_path)
@@ -153,6 +173,10 @@ def iter_window(paths: Sequence[os.PathLike | str], pts_s: np.ndarray, segment: 
     `pts_s`/`segment` are the camera's per-frame container times and segment numbers from the
     lake; decoded frames are matched to indices by their time within the segment.
     """
+    if is_image_sequence(paths):
+        for index in range(first, last + 1):
+            yield Frame(index, 0, float(pts_s[index]), _image_frame(Path(paths[index])))
+        return
     index = first
     while index <= last:
         seg = int(segment[index])

@@ -206,3 +206,42 @@ def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_witho
     assert ingested == []
     [error] = [line for line in lines if line.startswith("error: ")]
     assert "could not be placed in the log by its speed" in error and "fit as well" in error
+
+
+def test_apolloscape_stills_ingest_as_an_image_sequence_drive(tmp_path):
+    """30 road-facing stills named YYMMDD_HHMMSSmmm_Camera_5.jpg, logged ~1 s apart with gaps
+    while the vehicle stood: one drive, a frame per still, the clock from the names."""
+    stills = need_real(REALDATA / "apolloscape-road05-subset/ColorImage_road05")
+    drive = tmp_path / "src" / "P01" / "road05"
+    drive.mkdir(parents=True)
+    for still in sorted(stills.glob("*.jpg")):
+        (drive / still.name).symlink_to(still)  # no licence stated: read in place, not copied
+    (drive / "preview.png").write_bytes(b"")  # a stray still the glob must not take
+    (tmp_path / "src" / "P01" / "profile.toml").write_text(
+        'time_zone = "UTC"\n[scene]\nsize_px = [3384, 2710]\nfile_glob = "*_Camera_5.jpg"\n'
+        '[clock]\nfile_time_pattern = "%y%m%d_%H%M%S%f"\n')
+    lake = Lake(tmp_path / "lake")
+    ingested, lines = _ingest(tmp_path / "src", lake)
+    assert ingested == ["P01_20171206T065013"], lines
+    con = connect(lake)
+    assert con.execute("SELECT clock_source, scene_frames, scene_fps, n_waypoints FROM drives"
+                       ).fetchone() == ("file_name", 30, None, 0)
+    first, gap = con.execute(
+        "SELECT min(ts_utc)::VARCHAR, max(epoch(ts_utc) - epoch(prev)) FROM ("
+        "SELECT ts_utc, lag(ts_utc) OVER (ORDER BY frame) AS prev FROM frames)").fetchone()
+    assert first == "2017-12-06 06:50:13.141+00" and gap == pytest.approx(197.068, abs=1e-3)  # run A to run B
+    assert con.execute("SELECT DISTINCT time_flag, speed_flag FROM frames").fetchall() == [
+        ("file_name", "no_log")]
+
+
+def test_an_image_sequence_without_a_name_pattern_says_what_to_add(tmp_path):
+    drive = tmp_path / "src" / "P01" / "d1"
+    drive.mkdir(parents=True)
+    import cv2
+
+    for k in range(3):
+        cv2.imwrite(str(drive / f"scene_{k:03d}.jpg"), np.full((90, 160, 3), 100, np.uint8))
+    (tmp_path / "src" / "P01" / "profile.toml").write_text('time_zone = "UTC"\n')
+    ingested, lines = _ingest(tmp_path / "src", Lake(tmp_path / "lake"))
+    assert ingested == [] and any(
+        "an image sequence needs [clock] file_time_pattern" in line for line in lines), lines
