@@ -30,6 +30,8 @@ SAME_LINE_OVERLAP: Final = 0.5
 JOIN_GAP_HEIGHTS: Final = 1.5  # date and time closer than this many text heights share a box
 PAD_HEIGHTS: Final = 0.5
 SPEED_PAD_HEIGHTS: Final = 1.5
+RUN_GAP_HEIGHTS: Final = 0.6
+MIN_DETECT_WIDTH_PX: Final = 1280
 
 _TIME_TOKEN = re.compile(r"\d{1,2}\s?[:.]\s?\d{2}\s?[:.]\s?\d{2}")
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
@@ -80,12 +82,24 @@ def sample_frames(path: str | Path) -> list[np.ndarray]:
 
 
 def _band_words(image: np.ndarray) -> list[Word]:
-    height = image.shape[0]
+    """Words in the top and bottom bands; a small frame (CIF fleet recorders: 352 px) is read
+    once more upscaled, as the detector misses faint text a few pixels tall (and, as often,
+    finds at native size what it misses upscaled)."""
+    import cv2
+
+    height, width = image.shape[:2]
     band = int(height * BAND_SHARE)
+    scales = (1.0, MIN_DETECT_WIDTH_PX / width) if width < MIN_DETECT_WIDTH_PX else (1.0,)
     words = []
-    for y0 in (0, height - band):
-        for w in ocr.detect_words(image[y0:y0 + band]):
-            words.append(Word(w.text, w.score, w.x0_px, w.y0_px + y0, w.x1_px, w.y1_px + y0))
+    for scale in scales:
+        for y0 in (0, height - band):
+            crop = image[y0:y0 + band]
+            if scale > 1.0:
+                crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+            for w in ocr.detect_words(crop):
+                words.append(Word(w.text, w.score, int(w.x0_px / scale),
+                                  int(w.y0_px / scale) + y0, int(np.ceil(w.x1_px / scale)),
+                                  int(np.ceil(w.y1_px / scale)) + y0))
     return words
 
 
@@ -111,6 +125,30 @@ def _neighbours(members: list[Word], words: Iterable[Word]) -> tuple[float, floa
         elif other.x0_px >= x1:
             right = min(right, other.x0_px)
     return left, right
+
+
+def text_runs(words: list[Word]) -> list[Word]:
+    """Words on one line with gaps under RUN_GAP_HEIGHTS text heights, joined: the detector
+    splits CJK lines into single characters (`速`, `度`, `:`, `0`, `.`, `0`, `k`, `m`, `/`, `h`),
+    and a field's value and unit are often apart (`47 KM/H`). Each run keeps the words too."""
+    runs: list[list[Word]] = []
+    for w in sorted(words, key=lambda w: (w.y0_px, w.x0_px)):
+        for run in runs:
+            last = run[-1]
+            height = max(last.y1_px - last.y0_px, w.y1_px - w.y0_px)
+            if _same_line(last, w) and 0 <= w.x0_px - last.x1_px <= RUN_GAP_HEIGHTS * height:
+                run.append(w)
+                break
+        else:
+            runs.append([w])
+    out = []
+    for run in runs:
+        run.sort(key=lambda w: w.x0_px)
+        text = "".join(w.text if len(w.text) == 1 else f" {w.text} " for w in run)
+        x0, y0, x1, y1 = _union(*run)
+        out.append(Word(" ".join(text.split()), min(w.score for w in run), int(x0), int(y0),
+                        int(x1), int(y1)))
+    return out
 
 
 def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
@@ -161,6 +199,7 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     for image in frames:
         words = _band_words(image)
         all_words += [w.text for w in words]
+        words = words + [r for r in text_runs(words) if " " in r.text or len(r.text) > 1]
         for name, members in _find_fields(words).items():
             box = _union(*members)
             left, right = _neighbours(members, words)
@@ -180,7 +219,9 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     date = boxes.get("date")
     if date is not None and date != clock:
         gap = max(date[0] - clock[2], clock[0] - date[2])
-        if gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]) and abs(date[1] - clock[1]) < clock[3] - clock[1]:
+        overlap = min(date[3], clock[3]) - max(date[1], clock[1])
+        one_line = overlap >= SAME_LINE_OVERLAP * min(date[3] - date[1], clock[3] - clock[1])
+        if one_line and gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]):  # stacked: two boxes
             clock, date = tuple(min(a, b) if i < 2 else max(a, b)
                                 for i, (a, b) in enumerate(zip(clock, date, strict=True))), None
     elif date == clock:

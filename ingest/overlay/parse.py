@@ -1,6 +1,7 @@
 """Turn overlay OCR text into a wall-clock time and a speed.
 
-Dashcams differ in date order (Y-M-D, D/M/Y, M/D/Y, month names), 12/24 h clocks, speed units
+Dashcams differ in date order (Y-M-D, D/M/Y, M/D/Y, month names; Thai Buddhist-era years),
+12/24 h clocks, speed units
 (km/h, mph, m/s), decimal commas and placeholder dashes; these parsers accept all of them and
 say why when they cannot.
 """
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 from typing import Final
 
 DATE_ORDERS: Final = ("YMD", "DMY", "MDY")
+BUDDHIST_ERA_OFFSET: Final = 543
+BUDDHIST_ERA_YEARS: Final = (2500, 2700)  # no camera shows a Gregorian year this far ahead
 SPEED_UNITS_MPS: Final[dict[str, float]] = {"km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0,
                                              "m/s": 1.0}
 _MONTHS: Final = {m: i + 1 for i, m in enumerate(
@@ -97,6 +100,8 @@ def _find_date(text: str, date_order: str) -> dt.date | None:
         year += 2000 if year < 100 else 0
         candidates.append((year, b, a) if date_order == "DMY" else (year, a, b))
     for year, month, day in candidates:
+        if BUDDHIST_ERA_YEARS[0] <= year <= BUDDHIST_ERA_YEARS[1]:
+            year -= BUDDHIST_ERA_OFFSET  # Thai solar calendar: 2566 BE is 2023 CE
         try:
             return dt.date(year, month, day)
         except ValueError:

@@ -19,6 +19,8 @@ D = dt.datetime
     ("2023.02.05 10.24.55", "YMD", D(2023, 2, 5, 10, 24, 55)),
     ("l0:2S:55 2023/O2/05", "YMD", D(2023, 2, 5, 10, 25, 55)),  # OCR letter/digit confusions
     ("14-07-24 23:59:59", "DMY", D(2024, 7, 14, 23, 59, 59)),  # two-digit year
+    ("16/2/2566 - 11:58:05", "DMY", D(2023, 2, 16, 11, 58, 5)),  # Thai Buddhist era
+    ("04:01:35.5 2021/09/24", "YMD", D(2021, 9, 24, 4, 1, 35)),  # tenths: the second shown
 ])
 def test_clock_formats(text, order, expected):
     reading = parse_clock(text, order)

@@ -1,0 +1,67 @@
+"""Overlay reading on real frames of cameras the reader was not built on (`overlay-zoo`).
+
+    python -m benchmarks.overlay_zoo
+
+For each frame in `benchmarks/data/overlay_zoo_truth.csv` (transcribed from each folder's
+SOURCE.md): what `overlay detect` proposes, and whether the date, the time (to the second) and
+the speed read with that proposal equal the truth. Prints one line per frame and the totals;
+this is the figure to move, measured on cameras no rule was tuned on.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+from ingest.overlay.parse import SPEED_UNITS_MPS
+from ingest.overlay.per_file import proposed_camera, read_file
+
+ZOO = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "overlay-zoo"
+TRUTH = Path(__file__).resolve().parent / "data" / "overlay_zoo_truth.csv"
+
+
+def judge(row: dict[str, str], record: dict[str, object] | None) -> tuple[bool, bool, bool]:
+    """(date right, time right, speed right); a field not shown is right when none is read."""
+    shown = str(record.get("time") or "") if record else ""
+    date_ok = (shown[:10] == row["date"]) if row["date"] else True
+    time_ok = shown[11:19] == row["time"]
+    speed = record.get("speed_mps") if record else None
+    if row["speed"]:
+        truth_mps = float(row["speed"]) * SPEED_UNITS_MPS[row["unit"]]
+        speed_ok = speed is not None and abs(float(speed) - truth_mps) < 0.01
+    else:
+        speed_ok = speed is None
+    return date_ok, time_ok, speed_ok
+
+
+def main() -> None:
+    rows = list(csv.DictReader(TRUTH.open()))
+    totals = [0, 0, 0, 0]
+    by_file: dict[str, list[dict[str, object]] | str] = {}
+    for row in rows:
+        path = ZOO / row["path"]
+        t0 = time.perf_counter()
+        if row["path"] not in by_file:
+            try:
+                camera, _ = proposed_camera(path)
+                by_file[row["path"]] = read_file(path, camera)
+            except ValueError as exc:
+                by_file[row["path"]] = str(exc)
+        got = by_file[row["path"]]
+        record = got[int(row["frame"])] if isinstance(got, list) and len(got) > int(row["frame"]) else None
+        verdict = judge(row, record)
+        exact = all(verdict)
+        for i, ok in enumerate((*verdict, exact)):
+            totals[i] += ok
+        shown = (f"time {record['time']} speed {record['speed_mps']}" if record
+                 else f"nothing read ({got if isinstance(got, str) else 'no such frame'})")
+        print(f"{'EXACT' if exact else 'wrong':5s} {row['path']}#{row['frame']}: {shown[:110]}"
+              f"  [{time.perf_counter() - t0:.1f} s]")
+    n = len(rows)
+    print(f"\n{n} frames: date {totals[0]}/{n}, time {totals[1]}/{n}, speed {totals[2]}/{n}, "
+          f"all three exact {totals[3]}/{n}")
+
+
+if __name__ == "__main__":
+    main()
