@@ -161,6 +161,23 @@ def cmd_overlay(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from ingest.calibrate import write_calibration
+    from media.video import VideoError
+
+    try:
+        profile_path, png_path, text = write_calibration(args.file, args.out)
+    except (ValueError, VideoError, OSError) as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    if profile_path is None:
+        print(text, end="")
+    else:
+        print(f"wrote {profile_path} and {png_path}: fill in time_zone, check each value",
+              file=sys.stderr)
+    return EXIT_OK
+
+
 def cmd_process(args: argparse.Namespace) -> int:
     from processors.engine import run
 
@@ -341,6 +358,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", help="vehicle profile TOML (default: propose one from the file)")
     p.add_argument("--camera", choices=["scene", "cabin"], default="scene")
     p.add_argument("--json", action="store_true", help="one JSON object per frame")
+    p = add("calibrate", cmd_calibrate, "propose a starter profile.toml for a new camera",
+            lake=False)
+    p.add_argument("file", help="a scene video (or image) of the camera")
+    p.add_argument("--out", help="write the profile here (and a PNG beside it); default: print")
     p = add("detect", cmd_detect, "traffic objects per frame of an image or video", lake=False)
     p.add_argument("file")
     p.add_argument("--profile", help="vehicle profile whose [processors.objects] picks the model")

@@ -7,7 +7,9 @@
     SRC/<participant_id>/<drive>/*.csv|*.gpx    the telematics drive log
     SRC/<participant_id>/<drive>/profile.toml   optional, overrides the participant's
 
-SRC may also be one participant folder. Folders without a profile are not participants.
+SRC may also be one participant folder. A folder with drive videos but no profile gets one
+proposed by `ingest.calibrate` (see `ingest.pipeline.ingest`); other folders without a profile
+are not participants.
 """
 
 from __future__ import annotations
@@ -66,6 +68,17 @@ def _drives_of(participant: Path) -> list[DriveSource]:
     return drives
 
 
+def first_video_without_profile(participant: Path) -> Path | None:
+    """The first video in the drive folders of a folder that has no profile, or None (then it
+    is no participant at all)."""
+    for folder in sorted((p for p in participant.iterdir() if p.is_dir()), key=natural_key):
+        videos = sorted((f for f in folder.iterdir()
+                         if f.is_file() and f.suffix.lower() in VIDEO_SUFFIXES), key=natural_key)
+        if videos:
+            return videos[0]
+    return None
+
+
 def discover(src: str | Path) -> tuple[list[DriveSource], list[str]]:
     """Every drive under `src`, and notes on folders that were passed over."""
     src = Path(src)
@@ -78,8 +91,9 @@ def discover(src: str | Path) -> tuple[list[DriveSource], list[str]]:
     drives, notes = [], []
     for participant in participants:
         if not (participant / PROFILE_NAME).exists():
-            if participant.name != "truth":
-                notes.append(f"{participant}: no {PROFILE_NAME}, not a participant folder")
+            if participant.name != "truth" and first_video_without_profile(participant) is None:
+                notes.append(f"{participant}: no {PROFILE_NAME} and no drive videos, "
+                             f"not a participant folder")
             continue
         if not PARTICIPANT_RE.match(participant.name):
             notes.append(f"{participant}: participant folder name must be letters, digits, _ or -")

@@ -20,7 +20,8 @@ import pyarrow as pa
 from tqdm import tqdm
 
 from ingest.clock import ClockFit, fit_clock
-from ingest.discover import DriveSource, camera_files, discover
+from ingest.calibrate import write_calibration
+from ingest.discover import DriveSource, camera_files, discover, first_video_without_profile
 from ingest.drive_clock import (ClockChoice, ClockSourceError, clock_without_overlay,
                                 image_sequence_clock, log_speed_track)
 from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
@@ -288,7 +289,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
                          f"{profile.camera('scene').file_glob!r}")
     log: DriveLog | None = None
     if src.log_file is None:
-        problems.append(f"{src.folder}: no drive log (*.csv or *.gpx); waypoints left empty")
+        problems.append(f"{src.folder}: no drive log (*.csv, *.tsv, *.gpx or *.nmea); waypoints left empty")
     else:
         try:
             log = read_drive_log(src.log_file, profile.max_speed_mps)
@@ -374,6 +375,30 @@ def _failed(report: IngestReport, runs: RunLog, source: DriveSource, started: dt
              duration_s=time.perf_counter() - t0, message=line)
 
 
+def calibrate_unprofiled(src: Path) -> list[str]:
+    """For each folder with drive videos but no profile.toml: write the profile `calibrate`
+    proposes (and its PNG) and say so; the folder is ingested once its time_zone is filled in."""
+    if (src / PROFILE_NAME).exists():
+        return []
+    if first_video_without_profile(src):  # SRC is one participant's folder
+        folders = [src]
+    else:
+        folders = [p for p in sorted(src.iterdir()) if p.is_dir() and p.name != "truth"
+                   and not (p / PROFILE_NAME).exists() and first_video_without_profile(p)]
+    lines = []
+    for folder in folders:
+        video = first_video_without_profile(folder)
+        try:
+            written, png, _ = write_calibration(video, folder / PROFILE_NAME)
+        except (ValueError, VideoError, OSError) as exc:
+            lines.append(f"{folder}: no {PROFILE_NAME}, and calibrate could not propose one ({exc})")
+            continue
+        lines.append(f"{folder}: no {PROFILE_NAME}: ran calibrate on {video.name} and wrote "
+                     f"{written} (boxes drawn in {png.name}); fill in time_zone, check it, "
+                     f"ingest again")
+    return lines
+
+
 def ingest(src: str | Path, lake: Lake, progress: bool = True,
            echo: Callable[[str], None] = print, force: bool = False) -> IngestReport:
     """Ingest every drive under `src` that is new or changed (all with `force`).
@@ -384,6 +409,11 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
     drives, notes = discover(src)
     for note in notes:
         echo(f"note: {note}")
+    for line in calibrate_unprofiled(Path(src)):
+        report.failed.append(line)
+        echo(f"error: {line}")
+    if not drives and report.failed:
+        return report
     if not drives:
         report.failed.append(f"{src}: no drive folders found (see README: input layout)")
         echo(f"error: {report.failed[-1]}")

@@ -252,7 +252,10 @@ def test_unreadable_overlay_stretch_is_flagged_and_the_clock_bridges_it(tmp_path
     drive = tmp_path / "src" / "P01" / "d1"
     drive.mkdir(parents=True)
     lay = _overlay_video(drive / "scene.mp4", 150, range(40, 100))
-    box = lambda b: "[" + ", ".join(map(str, b)) + "]"
+
+    def box(b):
+        return "[" + ", ".join(map(str, b)) + "]"
+
     (tmp_path / "src" / "P01" / "profile.toml").write_text(f"""time_zone = "UTC"
 [scene]
 size_px = [480, 270]
