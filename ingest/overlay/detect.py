@@ -31,7 +31,8 @@ JOIN_GAP_HEIGHTS: Final = 1.5  # date and time closer than this many text height
 PAD_HEIGHTS: Final = 0.5
 SPEED_PAD_HEIGHTS: Final = 1.5
 RUN_GAP_HEIGHTS: Final = 0.6
-MIN_DETECT_WIDTH_PX: Final = 1280
+UPSCALE_BELOW_PX: Final = 640  # frames narrower than this (CIF recorders) are read twice
+UPSCALED_WIDTH_PX: Final = 1280
 
 _TIME_TOKEN = re.compile(r"\d{1,2}\s?[:.]\s?\d{2}\s?[:.]\s?\d{2}")
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
@@ -89,7 +90,7 @@ def _band_words(image: np.ndarray) -> list[Word]:
 
     height, width = image.shape[:2]
     band = int(height * BAND_SHARE)
-    scales = (1.0, MIN_DETECT_WIDTH_PX / width) if width < MIN_DETECT_WIDTH_PX else (1.0,)
+    scales = (1.0, UPSCALED_WIDTH_PX / width) if width < UPSCALE_BELOW_PX else (1.0,)
     words = []
     for scale in scales:
         for y0 in (0, height - band):
