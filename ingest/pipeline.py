@@ -231,12 +231,15 @@ def log_overlap_problems(log: DriveLog, start_utc: dt.datetime,
                          end_utc: dt.datetime) -> list[str]:
     """The log's usable time span checked against the video's: none in common is an error
     (a wrong camera clock or time zone, or another drive's log); a part in common a warning
-    with the share of the video the log covers. Fixes outside the video stay in the lake,
-    but the views never make a visit of them."""
+    with the share of the video the log covers (each fix covering half the log's spacing either
+    side, so a sparse log's last fix before the video ends is no gap). Fixes outside the video
+    stay in the lake, but the views never make a visit of them."""
     times = [w.ts_utc for w in log.waypoints if w.usable]
     if not times:
         return []
     log_start, log_end = min(times), max(times)
+    spacing_s = float(np.median(np.diff(sorted(t.timestamp() for t in times)))) if len(times) > 1 else 0.0
+    reach = dt.timedelta(seconds=spacing_s / 2)  # a 0.5 Hz log cannot cover the video's last second
     video_s = max((end_utc - start_utc).total_seconds(), 1e-6)
     common_s = (min(end_utc, log_end) - max(start_utc, log_start)).total_seconds()
     spans = f"log {_span(log_start, log_end)}, video {_span(start_utc, end_utc)}"
@@ -244,7 +247,8 @@ def log_overlap_problems(log: DriveLog, start_utc: dt.datetime,
         raise DriveError(f"{log.path}: the drive log does not overlap the video ({spans}); "
                          f"check the camera clock and the profile's time_zone, or move the log "
                          f"to its own drive")
-    share = min(1.0, common_s / video_s)
+    covered_s = (min(end_utc, log_end + reach) - max(start_utc, log_start - reach)).total_seconds()
+    share = min(1.0, covered_s / video_s)
     if share < 0.999:
         return [f"{log.path}: the drive log covers {share:.0%} of the video ({spans}); "
                 f"marks passed outside it give no visit"]
