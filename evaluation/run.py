@@ -113,7 +113,7 @@ def _processed(con, step: str) -> dict[str, list[tuple[int, int]]]:
     """Per drive `step` ran on: the visit windows it processed (every visit's, merged or not)."""
     windows: dict[str, list[tuple[int, int]]] = {}
     for drive_id, first, last in con.execute(
-            "SELECT drive_id, start_frame, end_frame FROM ok_visits WHERE drive_id IN "
+            "SELECT drive_id, start_frame, end_frame FROM int_ok_visits WHERE drive_id IN "
             "(SELECT drive_id FROM runs WHERE step = ? AND status = 'ok')", [step]).fetchall():
         windows.setdefault(drive_id, []).append((first, last))
     return windows

@@ -92,7 +92,7 @@ QUERIES = {
                 FROM head_scans WHERE drive_id = $d
                  AND epoch(peak_ts_utc) BETWEEN $s AND $e ORDER BY scan_id""",
     "sign_density": """SELECT d.frame, d."class", max(d.area_px) AS area_px
-                       FROM visit_sign_detections d JOIN visits v USING (visit_id)
+                       FROM int_sign_detections d JOIN visits v USING (visit_id)
                        WHERE v.drive_id = $d AND d.frame BETWEEN $a AND $b
                        GROUP BY ALL ORDER BY d.frame""",
     "vehicles": """SELECT frame, count(*) AS n FROM objects
@@ -101,7 +101,7 @@ QUERIES = {
                    GROUP BY frame ORDER BY frame""",
     "waypoints": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg, flag, usable FROM waypoints
                     WHERE drive_id = $d ORDER BY seq""",
-    "track": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg FROM stg_track
+    "track": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg FROM int_track
                 WHERE drive_id = $d ORDER BY ts_utc""",
     "positions": """SELECT frame, lat_deg, lon_deg FROM frame_positions
                     WHERE drive_id = $d AND frame BETWEEN $a AND $b AND lat_deg IS NOT NULL

@@ -21,7 +21,7 @@ WHERE f.camera = 'scene' AND f.ts_utc IS NOT NULL AND f.dist_m IS NOT NULL;
 -- Per block: the range it spans, and which blocks an as-of join may land on. The first frame
 -- at or past d lies in the first block whose top reaches d; the last frame at or before d (or
 -- t) lies in the last block starting at or before it.
-CREATE OR REPLACE VIEW stg_odometer_blocks AS
+CREATE OR REPLACE VIEW int_odometer_blocks AS
 WITH b AS (
     SELECT drive_no, block, min(dist_m) AS lo_m, max(dist_m) AS hi_m, min(time_s) AS lo_s,
            max(time_s) AS hi_s
@@ -50,7 +50,7 @@ WITH p AS MATERIALIZED (
            arg_min(o.dist_m, o.frame) AS at_dist_m
     FROM stg_scene_odometer o
     JOIN (SELECT p.*, b.block FROM p
-          ASOF JOIN (SELECT * FROM stg_odometer_blocks WHERE first_to_reach_hi) b
+          ASOF JOIN (SELECT * FROM int_odometer_blocks WHERE first_to_reach_hi) b
             ON b.drive_no = p.drive_no AND p.target_m <= b.hi_m) p
       ON o.drive_no = p.drive_no AND o.block = p.block AND o.dist_m >= p.target_m
     GROUP BY p.probe_no
@@ -69,7 +69,7 @@ WITH p AS MATERIALIZED (
     FROM stg_scene_odometer o
     JOIN (SELECT p.*, b.block FROM p
           ASOF JOIN (SELECT drive_no, block, CASE WHEN by_time THEN lo_s ELSE lo_m END AS lo
-                     FROM stg_odometer_blocks
+                     FROM int_odometer_blocks
                      WHERE CASE WHEN by_time THEN last_from_lo_s ELSE last_from_lo_m END) b
             ON b.drive_no = p.drive_no AND p.target >= b.lo) p
       ON o.drive_no = p.drive_no AND o.block = p.block

@@ -41,19 +41,19 @@ SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg,
            AS off_track_m
 FROM frac;
 
-CREATE OR REPLACE VIEW stg_track AS
+CREATE OR REPLACE VIEW int_track AS
 SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS fix_no
 FROM stg_fixes
 WHERE coalesce(off_track_m, 0) <= param('visit_outlier_m');
 
 -- Segments between consecutive fixes, positioned relative to each nearby mark.
-CREATE OR REPLACE VIEW stg_mark_segments AS
+CREATE OR REPLACE VIEW int_mark_segments AS
 WITH seg AS (
     SELECT participant_id, drive_id, fix_no,
            ts_utc AS a_ts, lat_deg AS a_lat, lon_deg AS a_lon,
            lead(ts_utc) OVER w AS b_ts, lead(lat_deg) OVER w AS b_lat, lead(lon_deg) OVER w AS b_lon
-    FROM stg_track
+    FROM int_track
     WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY fix_no)
 ), grid AS (  -- cells of one search reach: a mark meets only segments in its 3x3 cells
     SELECT (param('visit_search_radius_m') + 100) / 111000.0 AS lat_cell_deg,
@@ -90,11 +90,11 @@ SELECT participant_id, drive_id, mark_id, fix_no, a_ts, b_ts, frac,
 FROM proj;
 
 -- Passes: runs of consecutive fixes inside the search radius.
-CREATE OR REPLACE VIEW stg_passes AS
+CREATE OR REPLACE VIEW int_passes AS
 WITH inside AS (
     SELECT *, fix_no - row_number() OVER (PARTITION BY participant_id, drive_id, mark_id
                                           ORDER BY fix_no) AS island
-    FROM stg_mark_segments
+    FROM int_mark_segments
     WHERE a_dist_m <= param('visit_search_radius_m')
 ), numbered AS (
     SELECT *, dense_rank() OVER (PARTITION BY participant_id, drive_id, mark_id ORDER BY island)
@@ -112,14 +112,14 @@ CREATE OR REPLACE VIEW visits AS
 WITH drive_odo AS (
     SELECT k.participant_id, k.drive_id, min(b.lo_m) AS first_odo_m, max(b.hi_m) AS drive_dist_m,
            min(b.lo_s) AS video_start_s, max(b.hi_s) AS video_end_s
-    FROM stg_odometer_blocks b JOIN stg_drive_keys k USING (drive_no)
+    FROM int_odometer_blocks b JOIN stg_drive_keys k USING (drive_no)
     GROUP BY ALL
 ), fix_probes AS (  -- the odometer at both fixes of the nearest segment
     SELECT participant_id, drive_id, mark_id, pass_no, 'a' AS fix, epoch(a_ts) AS target
-    FROM stg_passes
+    FROM int_passes
     UNION ALL
     SELECT participant_id, drive_id, mark_id, pass_no, 'b', epoch(coalesce(b_ts, a_ts))
-    FROM stg_passes
+    FROM int_passes
 ), fix_odo AS (
     SELECT participant_id, drive_id, mark_id, pass_no,
            max(at_dist_m) FILTER (WHERE fix = 'a') AS a_odo_m,
@@ -138,7 +138,7 @@ WITH drive_odo AS (
                WHEN p.span_s > param('visit_max_gps_gap_s') THEN 'gps_gap'
                WHEN d.first_odo_m IS NULL THEN 'no_odometer'
            END AS reason
-    FROM stg_passes p
+    FROM int_passes p
     LEFT JOIN fix_odo f USING (participant_id, drive_id, mark_id, pass_no)
     LEFT JOIN drive_odo d USING (participant_id, drive_id)
 ), ahead AS (  -- first frame at or past: the window start and the closest approach
@@ -183,11 +183,11 @@ WITH f AS (
     SELECT participant_id, drive_id, frame, ts_utc, dist_m FROM frames WHERE camera = 'scene'
 ), before AS (
     SELECT f.*, t.ts_utc AS t0, t.lat_deg AS lat0, t.lon_deg AS lon0
-    FROM f ASOF LEFT JOIN stg_track t
+    FROM f ASOF LEFT JOIN int_track t
       ON t.participant_id = f.participant_id AND t.drive_id = f.drive_id AND f.ts_utc >= t.ts_utc
 ), around AS (
     SELECT b.*, t.ts_utc AS t1, t.lat_deg AS lat1, t.lon_deg AS lon1
-    FROM before b ASOF LEFT JOIN stg_track t
+    FROM before b ASOF LEFT JOIN int_track t
       ON t.participant_id = b.participant_id AND t.drive_id = b.drive_id AND b.ts_utc <= t.ts_utc
 )
 SELECT participant_id, drive_id, frame, ts_utc, dist_m,

@@ -4,7 +4,7 @@
 
 -- Per drive with scene frames, why each processor's evidence is absent (NULL where it is there): never run,
 -- failed on every try, or no video for it (a drive without a cabin camera).
-CREATE OR REPLACE VIEW stg_processor_missing AS
+CREATE OR REPLACE VIEW int_processor_missing AS
 WITH last AS (
     SELECT participant_id, drive_id, step,
            bool_or(status = 'ok') AS ever_ok,
@@ -60,7 +60,7 @@ FROM islands
 GROUP BY participant_id, drive_id, island
 HAVING epoch(max(ts_utc)) - epoch(min(ts_utc)) >= param('halt_min_s');
 
-CREATE OR REPLACE VIEW ok_visits AS
+CREATE OR REPLACE VIEW int_ok_visits AS
 SELECT * FROM visits WHERE reason IS NULL;
 
 -- The stop-line crossing of each visit: inside the window, nearest the closest approach,
@@ -71,7 +71,7 @@ SELECT v.visit_id,
        arg_min(c.crossing_ts_utc, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_ts_utc,
        arg_min(c.crossing_dist_m, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_dist_m,
        count(*) AS n_crossings_in_window
-FROM ok_visits v
+FROM int_ok_visits v
 JOIN stopline_crossings c
   ON c.participant_id = v.participant_id AND c.drive_id = v.drive_id
  AND c.crossing_frame BETWEEN v.start_frame AND v.end_frame
@@ -80,11 +80,11 @@ GROUP BY v.visit_id;
 
 -- The turn of each visit: the turn whose peak is nearest the closest approach (by odometer),
 -- within association_max_m; none means straight.
-CREATE OR REPLACE VIEW visit_turn AS
+CREATE OR REPLACE VIEW int_visit_turn AS
 WITH t AS (
     SELECT v.visit_id, tu.*, fp.dist_m AS peak_dist_m,
            abs(fp.dist_m - v.closest_dist_m) AS off_m
-    FROM ok_visits v
+    FROM int_ok_visits v
     JOIN turns tu ON tu.participant_id = v.participant_id AND tu.drive_id = v.drive_id
      AND tu.peak_frame BETWEEN v.start_frame AND v.end_frame
     JOIN frames fp ON fp.participant_id = tu.participant_id AND fp.drive_id = tu.drive_id
@@ -102,18 +102,18 @@ FROM t GROUP BY visit_id;
 -- traffic_light_max_height_px tall (pixel limits refer to reference_height_px rows).
 -- Only detections made between signage_before_m before and signage_after_m after the closest
 -- approach count: a back-to-back neighbour's sign or light, seen on its own approach, does not.
-CREATE OR REPLACE VIEW visit_sign_detections AS
+CREATE OR REPLACE VIEW int_sign_detections AS
 WITH first_probes AS (
     SELECT participant_id, drive_id, visit_id, closest_dist_m - param('signage_before_m') AS target_m
-    FROM ok_visits
+    FROM int_ok_visits
 ), last_probes AS (
     SELECT visit_id, participant_id, drive_id, closest_dist_m + param('signage_after_m') AS target
-    FROM ok_visits
+    FROM int_ok_visits
 ), counted AS (  -- the frames of the counted stretch, inside the visit window
     SELECT v.visit_id, v.participant_id, v.drive_id,
            greatest(v.start_frame, f.at_frame) AS first_frame,
            least(v.end_frame, l.at_frame) AS last_frame
-    FROM ok_visits v
+    FROM int_ok_visits v
     JOIN odometer_at_or_past('first_probes') f USING (visit_id)
     JOIN odometer_at_or_before('last_probes', false) l USING (visit_id)
 )
@@ -138,15 +138,15 @@ WHERE (o."class" = 'stop sign'
 -- signage count, but a real sign keeps growing past it as the car pulls up to it, so the sign is
 -- followed from its last qualifying detection through taller right-half detections (gaps of at
 -- most stop_sign_track_gap_frames) to the last frame it is seen at all.
-CREATE OR REPLACE VIEW visit_stop_sign_track AS
+CREATE OR REPLACE VIEW int_stop_sign_track AS
 WITH qualified AS (
-    SELECT visit_id, max(frame) AS last_frame FROM visit_sign_detections
+    SELECT visit_id, max(frame) AS last_frame FROM int_sign_detections
     WHERE "class" = 'stop sign' GROUP BY visit_id
 ), seen AS (
     SELECT q.visit_id, q.last_frame, o.frame,
            o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame) AS gap
     FROM objects o
-    JOIN (qualified q JOIN ok_visits v USING (visit_id)
+    JOIN (qualified q JOIN int_ok_visits v USING (visit_id)
           JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id)
       ON o.participant_id = v.participant_id AND o.drive_id = v.drive_id
      AND o."class" = 'stop sign' AND o.frame BETWEEN q.last_frame AND v.end_frame
@@ -174,10 +174,10 @@ WITH counts AS (
            coalesce(max(s.every_n_frames), 1) AS every_n_frames,
            min(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_first_frame,
            max(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_last_frame
-    FROM ok_visits v LEFT JOIN visit_sign_detections s USING (visit_id)
+    FROM int_ok_visits v LEFT JOIN int_sign_detections s USING (visit_id)
     GROUP BY v.visit_id
 ), ran AS (
-    SELECT participant_id, drive_id, objects_missing FROM stg_processor_missing
+    SELECT participant_id, drive_id, objects_missing FROM int_processor_missing
 )
 SELECT c.*,
        CASE
@@ -191,8 +191,8 @@ SELECT c.*,
            AS stop_sign_out_of_view_frame,
        ran.objects_missing AS missing
 FROM counts c
-JOIN ok_visits v USING (visit_id)
-LEFT JOIN visit_stop_sign_track t USING (visit_id)
+JOIN int_ok_visits v USING (visit_id)
+LEFT JOIN int_stop_sign_track t USING (visit_id)
 LEFT JOIN ran ON ran.participant_id = v.participant_id AND ran.drive_id = v.drive_id;
 
 -- Manoeuvre by proximity of a turn, else straight (NULL while motion has not run).
@@ -201,6 +201,6 @@ SELECT v.visit_id,
        CASE WHEN p.motion_missing IS NULL THEN coalesce(t.direction, 'straight') END AS maneuver,
        t.turn_start_frame, t.turn_peak_frame, t.turn_end_frame,
        p.motion_missing AS missing
-FROM ok_visits v
-LEFT JOIN visit_turn t USING (visit_id)
-LEFT JOIN stg_processor_missing p USING (participant_id, drive_id);
+FROM int_ok_visits v
+LEFT JOIN int_visit_turn t USING (visit_id)
+LEFT JOIN int_processor_missing p USING (participant_id, drive_id);

@@ -35,7 +35,7 @@ LEFT JOIN drives d USING (participant_id, drive_id)
 LEFT JOIN marks m USING (mark_id)
 LEFT JOIN bounds b USING (visit_id)
 LEFT JOIN scans s USING (visit_id)
-LEFT JOIN stg_processor_missing p USING (participant_id, drive_id)
+LEFT JOIN int_processor_missing p USING (participant_id, drive_id)
 CROSS JOIN LATERAL (  -- the zones are measured from entry: none without bounds
     SELECT coalesce(p.headpose_missing,
                     CASE WHEN b.entry_frame IS NULL THEN 'no bounds' END) AS scans_missing) z;
@@ -59,10 +59,10 @@ WITH step AS (
     SELECT participant_id, drive_id, coalesce(max(every_n_frames), 1) AS every_n
     FROM objects GROUP BY ALL
 ), ran AS (
-    SELECT participant_id, drive_id FROM stg_processor_missing WHERE objects_missing IS NULL
+    SELECT participant_id, drive_id FROM int_processor_missing WHERE objects_missing IS NULL
 ), f AS (
     SELECT v.visit_id, v.participant_id, v.drive_id, fr.frame, fr.ts_utc
-    FROM ok_visits v
+    FROM int_ok_visits v
     JOIN ran USING (participant_id, drive_id)
     JOIN frames fr ON fr.participant_id = v.participant_id AND fr.drive_id = v.drive_id
      AND fr.camera = 'scene' AND fr.frame BETWEEN v.start_frame AND v.end_frame

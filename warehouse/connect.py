@@ -1,9 +1,10 @@
 """DuckDB access to the lake: one view per table, then every `sql/*.sql` file in order.
 
-Where every drive's derived tables are current (`warehouse.derive`), the per-drive views read
-them and `connect()` costs the same for 1 drive as for 10,000; otherwise, or with parameters
-other than the lake's, the views are computed live and the connection says so
-(`connection_mode`).
+Where the derived tables are current (`warehouse.derive`), the per-drive views read them:
+the compacted files where refresh's manifest stands (`connect()` then costs about the same for
+1 drive as for 10,000), else each drive's files once every drive's stamps are checked.
+Otherwise, or with parameters other than the lake's, the views are computed live and the
+connection says so (`connection_mode`).
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from typing import Any, Final
 import duckdb
 import pyarrow as pa
 
-from warehouse.derive import (DERIVED_VIEWS, DriveKey, derived_scan_glob, schema_path,
-                              sql_statements, stale_drives, statement_view)
+from warehouse.derive import (DERIVED_VIEWS, DriveKey, compact_glob, derived_scan_glob,
+                              manifest_current, schema_path, sql_statements, stale_drives,
+                              statement_view)
 from warehouse.lake import Lake
 from warehouse.params import Param, load_params, params_file
 from warehouse.schemas import TABLES, TableSpec
@@ -107,11 +109,12 @@ def define_params(con: duckdb.DuckDBPyConnection, params: list[Param]) -> None:
 
 def define_views(con: duckdb.DuckDBPyConnection, lake: Lake, params: list[Param],
                  live: bool = True, drive: DriveKey | None = None,
-                 derived: bool = False, persistent: bool = False) -> None:
+                 derived: bool = False, persistent: bool = False,
+                 compacted: bool = False) -> None:
     """Create the params, the table views and then the layered SQL views on `con`.
 
     `derived`: each per-drive view that has derived files reads them instead of its SQL (and
-    the views after it bind to those files). Otherwise, unless `live`, each file's heavy views
+    the views after it bind to those files); `compacted`: their per-participant files. Otherwise, unless `live`, each file's heavy views
     are materialized before the next file binds to them (both the binding and the queries of
     later layers then stay cheap; binding the layers live takes DuckDB seconds). `drive`: the
     tables hold that drive alone (how the derived tables are computed). `persistent`: views
@@ -124,7 +127,7 @@ def define_views(con: duckdb.DuckDBPyConnection, lake: Lake, params: list[Param]
     for name, text in sql_files():
         try:
             if derived:
-                _define_derived(con, lake, text, persistent)
+                _define_derived(con, lake, text, persistent, compacted)
                 continue
             con.execute(text)
             if not live:
@@ -134,12 +137,17 @@ def define_views(con: duckdb.DuckDBPyConnection, lake: Lake, params: list[Param]
 
 
 def _define_derived(con: duckdb.DuckDBPyConnection, lake: Lake, text: str,
-                    persistent: bool) -> None:
+                    persistent: bool, compacted: bool) -> None:
     """One SQL file's statements, the per-drive views read from their derived files; the
     frame-level views (odometer, positions) stay live, so connecting reads no frame."""
     for statement in sql_statements(text):
         view = statement_view(statement)
-        glob = derived_scan_glob(lake, view, persistent) if view in DERIVED_VIEWS else None
+        if view not in DERIVED_VIEWS:
+            glob = None
+        elif compacted:
+            glob = compact_glob(lake, view)
+        else:
+            glob = derived_scan_glob(lake, view, persistent)
         if glob:
             # one SQL wrote every file of a view: one schema, bound from the first file
             con.execute(f"CREATE OR REPLACE VIEW {view} AS SELECT * FROM "
@@ -156,10 +164,10 @@ def _defines(sql_text: str, view: str) -> bool:
 
 # Intermediate views that later views read many times, in dependency order. DuckDB inlines a
 # view wherever it is named, so without this `visit_summary` recomputes `visits` ~8 times.
-MATERIALIZED: Final = ("stg_drive_keys", "stg_scene_odometer", "stg_odometer_blocks",
-                       "stg_passes", "visits", "halts", "visit_sign_detections",
-                       "visit_stop_sign_track", "visit_signage", "visit_maneuver",
-                       "visit_stopline", "visit_light_density", "visit_light_arrays", "bounds",
+MATERIALIZED: Final = ("stg_drive_keys", "stg_scene_odometer", "int_odometer_blocks",
+                       "int_passes", "visits", "halts", "int_sign_detections",
+                       "int_stop_sign_track", "visit_signage", "visit_maneuver",
+                       "visit_stopline", "int_light_density", "int_light_arrays", "bounds",
                        "head_scans", "visit_scans")
 
 
@@ -217,9 +225,10 @@ def connect(lake: str | os.PathLike | Lake | None = None,
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")
     con.execute("SET parquet_metadata_cache = true")
-    reason = "live=True: every view computed on this connection" if live else \
-        live_reason(lake, chosen)
-    define_views(con, lake, chosen, live=live, derived=reason is None)
+    compacted = not live and manifest_current(lake, chosen)
+    reason = ("live=True: every view computed on this connection" if live
+              else None if compacted else live_reason(lake, chosen))
+    define_views(con, lake, chosen, live=live, derived=reason is None, compacted=compacted)
     set_mode(con, "derived" if reason is None else "live", reason)
     return con
 

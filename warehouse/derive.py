@@ -9,8 +9,13 @@ tables they read (size and modification time), the marks files and the drive's l
 processor runs. A view is rewritten only where its stamp changed, and each drive's stamps are
 kept in `<lake>/derived/_stamps/<drive_id>.json`, written after its files.
 
-`connect()` reads these files where every drive's stamps are current (its cost then does not
-grow with the frames), and otherwise computes the views live and says so.
+After the drives, each view's files are compacted into one file per participant
+(`derived/_compact/<view>/<participant_id>.parquet`, sorted so that a filter on one visit reads
+one row group), and a manifest (`derived/_manifest.json`) records the SQL and parameters they
+were computed with. Every write into a table removes the manifest (`Lake`), so `connect()`
+trusts the compacted files by reading one small file; without a manifest it checks every
+drive's stamps and reads the per-drive files, and where those are stale it computes the views
+live and says so.
 """
 
 from __future__ import annotations
@@ -38,15 +43,17 @@ from warehouse.schemas import TABLES
 
 DERIVED_DIR: Final = "derived"
 STAMPS_DIR: Final = "_stamps"
+COMPACT_DIR: Final = "_compact"
+MANIFEST_VERSION: Final = 1
 # an empty file with a table's (or view's) columns, left by a catalog export so that its
 # globs always match; in a partition of its own where the table has partitions
 SCHEMA_FILE: Final = "_schema.parquet"
 SCHEMA_PARTITION: Final = ("participant_id=_schema", "drive_date=1970-01-01")
 # the per-drive views, in dependency order; frame-level views (odometer, positions) stay live
 DERIVED_VIEWS: Final = (
-    "visits", "halts", "visit_stopline", "visit_turn", "visit_sign_detections",
-    "visit_stop_sign_track", "visit_signage", "visit_maneuver", "visit_light_pass",
-    "visit_light_density", "visit_light_arrays", "visit_halt_release", "bounds", "head_scans",
+    "visits", "halts", "visit_stopline", "int_visit_turn", "int_sign_detections",
+    "int_stop_sign_track", "visit_signage", "visit_maneuver", "int_light_pass",
+    "int_light_density", "int_light_arrays", "int_halt_release", "bounds", "head_scans",
     "visit_scans", "visit_summary", "traffic_density")
 _OBJECT = re.compile(r"CREATE OR REPLACE (?:VIEW|MACRO) (\w+)")
 _PARAM = re.compile(r"param\('(\w+)'\)")
@@ -150,6 +157,69 @@ def derived_path(lake: Lake, view: str, drive: DriveKey) -> Path:
 
 def derived_glob(lake: Lake, view: str) -> str:
     return str(derived_dir(lake) / view / "*" / "*" / "*.parquet")
+
+
+def compact_path(lake: Lake, view: str, participant_id: str) -> Path:
+    return derived_dir(lake) / COMPACT_DIR / view / f"{participant_id}.parquet"
+
+
+def compact_glob(lake: Lake, view: str) -> str:
+    return str(derived_dir(lake) / COMPACT_DIR / view / "*.parquet")
+
+
+def sql_hash() -> str:
+    """The hash of every view and macro of the SQL files (a new release invalidates)."""
+    return params_hash({name: obj.text for name, obj in sorted(sql_objects().items())})
+
+
+def read_manifest(lake: Lake) -> dict | None:
+    try:
+        return json.loads(lake.manifest_path().read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def manifest_current(lake: Lake, params: list[Param]) -> bool:
+    """Whether the compacted files stand for every drive under these parameters: refresh
+    wrote the manifest, no table was written since, and the SQL and parameters are these."""
+    manifest = read_manifest(lake)
+    return (manifest is not None and manifest.get("version") == MANIFEST_VERSION
+            and manifest.get("sql") == sql_hash()
+            and manifest.get("params") == {p.name: p.value for p in params}
+            and bool(manifest.get("participants")))
+
+
+def compact(lake: Lake, participants: set[str], echo: Callable[[str], None] = print) -> None:
+    """Rewrite each derived view's file of the named participants from their drives' files
+    (sorted by every column, participant, drive and visit first; a participant without drive
+    files loses its file)."""
+    con = duckdb.connect()
+    try:
+        for view in DERIVED_VIEWS:
+            for pid in sorted(participants):
+                target = compact_path(lake, view, pid)
+                files = sorted((derived_dir(lake) / view / f"participant_id={pid}").glob("*/*.parquet"))
+                if not files:
+                    target.unlink(missing_ok=True)
+                    continue
+                target.parent.mkdir(parents=True, exist_ok=True)
+                tmp = target.with_name(f".{target.name}.tmp")
+                listed = ", ".join("'" + str(f).replace("'", "''") + "'" for f in files)
+                con.execute(f"COPY (SELECT * FROM read_parquet([{listed}], hive_partitioning = false) "
+                            f"ORDER BY ALL) TO "
+                            f"'{tmp}' (FORMAT parquet, COMPRESSION zstd, ROW_GROUP_SIZE 20000)")
+                os.replace(tmp, target)
+    finally:
+        con.close()
+    if participants:
+        echo(f"compacted the derived tables of {len(participants)} participant(s)")
+
+
+def write_manifest(lake: Lake, params: list[Param], participants: set[str]) -> None:
+    write_bytes_atomic(lake.manifest_path(), json.dumps({
+        "version": MANIFEST_VERSION, "sql": sql_hash(),
+        "params": {p.name: p.value for p in params},
+        "participants": sorted(participants)}, sort_keys=True, indent=1).encode())
 
 
 def _stamps_path(lake: Lake, drive_id: str) -> Path:
@@ -325,6 +395,15 @@ def refresh(lake: Lake, echo: Callable[[str], None] = print, runs: RunLog | None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     _drop_orphans(lake, {d.drive_id for d in drives})
+    participants = {d.participant_id for d in drives}
+    manifest = read_manifest(lake) or {}
+    touched = {d.participant_id for d in drives if d.drive_id in rewritten}
+    touched |= {pid for pid in participants if not all(
+        compact_path(lake, v, pid).exists() for v in DERIVED_VIEWS)}
+    touched |= set(manifest.get("participants", ())) - participants
+    compact(lake, touched, echo)
+    if len(rewritten) == len(todo):  # no drive failed: the compacted files stand for the lake
+        write_manifest(lake, params, participants)
     return rewritten
 
 
@@ -337,10 +416,14 @@ def _safe_derive(job) -> dict[str, Path] | str:
 
 
 def _drop_orphans(lake: Lake, drive_ids: set[str]) -> None:
-    """Derived files and stamps of drives that left the lake."""
+    """Derived files and stamps of drives that left the lake, and folders of views that an
+    older release derived."""
     root = derived_dir(lake)
     if not root.exists():
         return
+    for folder in root.iterdir():
+        if folder.is_dir() and folder.name not in (*DERIVED_VIEWS, STAMPS_DIR, COMPACT_DIR):
+            shutil.rmtree(folder)
     for path in root.glob("*/*/*/*.parquet"):
         if path.stem not in drive_ids and not path.name.startswith("_"):
             path.unlink()

@@ -30,6 +30,7 @@ ROW_GROUP_ROWS: Final = 64_000
 VERSIONS_FILE: Final = "_schema_versions"  # which schema versions a table's files were written in
 STAGING: Final = ".staging"  # files written by workers, committed (renamed) by the lock holder
 LOCK_WAIT_S: Final = 30.0
+MANIFEST: Final = "derived/_manifest.json"  # see manifest_path
 
 
 class LakeError(RuntimeError):
@@ -123,6 +124,11 @@ class Lake:
                             f"`drivelake ingest SRC --lake {self.root}` fills it")
         return self
 
+    def manifest_path(self) -> Path:
+        """The derived tables' manifest (`warehouse.derive`): present only while they stand
+        for every table file, so every write below removes it first."""
+        return self.root / MANIFEST
+
     def table_dir(self, name: str) -> Path:
         return self.root / spec(name).name
 
@@ -173,9 +179,11 @@ class Lake:
         return path
 
     def _note_version(self, name: str) -> None:
-        """Record the schema version of a file about to land in table `name`. The record starts
+        """Before a file lands in table `name`: the derived tables no longer stand for the
+        lake, and the file's schema version is recorded. The record starts
         with the table's first file; a table that has files but no record (an older writer)
         never gets one, so its files are always read as possibly different."""
+        self.manifest_path().unlink(missing_ok=True)
         record = self.table_dir(name) / VERSIONS_FILE
         version = str(spec(name).version)
         if record.exists():

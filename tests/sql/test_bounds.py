@@ -118,7 +118,7 @@ def test_two_light_arrays_enter_at_the_density_minimum_and_exit_past_the_last(tm
     _write(lake, "objects", near + far)
     con = connect(lake)
     arrays = con.execute("SELECT n_arrays, first_peak_frame, second_peak_frame, near_pass_frame "
-                         "FROM visit_light_arrays").fetchone()
+                         "FROM int_light_arrays").fetchone()
     assert arrays[0] == 2 and arrays[1] < 130 < arrays[2]
     assert 129 <= arrays[3] <= 136
     row = con.execute("SELECT entry_frame, entry_rule, exit_frame, exit_rule, reason FROM bounds"
@@ -131,7 +131,7 @@ def test_one_array_has_one_density_peak(tmp_path):
     _ran(lake, "objects", "motion", "stoplines")
     _write(lake, "objects", _growing(range(100, 130), 900, 300, 20, 80))
     con = connect(lake)
-    assert con.execute("SELECT n_arrays FROM visit_light_arrays").fetchone() == (1,)
+    assert con.execute("SELECT n_arrays FROM int_light_arrays").fetchone() == (1,)
     assert con.execute("SELECT entry_rule, exit_rule FROM bounds").fetchone() == \
         ("single_array_minus_15m", "single_array_plus_15m")
 

@@ -175,7 +175,7 @@ def test_a_stop_sign_is_followed_past_the_height_limit_to_where_it_leaves_the_vi
     con = connect(lake)
     assert con.execute("SELECT signage, stop_sign_frames, stop_sign_out_of_view_frame "
                        "FROM visit_signage").fetchone() == ("stop_sign", 25, 141)
-    assert con.execute("SELECT qualified_last_frame, tracked_last_frame FROM visit_stop_sign_track"
+    assert con.execute("SELECT qualified_last_frame, tracked_last_frame FROM int_stop_sign_track"
                        ).fetchone() == (124, 140)
 
 

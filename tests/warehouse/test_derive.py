@@ -79,6 +79,34 @@ def test_a_new_processor_file_rewrites_its_dependants_only(tmp_path):
     assert _refresh(lake) == {}  # current: nothing rewritten
 
 
+def _view_sql(con, view: str) -> str:
+    return con.execute("SELECT sql FROM duckdb_views() WHERE view_name = ?", [view]).fetchone()[0]
+
+
+def test_connect_reads_the_compacted_files_until_a_table_is_written(tmp_path):
+    lake = _study(tmp_path)
+    _refresh(lake)
+    assert lake.manifest_path().exists()
+    con = connect(lake)
+    assert "/_compact/" in _view_sql(con, "visit_summary")
+    compacted = {v: con.execute(f"SELECT * FROM {v} ORDER BY ALL").fetchall() for v in DERIVED_VIEWS}
+    lake.manifest_path().unlink()  # each drive's files, which equal the live views (above)
+    per_drive = connect(lake)
+    assert connection_mode(per_drive) == ("derived", None)
+    assert "/_compact/" not in _view_sql(per_drive, "visit_summary")
+    for view, rows in compacted.items():
+        assert rows == per_drive.execute(f"SELECT * FROM {view} ORDER BY ALL").fetchall(), view
+    _refresh(lake)  # nothing to recompute: the manifest is back
+    assert lake.manifest_path().exists()
+    _write(lake, "stopline_crossings", [dict(LINE[0], crossing_frame=141, crossing_dist_m=141.0)])
+    assert not lake.manifest_path().exists()  # the write took the manifest away
+    assert connection_mode(connect(lake))[0] == "live"  # the stamps say stale
+    _refresh(lake)
+    con = connect(lake)
+    assert "/_compact/" in _view_sql(con, "visit_stopline")
+    assert con.execute("SELECT crossing_frame FROM visit_stopline").fetchall() == [(141,)]
+
+
 def test_other_parameters_at_query_time_are_computed_live_and_say_so(tmp_path):
     lake = _study(tmp_path)
     _refresh(lake)
