@@ -1,7 +1,15 @@
 """Run every benchmark in turn: `python -m benchmarks`."""
 
-from benchmarks import (headpose_accuracy, headpose_throughput, ingest_throughput, objects_cost,
-                        pipeline_throughput, process_throughput, sim_render, views_latency)
+from benchmarks import (
+    headpose_accuracy,
+    headpose_throughput,
+    ingest_throughput,
+    objects_cost,
+    pipeline_throughput,
+    process_throughput,
+    sim_render,
+    views_latency,
+)
 
 if __name__ == "__main__":
     sim_render.main()

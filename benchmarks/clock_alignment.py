@@ -26,13 +26,13 @@ from pathlib import Path
 import duckdb
 import numpy as np
 
-from ingest.align import align_video_to_log
-from ingest.drive_clock import log_arrays
-from ingest.drivelog import read_drive_log
-from ingest.motion_signal import MotionSignal
-from media.video import iter_frames
-from sim.cohort import simulate
-from sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+from drivelake.ingest.align import align_video_to_log
+from drivelake.ingest.drive_clock import log_arrays
+from drivelake.ingest.drivelog import read_drive_log
+from drivelake.ingest.motion_signal import MotionSignal
+from drivelake.media.video import iter_frames
+from drivelake.sim.cohort import simulate
+from drivelake.sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
 
 UDACITY = (Path(__file__).resolve().parents[2] / "shared" / "realdata" / "udacity-lanelines"
            / "test_videos" / "solidWhiteRight.mp4")
@@ -99,7 +99,8 @@ def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
                   seed=int(rng.integers(1 << 30)))
     t, v, _ = log_arrays(read_drive_log(path))
     if inside:
-        keep = (t > T0.timestamp() + lead_s + 1.5) & (t < T0.timestamp() + lead_s + duration_s - 2.0)
+        start_s = T0.timestamp() + lead_s
+        keep = (t > start_s + 1.5) & (t < start_s + duration_s - 2.0)
         t, v = t[keep], v[keep]
     found = align_video_to_log(*motion, t, v)
     if found is None:

@@ -16,11 +16,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from ingest.pipeline import ingest
-from processors.engine import run
-from sim.cli import parse_size
-from sim.cohort import simulate
-from warehouse import Lake
+from drivelake.ingest.pipeline import ingest
+from drivelake.processors.engine import run
+from drivelake.sim.cli import parse_size
+from drivelake.sim.cohort import simulate
+from drivelake.warehouse import Lake
 
 
 def _peak_rss_mb() -> float:

@@ -15,9 +15,9 @@ import argparse
 
 import numpy as np
 
-from processors.headpose import Headpose, HeadposeEstimator
-from sim.cabin import CabinRenderer
-from sim.cli import parse_size
+from drivelake.processors.headpose import Headpose, HeadposeEstimator
+from drivelake.sim.cabin import CabinRenderer
+from drivelake.sim.cli import parse_size
 
 SWEEP_DEG_PER_S = 60.0
 FPS = 30.0
@@ -33,7 +33,8 @@ def sweep_deg() -> np.ndarray:
     return np.concatenate([up, up[::-1][1:]])
 
 
-def measure(width_px: int, height_px: int, light: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def measure(width_px: int, height_px: int,
+            light: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(true yaw, estimated yaw, face found) per frame of one sweep."""
     crop = (int(width_px * 0.42 - height_px * 0.28), int(height_px * 0.42 - height_px * 0.21),
             int(width_px * 0.42 + height_px * 0.28), int(height_px * 0.42 + height_px * 0.21))
@@ -52,7 +53,8 @@ def bin_table(truth: np.ndarray, est: np.ndarray) -> list[tuple[float, int, floa
     for lo in np.arange(-LIMIT_DEG, LIMIT_DEG, BIN_DEG):
         m = (truth >= lo) & (truth < lo + BIN_DEG)
         if m.any():
-            out.append((float(lo), int(m.sum()), float(np.abs(err[m]).mean()), float(err[m].mean())))
+            out.append((float(lo), int(m.sum()), float(np.abs(err[m]).mean()),
+                        float(err[m].mean())))
     return out
 
 

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.ingest_throughput import clip, decode_only
-from ingest.profile import Profile, load_profile
-from media.video import iter_frames, probe
-from processors.base import DriveContext
-from processors.headpose import Headpose
-from sim.cli import parse_size
+from drivelake.ingest.profile import Profile, load_profile
+from drivelake.media.video import iter_frames, probe
+from drivelake.processors.base import DriveContext
+from drivelake.processors.headpose import Headpose
+from drivelake.sim.cli import parse_size
 
 
 def timed_headpose(video: list[Path], profile: Profile, every_n: int) -> tuple[int, float]:

@@ -20,13 +20,13 @@ import time
 from pathlib import Path
 
 from benchmarks.reprocess_cohort import ingest_cohort
-from evaluation import evaluate
-from evaluation.plots import write_plots
-from evaluation.run import report_lines
-from processors.engine import run
-from sim.cli import parse_size
-from sim.cohort import simulate
-from warehouse import Lake
+from drivelake.evaluation import evaluate
+from drivelake.evaluation.plots import write_plots
+from drivelake.evaluation.run import report_lines
+from drivelake.processors.engine import run
+from drivelake.sim.cli import parse_size
+from drivelake.sim.cohort import simulate
+from drivelake.warehouse import Lake
 
 
 def heldout(preset: str, args: argparse.Namespace, root: Path) -> None:

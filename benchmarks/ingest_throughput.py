@@ -17,13 +17,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from ingest.overlay.reader import read_overlay
-from ingest.pipeline import ingest
-from ingest.profile import load_profile
-from media.video import iter_frames
-from sim.cli import parse_size
-from sim.cohort import simulate
-from warehouse import Lake
+from drivelake.ingest.overlay.reader import read_overlay
+from drivelake.ingest.pipeline import ingest
+from drivelake.ingest.profile import load_profile
+from drivelake.media.video import iter_frames
+from drivelake.sim.cli import parse_size
+from drivelake.sim.cohort import simulate
+from drivelake.warehouse import Lake
 
 
 def clip(seconds: float, size: tuple[int, int]) -> Path:

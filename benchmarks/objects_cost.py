@@ -17,9 +17,10 @@ from pathlib import Path
 
 import cv2
 
-from processors.detectors import SsdMobileNet, UpperCrop, UpperTiles
+from drivelake.processors.detectors import SsdMobileNet, UpperCrop, UpperTiles
 
-APOLLO = Path(__file__).resolve().parents[1].parent / "shared/realdata/apolloscape-road05-subset/ColorImage_road05"
+APOLLO = (Path(__file__).resolve().parents[1].parent
+          / "shared/realdata/apolloscape-road05-subset/ColorImage_road05")
 PRESENCE = Path(__file__).with_name("data") / "apolloscape_presence.csv"
 CLASSES = ("car", "person", "bicycle", "motorcycle", "truck", "traffic light")
 
@@ -64,8 +65,10 @@ def main() -> None:
     print(f"{len(frames)} ApolloScape frames resized to 1920 wide; per class: frames found / "
           f"frames a person sees it in (+ frames reporting one nobody saw)")
     for name, (ms, found) in results.items():
-        print(f"{name:13s} {ms:6.1f} ms/frame ({ms / base_ms:.2f}x plain); {recall_line(found, seen)}")
-    print(f"every 3rd frame: {base_ms / 3:.1f} ms/frame on average (signage rule then > 20/3 frames)")
+        print(f"{name:13s} {ms:6.1f} ms/frame ({ms / base_ms:.2f}x plain); "
+              f"{recall_line(found, seen)}")
+    print(f"every 3rd frame: {base_ms / 3:.1f} ms/frame on average "
+          f"(signage rule then > 20/3 frames)")
 
 
 if __name__ == "__main__":

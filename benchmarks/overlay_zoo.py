@@ -14,8 +14,8 @@ import csv
 import time
 from pathlib import Path
 
-from ingest.overlay.parse import SPEED_UNITS_MPS
-from ingest.overlay.per_file import proposed_camera, read_file
+from drivelake.ingest.overlay.parse import SPEED_UNITS_MPS
+from drivelake.ingest.overlay.per_file import proposed_camera, read_file
 
 ZOO = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "overlay-zoo"
 TRUTH = Path(__file__).resolve().parent / "data" / "overlay_zoo_truth.csv"
@@ -49,7 +49,8 @@ def main() -> None:
             except ValueError as exc:
                 by_file[row["path"]] = str(exc)
         got = by_file[row["path"]]
-        record = got[int(row["frame"])] if isinstance(got, list) and len(got) > int(row["frame"]) else None
+        frame = int(row["frame"])
+        record = got[frame] if isinstance(got, list) and len(got) > frame else None
         verdict = judge(row, record)
         exact = all(verdict)
         for i, ok in enumerate((*verdict, exact)):

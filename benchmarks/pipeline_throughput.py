@@ -18,12 +18,12 @@ import time
 from pathlib import Path
 
 from benchmarks.ingest_throughput import clip_from_args, decode_only
-from ingest.pipeline import ingest
-from media.video import iter_frames
-from processors.base import DriveContext
-from processors.engine import plan, process_drive
-from processors.registry import PROCESSORS
-from warehouse import Lake
+from drivelake.ingest.pipeline import ingest
+from drivelake.media.video import iter_frames
+from drivelake.processors.base import DriveContext
+from drivelake.processors.engine import plan, process_drive
+from drivelake.processors.registry import PROCESSORS
+from drivelake.warehouse import Lake
 
 SAMPLE_FRAMES = 150
 
@@ -37,7 +37,8 @@ def per_processor_ms(job, name: str) -> float:
     proc = cls(ctx, job.profile.overrides(name))
     decoded = []
     for frame in iter_frames([Path(f) for f in frames.files]):
-        decoded.append((frame.index, frame.gray().copy(), frame.bgr() if cls.needs_colour else None))
+        decoded.append((frame.index, frame.gray().copy(),
+                        frame.bgr() if cls.needs_colour else None))
         if len(decoded) == SAMPLE_FRAMES:
             break
     t0 = time.perf_counter()
@@ -67,8 +68,8 @@ def main() -> None:
     print(f"drive: {video_s:.0f} s; scene {s_w}x{s_h} {n_s} frames, cabin {c_w}x{c_h} {n_c} frames")
     print(f"decode-only, luma:  scene {n_s / t_s:7.1f} frames/s, cabin {n_c / t_c:7.1f} frames/s, "
           f"both {video_s / (t_s + t_c):5.1f}x real time")
-    print(f"decode-only, BGR:   scene {n_s / t_sb:7.1f} frames/s, cabin {n_c / t_cb:7.1f} frames/s, "
-          f"both {video_s / (t_sb + t_cb):5.1f}x real time")
+    print(f"decode-only, BGR:   scene {n_s / t_sb:7.1f} frames/s, "
+          f"cabin {n_c / t_cb:7.1f} frames/s, both {video_s / (t_sb + t_cb):5.1f}x real time")
     print(f"pipeline (all processors, one core): {t_all:.1f} s = {video_s / t_all:.2f}x real time, "
           f"ratio to luma decode-only {(t_s + t_c) / t_all:.3f}"
           + (f"; FAILED: {failed}" if failed else ""))

@@ -15,13 +15,13 @@ import time
 from pathlib import Path
 
 from benchmarks.ingest_throughput import clip_from_args, decode_only
-from ingest.pipeline import ingest
-from media.video import iter_frames
-from processors.base import DriveContext
-from processors.engine import plan
-from processors.motion import Motion
-from processors.stoplines import StopLines
-from warehouse import Lake
+from drivelake.ingest.pipeline import ingest
+from drivelake.media.video import iter_frames
+from drivelake.processors.base import DriveContext
+from drivelake.processors.engine import plan
+from drivelake.processors.motion import Motion
+from drivelake.processors.stoplines import StopLines
+from drivelake.warehouse import Lake
 
 
 def main() -> None:

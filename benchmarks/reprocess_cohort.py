@@ -17,12 +17,12 @@ import time
 from pathlib import Path
 
 from drivelake.demo import PROFILE_OVERRIDES
-from evaluation import evaluate
-from evaluation.run import report_lines
-from ingest.marks import import_marks
-from ingest.pipeline import ingest
-from processors.engine import run
-from warehouse import Lake
+from drivelake.evaluation import evaluate
+from drivelake.evaluation.run import report_lines
+from drivelake.ingest.marks import import_marks
+from drivelake.ingest.pipeline import ingest
+from drivelake.processors.engine import run
+from drivelake.warehouse import Lake
 
 
 def ingest_cohort(raw: Path, lake: Lake) -> None:

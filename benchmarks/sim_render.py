@@ -18,14 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from media.encode import H264Writer
-from sim.cabin import CabinRenderer
-from sim.cli import parse_size
-from sim.drive import DriveSpec, write_drive
-from sim.overlay import OverlayStyle
-from sim.presets import PRESETS
-from sim.scene import SceneCamera, SceneRenderer
-from sim.world import Route, assign_controls, assign_light_arrays, simulate_motion
+from drivelake.media.encode import H264Writer
+from drivelake.sim.cabin import CabinRenderer
+from drivelake.sim.cli import parse_size
+from drivelake.sim.drive import DriveSpec, write_drive
+from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.presets import PRESETS
+from drivelake.sim.scene import SceneCamera, SceneRenderer
+from drivelake.sim.world import Route, assign_controls, assign_light_arrays, simulate_motion
 
 SAMPLE_FRAMES = 150
 
@@ -48,11 +48,13 @@ def main() -> None:
         n = rows["drives"][0]["n_frames"]
         print(f"write_drive {args.seconds:g} s at {args.size} ({n} frames, 2 cameras): "
               f"{wall_s:.1f} s wall, {args.seconds / wall_s:.2f}x real time; "
-              f"{len(rows['visits'])} visits, {sum(r['kind'] == 'turn' for r in rows['turns'])} turns")
+              f"{len(rows['visits'])} visits, "
+              f"{sum(r['kind'] == 'turn' for r in rows['turns'])} turns")
         motion = simulate_motion(np.random.default_rng(args.seed), args.seconds, 30.0, "x",
                                  PRESETS[args.preset])
-        motion = replace(motion, intersections=assign_light_arrays(
-            np.random.default_rng(1), assign_controls(np.random.default_rng(2), motion.intersections)))
+        controlled = assign_controls(np.random.default_rng(2), motion.intersections)
+        motion = replace(motion, intersections=assign_light_arrays(np.random.default_rng(1),
+                                                                   controlled))
         scene = SceneRenderer(SceneCamera(*size), np.random.default_rng(0), motion.intersections,
                               motion.path)
         cabin = CabinRenderer(*spec.cabin_size, np.random.default_rng(0), 10.0, 0.8)

@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from warehouse import Lake, RunLog, connect, connection_mode
-from warehouse.derive import DERIVED_VIEWS, derive_drive, lake_drives, refresh
-from warehouse.params import load_params
+from drivelake.warehouse import Lake, RunLog, connect, connection_mode
+from drivelake.warehouse.derive import DERIVED_VIEWS, derive_drive, lake_drives, refresh
+from drivelake.warehouse.params import load_params
 
 SPEED_MPS = 15.0
 SPACING_M = 300.0

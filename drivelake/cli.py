@@ -18,20 +18,20 @@ def _err(message: str) -> None:
 
 def _lake(args: argparse.Namespace):
     """The lake a writing command fills (created where missing)."""
-    from warehouse import Lake
+    from drivelake.warehouse import Lake
 
     return Lake(args.lake)
 
 
 def _existing_lake(args: argparse.Namespace):
     """The lake a reading command reads: LakeError (one line) where there is none."""
-    from warehouse import Lake
+    from drivelake.warehouse import Lake
 
     return Lake(args.lake).require()
 
 
 def cmd_ingest(args: argparse.Namespace) -> int:
-    from ingest.pipeline import ingest
+    from drivelake.ingest.pipeline import ingest
 
     if not Path(args.src).is_dir():
         _err(f"{args.src}: not a folder")
@@ -66,8 +66,8 @@ def _print_relation(rows: list[tuple], columns: list[str], fmt: str) -> None:
 def cmd_sql(args: argparse.Namespace) -> int:
     import duckdb
 
-    from warehouse import connect, connection_mode
-    from warehouse.params import ParamsError
+    from drivelake.warehouse import connect, connection_mode
+    from drivelake.warehouse.params import ParamsError
 
     try:
         con = connect(_existing_lake(args), params=args.params)
@@ -88,10 +88,9 @@ def cmd_sql(args: argparse.Namespace) -> int:
 
 
 def cmd_catalog(args: argparse.Namespace) -> int:
-    from warehouse import export_catalog
-    from warehouse.params import ParamsError
-
-    from warehouse.catalog import READABLE_BY
+    from drivelake.warehouse import export_catalog
+    from drivelake.warehouse.catalog import READABLE_BY
+    from drivelake.warehouse.params import ParamsError
 
     try:
         out, live = export_catalog(_existing_lake(args), args.file, params=args.params)
@@ -106,7 +105,7 @@ def cmd_catalog(args: argparse.Namespace) -> int:
 
 
 def cmd_mark(args: argparse.Namespace) -> int:
-    from ingest.marks import MarksError, import_marks
+    from drivelake.ingest.marks import MarksError, import_marks
 
     lake = _lake(args)
     try:
@@ -120,8 +119,8 @@ def cmd_mark(args: argparse.Namespace) -> int:
 
 
 def _overlay_camera(args: argparse.Namespace):
-    from ingest.overlay.per_file import proposed_camera
-    from ingest.profile import load_profile
+    from drivelake.ingest.overlay.per_file import proposed_camera
+    from drivelake.ingest.profile import load_profile
 
     if args.profile:
         profile = load_profile(args.profile)
@@ -132,13 +131,13 @@ def _overlay_camera(args: argparse.Namespace):
 
 
 def cmd_overlay(args: argparse.Namespace) -> int:
-    from ingest.overlay.per_file import read_file
-    from ingest.profile import ProfileError
-    from media.video import VideoError
+    from drivelake.ingest.overlay.per_file import read_file
+    from drivelake.ingest.profile import ProfileError
+    from drivelake.media.video import VideoError
 
     try:
         if args.action == "detect":
-            from ingest.overlay.per_file import proposed_camera
+            from drivelake.ingest.overlay.per_file import proposed_camera
 
             _, proposal = proposed_camera(args.file)
             if args.json:
@@ -162,8 +161,8 @@ def cmd_overlay(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from ingest.calibrate import write_calibration
-    from media.video import VideoError
+    from drivelake.ingest.calibrate import write_calibration
+    from drivelake.media.video import VideoError
 
     try:
         profile_path, png_path, text = write_calibration(args.file, args.out)
@@ -179,7 +178,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_process(args: argparse.Namespace) -> int:
-    from processors.engine import run
+    from drivelake.processors.engine import run
 
     only = [n.strip() for n in args.only.split(",")] if args.only else None
     try:
@@ -193,8 +192,8 @@ def cmd_process(args: argparse.Namespace) -> int:
 
 
 def cmd_detect(args: argparse.Namespace) -> int:
-    from media.video import VideoError
-    from processors.per_file import detect_file
+    from drivelake.media.video import VideoError
+    from drivelake.processors.per_file import detect_file
 
     try:
         for record in detect_file(args.file, args.profile, args.every):
@@ -210,9 +209,9 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 
 def cmd_headpose(args: argparse.Namespace) -> int:
-    from media.video import VideoError
-    from processors.model_cache import ModelError
-    from processors.per_file import headpose_file
+    from drivelake.media.video import VideoError
+    from drivelake.processors.model_cache import ModelError
+    from drivelake.processors.per_file import headpose_file
 
     try:
         for r in headpose_file(args.file, args.profile, args.every):
@@ -229,7 +228,7 @@ def cmd_headpose(args: argparse.Namespace) -> int:
 
 
 def cmd_models(args: argparse.Namespace) -> int:
-    from processors.model_cache import ModelError, cache_dir, fetch_all
+    from drivelake.processors.model_cache import ModelError, cache_dir, fetch_all
 
     try:
         fetch_all(say=lambda line: print(line, file=sys.stderr))
@@ -241,11 +240,11 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from evaluation import evaluate
-    from evaluation.plots import write_plots
-    from evaluation.run import report_lines
-    from evaluation.truth import TruthError
-    from warehouse.params import ParamsError
+    from drivelake.evaluation import evaluate
+    from drivelake.evaluation.plots import write_plots
+    from drivelake.evaluation.run import report_lines
+    from drivelake.evaluation.truth import TruthError
+    from drivelake.warehouse.params import ParamsError
 
     try:
         report, pairs = evaluate(_existing_lake(args), args.truth, args.params)
@@ -264,10 +263,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from explorer.data import ViewError
-    from explorer.view import record, show
-    from media.video import VideoError
-    from warehouse import connect
+    from drivelake.explorer.data import ViewError
+    from drivelake.explorer.view import record, show
+    from drivelake.media.video import VideoError
+    from drivelake.warehouse import connect
 
     lake = _existing_lake(args)
     target = args.drive or args.visit_id
@@ -300,7 +299,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from sim.cli import run_sim
+    from drivelake.sim.cli import run_sim
 
     return run_sim(args)
 
@@ -315,10 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drivelake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def add(name: str, func: Callable, help_text: str, lake: bool = True) -> argparse.ArgumentParser:
+    def add(name: str, func: Callable, help_text: str,
+            lake: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
         if lake:
-            p.add_argument("--lake", help="lake folder (default: $DRIVELAKE_LAKE or ./drivelake_lake)")
+            p.add_argument("--lake",
+                           help="lake folder (default: $DRIVELAKE_LAKE or ./drivelake_lake)")
         p.set_defaults(func=func)
         return p
 
@@ -414,8 +415,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _err("interrupted; the lake keeps its previous complete files")
         return 130
     except Exception as exc:  # the one-line contract: no traceback for expected failures
-        from ingest.profile import ProfileError
-        from warehouse import LakeError
+        from drivelake.ingest.profile import ProfileError
+        from drivelake.warehouse import LakeError
 
         if isinstance(exc, LakeError | ProfileError | FileNotFoundError | PermissionError):
             _err(str(exc))

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from processors.engine import plan
-from processors.registry import PROCESSORS
-from warehouse import Lake, connect, records
+from drivelake.processors.engine import plan
+from drivelake.processors.registry import PROCESSORS
+from drivelake.warehouse import Lake, connect, records
 
 N_ERRORS = 5
 
@@ -64,7 +64,8 @@ def status_lines(status: dict[str, Any]) -> list[str]:
               for s in ("current", "stale", "not_run", "failed", "no_input")}
     lines.append("processor runs: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
     marks = status["marks_without_passes"]
-    lines.append(f"marks without passes: {len(marks)}" + (f" ({', '.join(marks)})" if marks else ""))
+    listed = f" ({', '.join(marks)})" if marks else ""
+    lines.append(f"marks without passes: {len(marks)}{listed}")
     for e in status["last_errors"]:
         lines.append(f"error {e['started_utc']:%Y-%m-%d %H:%M} {e['step']} {e['drive_id']}: "
                      f"{(e['message'] or '').splitlines()[0] if e['message'] else ''}")

@@ -1,5 +1,5 @@
 """Estimated visits against ground truth: `drivelake evaluate` (the paper's section 5.1)."""
 
-from evaluation.run import evaluate
+from drivelake.evaluation.run import evaluate
 
 __all__ = ["evaluate"]

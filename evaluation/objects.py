@@ -55,12 +55,14 @@ def object_recall(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping
         if frame % every_n or not any(a <= frame <= b for a, b in windows):
             continue
         box = _box(t)
-        found = any(iou(box, d) >= min_iou for d in by_frame.get((t["drive_id"], frame, t["class"]), []))
+        seen = by_frame.get((t["drive_id"], frame, t["class"]), [])
+        found = any(iou(box, d) >= min_iou for d in seen)
         height = (box[3] - box[1]) * 1080.0 / height_of.get(t["drive_id"], 1080)
         per_class = counts.setdefault(t["class"], {})
         for key in ("all", _bin(height)):
             tally = per_class.setdefault(key, [0, 0])
             tally[0] += 1
             tally[1] += found
-    return {cls: {key: {"n_boxes": n, "recall": hits / n} for key, (n, hits) in sorted(bins.items())}
+    return {cls: {key: {"n_boxes": n, "recall": hits / n}
+                  for key, (n, hits) in sorted(bins.items())}
             for cls, bins in sorted(counts.items())}

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.measures import Pair, dice
+from drivelake.evaluation.measures import Pair, dice
 
 PAPER_ROW = {"label": "paper (190 visits)", "n": 190, "signage": "100%", "maneuver": "94%",
              "entry_s": "0.2 [0.1-0.54]", "entry_m": "1.1 [0.4-4.9]", "dice": "0.88 [0.82-0.93]"}

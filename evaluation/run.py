@@ -16,16 +16,30 @@ from typing import Any, Final
 import numpy as np
 import pyarrow as pa
 
-from evaluation.headpose import headpose_measures
-from evaluation.measures import (Matching, Pair, Visit, attach_scan_counts, match, measures,
-                                 spurious_bounds)
-from evaluation.objects import object_recall
-from evaluation.scans import Scan, Zones, scan_measures
-from evaluation.stoplines import stopline_measures
-from evaluation.truth import (MANEUVERS, SIGNAGE, load_beside, load_signage_boxes, load_stoplines,
-                              load_truth, load_turns)
-from evaluation.turns import turn_measures
-from warehouse import Lake, connect, records
+from drivelake.evaluation.headpose import headpose_measures
+from drivelake.evaluation.measures import (
+    Matching,
+    Pair,
+    Visit,
+    attach_scan_counts,
+    match,
+    measures,
+    spurious_bounds,
+)
+from drivelake.evaluation.objects import object_recall
+from drivelake.evaluation.scans import Scan, Zones, scan_measures
+from drivelake.evaluation.stoplines import stopline_measures
+from drivelake.evaluation.truth import (
+    MANEUVERS,
+    SIGNAGE,
+    load_beside,
+    load_signage_boxes,
+    load_stoplines,
+    load_truth,
+    load_turns,
+)
+from drivelake.evaluation.turns import turn_measures
+from drivelake.warehouse import Lake, connect, records
 
 ESTIMATES = """
     SELECT s.visit_id, s.drive_id, s.mark_id, s.signage, s.maneuver, s.entry_frame,
@@ -246,10 +260,10 @@ def evaluate(lake: Lake, truth_path: str | Path,
             processed=_processed(con, "stoplines"))
     boxes = load_signage_boxes(truth_path)
     if boxes is not None:
-        report["objects"] = object_recall(
-            boxes.to_pylist(), records(con, "SELECT drive_id, frame, \"class\", x0_px, y0_px, x1_px, "
-                                            "y1_px FROM objects"),
-            _looked_at(con), dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()))
+        found = records(con, 'SELECT drive_id, frame, "class", x0_px, y0_px, x1_px, y1_px '
+                             "FROM objects")
+        heights = con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()
+        report["objects"] = object_recall(boxes.to_pylist(), found, _looked_at(con), dict(heights))
     if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
         report["headpose"] = _headpose(con, truth_headpose)
     if (truth_scans := load_beside(truth_path, "scans")) is not None:
@@ -268,7 +282,7 @@ TRUTH_NOTE: Final = (
 def report_lines(report: dict[str, Any]) -> list[str]:
     """The evaluation as a person reads it: counts, Table 1 against each truth, then one line
     per step (turns, stop lines, objects, head pose, scans) and the failures."""
-    from evaluation.plots import table1_markdown
+    from drivelake.evaluation.plots import table1_markdown
 
     lines = [f"{report['n_truth']} truth visits, {report['n_matched']} matched "
              f"({report['missed']} missed), {report['n_with_bounds']} with estimated bounds, "
@@ -303,13 +317,14 @@ def step_lines(report: dict[str, Any]) -> list[str]:
                      f"bends without a turn {_pct(t['bends_without_turn'])} of {t['n_bends']}; "
                      f"{t['turns_on_straights']} on straight road")
     if (s := report.get("stoplines")) is not None:
-        lines.append(f"stop lines: {_pct(s['within_tolerance'])} of {s['n_visible']} visible within "
-                     f"+-{s['tolerance_frames']} frames (errors {s['errors_frames']}); faint "
-                     f"{s['faint_found']}/{s['n_faint']} found; {s['false_crossings']} false of "
-                     f"{s['n_detected']} crossings; {s['n_not_processed']} lines outside the "
-                     f"processed windows")
+        lines.append(f"stop lines: {_pct(s['within_tolerance'])} of {s['n_visible']} visible "
+                     f"within +-{s['tolerance_frames']} frames (errors {s['errors_frames']}); "
+                     f"faint {s['faint_found']}/{s['n_faint']} found; {s['false_crossings']} "
+                     f"false of {s['n_detected']} crossings; {s['n_not_processed']} lines "
+                     f"outside the processed windows")
     for cls, bins in (report.get("objects") or {}).items():
-        lines.append(f"{cls} boxes found: {_pct(bins['all']['recall'])} of {bins['all']['n_boxes']}; "
+        lines.append(f"{cls} boxes found: {_pct(bins['all']['recall'])} of "
+                     f"{bins['all']['n_boxes']}; "
                      + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"
                                  for k, v in bins.items() if k != "all"))
     if (h := report.get("headpose")) is not None:

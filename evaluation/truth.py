@@ -10,9 +10,13 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `maneuver` | yes | `left`, `right` or `straight` |
 | `entry_frame`, `exit_frame` | yes | scene-video frame numbers of entry and exit |
 | `entry_ts_utc`, `exit_ts_utc` | no | else taken from the lake's frame clock |
-| `entry_dist_m` | no | your own odometer at entry (metres from the drive's start): compared with the lake's apart |
+| `entry_dist_m` | no | your odometer at entry (m from the drive's start), compared apart |
 | `lighting` | no | `day`, `dusk` or `night`: Table 1 gains a row for each |
-| `physical_entry_frame`, `physical_exit_frame` | no | a second set of bounds from the road's geometry (front bumper over the stop line or the crossing road's near edge; rear bumper past the junction box): reported apart as `physical` |
+| `physical_entry_frame`, `physical_exit_frame` | no | bounds by the road's geometry (1) |
+
+(1) A second set of bounds from the road itself: entry when the front bumper is over the stop
+line or the crossing road's near edge, exit when the rear bumper is past the junction box;
+reported apart as `physical`.
 
 `entry_frame`/`exit_frame` are the bounds by the paper's section 4.5 criteria, as its annotators
 marked them.
@@ -49,11 +53,11 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from evaluation.headpose import HEADPOSE_COLUMNS
-from evaluation.objects import BOX_COLUMNS
-from evaluation.scans import SCAN_COLUMNS
-from evaluation.stoplines import STOPLINE_COLUMNS
-from evaluation.turns import TURN_COLUMNS
+from drivelake.evaluation.headpose import HEADPOSE_COLUMNS
+from drivelake.evaluation.objects import BOX_COLUMNS
+from drivelake.evaluation.scans import SCAN_COLUMNS
+from drivelake.evaluation.stoplines import STOPLINE_COLUMNS
+from drivelake.evaluation.turns import TURN_COLUMNS
 
 REQUIRED: Final = ("drive_id", "mark_id", "signage", "maneuver", "entry_frame", "exit_frame")
 SIGNAGE: Final = ("stop_sign", "traffic_light", "none")

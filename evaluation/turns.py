@@ -21,7 +21,8 @@ def _owner(arcs: list[Mapping[str, Any]], peak: int, margin: float) -> int | Non
               if a["start_frame"] - margin <= peak <= a["end_frame"] + margin]
     if not inside:
         return None
-    return min(inside, key=lambda i: abs((arcs[i]["start_frame"] + arcs[i]["end_frame"]) / 2 - peak))
+    return min(inside,
+               key=lambda i: abs((arcs[i]["start_frame"] + arcs[i]["end_frame"]) / 2 - peak))
 
 
 def _median(values: list[float]) -> float | None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from explorer.data import ExplorerData
+from drivelake.explorer.data import ExplorerData
 
 
 def blueprint(data: ExplorerData) -> rrb.Blueprint:
@@ -12,7 +12,8 @@ def blueprint(data: ExplorerData) -> rrb.Blueprint:
         rrb.TimeSeriesView(origin="signals/speed", name="speed (m/s)"),
         rrb.TimeSeriesView(origin="signals/motion", name="M1, M2 (px) and turn peaks"),
         rrb.TimeSeriesView(origin="signals/signage", name="stop sign / traffic light box area"),
-        rrb.TimeSeriesView(origin="signals/yaw", name="head yaw (deg, + = left), ±threshold, scans"),
+        rrb.TimeSeriesView(origin="signals/yaw",
+                           name="head yaw (deg, + = left), ±threshold, scans"),
         rrb.TimeSeriesView(origin="signals/vehicles", name="vehicles in view"),
     )
     videos = rrb.Horizontal(rrb.Spatial2DView(origin="scene", name="scene"),

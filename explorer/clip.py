@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from media.encode import H264Writer
-from media.video import iter_window
+from drivelake.media.encode import H264Writer
+from drivelake.media.video import iter_window
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,8 @@ def cut(files: Sequence[str], all_pts_s: np.ndarray, all_segment: np.ndarray, fi
             if writer is None:
                 writer = H264Writer(path, fps / every_n, bgr.shape[1] // 2 * 2,
                                     bgr.shape[0] // 2 * 2, crf=26, gop=30)
-            writer.write(np.ascontiguousarray(bgr[: bgr.shape[0] // 2 * 2, : bgr.shape[1] // 2 * 2]))
+            even = bgr[: bgr.shape[0] // 2 * 2, : bgr.shape[1] // 2 * 2]  # H.264 wants even sizes
+            writer.write(np.ascontiguousarray(even))
             kept.append(frame.index)
         if writer is None:
             raise ValueError(f"no frames {first}..{last} could be decoded from {files[0]}")

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from warehouse import Lake, connect, records
+from drivelake.warehouse import Lake, connect, records
 
 
 class ViewError(ValueError):

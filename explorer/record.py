@@ -16,10 +16,10 @@ from typing import Any, Final
 import numpy as np
 import rerun as rr
 
-from explorer.blueprint import blueprint
-from explorer.clip import cut
-from explorer.data import ExplorerData
-from ingest.profile import load_profile
+from drivelake.explorer.blueprint import blueprint
+from drivelake.explorer.clip import cut
+from drivelake.explorer.data import ExplorerData
+from drivelake.ingest.profile import load_profile
 
 APP_ID: Final = "drivelake"
 MAX_DRIVE_FRAMES: Final = 1800  # a whole drive is decimated to at most this many frames
@@ -69,7 +69,8 @@ def _per_frame_boxes(rec: rr.RecordingStream, path: str, shown: np.ndarray,
     columns = rr.Boxes2D.columns(centers=np.asarray(centers, np.float32).reshape(-1, 2),
                                  half_sizes=np.asarray(halves, np.float32).reshape(-1, 2),
                                  labels=[label(r) for r in flat],
-                                 colors=np.asarray([colour(r) for r in flat], np.uint8).reshape(-1, 3))
+                                 colors=np.asarray([colour(r) for r in flat],
+                                                   np.uint8).reshape(-1, 3))
     rec.send_columns(path, indexes=_times(frames, shown, camera),
                      columns=columns.partition([len(g) for g in ordered]))
 
@@ -109,7 +110,8 @@ def _scene_overlays(rec: rr.RecordingStream, data: ExplorerData, shown: np.ndarr
 def _cabin_overlays(rec: rr.RecordingStream, data: ExplorerData, shown: np.ndarray) -> None:
     _per_frame_boxes(rec, "cabin/video/head", shown, data.tables["headpose"],
                      data.frames["cabin"], "cabin",
-                     lambda r: f"yaw {r['yaw_deg']:+.0f}°" + ("" if r["face_found"] else " (carried)"),
+                     lambda r: f"yaw {r['yaw_deg']:+.0f}°"
+                     + ("" if r["face_found"] else " (carried)"),
                      lambda r: (80, 220, 120) if r["face_found"] else (250, 170, 40))
 
 
@@ -176,7 +178,8 @@ def events(data: ExplorerData) -> list[tuple[float, str, str]]:
 def _events(rec: rr.RecordingStream, data: ExplorerData) -> int:
     rows = events(data)
     if rows:
-        rec.send_columns("events", indexes=[rr.TimeColumn("ts_utc", timestamp=[r[0] for r in rows])],
+        rec.send_columns("events",
+                         indexes=[rr.TimeColumn("ts_utc", timestamp=[r[0] for r in rows])],
                          columns=rr.TextLog.columns(text=[r[2] for r in rows],
                                                     level=[r[1].upper() for r in rows]))
     return len(rows)

@@ -15,9 +15,9 @@ import sys
 from pathlib import Path
 from typing import Final
 
-from explorer.data import load
-from explorer.record import write_recording
-from warehouse import Lake
+from drivelake.explorer.data import load
+from drivelake.explorer.record import write_recording
+from drivelake.warehouse import Lake
 
 LOCALHOST: Final = "127.0.0.1"
 

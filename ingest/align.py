@@ -20,7 +20,7 @@ from typing import Final
 
 import numpy as np
 
-from ingest.drivelog import haversine_m
+from drivelake.ingest.drivelog import haversine_m
 
 COARSE_STEP_S: Final = 0.1
 FINE_STEP_S: Final = 0.01

@@ -28,9 +28,9 @@ from typing import Final
 import cv2
 import numpy as np
 
-from ingest.overlay.detect import Proposal, propose
-from media.video import is_image, iter_frames, probe
-from processors.calibration import HorizonEstimator
+from drivelake.ingest.overlay.detect import Proposal, propose
+from drivelake.media.video import is_image, iter_frames, probe
+from drivelake.processors.calibration import HorizonEstimator
 
 MAX_SAMPLES: Final = 120
 SAMPLE_WIDTH_PX: Final = 320  # the hood search runs on copies this wide
@@ -56,7 +56,8 @@ class Calibration:
 
     def to_toml(self, source: Path) -> str:
         w, h = self.size_px
-        lines = [f"# drivelake vehicle profile proposed by `drivelake calibrate` from {source.name}",
+        lines = [f"# drivelake vehicle profile proposed by `drivelake calibrate` from "
+                 f"{source.name}",
                  f"# on {dt.date.today().isoformat()}: check every value against the PNG.",
                  'vehicle = ""',
                  '# time_zone = "America/New_York"  # FILL IN (required): the IANA zone of the '
@@ -65,7 +66,8 @@ class Calibration:
         glob = "scene*" if source.name.lower().startswith("scene") else f"*{source.suffix.lower()}"
         lines += [overlay[0], overlay[1], f'file_glob = "{glob}"', *overlay[2:]]
         if self.overlay.spec is None:
-            lines.append("# no overlay: the drive clock comes from the drive log (see docs/input.md)")
+            lines.append("# no overlay: the drive clock comes from the drive log "
+                         "(see docs/input.md)")
         lines.append(f"# hood line: {self.evidence['hood']}")
         if self.stopline_box_px:
             lines += ["[scene.stopline]", f"box_px = [{', '.join(map(str, self.stopline_box_px))}]"]
@@ -123,8 +125,9 @@ def _samples(path: Path) -> tuple[list[np.ndarray], list[np.ndarray]]:
 def _small(grays: list[np.ndarray]) -> tuple[np.ndarray, float]:
     height, width = grays[0].shape
     scale = SAMPLE_WIDTH_PX / width
-    return np.stack([cv2.resize(g, (SAMPLE_WIDTH_PX, max(1, round(height * scale))),
-                                interpolation=cv2.INTER_AREA) for g in grays]).astype(np.float32), scale
+    size = (SAMPLE_WIDTH_PX, max(1, round(height * scale)))
+    small = [cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in grays]
+    return np.stack(small).astype(np.float32), scale
 
 
 def _static_block(small: np.ndarray) -> tuple[int | None, float]:
@@ -246,7 +249,8 @@ def calibrate(path: str | Path) -> tuple[Calibration, np.ndarray]:
                        {"hood": hood_why, "horizon": horizon_why}), colour[0]
 
 
-def write_calibration(video: str | Path, out: str | Path | None) -> tuple[Path | None, Path | None, str]:
+def write_calibration(video: str | Path,
+                      out: str | Path | None) -> tuple[Path | None, Path | None, str]:
     """Calibrate from `video`; write the profile to `out` and the PNG beside it (as
     `<out stem>_calibration.png`), or return the text alone when `out` is None."""
     calibration, frame = calibrate(video)

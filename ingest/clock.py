@@ -110,7 +110,8 @@ def fit_clock(shown: list[dt.datetime | None], pts_s: np.ndarray, segment: np.nd
             local_s[idx] = a + rate * pts_s[idx]
     fitted_second = np.floor(local_s + 1e-9)
     for start, end in _runs(shown_s):  # a whole reading off the fitted second is a misread
-        if accepted[start] and np.mean(fitted_second[start:end + 1] != shown_s[start:end + 1]) > 0.5:
+        run = slice(start, end + 1)
+        if accepted[start] and np.mean(fitted_second[run] != shown_s[run]) > 0.5:
             accepted[start:end + 1] = False
     flags = ["ok" if accepted[i] else ("unreadable" if np.isnan(shown_s[i]) else "rejected")
              for i in range(len(shown_s))]

@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
-from ingest.drivelog import LOG_SUFFIXES
-from ingest.profile import PROFILE_NAME
-from media.video import IMAGE_SUFFIXES, is_image
+from drivelake.ingest.drivelog import LOG_SUFFIXES
+from drivelake.ingest.profile import PROFILE_NAME
+from drivelake.media.video import IMAGE_SUFFIXES, is_image
 
 VIDEO_SUFFIXES: Final = (".mp4", ".mov", ".avi", ".mkv", ".m4v", ".ts")
 PARTICIPANT_RE: Final = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
@@ -56,8 +56,8 @@ def _drives_of(participant: Path) -> list[DriveSource]:
     drives = []
     for folder in sorted((p for p in participant.iterdir() if p.is_dir()), key=natural_key):
         files = [f for f in folder.iterdir() if f.is_file() and not f.name.startswith(".")]
-        videos = sorted((f for f in files if f.suffix.lower() in VIDEO_SUFFIXES + tuple(IMAGE_SUFFIXES)),
-                        key=natural_key)
+        media = VIDEO_SUFFIXES + tuple(IMAGE_SUFFIXES)
+        videos = sorted((f for f in files if f.suffix.lower() in media), key=natural_key)
         logs = sorted((f for f in files if f.suffix.lower() in LOG_SUFFIXES), key=natural_key)
         if not videos and not logs:
             continue

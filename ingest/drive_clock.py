@@ -22,13 +22,13 @@ from typing import Final
 
 import numpy as np
 
-from ingest.align import Alignment, align_video_to_log, log_speed
-from ingest.clock import ClockFit
-from ingest.drivelog import DriveLog
-from ingest.logformats import parse_time
-from ingest.motion_signal import MotionSignal
-from ingest.profile import Profile
-from ingest.speed import SpeedTrack, integrate_distance
+from drivelake.ingest.align import Alignment, align_video_to_log, log_speed
+from drivelake.ingest.clock import ClockFit
+from drivelake.ingest.drivelog import DriveLog
+from drivelake.ingest.logformats import parse_time
+from drivelake.ingest.motion_signal import MotionSignal
+from drivelake.ingest.profile import Profile
+from drivelake.ingest.speed import SpeedTrack, integrate_distance
 
 START_UTC_FILE: Final = "start_utc.txt"
 _STRPTIME_RE: Final = {"%Y": r"\d{4}", "%y": r"\d{2}", "%m": r"\d{2}", "%d": r"\d{2}",
@@ -183,7 +183,8 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
     if coarse is None:
         tried = f" ({problems[-1]})" if problems else ""
         raise ClockSourceError(f"{files[0]}: no drive clock: the scene has no overlay and "
-                               f"no clock source was found{tried}; add {_what_to_add(profile, folder)}")
+                               f"no clock source was found{tried}; "
+                               f"add {_what_to_add(profile, folder)}")
     source, start, evidence = coarse
     utc_s = pts_s - pts_s[0] + start.timestamp()
     return _fit(utc_s, profile.time_zone, source), ClockChoice(source, evidence, None), problems

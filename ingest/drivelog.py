@@ -16,7 +16,7 @@ from typing import Final
 
 import numpy as np
 
-from ingest.logformats import LogFormatError, Rejected, read_points
+from drivelake.ingest.logformats import LogFormatError, Rejected, read_points
 
 EARTH_RADIUS_M: Final = 6_371_008.8
 LOG_SUFFIXES: Final = (".csv", ".tsv", ".gpx", ".nmea")

@@ -81,7 +81,8 @@ def parse_time(text: str, unit: str | None = None) -> dt.datetime:
         try:
             value = dt.datetime.fromisoformat(iso)
         except ValueError:
-            raise ValueError(f"time {text!r} is not ISO 8601, Unix seconds or milliseconds") from None
+            raise ValueError(
+                f"time {text!r} is not ISO 8601, Unix seconds or milliseconds") from None
         value = value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value.astimezone(dt.UTC)
     if not EARLIEST_UTC <= value < LATEST_UTC:
         raise ValueError(f"time {text!r} reads as {value:%Y-%m-%d}, not a clock time "

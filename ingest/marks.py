@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from warehouse import Lake
-from warehouse.derive import refresh
+from drivelake.warehouse import Lake
+from drivelake.warehouse.derive import refresh
 
 
 class MarksError(ValueError):
@@ -64,7 +64,8 @@ def _read_geojson(path: Path) -> list[dict[str, object]]:
     for n, feature in enumerate(features):
         geometry = (feature or {}).get("geometry") or {}
         if geometry.get("type") != "Point":
-            raise MarksError(f"{path}: feature {n}: geometry is {geometry.get('type')!r}, not Point")
+            raise MarksError(
+                f"{path}: feature {n}: geometry is {geometry.get('type')!r}, not Point")
         lon, lat = (geometry.get("coordinates") or [None, None])[:2]
         props = feature.get("properties") or {}
         mark_id = props.get("mark_id") or props.get("id") or props.get("name") or feature.get("id")

@@ -19,21 +19,38 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
-from ingest.clock import ClockFit, fit_clock
-from ingest.calibrate import write_calibration
-from ingest.discover import DriveSource, camera_files, discover, first_video_without_profile
-from ingest.drive_clock import (ClockChoice, ClockSourceError, clock_without_overlay,
-                                image_sequence_clock, log_speed_track)
-from ingest.drivelog import DriveLog, DriveLogError, read_drive_log
-from ingest.overlay.parse import parse_clock
-from ingest.motion_signal import MotionSignal
-from ingest.overlay.reader import OverlayRead, read_overlay
-from ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
-from ingest.speed import SpeedTrack, speed_track
-from media.video import VideoError, VideoInfo, fingerprint, is_image_sequence, iter_frames, probe
-from warehouse import Lake, RunLog, params_hash
-from warehouse.derive import refresh
-from warehouse.schemas import UTC_TS, WAYPOINTS
+from drivelake.ingest.calibrate import write_calibration
+from drivelake.ingest.clock import ClockFit, fit_clock
+from drivelake.ingest.discover import (
+    DriveSource,
+    camera_files,
+    discover,
+    first_video_without_profile,
+)
+from drivelake.ingest.drive_clock import (
+    ClockChoice,
+    ClockSourceError,
+    clock_without_overlay,
+    image_sequence_clock,
+    log_speed_track,
+)
+from drivelake.ingest.drivelog import DriveLog, DriveLogError, read_drive_log
+from drivelake.ingest.motion_signal import MotionSignal
+from drivelake.ingest.overlay.parse import parse_clock
+from drivelake.ingest.overlay.reader import OverlayRead, read_overlay
+from drivelake.ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
+from drivelake.ingest.speed import SpeedTrack, speed_track
+from drivelake.media.video import (
+    VideoError,
+    VideoInfo,
+    fingerprint,
+    is_image_sequence,
+    iter_frames,
+    probe,
+)
+from drivelake.warehouse import Lake, RunLog, params_hash
+from drivelake.warehouse.derive import refresh
+from drivelake.warehouse.schemas import UTC_TS, WAYPOINTS
 
 INGEST_VERSION: Final = "ingest-3"  # bump when the same input would give other rows
 
@@ -164,8 +181,8 @@ def _frames_table(camera: str, result: CameraResult, keys: dict[str, str],
         "camera": [camera] * n, "frame": np.arange(n, dtype=np.int64),
         "segment": segment, "pts_s": pts, "overlay_time": _local_array(shown),
         "time_flag": result.clock.time_flag, "ts_utc": _utc_array(result.clock.utc_s),
-        "overlay_speed": pa.array(result.speed.overlay_speed, mask=np.isnan(result.speed.overlay_speed),
-                                  type=pa.float32()),
+        "overlay_speed": pa.array(result.speed.overlay_speed,
+                                  mask=np.isnan(result.speed.overlay_speed), type=pa.float32()),
         "speed_mps": pa.array(result.speed.speed_mps, mask=np.isnan(result.speed.speed_mps),
                               type=pa.float32()),
         "speed_flag": result.speed.speed_flag,
@@ -178,7 +195,9 @@ def _waypoints_table(log: DriveLog | None, keys: dict[str, str]) -> pa.Table:
         {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg, "lon_deg": w.lon_deg,
          "log_speed_mps": w.log_speed_mps, "flag": w.flag, "usable": w.usable}
         for w in log.waypoints]
-    return pa.Table.from_pylist(rows, schema=WAYPOINTS.schema) if rows else WAYPOINTS.schema.empty_table()
+    if not rows:
+        return WAYPOINTS.schema.empty_table()
+    return pa.Table.from_pylist(rows, schema=WAYPOINTS.schema)
 
 
 def _camera_columns(prefix: str, result: CameraResult | None,
@@ -189,7 +208,8 @@ def _camera_columns(prefix: str, result: CameraResult | None,
             f"{prefix}_fingerprints": [fingerprints[f] for f in result.files],
             f"{prefix}_codec": result.info.codec,
             f"{prefix}_fps": None if is_image_sequence(result.files) else result.info.fps,
-            f"{prefix}_width_px": result.info.width_px, f"{prefix}_height_px": result.info.height_px,
+            f"{prefix}_width_px": result.info.width_px,
+            f"{prefix}_height_px": result.info.height_px,
             f"{prefix}_frames": len(result.clock.utc_s)}
 
 
@@ -238,7 +258,8 @@ def log_overlap_problems(log: DriveLog, start_utc: dt.datetime,
     if not times:
         return []
     log_start, log_end = min(times), max(times)
-    spacing_s = float(np.median(np.diff(sorted(t.timestamp() for t in times)))) if len(times) > 1 else 0.0
+    stamps_s = sorted(t.timestamp() for t in times)
+    spacing_s = float(np.median(np.diff(stamps_s))) if len(stamps_s) > 1 else 0.0
     reach = dt.timedelta(seconds=spacing_s / 2)  # a 0.5 Hz log cannot cover the video's last second
     video_s = max((end_utc - start_utc).total_seconds(), 1e-6)
     common_s = (min(end_utc, log_end) - max(start_utc, log_start)).total_seconds()
@@ -293,7 +314,8 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
                          f"{profile.camera('scene').file_glob!r}")
     log: DriveLog | None = None
     if src.log_file is None:
-        problems.append(f"{src.folder}: no drive log (*.csv, *.tsv, *.gpx or *.nmea); waypoints left empty")
+        problems.append(f"{src.folder}: no drive log (*.csv, *.tsv, *.gpx or *.nmea); "
+                        f"waypoints left empty")
     else:
         try:
             log = read_drive_log(src.log_file, profile.max_speed_mps)
@@ -395,7 +417,8 @@ def calibrate_unprofiled(src: Path) -> list[str]:
         try:
             written, png, _ = write_calibration(video, folder / PROFILE_NAME)
         except (ValueError, VideoError, OSError) as exc:
-            lines.append(f"{folder}: no {PROFILE_NAME}, and calibrate could not propose one ({exc})")
+            lines.append(f"{folder}: no {PROFILE_NAME}, and calibrate could not propose one "
+                         f"({exc})")
             continue
         lines.append(f"{folder}: no {PROFILE_NAME}: ran calibrate on {video.name} and wrote "
                      f"{written} (boxes drawn in {png.name}); fill in time_zone, check it, "

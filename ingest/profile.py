@@ -18,8 +18,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
-from ingest.overlay.parse import DATE_ORDERS, SPEED_UNITS_MPS
-from media.boxes import PROFILE_SIZES_PX, inside, scale_box
+from drivelake.ingest.overlay.parse import DATE_ORDERS, SPEED_UNITS_MPS
+from drivelake.media.boxes import PROFILE_SIZES_PX, inside, scale_box
 
 PROFILE_NAME: Final = "profile.toml"
 CAMERAS: Final = ("scene", "cabin")
@@ -79,7 +79,8 @@ class CameraSpec:
         x0, y0, x1, y1 = scale_box(box, self.size_px, (width_px, height_px))
         return max(0, x0), max(0, y0), min(width_px, x1), min(height_px, y1)
 
-    def box(self, name: str, camera: str, width_px: int, height_px: int) -> tuple[int, int, int, int]:
+    def box(self, name: str, camera: str, width_px: int,
+            height_px: int) -> tuple[int, int, int, int]:
         """The `[<camera>.<name>] box_px` (stopline, head_crop) in a video's pixels; ValueError
         naming it where the profile has none or it falls outside the frame."""
         box = getattr(self, f"{name}_box_px")
@@ -167,7 +168,8 @@ def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> O
         raise _fail(path, f"{key}.date_order", f"must be one of {DATE_ORDERS}, got {date_order!r}")
     unit = str(table.get("speed_unit", "km/h")).lower()
     if unit not in SPEED_UNITS_MPS:
-        raise _fail(path, f"{key}.speed_unit", f"must be one of {list(SPEED_UNITS_MPS)}, got {unit!r}")
+        raise _fail(path, f"{key}.speed_unit",
+                    f"must be one of {list(SPEED_UNITS_MPS)}, got {unit!r}")
     lag = _number(path, f"{key}.speed_lag_s", table.get("speed_lag_s", 0.0), 0, 5)
     boxes = {name: _box(path, f"{key}.{name}", table[name], size)
              for name in ("clock_box_px", "date_box_px", "speed_box_px") if name in table}
@@ -195,7 +197,8 @@ def _geometry(path: Path | str, key: str, value: Any) -> CameraGeometry:
     table = _table(path, key, value, ("height_m", "hfov_deg", "horizon_row_px", "bumper_ahead_m"))
     limits = {"height_m": (0.3, 5.0), "hfov_deg": (20.0, 200.0), "horizon_row_px": (None, None),
               "bumper_ahead_m": (0.0, 10.0)}
-    return CameraGeometry(**{k: _number(path, f"{key}.{k}", v, *limits[k]) for k, v in table.items()})
+    return CameraGeometry(**{k: _number(path, f"{key}.{k}", v, *limits[k])
+                             for k, v in table.items()})
 
 
 def _rows(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> tuple[float, float]:
@@ -214,20 +217,25 @@ def _camera(path: Path | str, name: str, value: Any) -> CameraSpec:
     size = table.get("size_px", list(PROFILE_SIZES_PX[name]))
     if (not isinstance(size, list) or len(size) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
-        raise _fail(path, f"{name}.size_px", f"must be [width, height] positive integers, got {size!r}")
+        raise _fail(path, f"{name}.size_px",
+                    f"must be [width, height] positive integers, got {size!r}")
     size_t = (size[0], size[1])
     glob = table.get("file_glob", f"{name}*")
     if not isinstance(glob, str) or not glob:
         raise _fail(path, f"{name}.file_glob", f"must be a non-empty string, got {glob!r}")
-    boxes = {f"{roi}_box_px": _box(path, f"{name}.{roi}.box_px",
-                                   _table(path, f"{name}.{roi}", table[roi], ("box_px",)).get("box_px"),
-                                   size_t)
+    boxes = {f"{roi}_box_px": _box(
+                 path, f"{name}.{roi}.box_px",
+                 _table(path, f"{name}.{roi}", table[roi], ("box_px",)).get("box_px"), size_t)
              for roi in ("stopline", "head_crop") if roi in table}
+    overlay = table.get("overlay")
+    motion = table.get("motion")
+    camera = table.get("camera")
     return CameraSpec(
         size_t, glob,
-        overlay=_overlay(path, f"{name}.overlay", table["overlay"], size_t) if "overlay" in table else None,
-        motion_rows_px=_rows(path, f"{name}.motion", table["motion"], size_t) if "motion" in table else None,
-        geometry=_geometry(path, f"{name}.camera", table["camera"]) if "camera" in table else CameraGeometry(),
+        overlay=None if overlay is None else _overlay(path, f"{name}.overlay", overlay, size_t),
+        motion_rows_px=None if motion is None else _rows(path, f"{name}.motion", motion, size_t),
+        geometry=(CameraGeometry() if camera is None
+                  else _geometry(path, f"{name}.camera", camera)),
         **boxes)
 
 
@@ -263,7 +271,7 @@ def _processors(path: Path | str, value: Any,
 def processor_defaults() -> dict[str, Mapping[str, Any]]:
     """Each processor's parameters and defaults (imported here, late: the processors read
     profiles, so this module cannot import them at its top)."""
-    from processors.registry import PROCESSORS
+    from drivelake.processors.registry import PROCESSORS
 
     return {name: cls.defaults for name, cls in PROCESSORS.items()}
 

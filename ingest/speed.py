@@ -18,8 +18,8 @@ from typing import Final
 
 import numpy as np
 
-from ingest.overlay.parse import to_mps
-from ingest.overlay.track import Run, value_per_frame
+from drivelake.ingest.overlay.parse import to_mps
+from drivelake.ingest.overlay.track import Run, value_per_frame
 
 AGREE_TO_RESTART: Final = 3
 UPDATE_INTERVAL_S: Final = 1.0  # overlay speed refresh period
@@ -59,7 +59,8 @@ def _accept(readings: list[tuple[float, float]], max_speed_mps: float,
     return flags
 
 
-def speed_samples(runs: list[tuple[float, float, float]], lag_s: float) -> tuple[np.ndarray, np.ndarray]:
+def speed_samples(runs: list[tuple[float, float, float]],
+                  lag_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(t_s, v_mps) knots of the reconstructed speed from (shown_from_s, shown_until_s, v) runs."""
     times, values = [], []
     for start_s, until_s, v in runs:

@@ -1,4 +1,5 @@
-"""H.264 MP4 writing through PyAV (OpenCV's FFmpeg cannot encode H.264); used by sim and explorer."""
+"""H.264 MP4 writing through PyAV (OpenCV's FFmpeg cannot encode H.264); used by sim and
+explorer."""
 
 from __future__ import annotations
 

@@ -19,8 +19,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
-from ingest.profile import CameraSpec
-from warehouse import params_hash
+from drivelake.ingest.profile import CameraSpec
+from drivelake.warehouse import params_hash
 
 
 def utc(unix_s: float) -> dt.datetime | None:
@@ -109,7 +109,7 @@ class Processor(ABC):
 
     def rows_table(self, table: str, rows: list[dict[str, Any]]) -> pa.Table:
         """Rows (without keys or provenance) as a table in `table`'s declared schema."""
-        from warehouse.schemas import spec
+        from drivelake.warehouse.schemas import spec
 
         full = [{**self.ctx.keys, **r, **self.provenance} for r in rows]
         schema = spec(table).schema

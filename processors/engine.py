@@ -3,9 +3,10 @@
 Windows are the visits (merged where they overlap) when marks exist, else whole drives;
 `--full` takes whole drives. Work fans out over drives on an executor (`processors.executors`:
 a spawn-based process pool by default, or dask). Workers write each drive's result files into
-the lake's staging folder, which no table reads; this process, holding the writer lock, commits
-them by atomic rename (one file per drive per table) and records each processor run in `runs`. A processor whose code version,
-parameters and windows are unchanged since its last successful run on a drive is skipped.
+the lake's staging folder, which no table reads; this process, holding the writer lock,
+commits them by atomic rename (one file per drive per table) and records each processor run
+in `runs`. A processor whose code version, parameters and windows are unchanged since its
+last successful run on a drive is skipped.
 """
 
 from __future__ import annotations
@@ -23,14 +24,14 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
-from ingest.profile import Profile, ProfileError, load_profile
-from media.video import VideoError, iter_window
-from processors.base import DriveContext, Processor
-from processors.executors import check_executor, make_executor
-from processors.model_cache import ModelError
-from processors.registry import PROCESSORS
-from warehouse import Lake, RunLog, connect, params_hash
-from warehouse.derive import refresh
+from drivelake.ingest.profile import Profile, ProfileError, load_profile
+from drivelake.media.video import VideoError, iter_window
+from drivelake.processors.base import DriveContext, Processor
+from drivelake.processors.executors import check_executor, make_executor
+from drivelake.processors.model_cache import ModelError
+from drivelake.processors.registry import PROCESSORS
+from drivelake.warehouse import Lake, RunLog, connect, params_hash
+from drivelake.warehouse.derive import refresh
 
 
 @dataclass

@@ -19,7 +19,7 @@ from typing import Final, Protocol
 import cv2
 import numpy as np
 
-from processors.model_cache import ModelError, centerface_onnx_path, cpu_session, require
+from drivelake.processors.model_cache import ModelError, centerface_onnx_path, cpu_session, require
 
 STRIDE_PX: Final = 4
 ALIGN_PX: Final = 32
@@ -106,7 +106,7 @@ class FaceDetector(Protocol):
 
 class YoloHeads:
     def __init__(self, model_path: str | Path | None, min_score: float = 0.5, class_id: int = 0):
-        from processors.detectors import YoloSession
+        from drivelake.processors.detectors import YoloSession
 
         if not model_path:
             raise ModelError("[processors.headpose] face_backend = 'yolo' needs face_model_path")

@@ -3,9 +3,9 @@
 Per cabin frame: the profile's `[cabin.head_crop]` box (the paper's 400x300 at 1280x720),
 CLAHE on the L channel of LAB (8x8 tiles, 256 bins; the paper's normalised clip limit 0.005 in
 OpenCV's units, which count in multiples of the mean bin: 1 + 0.005 * 255), a face detector
-inside the crop, and the pose model on a loose square around the face box. The box is tracked by overlap;
-when the detector loses the face (the head turned away) the last box is carried, else the
-whole crop is used, so the pose model still sees the head.
+inside the crop, and the pose model on a loose square around the face box. The box is tracked
+by overlap; when the detector loses the face (the head turned away) the last box is carried,
+else the whole crop is used, so the pose model still sees the head.
 
 Yaw is relative to the driver's straight-ahead: the camera is offset from it, so the drive's
 forward offset is the mode of raw yaw on frames driven at speed (drivers look ahead most of
@@ -20,10 +20,10 @@ import cv2
 import numpy as np
 import pyarrow as pa
 
-from ingest.profile import CameraSpec
-from processors.base import DriveContext, Processor, profile_box
-from processors.faces import FaceBox, FaceDetector, build_face_detector
-from processors.pose_models import PoseModel, build_pose_model
+from drivelake.ingest.profile import CameraSpec
+from drivelake.processors.base import DriveContext, Processor, profile_box
+from drivelake.processors.faces import FaceBox, FaceDetector, build_face_detector
+from drivelake.processors.pose_models import PoseModel, build_pose_model
 
 PAPER_CLIP_LIMIT: Final = 0.005  # MATLAB adapthisteq's normalised ClipLimit
 CLAHE_CLIP: Final = 1.0 + PAPER_CLIP_LIMIT * 255

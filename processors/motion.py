@@ -2,9 +2,11 @@
 
 The scene band above the hood (1920x640 at 1080p) is resized to 480 px wide (4x down at
 1080p) and DIS optical flow (ultrafast preset: ~1 ms at 480x160) gives the horizontal image
-motion, in full-frame pixels, averaged in 12x4 blocks. M1 = median of the 2 central block columns (a turn: the whole view slides sideways);
-M2 = median of the mirrored sums of the 5 outer column pairs, in magnitude (|col1| + |col12|,
-...): large while moving (radial expansion) or turning, its absolute minimum when stopped. Both are smoothed by a 15-frame moving median.
+motion, in full-frame pixels, averaged in 12x4 blocks. M1 = median of the 2 central block
+columns (a turn: the whole view slides sideways); M2 = median of the mirrored sums of the 5
+outer column pairs, in magnitude (|col1| + |col12|, ...): large while moving (radial
+expansion) or turning, its absolute minimum when stopped. Both are smoothed by a 15-frame
+moving median.
 
 Turns: M1 is converted to the camera's yaw rate (deg/s, + = left) through the focal length
 and normalised by `ref_yaw_rate_dps`, so the paper's peak criteria (height 0.25, prominence
@@ -33,9 +35,9 @@ import pyarrow as pa
 from scipy.ndimage import median_filter
 from scipy.signal import find_peaks, peak_widths
 
-from ingest.profile import CameraSpec
-from processors.base import DriveContext, Processor, utc
-from processors.feature_motion import FeatureShifts, column_signals
+from drivelake.ingest.profile import CameraSpec
+from drivelake.processors.base import DriveContext, Processor, utc
+from drivelake.processors.feature_motion import FeatureShifts, column_signals
 
 FLOW_WIDTH_PX: Final = 480
 GRID_COLS, GRID_ROWS = 12, 4
@@ -224,7 +226,9 @@ class Motion(Processor):
         for peak, lo, hi in zip(peaks, left, right, strict=True):
             if peak < edge or peak >= len(frames) - edge:
                 continue
-            start, end, top = int(frames[int(math.floor(lo))]), int(frames[int(math.ceil(hi))]), int(frames[peak])
+            start = int(frames[int(math.floor(lo))])
+            end = int(frames[int(math.ceil(hi))])
+            top = int(frames[peak])
             span = float(ctx.frame_dist_m[end] - ctx.frame_dist_m[start])
             speed = odometer_speed_mps(ctx, top)
             if not (span >= p["min_span_m"] and speed >= p["min_peak_speed_mps"]):

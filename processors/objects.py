@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
-from processors.base import DriveContext, Processor
-from processors.detectors import Detector, build_detector
+from drivelake.processors.base import DriveContext, Processor
+from drivelake.processors.detectors import Detector, build_detector
 
 
 class Objects(Processor):

@@ -9,13 +9,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
-
 import numpy as np
 
-from ingest.profile import Profile, load_profile
-from media.video import is_image, iter_frames
-from processors.headpose import Headpose, HeadposeEstimator
-from processors.objects import Objects, detector_for
+from drivelake.ingest.profile import Profile, load_profile
+from drivelake.media.video import is_image, iter_frames
+from drivelake.processors.headpose import Headpose, HeadposeEstimator
+from drivelake.processors.objects import Objects, detector_for
 
 
 def _profile(path: str | Path | None) -> Profile | None:

@@ -5,8 +5,9 @@ the driver's left, pitch positive up) and a score in [0, 1].
 
 - `whenet`: the converted WHENet graph (`drivelake models fetch`); angles are the softmax
   expectations over its bins (yaw 120 x 3 deg over -180..180, pitch/roll 66 x 3 deg over
-  -99..99), yaw sign flipped to ours. The score is the yaw probability within +-2 bins (+-6 deg) of the most likely bin:
-  near 1 for a confident, single-peaked answer, low for a head the model cannot read.
+  -99..99), yaw sign flipped to ours. The score is the yaw probability within +-2 bins
+  (+-6 deg) of the most likely bin: near 1 for a confident, single-peaked answer, low for a
+  head the model cannot read.
 - `rotation`: a user's ONNX giving an (N, 3, 3) rotation matrix, such as a 6DRepNet360 export;
   its score is 1 (it has none). Both take 224x224 RGB with ImageNet normalisation.
 """
@@ -21,7 +22,7 @@ from typing import Final, Protocol
 import cv2
 import numpy as np
 
-from processors.model_cache import ModelError, cpu_session, require, whenet_onnx_path
+from drivelake.processors.model_cache import ModelError, cpu_session, require, whenet_onnx_path
 
 INPUT_PX: Final = 224
 IMAGENET_MEAN: Final = np.array([0.485, 0.456, 0.406], np.float32)

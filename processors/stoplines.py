@@ -7,11 +7,12 @@ its own range (0 = darkest row, 1 = brightest), so the limits hold under any exp
 line on a dark road is 0.1 of white above the asphalt, a fresh one in sun 0.5. Peaks of height
 >= 0.5, prominence >= 0.17 and width 2.5-12 px (at 1080p) are line candidates, if they also
 stand `min_contrast` (0.04 of white) above their base (on a blank road the range is noise) and
-across `min_coverage` (40 %) of the ROI's width (an arrow's stem or a letter is narrower). A real stop line appears in >= 5 consecutive frames, first in the
-top half of the ROI, moving down into the bottom half while the vehicle travels >= 1 m; the
-vehicle crosses it 1 m after its last frame. A chain may skip up to `max_gap_frames` frames
-(our addition, not the paper's): near the hood a line's rows can widen past the width limit or
-a wiper can hide it for a frame or two, and ending the chain there would put the crossing early.
+across `min_coverage` (40 %) of the ROI's width (an arrow's stem or a letter is narrower). A
+real stop line appears in >= 5 consecutive frames, first in the top half of the ROI, moving
+down into the bottom half while the vehicle travels >= 1 m; the vehicle crosses it 1 m after
+its last frame. A chain may skip up to `max_gap_frames` frames (our addition, not the
+paper's): near the hood a line's rows can widen past the width limit or a wiper can hide it
+for a frame or two, and ending the chain there would put the crossing early.
 Where the profile gives the camera's geometry (`[scene.camera]` height_m, hfov_deg, and
 horizon_row_px or else the horizon estimated from the video's vanishing point,
 `processors.calibration`), the 1 m is counted from where the line last was rather than from the
@@ -35,9 +36,9 @@ import numpy as np
 import pyarrow as pa
 from scipy.signal import find_peaks
 
-from ingest.profile import CameraSpec
-from processors.base import DriveContext, Processor, profile_box, utc
-from processors.calibration import HorizonEstimator
+from drivelake.ingest.profile import CameraSpec
+from drivelake.processors.base import DriveContext, Processor, profile_box, utc
+from drivelake.processors.calibration import HorizonEstimator
 
 REFERENCE_HEIGHT_PX: Final = 1080.0
 COLUMN_STEP: Final = 4  # every 4th ROI column is enough for a row mean
@@ -67,7 +68,8 @@ def ground_distance(ctx: DriveContext, horizon_row_px: float | None = None):
 class TiltedProfiles:
     """Row means of a ROI sheared to each tilt angle, by precomputed gather indices."""
 
-    def __init__(self, box: tuple[int, int, int, int], frame_height_px: int, angles_deg: np.ndarray):
+    def __init__(self, box: tuple[int, int, int, int], frame_height_px: int,
+                 angles_deg: np.ndarray):
         x0, y0, x1, y1 = box
         cols = np.arange(x0, x1, COLUMN_STEP)
         offsets = (cols - (x0 + x1) / 2)[None, :] * np.tan(np.radians(angles_deg))[:, None]
@@ -156,7 +158,8 @@ class StopLines(Processor):
         profile = (raw - raw.min()) / span
         rows, props = find_peaks(profile, height=p["min_height"],
                                  prominence=max(p["min_prominence"], p["min_contrast"] / span),
-                                 width=(p["min_width_px"] * self.scale, p["max_width_px"] * self.scale))
+                                 width=(p["min_width_px"] * self.scale,
+                                        p["max_width_px"] * self.scale))
         for i, row in enumerate(rows):
             # the share of the ROI's width brighter than halfway up from the peak's base: a line
             # across the lane covers it, an arrow's stem or a letter a small part

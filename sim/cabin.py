@@ -13,7 +13,7 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.head import render_head
+from drivelake.sim.head import render_head
 
 HEAD_CENTRE: Final = (0.42, 0.40)  # shares of the frame: where the profile's head crop is
 HEAD_SIZE_H: Final = 0.42  # render square side as a share of the frame height
@@ -45,8 +45,8 @@ class CabinRenderer:
         cv2.rectangle(frame, (int(w * 0.05), int(h * 0.10)), (int(w * 0.28), int(h * 0.40)),
                       (120, 120, 115), -1)  # rear window
         cx = int(w * HEAD_CENTRE[0])
-        cv2.rectangle(frame, (cx - int(h * 0.16), int(h * 0.12)), (cx + int(h * 0.16), int(h * 0.75)),
-                      (38, 36, 34), -1)  # seat back and headrest
+        cv2.rectangle(frame, (cx - int(h * 0.16), int(h * 0.12)),
+                      (cx + int(h * 0.16), int(h * 0.75)), (38, 36, 34), -1)  # seat back, headrest
         torso = np.array([[cx - int(h * 0.34), h], [cx - int(h * 0.22), int(h * 0.62)],
                           [cx + int(h * 0.22), int(h * 0.62)], [cx + int(h * 0.34), h]])
         cv2.fillConvexPoly(frame, torso, (55, 45, 40))

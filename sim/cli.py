@@ -7,7 +7,7 @@ import sys
 
 from tqdm import tqdm
 
-from sim.cohort import simulate
+from drivelake.sim.cohort import simulate
 
 
 def parse_size(text: str) -> tuple[int, int]:

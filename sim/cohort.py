@@ -14,11 +14,11 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from sim.drive import DriveSpec, profile_toml, write_drive
-from sim.presets import PRESETS
-from sim.overlay import OverlayStyle
-from sim.vehicle import draw_vehicle
-from sim.world import M_PER_DEG_LAT, Route
+from drivelake.sim.drive import DriveSpec, profile_toml, write_drive
+from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.presets import PRESETS
+from drivelake.sim.vehicle import draw_vehicle
+from drivelake.sim.world import M_PER_DEG_LAT, Route
 
 # Overlay styles and home regions by participant, so the cohort spans real-world variety.
 STYLES: Final = (
@@ -100,5 +100,6 @@ def _write_truth(out: Path, truth: dict[str, list[dict[str, object]]],
         for mark in truth.get("marks", []):
             err = rng.normal(0, MARK_ERROR_M / 2, 2)
             lat = float(mark["lat"]) + err[0] / M_PER_DEG_LAT
-            lon = float(mark["lon"]) + err[1] / (M_PER_DEG_LAT * np.cos(np.radians(float(mark["lat"]))))
+            lon = float(mark["lon"]) + err[1] / (M_PER_DEG_LAT
+                                                 * np.cos(np.radians(float(mark["lat"]))))
             writer.writerow([mark["mark_id"], f"{lat:.7f}", f"{lon:.7f}", "simulated"])

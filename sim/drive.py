@@ -16,19 +16,32 @@ from pathlib import Path
 
 import numpy as np
 
-from media.encode import H264Writer
-from sim import overlay
-from sim.cabin import CabinRenderer
-from sim.lighting import lighting_for
-from sim.optics import windscreen_for
-from sim.scene import SceneRenderer
-from sim.traffic import plan_traffic
-from sim.presets import PRESETS, Preset
-from sim.truth import scan_rows, signage_box_rows, turn_rows, visit_rows
-from sim.vehicle import Vehicle, draw_vehicle, user_calibration
-from sim.world import (Motion, Route, assign_controls, assign_leads, assign_light_arrays,
-                       closest_odometer_m, crossing_frame, drive_route, gps_fixes, halt_at, halt_intervals,
-                       head_pitch_track, head_yaw_track, plan_drive)
+from drivelake.media.encode import H264Writer
+from drivelake.sim import overlay
+from drivelake.sim.cabin import CabinRenderer
+from drivelake.sim.lighting import lighting_for
+from drivelake.sim.optics import windscreen_for
+from drivelake.sim.presets import PRESETS, Preset
+from drivelake.sim.scene import SceneRenderer
+from drivelake.sim.traffic import plan_traffic
+from drivelake.sim.truth import scan_rows, signage_box_rows, turn_rows, visit_rows
+from drivelake.sim.vehicle import Vehicle, draw_vehicle, user_calibration
+from drivelake.sim.world import (
+    Motion,
+    Route,
+    assign_controls,
+    assign_leads,
+    assign_light_arrays,
+    closest_odometer_m,
+    crossing_frame,
+    drive_route,
+    gps_fixes,
+    halt_at,
+    halt_intervals,
+    head_pitch_track,
+    head_yaw_track,
+    plan_drive,
+)
 
 
 @dataclass(frozen=True)
@@ -223,7 +236,8 @@ def profile_toml(spec: DriveSpec) -> str:
     spec sheet's camera values with their errors, a stop-line box drawn by eye."""
     user = user_calibration(np.random.default_rng([spec.seed, 13]), spec.vehicle, spec.scene_size)
     cw, ch = spec.cabin_size
-    head = [cw * 0.42 - ch * 0.28, ch * 0.42 - ch * 0.21, cw * 0.42 + ch * 0.28, ch * 0.42 + ch * 0.21]
+    head = [cw * 0.42 - ch * 0.28, ch * 0.42 - ch * 0.21,
+            cw * 0.42 + ch * 0.28, ch * 0.42 + ch * 0.21]
     return f"""# drivelake vehicle profile (written by drivelake sim)
 vehicle = "sim {spec.participant_id}"
 time_zone = "{spec.time_zone}"

@@ -74,7 +74,8 @@ def _hit(part: Ellipsoid, origin: np.ndarray, direction: np.ndarray) -> np.ndarr
 
 
 def render_head(size_px: int, yaw_deg: float, pitch_deg: float = 0.0,
-                skin_bgr: tuple[float, float, float] = (70, 90, 120)) -> tuple[np.ndarray, np.ndarray]:
+                skin_bgr: tuple[float, float, float] = (70, 90, 120),
+                ) -> tuple[np.ndarray, np.ndarray]:
     """BGR image and coverage mask (size_px square) of the head; the skull spans ~60% of it."""
     r = rotation(yaw_deg, pitch_deg)
     half = size_px / 2

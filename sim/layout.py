@@ -16,9 +16,9 @@ from typing import Final
 
 import numpy as np
 
-from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
-from sim.path import Path, Piece
-from sim.world import Intersection
+from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from drivelake.sim.path import Path, Piece
+from drivelake.sim.world import Intersection
 
 ARM_LENGTH_M: Final = 60.0
 FACADE_OFFSET_M: Final = 9.0  # building fronts this far either side of a street's centre line

@@ -14,7 +14,7 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.scene import SceneCamera
+from drivelake.sim.scene import SceneCamera
 
 LAMP_SPACING_M: Final = 35.0
 LAMP_SIDE_M: Final = 6.0  # right of the ego line

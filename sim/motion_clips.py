@@ -17,8 +17,8 @@ from typing import Final
 import cv2
 import numpy as np
 
-from media.encode import H264Writer
-from media.video import iter_frames, probe
+from drivelake.media.encode import H264Writer
+from drivelake.media.video import iter_frames, probe
 
 SpeedFn = Callable[[np.ndarray], np.ndarray]
 M_PER_DEG_LAT: Final = 111_195.0

@@ -18,8 +18,8 @@ from typing import Final
 
 import numpy as np
 
-from sim.path import Path, PathBuilder, Piece
-from sim.presets import Preset
+from drivelake.sim.path import Path, PathBuilder, Piece
+from drivelake.sim.presets import Preset
 
 EGO_LATERAL_M: Final = 1.8  # the ego drives this far right of the street centre line
 ROAD_HALF_WIDTH_M: Final = 3.6
@@ -150,7 +150,8 @@ def _leg(rng: np.random.Generator, builder: PathBuilder, preset: Preset,
     if rng.random() >= preset.curve_share:
         builder.add(max(gap_m, 0.0))
         return 0.0
-    side = -math.copysign(1.0, net_heading_rad) if net_heading_rad else (1 if rng.random() < 0.5 else -1)
+    side = (-math.copysign(1.0, net_heading_rad) if net_heading_rad
+            else (1 if rng.random() < 0.5 else -1))
     bend = side * math.radians(rng.uniform(*CURVE_DEG))
     radius_m = rng.uniform(*CURVE_RADIUS_M)
     builder.add(10.0)

@@ -33,7 +33,8 @@ class Windscreen:
                 angle = math.radians(160.0 - 140.0 * sweep)
                 pivot = (int(w * 0.3), int(h * 1.15))
                 reach = 1.3 * h
-                tip = (int(pivot[0] + reach * math.cos(angle)), int(pivot[1] - reach * math.sin(angle)))
+                tip = (int(pivot[0] + reach * math.cos(angle)),
+                       int(pivot[1] - reach * math.sin(angle)))
                 blade = frame.copy()
                 cv2.line(blade, pivot, tip, (18, 18, 18), max(3, w // 45), cv2.LINE_AA)
                 frame = cv2.addWeighted(blade, 0.85, frame, 0.15, 0.0)

@@ -26,7 +26,8 @@ class OverlayStyle:
     speed_unit: str = "km/h"
 
     def date_text(self, when: dt.datetime) -> str:
-        return when.strftime({"YMD": "%Y-%m-%d", "DMY": "%d/%m/%Y", "MDY": "%m/%d/%Y"}[self.date_order])
+        formats = {"YMD": "%Y-%m-%d", "DMY": "%d/%m/%Y", "MDY": "%m/%d/%Y"}
+        return when.strftime(formats[self.date_order])
 
     def time_text(self, when: dt.datetime) -> str:
         return when.strftime("%I:%M:%S %p" if self.twelve_hour else "%H:%M:%S")

@@ -39,7 +39,8 @@ class Piece:
 
     def _centre(self) -> tuple[float, float]:
         r = 1.0 / self.curvature_per_m
-        return (self.x0_m - r * math.sin(self.heading0_rad), self.y0_m + r * math.cos(self.heading0_rad))
+        return (self.x0_m - r * math.sin(self.heading0_rad),
+                self.y0_m + r * math.cos(self.heading0_rad))
 
     def pose(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x, y, heading) of the ego line at odometer `s_m` (extrapolated past the ends)."""

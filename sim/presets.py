@@ -24,7 +24,8 @@ class Preset:
     camera_offset_deg: tuple[float, float] = (8.0, 22.0)  # cabin camera off the straight-ahead
     maneuver_weights: tuple[float, float, float] = (0.24, 0.28, 0.48)  # left, right, straight
     curve_share: float = 0.3  # of legs between intersections that bend gently
-    crosswalk_share: float = 0.35  # of intersections with room for zebra bars before the cross street
+    # of intersections with room for zebra bars before the cross street
+    crosswalk_share: float = 0.35
     arrow_share: float = 0.3  # of approaches with a lane arrow before the stop line
     text_share: float = 0.2  # of the others with "STOP" painted before the line
     spacing_m: tuple[float, float] = (120.0, 220.0)  # node to node along the route
@@ -54,7 +55,8 @@ PRESETS: Final[dict[str, Preset]] = {
                    horizon_share=(0.42, 0.42), hood_past_bumper_m=(0.9, 0.9), crf=(23, 23),
                    dusk_share=0.0, night_share=0.0, vignette=(0.0, 0.0)),
     "default": Preset("default"),
-    "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7), line_weights=(0.25, 0.35, 0.25, 0.15),
+    "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7),
+                   line_weights=(0.25, 0.35, 0.25, 0.15),
                    halt_share=0.6, gps_noise_m=4.0, gps_outlier_share=0.08,
                    speed_lag_s=(0.2, 1.5), camera_height_m=(1.1, 1.7), hfov_deg=(90.0, 140.0),
                    horizon_share=(0.34, 0.50), hood_past_bumper_m=(0.3, 4.0), crf=(25, 33),

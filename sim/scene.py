@@ -17,11 +17,11 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.layout import Layout, signal_stations, stop_sign_xy
-from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
-from sim.path import Path, Piece
-from sim.traffic import Traffic, draw_traffic
-from sim.world import STRAIGHT_ROUTE, Intersection
+from drivelake.sim.layout import Layout, signal_stations, stop_sign_xy
+from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from drivelake.sim.path import Path, Piece
+from drivelake.sim.traffic import Traffic, draw_traffic
+from drivelake.sim.world import STRAIGHT_ROUTE, Intersection
 
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
 EDGE_LINE_INSET_M: Final = 0.15
@@ -110,7 +110,8 @@ class SceneCamera:
 
 STOP_SIGN_SHAPE: Final = (STOP_SIGN_RADIUS_M, STOP_SIGN_HEIGHT_M - STOP_SIGN_RADIUS_M,
                           STOP_SIGN_HEIGHT_M + STOP_SIGN_RADIUS_M, 120.0)
-SIGNAL_SHAPE: Final = (SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M, 150.0)
+SIGNAL_SHAPE: Final = (SIGNAL_WIDTH_M / 2, SIGNAL_BOTTOM_M, SIGNAL_BOTTOM_M + SIGNAL_HEIGHT_M,
+                       150.0)
 """(half width, bottom, top, farthest drawn) in metres of the sign face and the signal head."""
 
 
@@ -214,7 +215,8 @@ class SceneRenderer:
         self._hood = np.broadcast_to(shade, (hood_h, w, 1)).repeat(3, axis=2).astype(np.uint8)
         self._road_tint = rng.uniform(75, 105)
         # texture fades where a cell is smaller than a pixel (no aliasing shimmer far away)
-        self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0, 1.0).astype(np.float32)
+        self._gain = np.clip(camera.focal_px / (TEXTURE_PER_M * self._z_m), 0.0,
+                             1.0).astype(np.float32)
         self._column_dir = (np.arange(w) + 0.5 - w / 2) / camera.focal_px
         self._v_grid = np.arange(camera.hood_row_px, dtype=np.float32)[:, None]
         self._worn = {x.mark_id: wear_cells(x) for x in intersections}
@@ -267,7 +269,8 @@ class SceneRenderer:
         clear = np.zeros(gx.shape, bool)  # junction boxes: no lane lines through them
         for x in near:
             s, n = approach[x.mark_id]
-            clear |= (np.abs(s - x.centre_m) < ROAD_HALF_WIDTH_M) & (np.abs(EGO_LATERAL_M - n) < ROAD_HALF_WIDTH_M)
+            clear |= ((np.abs(s - x.centre_m) < ROAD_HALF_WIDTH_M)
+                      & (np.abs(EGO_LATERAL_M - n) < ROAD_HALF_WIDTH_M))
         for piece in self.path.near(odometer_m - 10.0, odometer_m + VIEW_RANGE_M):
             self._street(piece, gx, gy, EGO_LATERAL_M, road, paint)
         for x, arm, _used in self.layout.arms:
@@ -305,7 +308,8 @@ class SceneRenderer:
         px, py, h = pose
         x, y, _ = piece.pose(np.array([piece.s0_m, piece.s1_m]))
         ahead = (x - px) * math.cos(h) + (y - py) * math.sin(h)
-        return bool(ahead.max() > 0 and np.hypot(x - px, y - py).min() < VIEW_RANGE_M + piece.length_m)
+        return bool(ahead.max() > 0
+                    and np.hypot(x - px, y - py).min() < VIEW_RANGE_M + piece.length_m)
 
     def _draw_facades(self, frame: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
         """Paint building fronts; returns the depth of the nearest front per column (inf: none)."""
@@ -317,7 +321,8 @@ class SceneRenderer:
         rel = walls.mid_xy - (px, py)
         ahead = rel @ np.array([math.cos(h), math.sin(h)])
         reach = np.hypot(*walls.e_xy.T) / 2
-        sel = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < VIEW_RANGE_M * 1.5) & (ahead > -reach))
+        sel = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < VIEW_RANGE_M * 1.5)
+                             & (ahead > -reach))
         if not sel.size:
             return depth
         fwd, right = np.array([math.cos(h), math.sin(h)]), np.array([math.sin(h), -math.cos(h)])
@@ -374,7 +379,8 @@ class SceneRenderer:
             bottom = min(cam.hood_row_px, int(cam.row_of_distance(z)))
             x0, x1 = int(u) - half_w, int(u) + half_w
             shade = 60 + (k * 37 % 50)
-            frame[max(0, int(top)):bottom, max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)
+            frame[max(0, int(top)):bottom,
+                  max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)
 
     def _draw_stop_sign(self, frame: np.ndarray, pose, x: Intersection) -> None:
         cam = self.camera

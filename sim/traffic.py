@@ -17,9 +17,9 @@ from typing import Final
 import cv2
 import numpy as np
 
-from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
-from sim.path import Path
-from sim.world import HALT_BEFORE_LINE_M, Intersection, Motion, crossing_frame, halt_at
+from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from drivelake.sim.path import Path
+from drivelake.sim.world import HALT_BEFORE_LINE_M, Intersection, Motion, crossing_frame, halt_at
 
 CAR_COLOURS_BGR: Final = ((40, 40, 160), (150, 150, 150), (30, 30, 30), (200, 200, 205),
                           (120, 60, 20), (40, 110, 40), (60, 60, 90))
@@ -62,7 +62,8 @@ class Mover:
         if not self.t0_s <= t_s <= self.t1_s:
             return None
         d = self.travelled_m(t_s)
-        return self.x0_m + d * math.cos(self.heading_rad), self.y0_m + d * math.sin(self.heading_rad)
+        return (self.x0_m + d * math.cos(self.heading_rad),
+                self.y0_m + d * math.sin(self.heading_rad))
 
 
 @dataclass(frozen=True)
@@ -156,7 +157,8 @@ def _crossing_car(rng: np.random.Generator, motion: Motion, x: Intersection,
     if not side_arms or k >= motion.n_frames or rng.random() >= CROSSING_SHARE:
         return []
     if halt:
-        t_pass = float(motion.t_s[halt[0]] + rng.uniform(0.3, 0.8) * (halt[1] - halt[0]) / motion.fps)
+        t_pass = float(motion.t_s[halt[0]]
+                       + rng.uniform(0.3, 0.8) * (halt[1] - halt[0]) / motion.fps)
     else:
         t_pass = float(motion.t_s[k]) - rng.uniform(2.5, 5.0)
     speed = rng.uniform(7.0, 12.0)

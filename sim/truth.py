@@ -13,8 +13,8 @@ the distances it names are stated here with their section, on the true odometer:
 - traffic light: entry at the stop-line crossing or the first movement after the ego's halt
   for this light (behind the line, or behind a car waiting there), whichever is later;
   without a painted line, 15 m before the vehicle passes a single mid-intersection signal (it
-  leaves the view), or when it passes the near array of several; exit at the turn's end, else 15 m after passing a single array, 2.5 m after
-  passing the last of several;
+  leaves the view), or when it passes the near array of several; exit at the turn's end,
+  else 15 m after passing a single array, 2.5 m after passing the last of several;
 - none: the turn's start and end; going straight there is no objective entry (the paper
   excludes these): no bounds.
 A turn starts and ends where the route's arc does; road bends between intersections are
@@ -27,12 +27,26 @@ from typing import Final
 
 import numpy as np
 
-from sim.layout import signal_xys, stop_sign_xy
-from sim.scene import (SIGNAL_SHAPE, STOP_SIGN_SHAPE, VIEW_RANGE_M, SceneCamera, signal_in_view,
-                       stop_sign_in_view)
-from sim.network import ROAD_HALF_WIDTH_M
-from sim.world import (BUMPER_AHEAD_M, REAR_BEHIND_M, Intersection, Motion, closest_odometer_m,
-                       crossing_frame, frame_at_odometer, halt_at)
+from drivelake.sim.layout import signal_xys, stop_sign_xy
+from drivelake.sim.network import ROAD_HALF_WIDTH_M
+from drivelake.sim.scene import (
+    SIGNAL_SHAPE,
+    STOP_SIGN_SHAPE,
+    VIEW_RANGE_M,
+    SceneCamera,
+    signal_in_view,
+    stop_sign_in_view,
+)
+from drivelake.sim.world import (
+    BUMPER_AHEAD_M,
+    REAR_BEHIND_M,
+    Intersection,
+    Motion,
+    closest_odometer_m,
+    crossing_frame,
+    frame_at_odometer,
+    halt_at,
+)
 
 # the distances the paper's section 4.5 names for its entry and exit criteria
 STOP_EXIT_AFTER_M: Final = 30.0  # stop sign, no turn: exit 30 m after entry
@@ -81,7 +95,8 @@ def _signal_entry(motion: Motion, x: Intersection, passed: list[int]) -> int | N
     return frame_at_odometer(motion, motion.odometer_m[passed[0]] - SIGNAL_ENTRY_BEFORE_M)
 
 
-def entry_exit(motion: Motion, x: Intersection, camera: SceneCamera) -> tuple[int | None, int | None]:
+def entry_exit(motion: Motion, x: Intersection,
+               camera: SceneCamera) -> tuple[int | None, int | None]:
     """Truth (entry frame, exit frame) of one intersection; None where the criteria give none."""
     pose = motion.pose()
     turn_start, turn_end = turn_frames(motion, x)
@@ -154,7 +169,8 @@ def visit_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
                      if exit_frame is not None else None,
                      "stop_line": x.stop_line_contrast > 0, "light_arrays": len(x.arrays_m),
                      "turn_start_frame": turn_start, "turn_end_frame": turn_end,
-                     "crosswalk": x.crosswalk, "lane_arrow": x.lane_arrow, "road_text": x.road_text})
+                     "crosswalk": x.crosswalk, "lane_arrow": x.lane_arrow,
+                     "road_text": x.road_text})
     return rows
 
 
@@ -206,7 +222,8 @@ def scan_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
             continue
         peak = int(start + np.argmax(np.abs(yaw[start:stop])))
         near = min(crossings, key=lambda c: abs(c[0] - peak), default=None)
-        mark = near[1] if near and abs(near[0] - peak) <= SCAN_NEAR_CROSSING_S * motion.fps else None
+        close = near is not None and abs(near[0] - peak) <= SCAN_NEAR_CROSSING_S * motion.fps
+        mark = near[1] if close else None
         rows.append({**keys, "mark_id": mark, "direction": "left" if side[start] > 0 else "right",
                      "start_frame": int(start), "peak_frame": peak, "end_frame": int(stop - 1),
                      "peak_yaw_deg": float(yaw[peak])})

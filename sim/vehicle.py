@@ -16,9 +16,9 @@ from typing import Final
 
 import numpy as np
 
-from sim.presets import Preset
-from sim.scene import SceneCamera
-from sim.world import BUMPER_AHEAD_M
+from drivelake.sim.presets import Preset
+from drivelake.sim.scene import SceneCamera
+from drivelake.sim.world import BUMPER_AHEAD_M
 
 HEIGHT_ERROR_M: Final = 0.10  # a tape measure from the road to the lens
 HFOV_ERROR_DEG: Final = 5.0  # spec sheets quote diagonal or rounded fields of view

@@ -14,9 +14,9 @@ from typing import Final
 
 import numpy as np
 
-from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M, Junction, plan_network
-from sim.path import Path, Piece
-from sim.presets import PRESETS, Preset
+from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M, Junction, plan_network
+from drivelake.sim.path import Path, Piece
+from drivelake.sim.presets import PRESETS, Preset
 
 M_PER_DEG_LAT: Final = 111_320.0
 CRUISE_MPS: Final = (9.0, 14.0)
@@ -105,7 +105,8 @@ PASS_LIGHT_SHARE: Final = 0.56  # of pass-throughs: on green, else uncontrolled
 # with half the intersections halted: 16% stop signs, 62% lights, 22% none (the paper's mix)
 
 
-def assign_controls(rng: np.random.Generator, intersections: list[Intersection]) -> list[Intersection]:
+def assign_controls(rng: np.random.Generator,
+                    intersections: list[Intersection]) -> list[Intersection]:
     """Signage by whether the ego halts there: a halt is at a stop sign or a red light, a
     pass-through at a green light or an uncontrolled crossing."""
     out = []
@@ -148,7 +149,8 @@ class Route:
     lon0_deg: float
     heading_deg: float  # clockwise from north
 
-    def lat_lon(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    def lat_lon(self, x_m: np.ndarray | float,
+                y_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         bearing = math.radians(self.heading_deg)
         x, y = np.asarray(x_m), np.asarray(y_m)
         east = x * math.cos(bearing) + y * math.sin(bearing)
@@ -169,7 +171,8 @@ def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
         room_m = x.centre_m - ROAD_HALF_WIDTH_M - x.stop_line_m  # between line and cross street
         worn = rng.uniform(0.2, 0.5) if rng.random() < preset.worn_share else 0.0
         arrow = bool(rng.random() < preset.arrow_share)
-        out.append(replace(x, crosswalk=bool(room_m > 3.9 and rng.random() < preset.crosswalk_share),
+        out.append(replace(x, crosswalk=bool(room_m > 3.9
+                                             and rng.random() < preset.crosswalk_share),
                            lane_arrow=arrow, line_wear=worn,
                            road_text=bool(not arrow and rng.random() < preset.text_share)))
     return path, out

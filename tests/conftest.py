@@ -22,7 +22,7 @@ def need_real(path: Path) -> Path:
 
 def need_models() -> None:
     """Skip unless `drivelake models fetch` has filled the model cache."""
-    from processors.model_cache import centerface_onnx_path, whenet_onnx_path
+    from drivelake.processors.model_cache import centerface_onnx_path, whenet_onnx_path
 
     for path in (whenet_onnx_path(), centerface_onnx_path()):
         if not path.is_file():
@@ -32,7 +32,7 @@ def need_models() -> None:
 @pytest.fixture(scope="session")
 def cohort(tmp_path_factory) -> Path:
     """2 participants x 1 drive, 6 s at 640x360: two overlay styles (24 h km/h, 12 h mph)."""
-    from sim.cohort import simulate
+    from drivelake.sim.cohort import simulate
 
     out = tmp_path_factory.mktemp("cohort")
     simulate(out, participants=2, drives=1, seed=7, size=(640, 360), duration_s=6.0)
@@ -42,8 +42,8 @@ def cohort(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def ingested(cohort, tmp_path_factory) -> Path:
     """The cohort ingested once into a lake (read-only for tests: copy before changing)."""
-    from ingest.pipeline import ingest
-    from warehouse import Lake
+    from drivelake.ingest.pipeline import ingest
+    from drivelake.warehouse import Lake
 
     lake = Lake(tmp_path_factory.mktemp("lake"))
     report = ingest(cohort, lake, progress=False, echo=lambda _l: None)

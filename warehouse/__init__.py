@@ -1,10 +1,10 @@
 """The lake: table specs, partitioned Parquet I/O, runs, catalog and DuckDB connection."""
 
-from warehouse.catalog import export_catalog
-from warehouse.connect import connect, connection_mode, records
-from warehouse.lake import Lake, LakeError, LakeLocked, resolve_root
-from warehouse.runs import RunLog, params_hash
-from warehouse.schemas import TABLES, TableSpec, spec
+from drivelake.warehouse.catalog import export_catalog
+from drivelake.warehouse.connect import connect, connection_mode, records
+from drivelake.warehouse.lake import Lake, LakeError, LakeLocked, resolve_root
+from drivelake.warehouse.runs import RunLog, params_hash
+from drivelake.warehouse.schemas import TABLES, TableSpec, spec
 
 __all__ = [
            "TABLES",

@@ -15,11 +15,11 @@ from typing import Final
 
 import duckdb
 
-from warehouse.connect import define_views, live_reason, set_mode
-from warehouse.derive import DERIVED_VIEWS, derived_dir, derived_scan_glob, schema_path
-from warehouse.lake import Lake, write_parquet_atomic
-from warehouse.params import load_params, params_file
-from warehouse.schemas import TABLES
+from drivelake.warehouse.connect import define_views, live_reason, set_mode
+from drivelake.warehouse.derive import DERIVED_VIEWS, derived_dir, derived_scan_glob, schema_path
+from drivelake.warehouse.lake import Lake, write_parquet_atomic
+from drivelake.warehouse.params import load_params, params_file
+from drivelake.warehouse.schemas import TABLES
 
 STORAGE_VERSION: Final = "v1.0.0"
 READABLE_BY: Final = "DuckDB 1.0 and later"

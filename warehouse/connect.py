@@ -17,12 +17,20 @@ from typing import Any, Final
 import duckdb
 import pyarrow as pa
 
-from warehouse.derive import (DERIVED_VIEWS, DriveKey, compact_glob, derived_scan_glob,
-                              manifest_current, schema_path, sql_statements, stale_drives,
-                              statement_view)
-from warehouse.lake import Lake
-from warehouse.params import Param, load_params, params_file
-from warehouse.schemas import TABLES, TableSpec
+from drivelake.warehouse.derive import (
+    DERIVED_VIEWS,
+    DriveKey,
+    compact_glob,
+    derived_scan_glob,
+    manifest_current,
+    schema_path,
+    sql_statements,
+    stale_drives,
+    statement_view,
+)
+from drivelake.warehouse.lake import Lake
+from drivelake.warehouse.params import Param, load_params, params_file
+from drivelake.warehouse.schemas import TABLES, TableSpec
 
 _DUCK_TYPES = {
     pa.string(): "VARCHAR", pa.int64(): "BIGINT", pa.int32(): "INTEGER", pa.int16(): "SMALLINT",
@@ -81,8 +89,8 @@ def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConne
         if not path.exists():
             return _empty_select(table_spec)
         return _typed_select(table_spec, _scan(str(path)), con)
-    if not lake.files(table_spec.name) and not (
-            persistent and schema_path(lake.table_dir(table_spec.name), table_spec.per_drive).exists()):
+    schema_file = schema_path(lake.table_dir(table_spec.name), table_spec.per_drive)
+    if not lake.files(table_spec.name) and not (persistent and schema_file.exists()):
         return _empty_select(table_spec)
     select = _typed_select(table_spec, _scan(lake.table_glob(table_spec.name), table_spec.per_drive,
                                              by_name=not lake.uniform(table_spec.name)), con)
@@ -93,7 +101,7 @@ def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConne
 
 def sql_files() -> list[tuple[str, str]]:
     """(name, text) of the packaged `sql/*.sql` files in file-name order."""
-    folder = resources.files("sql")
+    folder = resources.files("drivelake.sql")
     names = sorted(p.name for p in folder.iterdir() if p.name.endswith(".sql"))
     return [(n, folder.joinpath(n).read_text()) for n in names]
 
@@ -114,7 +122,8 @@ def define_views(con: duckdb.DuckDBPyConnection, lake: Lake, params: list[Param]
     """Create the params, the table views and then the layered SQL views on `con`.
 
     `derived`: each per-drive view that has derived files reads them instead of its SQL (and
-    the views after it bind to those files); `compacted`: their per-participant files. Otherwise, unless `live`, each file's heavy views
+    the views after it bind to those files); `compacted`: their per-participant files.
+    Otherwise, unless `live`, each file's heavy views
     are materialized before the next file binds to them (both the binding and the queries of
     later layers then stay cheap; binding the layers live takes DuckDB seconds). `drive`: the
     tables hold that drive alone (how the derived tables are computed). `persistent`: views

@@ -36,10 +36,10 @@ from typing import Final
 
 import duckdb
 
-from warehouse.lake import Lake, write_bytes_atomic
-from warehouse.params import Param, load_params, params_file
-from warehouse.runs import RunLog, params_hash
-from warehouse.schemas import TABLES
+from drivelake.warehouse.lake import Lake, write_bytes_atomic
+from drivelake.warehouse.params import Param, load_params, params_file
+from drivelake.warehouse.runs import RunLog, params_hash
+from drivelake.warehouse.schemas import TABLES
 
 DERIVED_DIR: Final = "derived"
 STAMPS_DIR: Final = "_stamps"
@@ -116,7 +116,7 @@ def derived_scan_glob(lake: Lake, view: str, persistent: bool = False) -> str | 
 @cache
 def sql_objects() -> dict[str, SqlObject]:
     """Every view and macro the SQL files define, with what each names directly."""
-    from warehouse.connect import sql_files
+    from drivelake.warehouse.connect import sql_files
 
     bodies = {}
     for _, text in sql_files():
@@ -198,16 +198,17 @@ def compact(lake: Lake, participants: set[str], echo: Callable[[str], None] = pr
         for view in DERIVED_VIEWS:
             for pid in sorted(participants):
                 target = compact_path(lake, view, pid)
-                files = sorted((derived_dir(lake) / view / f"participant_id={pid}").glob("*/*.parquet"))
+                folder = derived_dir(lake) / view / f"participant_id={pid}"
+                files = sorted(folder.glob("*/*.parquet"))
                 if not files:
                     target.unlink(missing_ok=True)
                     continue
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = target.with_name(f".{target.name}.tmp")
                 listed = ", ".join("'" + str(f).replace("'", "''") + "'" for f in files)
-                con.execute(f"COPY (SELECT * FROM read_parquet([{listed}], hive_partitioning = false) "
-                            f"ORDER BY ALL) TO "
-                            f"'{tmp}' (FORMAT parquet, COMPRESSION zstd, ROW_GROUP_SIZE 20000)")
+                con.execute(f"COPY (SELECT * FROM read_parquet([{listed}], hive_partitioning = "
+                            f"false) ORDER BY ALL) TO '{tmp}' (FORMAT parquet, COMPRESSION "
+                            f"zstd, ROW_GROUP_SIZE 20000)")
                 os.replace(tmp, target)
     finally:
         con.close()
@@ -310,7 +311,7 @@ def stale_drives(lake: Lake, params: list[Param]) -> list[DriveKey]:
 
 def _drive_connection(lake: Lake, drive: DriveKey, params: list[Param]):
     """A DuckDB connection whose tables hold one drive (and every mark), all views defined."""
-    from warehouse.connect import define_views
+    from drivelake.warehouse.connect import define_views
 
     con = duckdb.connect()
     con.execute("SET TimeZone = 'UTC'")

@@ -22,7 +22,7 @@ from typing import BinaryIO, Final
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from warehouse.schemas import TABLES, TableSpec, spec
+from drivelake.warehouse.schemas import TABLES, TableSpec, spec
 
 LAKE_ENV: Final = "DRIVELAKE_LAKE"
 DEFAULT_LAKE_DIR: Final = "drivelake_lake"
@@ -72,6 +72,11 @@ def _conform(table: pa.Table, table_spec: TableSpec) -> pa.Table:
     meta = {b"drivelake.table": table_spec.name.encode(),
             b"drivelake.schema_version": str(table_spec.version).encode()}
     return out.replace_schema_metadata(meta)
+
+
+def _sorted(table: pa.Table, table_spec: TableSpec) -> pa.Table:
+    """Rows in the table's key order (files then prune on the keys' statistics)."""
+    return table.sort_by([(k, "ascending") for k in table_spec.sort_keys])
 
 
 @contextmanager
@@ -145,7 +150,8 @@ class Lake:
         return sorted(p for p in base.glob(self._pattern(name))
                       if not p.name.startswith("_")) if base.exists() else []
 
-    def drive_path(self, name: str, participant_id: str, drive_date: dt.date, drive_id: str) -> Path:
+    def drive_path(self, name: str, participant_id: str, drive_date: dt.date,
+                   drive_id: str) -> Path:
         return Path(self.drive_file(name, participant_id, drive_date.isoformat(), drive_id))
 
     def drive_file(self, name: str, participant_id: str, drive_date: str, drive_id: str) -> str:
@@ -173,7 +179,7 @@ class Lake:
         table_spec = spec(name)
         if not table_spec.per_drive:
             raise ValueError(f"{name} is not a per-drive table")
-        conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
+        conformed = _sorted(_conform(table, table_spec), table_spec)
         path = staging / name / f"{drive_id}.parquet"
         write_parquet_atomic(conformed, path)
         return path
@@ -207,7 +213,8 @@ class Lake:
         self._note_version(name)
         os.replace(staged, path)
         _fsync_dir(path.parent)
-        for stale in self.table_dir(name).glob(f"participant_id={participant_id}/*/{drive_id}.parquet"):
+        copies = self.table_dir(name).glob(f"participant_id={participant_id}/*/{drive_id}.parquet")
+        for stale in copies:
             if stale != path:  # the drive moved partition (e.g. a corrected time zone)
                 stale.unlink()
         return path
@@ -217,7 +224,7 @@ class Lake:
         table_spec = spec(name)
         if table_spec.per_drive:
             raise ValueError(f"{name} is a per-drive table")
-        conformed = _conform(table, table_spec).sort_by([(k, "ascending") for k in table_spec.sort_keys])
+        conformed = _sorted(_conform(table, table_spec), table_spec)
         path = self.table_dir(name) / f"{file_stem}.parquet"
         self._note_version(name)
         write_parquet_atomic(conformed, path)
@@ -226,7 +233,8 @@ class Lake:
     def read(self, name: str) -> pa.Table:
         """Every file of table `name` as one Arrow table in the declared schema (small tables)."""
         table_spec = spec(name)
-        parts = [_conform(pq.read_table(p, partitioning=None), table_spec) for p in self.files(name)]
+        parts = [_conform(pq.read_table(p, partitioning=None), table_spec)
+                 for p in self.files(name)]
         return pa.concat_tables(parts) if parts else table_spec.schema.empty_table()
 
     @contextmanager
@@ -252,7 +260,8 @@ class Lake:
                     if time.monotonic() >= deadline:
                         fh.seek(0)
                         holder = fh.read().strip() or "another process"
-                        raise LakeLocked(f"{self.root}: lake is being written by {holder}") from None
+                        raise LakeLocked(
+                            f"{self.root}: lake is being written by {holder}") from None
                     time.sleep(0.2)
             fh.seek(0)
             fh.truncate()

@@ -44,10 +44,12 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("signage_after_m", 40.0, "m", "... to this far after it", "drivelake"),
     Param("reference_height_px", 1080.0, "px", "frame height the pixel limits below refer to"),
     Param("stop_sign_max_height_px", 150.0, "px", "taller stop-sign boxes are false positives"),
-    Param("stop_sign_min_x_share", 0.5, "share", "stop signs count only right of this share of width"),
+    Param("stop_sign_min_x_share", 0.5, "share",
+          "stop signs count only right of this share of width"),
     Param("stop_sign_track_gap_frames", 10.0, "frames", "a stop sign is followed past the height "
           "limit to where it leaves the view, through gaps of at most this", "drivelake"),
-    Param("traffic_light_max_height_px", 85.0, "px", "taller traffic-light boxes are false positives"),
+    Param("traffic_light_max_height_px", 85.0, "px",
+          "taller traffic-light boxes are false positives"),
     Param("traffic_light_central_share", 0.7, "share", "traffic lights count only in this central "
           "share of the width"),
     Param("traffic_window_s", 1.0, "s", "traffic density is a moving average over this window"),
@@ -56,7 +58,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     # bounds (4.5)
     Param("light_single_entry_before_m", 15.0, "m", "entry this far before passing a single array"),
     Param("light_single_exit_after_m", 15.0, "m", "exit this far after passing a single array"),
-    Param("light_multi_exit_after_m", 2.5, "m", "exit this far after passing the last of several arrays"),
+    Param("light_multi_exit_after_m", 2.5, "m",
+          "exit this far after passing the last of several arrays"),
     Param("light_density_smooth_frames", 5.0, "frames", "the traffic-light density curve is a "
           "centred mean over this many frames either side", "drivelake"),
     Param("light_peak_separation_frames", 20.0, "frames", "density peaks (arrays) are at least "
@@ -67,8 +70,10 @@ DEFAULTS: Final[tuple[Param, ...]] = (
           "one array", "drivelake"),
     Param("light_valley_max_share", 0.5, "share", "two arrays need the density between them to "
           "fall to this share of the lower peak", "drivelake"),
-    Param("stop_sign_exit_after_entry_m", 30.0, "m", "exit this far after entry at a stop sign, no turn"),
-    Param("halt_max_speed_mps", 0.3, "m/s", "at or below this speed the vehicle is halted", "drivelake"),
+    Param("stop_sign_exit_after_entry_m", 30.0, "m",
+          "exit this far after entry at a stop sign, no turn"),
+    Param("halt_max_speed_mps", 0.3, "m/s", "at or below this speed the vehicle is halted",
+          "drivelake"),
     Param("halt_min_s", 1.0, "s", "shorter stand-stills are not halts", "drivelake"),
     Param("halt_max_m2_px", 1.0, "px", "where motion ran, M2 (at reference_height_px) at or "
           "below this confirms a halt", "drivelake"),

@@ -18,7 +18,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from warehouse.lake import Lake
+from drivelake.warehouse.lake import Lake
 
 
 def params_hash(params: Mapping[str, Any]) -> str:

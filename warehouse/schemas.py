@@ -247,7 +247,8 @@ OBJECTS = TableSpec(
         ("drive_id", pa.string()),
         ("frame", pa.int64()),  # scene frame (every Nth when so configured)
         ("det_no", pa.int16()),
-        ("class", pa.string()),  # person bicycle car motorcycle bus truck 'traffic light' 'stop sign'
+        # person bicycle car motorcycle bus truck 'traffic light' 'stop sign'
+        ("class", pa.string()),
         ("score", pa.float32()),
         ("x0_px", pa.float32()),
         ("y0_px", pa.float32()),

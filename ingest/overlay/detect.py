@@ -17,11 +17,11 @@ from typing import Final
 
 import numpy as np
 
-from ingest.overlay import ocr
-from ingest.overlay.ocr import Word
-from ingest.overlay.parse import UNIT_RE, unit_of
-from ingest.profile import OverlaySpec
-from media.video import is_image, iter_frames, probe
+from drivelake.ingest.overlay import ocr
+from drivelake.ingest.overlay.ocr import Word
+from drivelake.ingest.overlay.parse import UNIT_RE, unit_of
+from drivelake.ingest.profile import OverlaySpec
+from drivelake.media.video import is_image, iter_frames, probe
 
 BAND_SHARE: Final = 0.2  # top and bottom fifth of the frame
 SAMPLE_FRAMES: Final = 3
@@ -57,7 +57,8 @@ class Proposal:
             box = getattr(self.spec, name)
             if box is not None:
                 lines.append(f"{name} = [{', '.join(str(int(v)) for v in box)}]")
-        lines += [f'date_order = "{self.spec.date_order}"', f'speed_unit = "{self.spec.speed_unit}"']
+        lines += [f'date_order = "{self.spec.date_order}"',
+                  f'speed_unit = "{self.spec.speed_unit}"']
         lines += [f"# {note}" for note in self.notes]
         return "\n".join(lines) + "\n"
 

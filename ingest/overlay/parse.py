@@ -21,7 +21,8 @@ SPEED_UNITS_MPS: Final[dict[str, float]] = {"km/h": 1000.0 / 3600.0, "mph": 1609
 _MONTHS: Final = {m: i + 1 for i, m in enumerate(
     ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"])}
 
-_TIME_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[:.]\s?(\d{2})\s?[:.]\s?(\d{2})(?!\d)(?:\s*([AP])\.?M\b)?")
+_TIME_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[:.]\s?(\d{2})\s?[:.]\s?(\d{2})(?!\d)"
+                      r"(?:\s*([AP])\.?M\b)?")
 _YMD_RE = re.compile(r"(?<!\d)(\d{4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{1,2})(?!\d)")
 _XXY_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{4}|\d{2})(?![\d:])")
 _NAMED_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/ ]?\s?([A-Z]{3})[A-Z]*\s?[-/ ,]?\s?(\d{4})(?!\d)")
@@ -52,7 +53,8 @@ def _digitise(text: str) -> str:
     return _DIGITISH_RUN.sub(fix, text)
 
 
-_SHORT_NUMBERISH = re.compile(r"(?<![A-Z0-9])([0-9OQDILSBZ]{1,3}(?:[.,][0-9OQDILSBZ]{1,2})?)(?=\s*(?:KM|KPH|MPH|M\s?/|$))")
+_SHORT_NUMBERISH = re.compile(r"(?<![A-Z0-9])([0-9OQDILSBZ]{1,3}(?:[.,][0-9OQDILSBZ]{1,2})?)"
+                              r"(?=\s*(?:KM|KPH|MPH|M\s?/|$))")
 
 
 def _digitise_speed(text: str) -> str:

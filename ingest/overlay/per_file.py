@@ -6,13 +6,13 @@ from pathlib import Path
 
 import cv2
 
-from ingest.overlay import ocr
-from ingest.overlay.detect import Proposal, propose, sample_frames
-from ingest.overlay.parse import parse_clock, parse_date, parse_speed, to_mps
-from ingest.overlay.reader import read_overlay
-from ingest.overlay.track import value_per_frame
-from ingest.profile import CameraSpec
-from media.video import is_image
+from drivelake.ingest.overlay import ocr
+from drivelake.ingest.overlay.detect import Proposal, propose, sample_frames
+from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_speed, to_mps
+from drivelake.ingest.overlay.reader import read_overlay
+from drivelake.ingest.overlay.track import value_per_frame
+from drivelake.ingest.profile import CameraSpec
+from drivelake.media.video import is_image
 
 
 def proposed_camera(path: str | Path) -> tuple[CameraSpec, Proposal]:

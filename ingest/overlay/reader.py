@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ingest.overlay import ocr
-from ingest.overlay.parse import parse_clock, parse_date, parse_speed
-from ingest.overlay.track import FieldTracker, Run, value_per_frame
-from ingest.profile import CameraSpec, OverlaySpec
-from media.video import Frame, VideoError, iter_frames
+from drivelake.ingest.overlay import ocr
+from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_speed
+from drivelake.ingest.overlay.track import FieldTracker, Run, value_per_frame
+from drivelake.ingest.profile import CameraSpec, OverlaySpec
+from drivelake.media.video import Frame, VideoError, iter_frames
 
 _NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
 

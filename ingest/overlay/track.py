@@ -2,11 +2,11 @@
 
 Frames are grouped into runs of unchanged crop (the mean absolute difference to the previous
 frame over the most-changed character-sized block stays below a noise-adaptive threshold, so
-one changed digit in a long field still counts); one settled frame per run is recognised and neighbouring
-runs that read the same are merged. Where the reading changes, the boundary is refined to the
-first frame whose crop has moved noticeably from the old text toward the new one: video
-encoders often show the new digits as a faint ghost over the old ones for a frame, and that
-frame already belongs to the new second.
+one changed digit in a long field still counts); one settled frame per run is recognised and
+neighbouring runs that read the same are merged. Where the reading changes, the boundary is
+refined to the first frame whose crop has moved noticeably from the old text toward the new
+one: video encoders often show the new digits as a faint ghost over the old ones for a frame,
+and that frame already belongs to the new second.
 
 Memory is bounded: only a few crops per open run are kept, never the video.
 """

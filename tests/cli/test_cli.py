@@ -18,7 +18,8 @@ def test_sql_formats(ingested, capsys):
     assert rows == [{"participant_id": "P01", "scene_frames": 180},
                     {"participant_id": "P02", "scene_frames": 180}]
     assert main(["sql", q, "--lake", str(ingested), "--format", "csv"]) == 0
-    assert capsys.readouterr().out.splitlines() == ["participant_id,scene_frames", "P01,180", "P02,180"]
+    assert capsys.readouterr().out.splitlines() == ["participant_id,scene_frames", "P01,180",
+                                                    "P02,180"]
     assert main(["sql", q, "--lake", str(ingested)]) == 0
     assert "(2 rows)" in capsys.readouterr().out
 
@@ -118,8 +119,8 @@ def test_headpose_command_prints_one_json_object_per_frame_of_a_video(tmp_path, 
     """A short simulated cabin clip through `drivelake headpose --json`."""
     import numpy as np
 
-    from media.encode import H264Writer
-    from sim.cabin import CabinRenderer
+    from drivelake.media.encode import H264Writer
+    from drivelake.sim.cabin import CabinRenderer
     from tests.conftest import need_models
 
     need_models()

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from drivelake.cli import main
-from warehouse import Lake, TABLES, connect
+from drivelake.warehouse import TABLES, Lake, connect
 
 
 def _one_line_error(capsys, *needles: str) -> str:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from evaluation.headpose import headpose_measures
-from evaluation.scans import Scan, Zones, match_scans, scan_measures
+from drivelake.evaluation.headpose import headpose_measures
+from drivelake.evaluation.scans import Scan, Zones, match_scans, scan_measures
 
 
 def test_yaw_error_per_15_degree_bin_and_the_share_with_a_pose():

@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from evaluation.measures import (Visit, attach_scan_counts, dice, error_summary, match,
-                                 measures, spurious_bounds)
+from drivelake.evaluation.measures import (
+    Visit,
+    attach_scan_counts,
+    dice,
+    error_summary,
+    match,
+    measures,
+    spurious_bounds,
+)
 
 
 def _v(mark, entry_s, exit_s, signage="stop_sign", maneuver="straight", entry_m=None,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from evaluation.objects import iou, object_recall
+from drivelake.evaluation.objects import iou, object_recall
 
 
 def _box(frame, cls, x0, y0, x1, y1, drive_id="d"):

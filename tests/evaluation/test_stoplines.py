@@ -7,8 +7,8 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from evaluation.stoplines import stopline_measures
-from evaluation.truth import TruthError, load_stoplines
+from drivelake.evaluation.stoplines import stopline_measures
+from drivelake.evaluation.truth import TruthError, load_stoplines
 
 TRUTH = [
     {"drive_id": "d", "crossing_frame": 100, "contrast": 1.0},
@@ -59,7 +59,8 @@ def test_each_detection_goes_to_the_nearest_line_once():
 def test_stopline_truth_beside_the_visits_is_read_and_checked(tmp_path):
     pq.write_table(pa.table({"drive_id": ["d"], "mark_id": ["m"]}), tmp_path / "visits.parquet")
     assert load_stoplines(tmp_path) is None
-    pacsv.write_csv(pa.table({"drive_id": ["d"], "crossing_frame": [5]}), tmp_path / "stoplines.csv")
+    pacsv.write_csv(pa.table({"drive_id": ["d"], "crossing_frame": [5]}),
+                    tmp_path / "stoplines.csv")
     assert load_stoplines(tmp_path).num_rows == 1
     pacsv.write_csv(pa.table({"drive_id": ["d"]}), tmp_path / "stoplines.csv")
     with pytest.raises(TruthError, match="stoplines.csv: missing column"):

@@ -6,8 +6,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from evaluation.truth import TruthError, load_turns
-from evaluation.turns import turn_measures
+from drivelake.evaluation.truth import TruthError, load_turns
+from drivelake.evaluation.turns import turn_measures
 
 TRUTH = [
     {"drive_id": "d", "kind": "turn", "direction": "left", "start_frame": 100, "end_frame": 200},

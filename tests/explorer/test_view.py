@@ -11,18 +11,18 @@ import pytest
 import rerun.chunk as rrc
 
 from drivelake.cli import main
-from explorer.view import rerun_cli
-from warehouse import Lake, connect
+from drivelake.explorer.view import rerun_cli
+from drivelake.warehouse import Lake, connect
 
 
 @pytest.fixture(scope="module")
 def visit_lake(tmp_path_factory):
     """One simulated 14 s drive with a visit; stoplines and motion run; hand-made objects and
     head pose rows so every overlay has something to show."""
-    from ingest.marks import import_marks
-    from ingest.pipeline import ingest
-    from processors.engine import run
-    from sim.cohort import simulate
+    from drivelake.ingest.marks import import_marks
+    from drivelake.ingest.pipeline import ingest
+    from drivelake.processors.engine import run
+    from drivelake.sim.cohort import simulate
 
     src = tmp_path_factory.mktemp("src")
     simulate(src, participants=1, drives=1, seed=11, size=(640, 360), duration_s=14.0)
@@ -47,7 +47,7 @@ def visit_lake(tmp_path_factory):
               "roll_deg": 0.0, "score": 0.9, "x0_px": 150.0, "y0_px": 80.0, "x1_px": 250.0,
               "y1_px": 200.0, "face_found": True} for k, y in enumerate(yaw)]
     for table, rows in (("objects", boxes), ("headpose", heads)):
-        from warehouse.schemas import spec
+        from drivelake.warehouse.schemas import spec
         lake.write_drive(table, pa.Table.from_pylist(rows, schema=spec(table).schema), pid,
                          day, drive_id)
     return lake, visit_id, drive_id, first, last

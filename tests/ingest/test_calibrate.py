@@ -16,11 +16,11 @@ from pathlib import Path
 import duckdb
 import pytest
 
-from ingest.calibrate import calibrate
-from ingest.pipeline import ingest
-from ingest.profile import parse_profile
+from drivelake.ingest.calibrate import calibrate
+from drivelake.ingest.pipeline import ingest
+from drivelake.ingest.profile import parse_profile
+from drivelake.warehouse import Lake, connect
 from tests.conftest import GARMIN_MP4, REALDATA, need_real
-from warehouse import Lake, connect
 
 HOOD_TOLERANCE_PX = 10
 HORIZON_TOLERANCE_PX = 15
@@ -33,7 +33,7 @@ def _calibrated(clip: Path):
 
 @pytest.fixture(scope="module")
 def three_mounts(tmp_path_factory):
-    from sim.cohort import simulate
+    from drivelake.sim.cohort import simulate
 
     out = tmp_path_factory.mktemp("mounts")
     simulate(out, participants=3, drives=1, seed=21, size=(480, 270), fps=10, duration_s=12.0,

@@ -5,7 +5,7 @@ import datetime as dt
 import numpy as np
 import pytest
 
-from ingest.clock import EPOCH, fit_clock
+from drivelake.ingest.clock import EPOCH, fit_clock
 
 FPS = 30.0
 T0 = dt.datetime(2026, 5, 4, 8, 0, 0)
@@ -42,7 +42,8 @@ def test_misread_second_is_rejected_and_the_clock_bridges_it():
     for k in range(100, 110):
         shown[k] = None  # unreadable
     fit = fit_clock(shown, pts, np.zeros(150, np.int16), "UTC")
-    assert set(fit.time_flag[40:70]) == {"rejected"} and set(fit.time_flag[100:110]) == {"unreadable"}
+    assert set(fit.time_flag[40:70]) == {"rejected"}
+    assert set(fit.time_flag[100:110]) == {"unreadable"}
     good, _ = _shown(150, 0.2)
     assert all(np.floor(fit.local_s[k]) == (good[k] - EPOCH).total_seconds() for k in range(150))
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from ingest.drivelog import DriveLogError, read_drive_log
+from drivelake.ingest.drivelog import DriveLogError, read_drive_log
 
 HEADER = "ts_utc,lat,lon\n"
 
@@ -52,7 +52,8 @@ def test_gpx_track_points(tmp_path):
 
 
 @pytest.mark.parametrize("body, message", [
-    ("", "empty file"), ("when,where\n1,2\n", "no header row with a time, latitude and longitude column"),
+    ("", "empty file"),
+    ("when,where\n1,2\n", "no header row with a time, latitude and longitude column"),
     (HEADER + "x,y,z\n", "no parseable waypoints .1 line.s. rejected: line 2 .time 'x' is not"),
     ("$GPGGA,120000,4200.0,N,07100.0,W,1,08,0.9,10,M,,,,*47\n", "without RMC sentences"),
     ("<gpx><trk>", "not valid GPX"),
@@ -131,7 +132,8 @@ def test_nmea_rmc_sentences(tmp_path):
              "$GPRMC,120006.00,A,4200.012,N,07100.000,W,0.0,90.0,040526,,,A*00"]
     log = read_drive_log(_write(tmp_path, "\n".join(lines) + "\n", "track.nmea"))
     assert [(w.ts_utc.isoformat(), round(w.lat_deg, 4), w.lon_deg) for w in log.waypoints] == [
-        ("2026-05-04T12:00:00+00:00", 42.0, -71.0), ("2026-05-04T12:00:02.500000+00:00", 42.0001, -71.0)]
+        ("2026-05-04T12:00:00+00:00", 42.0, -71.0),
+        ("2026-05-04T12:00:02.500000+00:00", 42.0001, -71.0)]
     assert log.waypoints[0].log_speed_mps == pytest.approx(10.0, abs=1e-3)
     assert [n for n, _ in log.rejected] == [4, 5]
     assert "no valid fix" in log.problems()[0] and "checksum mismatch" in log.problems()[0]
@@ -145,4 +147,5 @@ def test_gpx_speed_read_where_present(tmp_path):
       </trkseg></trk></gpx>"""
     log = read_drive_log(_write(tmp_path, gpx, "track.gpx"))
     assert [w.log_speed_mps for w in log.waypoints] == [4.2, None]
-    assert log.problems() == [f"{tmp_path / 'track.gpx'}: 1 point(s) rejected: point 3 (point without <time>)"]
+    assert log.problems() == [
+        f"{tmp_path / 'track.gpx'}: 1 point(s) rejected: point 3 (point without <time>)"]

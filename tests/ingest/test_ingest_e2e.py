@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ingest.pipeline import ingest
-from media.encode import H264Writer
-from sim import overlay
-from warehouse import Lake, connect
+from drivelake.ingest.pipeline import ingest
+from drivelake.media.encode import H264Writer
+from drivelake.sim import overlay
+from drivelake.warehouse import Lake, connect
 
 TABLES = ("drives", "frames", "waypoints")
 
@@ -42,7 +42,8 @@ def test_drive_ids_and_clock_match_truth(ingested, cohort):
     assert con.execute("SELECT drive_id FROM drives ORDER BY 1").fetchall() == truth
     err_s, n = con.execute(f"""
         SELECT max(abs(epoch(f.ts_utc) - epoch(t.ts_utc))), count(*)
-        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
+        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)
+        """).fetchone()
     assert n == 2 * 2 * 180 and err_s < 0.5 / 30  # frame-accurate: within half a frame
 
 
@@ -51,7 +52,8 @@ def test_overlay_time_and_speed_read_back_exactly(ingested, cohort):
     same_time, same_speed, n = con.execute(f"""
         SELECT sum((f.overlay_time = t.shown_time)::INT),
                sum((abs(f.speed_mps - t.shown_speed_mps) < 1e-3)::INT), count(*)
-        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)""").fetchone()
+        FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)
+        """).fetchone()
     assert same_time == n and same_speed == n
 
 
@@ -65,7 +67,8 @@ def test_distance_follows_the_true_odometer_delayed_by_the_overlays_lag(ingested
         rows = con.execute(f"""
             SELECT f.dist_m, t.odometer_m, epoch(t.ts_utc) AS t_s
             FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)
-            WHERE f.drive_id = ? AND f.camera = 'scene' ORDER BY f.frame""", [drive_id]).fetchnumpy()
+            WHERE f.drive_id = ? AND f.camera = 'scene' ORDER BY f.frame
+            """, [drive_id]).fetchnumpy()
         t_s = rows["t_s"] - rows["t_s"][0]
         seen_m = np.interp(t_s - lag_s, t_s, rows["odometer_m"])
         settled = np.flatnonzero(t_s > lag_s + 1.0)  # the overlay shows speeds of the drive
@@ -107,7 +110,8 @@ def test_reingest_skips_current_drives_and_redoes_changed_ones(ingested, cohort_
     log.write_text(log.read_text() + "\n")
     changed = ingest(cohort_copy, Lake(root), progress=False, echo=lambda _l: None)
     assert (len(changed.ingested), len(changed.current)) == (1, 1)
-    statuses = connect(root).execute("SELECT status, count(*) FROM runs GROUP BY 1 ORDER BY 1").fetchall()
+    statuses = connect(root).execute(
+        "SELECT status, count(*) FROM runs GROUP BY 1 ORDER BY 1").fetchall()
     assert dict(statuses)["skipped"] == 3
 
 
@@ -128,7 +132,7 @@ def test_killed_reingest_leaves_previous_state_readable(ingested, cohort, tmp_pa
 
 
 def test_segmented_recording_is_one_drive_with_continuous_frames(tmp_path):
-    from sim.cohort import simulate
+    from drivelake.sim.cohort import simulate
 
     src = tmp_path / "src"
     simulate(src, participants=1, drives=1, seed=3, size=(480, 270), duration_s=5.0, segment_s=2.0)
@@ -240,7 +244,8 @@ def _overlay_video(path: Path, n: int, blank: range) -> None:
     background = np.clip(rng.normal(90, 20, (270, 480, 3)), 0, 255)
     with H264Writer(path, 30, 480, 270) as writer:
         for k in range(n):
-            frame = np.clip(background + rng.normal(0, 3, background.shape), 0, 255).astype(np.uint8)
+            noisy = background + rng.normal(0, 3, background.shape)
+            frame = np.clip(noisy, 0, 255).astype(np.uint8)
             wall = (start + dt.timedelta(seconds=k / 30)).replace(microsecond=0)
             if k not in blank:
                 overlay.draw(frame, lay, style.clock_text(wall), style.speed_text(10.0))
@@ -283,7 +288,8 @@ def test_lake_locked_by_another_writer_is_a_clear_error(cohort, tmp_path):
     with lake.writer():
         proc = subprocess.run([sys.executable, "-c",
                                "import sys; from drivelake.cli import main; "
-                               "import warehouse.lake as l; l.LOCK_WAIT_S = 0.2; "
-                               f"sys.exit(main(['ingest', '{cohort}', '--lake', '{lake.root}', '--quiet']))"],
+                               "import drivelake.warehouse.lake as l; l.LOCK_WAIT_S = 0.2; "
+                               f"sys.exit(main(['ingest', '{cohort}', '--lake', '{lake.root}', "
+                               f"'--quiet']))"],
                               capture_output=True, text=True)
     assert proc.returncode == 1 and "lake is being written by pid" in proc.stderr

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from ingest.marks import MarksError, import_marks
-from warehouse import Lake, connect
+from drivelake.ingest.marks import MarksError, import_marks
+from drivelake.warehouse import Lake, connect
 
 
 def test_csv_and_geojson_marks_land_in_one_table(tmp_path):
@@ -17,7 +17,8 @@ def test_csv_and_geojson_marks_land_in_one_table(tmp_path):
         {"type": "Feature", "properties": {"id": "B1", "label": "roundabout"},
          "geometry": {"type": "Point", "coordinates": [-71.3, 42.3]}}]}))
     assert import_marks(csv_file, lake) == 2 and import_marks(geo, lake) == 1
-    rows = connect(lake).execute("SELECT mark_id, lat_deg, lon_deg, label FROM marks ORDER BY 1").fetchall()
+    rows = connect(lake).execute(
+        "SELECT mark_id, lat_deg, lon_deg, label FROM marks ORDER BY 1").fetchall()
     assert rows == [("A1", 42.1, -71.1, "Main & 1st"), ("A2", 42.2, -71.2, None),
                     ("B1", 42.3, -71.3, "roundabout")]
     import_marks(csv_file, lake)  # re-import replaces, no duplicates

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ingest.pipeline import ingest
-from sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+from drivelake.ingest.pipeline import ingest
+from drivelake.sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+from drivelake.warehouse import Lake, connect
 from tests.conftest import REALDATA, need_real
-from warehouse import Lake, connect
 
 FPS = 15
 LOG_T0 = dt.datetime(2026, 5, 4, 12, 0, 0, tzinfo=dt.UTC)
@@ -79,7 +79,8 @@ def test_a_log_at_constant_speed_cannot_place_the_video_and_says_so(tmp_path):
 
 def test_creation_time_then_file_name_then_start_utc(tmp_path):
     lake = Lake(tmp_path / "lake")
-    src = _drive(tmp_path / "a", log=None, metadata={"creation_time": "2026-05-04T12:00:40.000000Z"})
+    src = _drive(tmp_path / "a", log=None,
+                 metadata={"creation_time": "2026-05-04T12:00:40.000000Z"})
     assert _ingest(src, lake)[0]
     src = _drive(tmp_path / "b", profile='[clock]\nfile_time_pattern = "%Y%m%d_%H%M%S"\n',
                  log=None, video_name="scene_20260504_130000.mp4")
@@ -117,7 +118,8 @@ def test_a_real_clip_without_overlay_is_placed_in_a_synthetic_log(tmp_path):
     def rate(t):  # share of cruising speed over the video's own time
         slow = np.ones_like(t)
         for stop_s, dwell_s in ((2.5, 1.5), (7.5, 2.0)):
-            slow = np.minimum(slow, np.clip(np.maximum(stop_s - t, t - stop_s - dwell_s) / 2.0, 0, 1))
+            away_s = np.maximum(stop_s - t, t - stop_s - dwell_s)
+            slow = np.minimum(slow, np.clip(away_s / 2.0, 0, 1))
         return slow
 
     drive = tmp_path / "src" / "P01" / "d1"
@@ -145,7 +147,7 @@ def sim_drive_without_overlay(tmp_path_factory) -> Path:
     """A simulated 40 s drive with a stop, its profile's overlay sections removed."""
     import re
 
-    from sim.cohort import simulate
+    from drivelake.sim.cohort import simulate
 
     out = tmp_path_factory.mktemp("sim_no_overlay")
     simulate(out, participants=1, drives=1, seed=11, size=(480, 270), fps=10, duration_s=40.0)
@@ -177,10 +179,12 @@ def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
     truth = _truth_frames(src)
     rng = np.random.default_rng(5)
     log_t = np.arange(truth["t"][0] - 20.0, truth["t"][-1] + 20.0, 1.0)
-    speed = np.clip(np.interp(log_t, truth["t"], truth["speed_mps"]) + rng.normal(0, 0.3, len(log_t)), 0, None)
+    speed = np.clip(np.interp(log_t, truth["t"], truth["speed_mps"])
+                    + rng.normal(0, 0.3, len(log_t)), 0, None)
     north_m = np.cumsum(speed)
     rows = ["ts_utc,lat,lon,speed_mps"] + [
-        f"{dt.datetime.fromtimestamp(t, dt.UTC).isoformat()},{42.34 + n / 111195:.7f},-71.07,{v:.2f}"
+        f"{dt.datetime.fromtimestamp(t, dt.UTC).isoformat()},{42.34 + n / 111195:.7f},"
+        f"-71.07,{v:.2f}"
         for t, n, v in zip(log_t, north_m, speed, strict=True)]
     (src / "P01" / "drive_01" / "drive_log.csv").write_text("\n".join(rows) + "\n")
     lake = Lake(tmp_path / "lake")
@@ -195,7 +199,8 @@ def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
     assert source == "log" and abs(start - truth["t"][0]) <= spread_s
 
 
-def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay, tmp_path):
+def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay,
+                                                                  tmp_path):
     """The simulator's own log (0.5 Hz, 2.5 m position noise, no speed column) over a 40 s drive
     with one stop does not pin the offset down; ingest says so instead of guessing."""
     import shutil
@@ -229,7 +234,8 @@ def test_apolloscape_stills_ingest_as_an_image_sequence_drive(tmp_path):
     first, gap = con.execute(
         "SELECT min(ts_utc)::VARCHAR, max(epoch(ts_utc) - epoch(prev)) FROM ("
         "SELECT ts_utc, lag(ts_utc) OVER (ORDER BY frame) AS prev FROM frames)").fetchone()
-    assert first == "2017-12-06 06:50:13.141+00" and gap == pytest.approx(197.068, abs=1e-3)  # run A to run B
+    assert first == "2017-12-06 06:50:13.141+00"
+    assert gap == pytest.approx(197.068, abs=1e-3)  # run A to run B
     assert con.execute("SELECT DISTINCT time_flag, speed_flag FROM frames").fetchall() == [
         ("file_name", "no_log")]
 

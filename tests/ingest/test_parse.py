@@ -4,7 +4,7 @@ import datetime as dt
 
 import pytest
 
-from ingest.overlay.parse import parse_clock, parse_date, parse_speed, to_mps
+from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_speed, to_mps
 
 D = dt.datetime
 
@@ -34,7 +34,8 @@ def test_impossible_or_partial_clocks_are_unreadable(text):
 
 
 def test_time_without_date_uses_the_separate_date_field():
-    assert parse_clock("10:00:01", fallback_date=dt.date(2026, 1, 2)).value == D(2026, 1, 2, 10, 0, 1)
+    read = parse_clock("10:00:01", fallback_date=dt.date(2026, 1, 2))
+    assert read.value == D(2026, 1, 2, 10, 0, 1)
     assert parse_date("DATE 02/01/2026", "DMY").value == dt.date(2026, 1, 2)
 
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from ingest.profile import ProfileError, parse_profile
+from drivelake.ingest.profile import ProfileError, parse_profile
 
 GOOD = """
 time_zone = "America/New_York"
@@ -24,11 +24,13 @@ def test_good_profile_loads_and_scales_boxes_to_the_video():
     scene = profile.cameras["scene"]
     assert scene.overlay.date_order == "DMY" and scene.overlay.speed_unit == "mph"
     assert scene.scale_box(scene.overlay.clock_box_px, 960, 540) == (0, 515, 350, 540)
-    assert profile.cameras["cabin"].size_px == (1280, 720) and profile.cameras["cabin"].overlay is None
+    cabin = profile.cameras["cabin"]
+    assert cabin.size_px == (1280, 720) and cabin.overlay is None
 
 
 @pytest.mark.parametrize("edit, key", [
-    (lambda t: t.replace('time_zone = "America/New_York"', 'time_zone = "Mars/Base"'), "[time_zone]"),
+    (lambda t: t.replace('time_zone = "America/New_York"', 'time_zone = "Mars/Base"'),
+     "[time_zone]"),
     (lambda t: t.replace('time_zone = "America/New_York"', ""), "[time_zone]"),
     (lambda t: t.replace("[0, 1030, 700, 1080]", "[0, 1030, 700]"), "[scene.overlay.clock_box_px]"),
     (lambda t: t.replace("[1500, 1030, 1900, 1080]", "[1500, 1030, 2100, 1080]"),
@@ -36,8 +38,10 @@ def test_good_profile_loads_and_scales_boxes_to_the_video():
     (lambda t: t.replace('"dmy"', '"ydm"'), "[scene.overlay.date_order]"),
     (lambda t: t.replace('"MPH"', '"knots"'), "[scene.overlay.speed_unit]"),
     (lambda t: t.replace("date_order", "date_ordr"), "[scene.overlay.date_ordr]"),
-    (lambda t: t.replace("[440, 210, 840, 510]", "[440, 210, 1840, 510]"), "[cabin.head_crop.box_px]"),
-    (lambda t: t.replace("clock_box_px = [0, 1030, 700, 1080]\n", ""), "[scene.overlay.clock_box_px]"),
+    (lambda t: t.replace("[440, 210, 840, 510]", "[440, 210, 1840, 510]"),
+     "[cabin.head_crop.box_px]"),
+    (lambda t: t.replace("clock_box_px = [0, 1030, 700, 1080]\n", ""),
+     "[scene.overlay.clock_box_px]"),
     (lambda t: t + "\n[ingest]\nmax_speed_mps = -1\n", "[ingest.max_speed_mps]"),
     (lambda t: t.replace("[scene]", "[scene"), "not valid TOML"),
 ])
@@ -77,7 +81,8 @@ def test_the_parsed_profile_is_typed_and_frozen():
     assert scene.geometry.height_m == 1.4 and scene.geometry.hfov_deg == 120.0
     assert scene.geometry.horizon_row_px is None
     assert scene.box("stopline", "scene", 960, 540) == (355, 370, 605, 420)
-    assert profile.overrides("objects") == {"every_n_frames": 3} and profile.overrides("motion") == {}
+    assert profile.overrides("objects") == {"every_n_frames": 3}
+    assert profile.overrides("motion") == {}
     with pytest.raises(AttributeError):
         scene.size_px = (1, 1)
 

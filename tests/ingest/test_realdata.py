@@ -5,9 +5,9 @@ import datetime as dt
 import numpy as np
 import pytest
 
-from ingest.clock import EPOCH, fit_clock
-from ingest.overlay.per_file import proposed_camera, read_file
-from ingest.overlay.reader import read_overlay
+from drivelake.ingest.clock import EPOCH, fit_clock
+from drivelake.ingest.overlay.per_file import proposed_camera, read_file
+from drivelake.ingest.overlay.reader import read_overlay
 from tests.conftest import GARMIN_MP4, NEXTBASE_JPG, need_real
 
 
@@ -52,9 +52,9 @@ def test_nextbase_frame_time_date_and_speed():
 def test_garmin_clip_ingests_end_to_end_with_the_proposed_profile(tmp_path):
     import shutil
 
-    from ingest.overlay.detect import propose, sample_frames
-    from ingest.pipeline import ingest
-    from warehouse import Lake, connect
+    from drivelake.ingest.overlay.detect import propose, sample_frames
+    from drivelake.ingest.pipeline import ingest
+    from drivelake.warehouse import Lake, connect
 
     drive = tmp_path / "src" / "G01" / "drive_a"
     drive.mkdir(parents=True)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from ingest.overlay.track import Run
-from ingest.speed import speed_track
+from drivelake.ingest.overlay.track import Run
+from drivelake.ingest.speed import speed_track
 
 
 def _runs(values_kmh, frames_each=30):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ingest.overlay.track import FieldTracker, block_change, ghost_alpha
+from drivelake.ingest.overlay.track import FieldTracker, block_change, ghost_alpha
 
 H, W = 20, 120
 

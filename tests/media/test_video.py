@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from media.encode import H264Writer
-from media.video import VideoError, iter_frames, iter_window
+from drivelake.media.encode import H264Writer
+from drivelake.media.video import VideoError, iter_frames, iter_window
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from processors.engine import run
-from warehouse import Lake, connect
+from drivelake.processors.engine import run
+from drivelake.warehouse import Lake, connect
 
 distributed = pytest.importorskip("distributed")
 PROCESSORS = ["stoplines", "motion"]

@@ -8,7 +8,14 @@ import onnx
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from processors.detectors import SsdMobileNet, YoloOnnx, decode_yolo, letterbox, nms, Detection
+from drivelake.processors.detectors import (
+    Detection,
+    SsdMobileNet,
+    YoloOnnx,
+    decode_yolo,
+    letterbox,
+    nms,
+)
 from tests.conftest import NEXTBASE_JPG, need_real
 
 
@@ -92,7 +99,7 @@ class _FixedSize:
 
 
 def test_upper_tiles_find_what_the_full_frame_pass_misses_in_frame_pixels():
-    from processors.detectors import UpperTiles
+    from drivelake.processors.detectors import UpperTiles
 
     image = np.zeros((400, 1200, 3), np.uint8)
     image[50:150, 1000:1060, 2] = 255  # 100 px tall: 25 px after the full frame's resize

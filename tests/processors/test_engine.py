@@ -6,9 +6,9 @@ import shutil
 
 import pytest
 
-from processors.engine import merge_windows, plan, run
-from processors.motion import Motion
-from warehouse import Lake, connect
+from drivelake.processors.engine import merge_windows, plan, run
+from drivelake.processors.motion import Motion
+from drivelake.warehouse import Lake, connect
 
 
 @pytest.fixture
@@ -123,7 +123,7 @@ def _narrow_box(text: str, after: str, key: str, by_px: float) -> str:
 
 def test_an_roi_edit_makes_stoplines_stale_and_an_overlay_edit_makes_ingest_stale(cohort_copy,
                                                                                   tmp_path):
-    from ingest.pipeline import ingest
+    from drivelake.ingest.pipeline import ingest
 
     lake = Lake(tmp_path / "lake")
     quiet = {"echo": lambda _l: None, "progress": False}

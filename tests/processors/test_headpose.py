@@ -7,14 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from ingest.profile import CameraSpec
-from processors.base import DriveContext
-from processors.engine import cabin_windows
-from processors.faces import FaceBox
-from processors.headpose import (HeadTracker, Headpose, forward_offset_deg, pick_face,
-                                 square_box)
-from processors.model_cache import ModelError
-from processors.pose_models import RotationOnnx, Whenet, euler_from_matrix
+from drivelake.ingest.profile import CameraSpec
+from drivelake.processors.base import DriveContext
+from drivelake.processors.engine import cabin_windows
+from drivelake.processors.faces import FaceBox
+from drivelake.processors.headpose import (
+    Headpose,
+    HeadTracker,
+    forward_offset_deg,
+    pick_face,
+    square_box,
+)
+from drivelake.processors.model_cache import ModelError
+from drivelake.processors.pose_models import RotationOnnx, Whenet, euler_from_matrix
 from tests.conftest import DRIVER_FRAMES, need_models, need_real
 
 
@@ -145,7 +150,7 @@ PEER_YAW_DEG = {"000001": -26.3464, "000100": -52.4790, "000200": -8.7403, "0003
 def test_real_driver_frames_turn_to_the_side_the_peer_labels_say(tmp_path):
     need_models()
     need_real(DRIVER_FRAMES)
-    from processors.per_file import headpose_file
+    from drivelake.processors.per_file import headpose_file
 
     profile = tmp_path / "profile.toml"
     profile.write_text("[cabin]\nsize_px = [1280, 720]\n[cabin.head_crop]\n"
@@ -160,7 +165,7 @@ def test_real_driver_frames_turn_to_the_side_the_peer_labels_say(tmp_path):
 
 
 def test_a_yolo_style_head_detector_plugs_in_by_config(tmp_path):
-    from processors.faces import build_face_detector
+    from drivelake.processors.faces import build_face_detector
     from tests.processors.test_detectors import _constant_model
 
     out = np.zeros((1, 5, 10))  # v8 layout, one class: cx, cy, w, h, head score per box

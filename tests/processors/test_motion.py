@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ingest.profile import camera_section
-from processors.base import DriveContext
-from processors.motion import Motion, block_signals
+from drivelake.ingest.profile import camera_section
+from drivelake.processors.base import DriveContext
+from drivelake.processors.motion import Motion, block_signals
 
 W, H = 960, 540
 SPEC = camera_section("scene", {"size_px": [W, H], "motion": {"rows_px": [100, 420]},
@@ -44,7 +44,8 @@ def test_a_sideways_sliding_view_gives_m1_equal_to_the_shift_and_left_is_positiv
     tex = _texture()
     proc = Motion(_ctx(20))
     for k in range(20):
-        proc.frame(k, np.ascontiguousarray(tex[:, 2000 - 6 * k: 2000 - 6 * k + W]))  # view moves right
+        # the view moves right
+        proc.frame(k, np.ascontiguousarray(tex[:, 2000 - 6 * k: 2000 - 6 * k + W]))
     m1 = np.array([proc.m1[k] for k in range(1, 20)])
     assert np.median(m1) == pytest.approx(6.0, abs=0.6)
     table = proc.finish([(0, 19)])["motion"].to_pylist()
@@ -87,7 +88,7 @@ def test_unknown_parameter_in_profile_is_refused():
 
 
 def test_peak_speed_comes_from_the_odometer_not_the_late_overlay_reading():
-    from processors.motion import odometer_speed_mps
+    from drivelake.processors.motion import odometer_speed_mps
 
     ctx = _ctx(100, speed_mps=6.0)
     ctx.frame_speed_mps[:] = 0.0  # the overlay still shows the halt it has not caught up with
@@ -118,7 +119,7 @@ def test_a_turn_taken_in_two_pieces_close_together_is_one_turn():
 
 
 def test_matched_features_measure_a_big_slide_despite_a_burned_in_overlay():
-    from processors.feature_motion import FeatureShifts, column_signals
+    from drivelake.processors.feature_motion import FeatureShifts, column_signals
 
     world = _texture(3)
     before, after = world[:, 1000:1000 + W].copy(), world[:, 1000 - 150:1000 - 150 + W].copy()

@@ -7,12 +7,12 @@ import re
 
 import pytest
 
-from ingest.pipeline import ingest
-from processors.engine import run
-from sim.drive import DriveSpec, profile_toml, write_drive
-from sim.overlay import OverlayStyle
-from sim.world import Route
-from warehouse import Lake, connect
+from drivelake.ingest.pipeline import ingest
+from drivelake.processors.engine import run
+from drivelake.sim.drive import DriveSpec, profile_toml, write_drive
+from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.world import Route
+from drivelake.warehouse import Lake, connect
 
 # two visible lines (one with STOP painted before it) and a right turn; an absent line with
 # STOP text and a visible one on a straight route; a left and a right turn, a crosswalk and a
@@ -72,7 +72,8 @@ def test_visible_stop_lines_are_crossed_within_three_frames_of_truth(processed):
 
 def test_no_crossing_without_a_painted_line(processed):
     lake, truth, _ = processed
-    found = connect(lake).execute("SELECT drive_id, crossing_frame FROM stopline_crossings").fetchall()
+    found = connect(lake).execute(
+        "SELECT drive_id, crossing_frame FROM stopline_crossings").fetchall()
     painted = {(t["drive_id"], t["crossing_frame"]) for t in truth if t["contrast"] > 0}
     for drive_id, frame in found:
         assert any(d == drive_id and abs(frame - f) <= 10 for d, f in painted), (drive_id, frame)
@@ -90,5 +91,6 @@ def test_turns_are_found_where_the_route_turns_and_nowhere_else(processed):
         drive_id, direction, start, end = min((f for f in found if f[0] == t["drive_id"]),
                                               key=lambda f: abs(f[2] - t["start_frame"]))
         assert direction == t["direction"]
-        assert abs(start - t["start_frame"]) <= 15 and abs(end - t["end_frame"]) <= 15, (t, start, end)
+        assert abs(start - t["start_frame"]) <= 15, (t, start, end)
+        assert abs(end - t["end_frame"]) <= 15, (t, start, end)
 

@@ -18,11 +18,11 @@ import cv2
 import numpy as np
 import pytest
 
-from media.video import iter_frames
-from ingest.profile import camera_section
-from processors.base import DriveContext
-from processors.motion import Motion
-from processors.stoplines import StopLines
+from drivelake.ingest.profile import camera_section
+from drivelake.media.video import iter_frames
+from drivelake.processors.base import DriveContext
+from drivelake.processors.motion import Motion
+from drivelake.processors.stoplines import StopLines
 from tests.conftest import REALDATA, need_real
 
 APOLLO = REALDATA / "apolloscape-road05-subset/ColorImage_road05"
@@ -80,8 +80,9 @@ def _apollo_run(first: int, last: int):
     files = sorted(need_real(APOLLO).glob("*_Camera_5.jpg"))[first:last + 1]
     stamps = [dt.datetime.strptime(f.name[:16], "%y%m%d_%H%M%S%f").replace(tzinfo=dt.UTC)
               for f in files]
-    grays = [cv2.cvtColor(cv2.resize(cv2.imread(str(f)), (1692, 1355), interpolation=cv2.INTER_AREA),
-                          cv2.COLOR_BGR2GRAY) for f in files]
+    grays = [cv2.cvtColor(cv2.resize(cv2.imread(str(f)), (1692, 1355),
+                                     interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2GRAY)
+             for f in files]
     return files, np.array([s.timestamp() for s in stamps]), grays
 
 
@@ -107,8 +108,8 @@ def test_apolloscape_stop_line_shows_in_the_roi_on_the_one_still_that_holds_it()
     h_px, w_px = grays[0].shape
     scale = h_px / 1080
     bottom = round(2380 / 2710 * h_px)  # the hood's edge in these frames
-    roi = [round(w_px / 2 - 250 * scale), bottom - round(100 * scale), round(w_px / 2 + 250 * scale),
-           bottom]
+    roi = [round(w_px / 2 - 250 * scale), bottom - round(100 * scale),
+           round(w_px / 2 + 250 * scale), bottom]
     ctx = _context(w_px, h_px, len(grays), 1.0, 8.0, {"stopline": {"box_px": roi}})
     stoplines = StopLines(ctx)
     _feed((stoplines,), grays)

@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from ingest.profile import CameraGeometry, CameraSpec
-from processors.base import DriveContext
-from processors.calibration import HorizonEstimator
-from processors.stoplines import StopLines, TiltedProfiles
+from drivelake.ingest.profile import CameraGeometry, CameraSpec
+from drivelake.processors.base import DriveContext
+from drivelake.processors.calibration import HorizonEstimator
+from drivelake.processors.stoplines import StopLines, TiltedProfiles
 
 W, H = 960, 540
 ROI = [355, 300, 605, 350]  # 250x50 at 960x540 = the paper's 500x100 at 1080p

@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from processors.model_cache import WHENET_H5, cached_path, sha256_of, whenet_onnx_path
-from processors.pose_models import model_input
+from drivelake.processors.model_cache import WHENET_H5, cached_path, sha256_of, whenet_onnx_path
+from drivelake.processors.pose_models import model_input
 from tests.conftest import need_models
 
 VECTORS = Path(__file__).resolve().parents[1] / "data" / "whenet"
@@ -38,7 +38,7 @@ def test_conversion_from_the_h5_is_reproducible(tmp_path):
     h5 = cached_path(WHENET_H5, ".h5")
     if not h5.is_file():
         pytest.skip(f"{h5} absent")
-    from processors.whenet_convert import convert
+    from drivelake.processors.whenet_convert import convert
 
     again = convert(h5, tmp_path / "whenet.onnx")
     assert sha256_of(again) == sha256_of(whenet_onnx_path())
@@ -47,7 +47,7 @@ def test_conversion_from_the_h5_is_reproducible(tmp_path):
 def test_a_weights_file_of_another_architecture_is_refused(tmp_path):
     import h5py
 
-    from processors.whenet_convert import convert
+    from drivelake.processors.whenet_convert import convert
 
     bad = tmp_path / "bad.h5"
     with h5py.File(bad, "w") as f:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.cabin import CabinRenderer
-from sim.head import render_head
-from sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
-from sim.truth import entry_exit, signage_box_rows
-from sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
+from drivelake.sim.cabin import CabinRenderer
+from drivelake.sim.head import render_head
+from drivelake.sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
+from drivelake.sim.truth import entry_exit, signage_box_rows
+from drivelake.sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
 
 CAMERA = SceneCamera(960, 540)
 
@@ -120,7 +120,7 @@ def test_several_arrays_truth_enters_at_the_near_array_and_exits_past_the_last()
 
 
 def test_half_the_signalised_intersections_get_near_and_far_arrays():
-    from sim.world import assign_light_arrays
+    from drivelake.sim.world import assign_light_arrays
 
     xs = [Intersection(f"I{k}", 10.0 * k, 10.0 * k + 8, False, 1.0, "traffic_light")
           for k in range(40)] + [Intersection("S", 500.0, 508.0, True, 1.0, "stop_sign")]
@@ -132,7 +132,7 @@ def test_half_the_signalised_intersections_get_near_and_far_arrays():
 
 
 def test_true_scans_are_the_runs_beyond_20_deg_with_their_peak_and_intersection():
-    from sim.truth import scan_rows
+    from drivelake.sim.truth import scan_rows
 
     fps = 10.0
     t = np.arange(200) / fps
@@ -150,7 +150,7 @@ def test_true_scans_are_the_runs_beyond_20_deg_with_their_peak_and_intersection(
 
 
 def test_the_head_glances_down_at_the_instruments_now_and_then():
-    from sim.world import head_pitch_track
+    from drivelake.sim.world import head_pitch_track
 
     t = np.arange(0, 60, 1 / 30)
     pitch = head_pitch_track(np.random.default_rng(0), t)
@@ -163,12 +163,16 @@ def test_the_head_glances_down_at_the_instruments_now_and_then():
 def test_a_head_pitched_down_shows_its_face_lower():
     level, mask_level = render_head(200, 0.0, 0.0)
     down, mask_down = render_head(200, 0.0, -20.0)
-    rows = lambda img, m: np.nonzero(m & (img.mean(axis=2) > np.percentile(img[m].mean(axis=1), 60)))[0].mean()
+
+    def rows(img, m):
+        bright = img.mean(axis=2) > np.percentile(img[m].mean(axis=1), 60)
+        return np.nonzero(m & bright)[0].mean()
+
     assert rows(down, mask_down) > rows(level, mask_level) + 3
 
 
 def test_passing_is_the_last_exit_from_view_near_the_intersection_not_an_early_glimpse():
-    from sim.truth import passed_frame
+    from drivelake.sim.truth import passed_frame
 
     motion = _motion(10.0)  # 1 m per frame; the node (x = -1.8, y = 158) is closest at 158
     x = Intersection("S", 150.0, 158.0, False, 1.0, "stop_sign")
@@ -191,5 +195,7 @@ def test_signage_boxes_are_where_the_sign_is_drawn_and_grow_as_it_nears():
     box = rows[len(rows) // 2]
     frame = SceneRenderer(CAMERA, np.random.default_rng(0), [x]).render(float(frame_no))
     inside = frame[int(box["y0_px"]):int(box["y1_px"]) + 1, int(box["x0_px"]):int(box["x1_px"]) + 1]
-    outside = frame[int(box["y1_px"]) + 3:int(box["y1_px"]) + 12, int(box["x0_px"]):int(box["x1_px"])]
-    assert _red_share(inside, slice(None), slice(None)) > 0.3 > _red_share(outside, slice(None), slice(None))
+    outside = frame[int(box["y1_px"]) + 3:int(box["y1_px"]) + 12,
+                    int(box["x0_px"]):int(box["x1_px"])]
+    whole = (slice(None), slice(None))
+    assert _red_share(inside, *whole) > 0.3 > _red_share(outside, *whole)

@@ -11,14 +11,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import sim
-from sim.drive import DriveSpec, profile_toml
-from sim.overlay import OverlayStyle
-from sim.presets import PRESETS
-from sim.vehicle import HEIGHT_ERROR_M, HFOV_ERROR_DEG, draw_vehicle
-from sim.world import Route
+import drivelake.sim
+from drivelake.sim.drive import DriveSpec, profile_toml
+from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.presets import PRESETS
+from drivelake.sim.vehicle import HEIGHT_ERROR_M, HFOV_ERROR_DEG, draw_vehicle
+from drivelake.sim.world import Route
 
-ESTIMATORS = ("warehouse", "sql", "ingest", "processors", "evaluation", "explorer", "drivelake")
+# the estimator's packages under the drivelake namespace (`drivelake` alone: the command line)
+ESTIMATORS = ("warehouse", "sql", "ingest", "processors", "evaluation", "explorer", "cli",
+              "demo", "status")
+
+
+def _is_estimator(module: str) -> bool:
+    parts = module.split(".")
+    return parts[0] == "drivelake" and (len(parts) == 1 or parts[1] in ESTIMATORS)
 
 
 def _imported_modules(path: Path) -> set[str]:
@@ -32,11 +39,11 @@ def _imported_modules(path: Path) -> set[str]:
 
 
 def test_the_simulator_imports_no_estimator_module():
-    folder = Path(sim.__file__).parent
+    folder = Path(drivelake.sim.__file__).parent
     files = sorted(folder.rglob("*.py"))
     assert len(files) > 10
     for path in files:
-        bad = {m for m in _imported_modules(path) if m.split(".")[0] in ESTIMATORS}
+        bad = {m for m in _imported_modules(path) if _is_estimator(m)}
         assert not bad, f"{path.name} imports {sorted(bad)}"
 
 

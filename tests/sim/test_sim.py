@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from ingest.profile import load_profile
-from sim.drive import DriveSpec, profile_toml
-from sim.overlay import OverlayStyle
-from sim.scene import STOP_LINE_DEPTH_M, SceneCamera, SceneRenderer
-from sim.world import (
+from drivelake.ingest.profile import load_profile
+from drivelake.sim.drive import DriveSpec, profile_toml
+from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.scene import STOP_LINE_DEPTH_M, SceneCamera, SceneRenderer
+from drivelake.sim.world import (
     BUMPER_AHEAD_M,
     Intersection,
     Route,
@@ -89,7 +89,7 @@ def test_gps_fixes_every_two_seconds_with_metre_noise():
 
 
 def test_same_seed_same_truth(tmp_path):
-    from sim.cohort import simulate
+    from drivelake.sim.cohort import simulate
 
     a = simulate(tmp_path / "a", seed=5, size=(320, 180), duration_s=2.0)
     b = simulate(tmp_path / "b", seed=5, size=(320, 180), duration_s=2.0)
@@ -103,13 +103,13 @@ def test_simulator_imports_no_processor_or_sql_code():
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             for name in names:
-                assert not name.split(".")[0] in {"processors", "sql", "ingest", "explorer"}, \
+                assert name.split(".")[0] not in {"processors", "sql", "ingest", "explorer"}, \
                     f"{path.name} imports {name}"
 
 
 def test_presets_change_paint_and_gps_but_not_the_default():
-    from sim.presets import PRESETS
-    from sim.world import plan_intersections
+    from drivelake.sim.presets import PRESETS
+    from drivelake.sim.world import plan_intersections
 
     def lines(name):
         return [x.stop_line_contrast for x in

@@ -8,10 +8,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.presets import PRESETS
-from sim.traffic import CAR_LENGTH_M, plan_traffic
-from sim.world import (BUMPER_AHEAD_M, HALT_BEFORE_LINE_M, assign_controls, assign_leads,
-                       drive_route, halt_at, plan_drive)
+from drivelake.sim.presets import PRESETS
+from drivelake.sim.traffic import CAR_LENGTH_M, plan_traffic
+from drivelake.sim.world import (
+    BUMPER_AHEAD_M,
+    HALT_BEFORE_LINE_M,
+    assign_controls,
+    assign_leads,
+    drive_route,
+    halt_at,
+    plan_drive,
+)
 
 
 @pytest.fixture(scope="module", params=[1, 2, 3, 4])
@@ -54,7 +61,7 @@ def test_pedestrians_cross_only_while_the_ego_stands(drive_with_traffic):
 
 
 def test_the_lead_car_pulls_away_before_the_ego_moves():
-    from sim.traffic import Mover
+    from drivelake.sim.traffic import Mover
 
     lead = Mover("car", 0.0, 0.0, 0.0, 12.0, 0.0, 30.0, (0, 0, 0), accel_mps2=2.0, go_s=10.0)
     assert lead.at(5.0) == (0.0, 0.0) and lead.at(10.0) == (0.0, 0.0)

@@ -9,11 +9,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
-from sim.presets import PRESETS
-from sim.scene import SceneCamera
-from sim.truth import entry_exit, physical_bounds, turn_frames, turn_rows
-from sim.world import BUMPER_AHEAD_M, REAR_BEHIND_M, Motion, crossing_frame, plan_intersections
+from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
+from drivelake.sim.presets import PRESETS
+from drivelake.sim.scene import SceneCamera
+from drivelake.sim.truth import entry_exit, physical_bounds, turn_frames, turn_rows
+from drivelake.sim.world import (
+    BUMPER_AHEAD_M,
+    REAR_BEHIND_M,
+    Motion,
+    crossing_frame,
+    plan_intersections,
+)
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from drivelake.warehouse import connect
 from tests.sql.test_evidence import DRIVE, _detections, _lake, _ran, _write
-from warehouse import connect
 
 STOP_SIGN = _detections("stop sign", range(100, 125), 1500, 400, 1560, 460)  # leaves view at 125
 LIGHT = _detections("traffic light", range(100, 130), 900, 100, 930, 170)  # passed at 130
@@ -74,7 +74,7 @@ def test_a_visit_whose_processors_have_not_run_has_a_reason_not_an_error(tmp_pat
 
 
 def test_at_a_light_bounds_wait_for_the_stop_line_processor(tmp_path):
-    from warehouse import RunLog
+    from drivelake.warehouse import RunLog
 
     lake = _lake(tmp_path)
     _ran(lake, "objects", "motion")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pyarrow as pa
 import pytest
 
+from drivelake.warehouse import Lake, RunLog, connect
 from tests.sql.test_visits import DAY, DRIVE, _drive, _marks
-from warehouse import Lake, RunLog, connect
 
 KEYS = {"participant_id": "P01", "drive_id": DRIVE}
 
@@ -52,7 +52,8 @@ def test_lagging_overlay_speed_is_tolerated_when_m2_says_still(tmp_path):
     lake = _lake(tmp_path, speed=lambda k: 1.5 if 100 <= k < 130 else 8.0)
     _write(lake, "motion", [{"frame": k, "m2_smooth_px": 0.0 if 100 <= k < 130 else 6.0}
                             for k in range(401)])
-    assert connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall() == [(100, 129)]
+    halts = connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall()
+    assert halts == [(100, 129)]
 
 
 def test_the_stop_line_crossing_nearest_the_approach_is_the_visits(tmp_path):
@@ -72,10 +73,12 @@ def test_maneuver_is_the_nearby_turn_else_straight_and_unknown_before_motion_ran
     assert con.execute("SELECT maneuver, missing FROM visit_maneuver").fetchall() == \
         [(None, "motion not run")]
     _ran(lake, "motion")
-    assert connect(lake).execute("SELECT maneuver FROM visit_maneuver").fetchall() == [("straight",)]
+    maneuvers = connect(lake).execute("SELECT maneuver FROM visit_maneuver").fetchall()
+    assert maneuvers == [("straight",)]
     _write(lake, "turns", [
         {"turn_no": 1, "direction": "right", "start_frame": 60, "peak_frame": 70, "end_frame": 80},
-        {"turn_no": 2, "direction": "left", "start_frame": 140, "peak_frame": 155, "end_frame": 170}])
+        {"turn_no": 2, "direction": "left", "start_frame": 140, "peak_frame": 155,
+         "end_frame": 170}])
     rows = connect(lake).execute("SELECT maneuver, turn_start_frame, turn_end_frame "
                                  "FROM visit_maneuver").fetchall()
     assert rows == [("left", 140, 170)]

@@ -13,7 +13,7 @@ import datetime as dt
 import pyarrow as pa
 import pytest
 
-from warehouse import Lake, connect
+from drivelake.warehouse import Lake, connect
 
 T0 = dt.datetime(2026, 5, 4, 12, 0, tzinfo=dt.UTC)
 DAY = dt.date(2026, 5, 4)
@@ -73,7 +73,8 @@ def test_frame_by_number_carries_time_and_distance(con):
 
 
 def test_drives_sharing_an_id_stay_apart(con):
-    assert _lookup(con, "odometer_at_or_past('probes')", "target_m", [50.0, 51.0], pid="P02") == [25, 26]
+    found = _lookup(con, "odometer_at_or_past('probes')", "target_m", [50.0, 51.0], pid="P02")
+    assert found == [25, 26]
     assert _lookup(con, "odometer_at_or_past('probes')", "target_m", [50.0], pid="P03") == [None]
 
 

@@ -6,10 +6,10 @@ import datetime as dt
 
 import pyarrow as pa
 
+from drivelake.warehouse import Lake, connect
 from tests.sql.test_bounds import STOP_SIGN
 from tests.sql.test_evidence import KEYS, _lake, _ran, _write
 from tests.sql.test_visits import DAY, DRIVE, T0
-from warehouse import Lake, connect
 
 
 def _cabin(lake: Lake, yaw_by_frame: dict[int, float], n: int = 401) -> None:
@@ -69,7 +69,7 @@ def test_summary_keeps_flagged_visits_with_their_reason(tmp_path):
 
 
 def test_scan_counts_are_null_where_the_head_pose_was_not_measured_and_zero_where_none(tmp_path):
-    from warehouse import RunLog
+    from drivelake.warehouse import RunLog
 
     def summary(lake):
         return connect(lake).execute("SELECT entry_frame, scans_approach, scans_inside, "

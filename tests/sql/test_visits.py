@@ -8,8 +8,8 @@ import math
 import pyarrow as pa
 import pytest
 
-from warehouse import Lake, connect
-from warehouse.params import ParamsError
+from drivelake.warehouse import Lake, connect
+from drivelake.warehouse.params import ParamsError
 
 T0 = dt.datetime(2026, 5, 4, 12, 0, tzinfo=dt.UTC)
 LAT0, LON0 = 42.0, -71.0
@@ -127,7 +127,8 @@ def test_window_clipped_by_the_start_of_the_drive_is_flagged(tmp_path):
     lake = Lake(tmp_path)
     _drive(lake, lambda t: 10.0 * t)
     _marks(lake, ("A", 60.0, 0.0))
-    row = connect(lake).execute("SELECT start_frame, clipped_start, clipped_end FROM visits").fetchone()
+    row = connect(lake).execute(
+        "SELECT start_frame, clipped_start, clipped_end FROM visits").fetchone()
     assert row == (0, True, False)
 
 

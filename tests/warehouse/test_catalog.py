@@ -11,9 +11,9 @@ from pathlib import Path
 import duckdb
 import pytest
 
+from drivelake.warehouse import export_catalog
 from tests.sql.test_evidence import _write
 from tests.warehouse.test_derive import _refresh, _study
-from warehouse import export_catalog
 
 OLD_DUCKDB = "1.1.3"  # the oldest 1.x storage a v1.0.0 file must serve; 1.5.x reads it too
 

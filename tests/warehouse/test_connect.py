@@ -6,8 +6,8 @@ import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from warehouse import Lake, connect, export_catalog
-from warehouse.connect import sql_files
+from drivelake.warehouse import Lake, connect, export_catalog
+from drivelake.warehouse.connect import sql_files
 
 UTC = dt.UTC
 
@@ -32,12 +32,15 @@ def test_empty_lake_has_typed_views_for_every_table(tmp_path):
 def test_views_read_all_drives_and_prune_by_participant(tmp_path):
     lake = Lake(tmp_path)
     lake.write_drive("frames", _frames("P01_a", "scene", 0, 3), "P01", dt.date(2026, 1, 1), "P01_a")
-    frames_b = _frames("P02_b", "scene", 0, 2).set_column(0, "participant_id", pa.array(["P02"] * 2))
+    frames_b = _frames("P02_b", "scene", 0, 2).set_column(0, "participant_id",
+                                                          pa.array(["P02"] * 2))
     lake.write_drive("frames", frames_b, "P02", dt.date(2026, 1, 2), "P02_b")
     con = connect(lake)
-    assert con.execute("SELECT participant_id, count(*) FROM frames GROUP BY 1 ORDER BY 1").fetchall() \
-        == [("P01", 3), ("P02", 2)]
-    plan = con.execute("EXPLAIN ANALYZE SELECT * FROM frames WHERE participant_id = 'P02'").fetchall()
+    counts = con.execute(
+        "SELECT participant_id, count(*) FROM frames GROUP BY 1 ORDER BY 1").fetchall()
+    assert counts == [("P01", 3), ("P02", 2)]
+    plan = con.execute(
+        "EXPLAIN ANALYZE SELECT * FROM frames WHERE participant_id = 'P02'").fetchall()
     assert "Scanning Files: 1/2" in plan[0][1]
 
 

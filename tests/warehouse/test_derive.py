@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drivelake.warehouse import Lake, connect, connection_mode
+from drivelake.warehouse.derive import DERIVED_VIEWS, closure, derived_dir, refresh, stale_drives
+from drivelake.warehouse.params import load_params
 from tests.sql.test_bounds import LINE, STOP_SIGN
 from tests.sql.test_evidence import DRIVE, _lake, _ran, _write
 from tests.sql.test_scans import _cabin, _yaw
-from warehouse import Lake, connect, connection_mode
-from warehouse.derive import DERIVED_VIEWS, closure, derived_dir, refresh, stale_drives
-from warehouse.params import load_params
 
 SUMMARY = "SELECT * FROM visit_summary ORDER BY visit_id"
 
@@ -89,7 +89,8 @@ def test_connect_reads_the_compacted_files_until_a_table_is_written(tmp_path):
     assert lake.manifest_path().exists()
     con = connect(lake)
     assert "/_compact/" in _view_sql(con, "visit_summary")
-    compacted = {v: con.execute(f"SELECT * FROM {v} ORDER BY ALL").fetchall() for v in DERIVED_VIEWS}
+    compacted = {v: con.execute(f"SELECT * FROM {v} ORDER BY ALL").fetchall()
+                 for v in DERIVED_VIEWS}
     lake.manifest_path().unlink()  # each drive's files, which equal the live views (above)
     per_drive = connect(lake)
     assert connection_mode(per_drive) == ("derived", None)

@@ -7,8 +7,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from warehouse import Lake, LakeLocked, RunLog
-from warehouse.lake import write_parquet_atomic
+from drivelake.warehouse import Lake, LakeLocked, RunLog
+from drivelake.warehouse.lake import write_parquet_atomic
 
 DAY = dt.date(2026, 5, 4)
 
@@ -21,7 +21,8 @@ def _frames(n: int, drive: str = "P01_20260504T113000") -> pa.Table:
 def test_drive_file_lives_in_its_hive_partition_sorted_by_key(tmp_path):
     lake = Lake(tmp_path)
     path = lake.write_drive("frames", _frames(5), "P01", DAY, "P01_20260504T113000")
-    assert path == tmp_path / "frames/participant_id=P01/drive_date=2026-05-04/P01_20260504T113000.parquet"
+    assert path == (tmp_path / "frames/participant_id=P01/drive_date=2026-05-04"
+                    / "P01_20260504T113000.parquet")
     table = pq.read_table(path, partitioning=None)
     assert table.column_names[:4] == ["participant_id", "drive_id", "camera", "frame"]
     assert table["frame"].to_pylist() == [0, 1, 2, 3, 4]
