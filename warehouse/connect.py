@@ -90,10 +90,14 @@ def _table_view_sql(lake: Lake, table_spec: TableSpec, con: duckdb.DuckDBPyConne
             return _empty_select(table_spec)
         return _typed_select(table_spec, _scan(str(path)), con)
     schema_file = schema_path(lake.table_dir(table_spec.name), table_spec.per_drive)
-    if not lake.files(table_spec.name) and not (persistent and schema_file.exists()):
+    if not lake.has_files(table_spec.name) and not (persistent and schema_file.exists()):
         return _empty_select(table_spec)
-    select = _typed_select(table_spec, _scan(lake.table_glob(table_spec.name), table_spec.per_drive,
-                                             by_name=not lake.uniform(table_spec.name)), con)
+    uniform = lake.uniform(table_spec.name)
+    scan = _scan(lake.table_glob(table_spec.name), table_spec.per_drive, by_name=not uniform)
+    if uniform:  # every file has every declared column: nothing to look up
+        select = f"SELECT {', '.join(table_spec.columns)} FROM {scan}"
+    else:
+        select = _typed_select(table_spec, scan, con)
     if drive is not None and table_spec.name == "runs":
         select += f" WHERE drive_id = {_quote(drive.drive_id)}"
     return select

@@ -49,12 +49,16 @@ MANIFEST_VERSION: Final = 1
 # globs always match; in a partition of its own where the table has partitions
 SCHEMA_FILE: Final = "_schema.parquet"
 SCHEMA_PARTITION: Final = ("participant_id=_schema", "drive_date=1970-01-01")
-# the per-drive views, in dependency order; frame-level views (odometer, positions) stay live
+# the per-drive views, in dependency order; frame-level views (odometer, positions) stay live.
+# The per-drive intermediates are kept too: a connection then binds them from one small file
+# per participant instead of the per-drive tables' thousands of files.
 DERIVED_VIEWS: Final = (
-    "visits", "halts", "visit_stopline", "int_visit_turn", "int_sign_detections",
-    "int_stop_sign_track", "visit_signage", "visit_maneuver", "int_light_pass",
-    "int_light_density", "int_light_arrays", "int_halt_release", "bounds", "head_scans",
-    "visit_scans", "visit_summary", "traffic_density")
+    "stg_fixes", "int_track", "int_mark_segments", "int_passes", "visits",
+    "int_processor_missing", "int_ok_visits", "halts", "visit_stopline", "int_visit_turn",
+    "int_sign_detections", "int_stop_sign_track", "visit_signage", "visit_maneuver",
+    "int_light_pass", "int_light_density", "int_light_arrays", "int_halt_release",
+    "int_evidence_missing", "bounds", "head_scans", "visit_scans", "visit_summary",
+    "traffic_density")
 _OBJECT = re.compile(r"CREATE OR REPLACE (?:VIEW|MACRO) (\w+)")
 _PARAM = re.compile(r"param\('(\w+)'\)")
 
@@ -168,8 +172,11 @@ def compact_glob(lake: Lake, view: str) -> str:
 
 
 def sql_hash() -> str:
-    """The hash of every view and macro of the SQL files (a new release invalidates)."""
-    return params_hash({name: obj.text for name, obj in sorted(sql_objects().items())})
+    """The hash of the SQL files (a new release invalidates the manifest); their text, not
+    `sql_objects`, which parses every name and would cost a connection 0.1 s."""
+    from drivelake.warehouse.connect import sql_files
+
+    return params_hash(dict(sql_files()))
 
 
 def read_manifest(lake: Lake) -> dict | None:

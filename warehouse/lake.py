@@ -150,6 +150,12 @@ class Lake:
         return sorted(p for p in base.glob(self._pattern(name))
                       if not p.name.startswith("_")) if base.exists() else []
 
+    def has_files(self, name: str) -> bool:
+        """Whether table `name` has a data file (stops at the first one found)."""
+        base = self.table_dir(name)
+        return base.exists() and any(not p.name.startswith("_")
+                                     for p in base.glob(self._pattern(name)))
+
     def drive_path(self, name: str, participant_id: str, drive_date: dt.date,
                    drive_id: str) -> Path:
         return Path(self.drive_file(name, participant_id, drive_date.isoformat(), drive_id))
