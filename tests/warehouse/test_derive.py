@@ -3,10 +3,18 @@ changed, and equal to the views computed live."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from drivelake.warehouse import Lake, connect, connection_mode
-from drivelake.warehouse.derive import DERIVED_VIEWS, closure, derived_dir, refresh, stale_drives
+from drivelake.warehouse.derive import (
+    DERIVED_VIEWS,
+    closure,
+    derived_dir,
+    manifest_current,
+    refresh,
+    stale_drives,
+)
 from drivelake.warehouse.params import load_params
 from tests.sql.test_bounds import LINE, STOP_SIGN
 from tests.sql.test_evidence import DRIVE, _lake, _ran, _write
@@ -106,6 +114,17 @@ def test_connect_reads_the_compacted_files_until_a_table_is_written(tmp_path):
     con = connect(lake)
     assert "/_compact/" in _view_sql(con, "visit_stopline")
     assert con.execute("SELECT crossing_frame FROM visit_stopline").fetchall() == [(141,)]
+
+
+def test_a_manifest_written_by_other_sql_is_not_trusted(tmp_path):
+    lake = _study(tmp_path)
+    _refresh(lake)
+    manifest = json.loads(lake.manifest_path().read_text())
+    lake.manifest_path().write_text(json.dumps({**manifest, "sql": "an older release"}))
+    assert not manifest_current(lake, load_params(None))
+    con = connect(lake)  # falls back to each drive's stamps, which are current
+    assert connection_mode(con) == ("derived", None)
+    assert "/_compact/" not in _view_sql(con, "visit_summary")
 
 
 def test_other_parameters_at_query_time_are_computed_live_and_say_so(tmp_path):
