@@ -103,16 +103,27 @@ def log_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray, str]:
     return log_speed(t, lat, lon, speed)
 
 
-def _coarse_start(profile: Profile, files: list[Path], folder: Path,
-                  creation_time: str | None) -> tuple[str, dt.datetime, str] | None:
-    """(source, start UTC, evidence) of the first coarse source the drive has."""
+def _creation_start(creation_time: str, video: Path,
+                    problems: list[str]) -> dt.datetime | None:
+    """The container's creation_time as a start, or None with the reason in `problems` (a tag
+    that is not a time, or an epoch such as 1904 written by a camera whose clock was unset)."""
+    try:
+        return parse_time(creation_time)
+    except ValueError as exc:
+        problems.append(f"{video}: container creation_time {creation_time!r} not used ({exc})")
+        return None
+
+
+def _coarse_start(profile: Profile, files: list[Path], folder: Path, creation_time: str | None,
+                  problems: list[str]) -> tuple[str, dt.datetime, str] | None:
+    """(source, start UTC, evidence) of the first coarse source the drive has; sources found
+    but unusable are reported in `problems`."""
     wanted = profile.clock.source
     if wanted in ("auto", "creation_time") and creation_time:
-        try:
-            return ("creation_time", parse_time(creation_time),
+        start = _creation_start(creation_time, files[0], problems)
+        if start is not None:
+            return ("creation_time", start,
                     f"{files[0]}: container creation_time {creation_time} (whole seconds)")
-        except ValueError:
-            pass
     pattern = profile.clock.file_time_pattern
     if wanted in ("auto", "file_name") and pattern:
         local = file_name_time(files[0], pattern)
@@ -179,7 +190,7 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
         reason = alignment.evidence() if alignment else "the log and the video cannot overlap"
         problems.append(f"{log.path}: the video could not be placed in the log by its speed "
                         f"({reason})")
-    coarse = _coarse_start(profile, files, folder, creation_time)
+    coarse = _coarse_start(profile, files, folder, creation_time, problems)
     if coarse is None:
         tried = f" ({problems[-1]})" if problems else ""
         raise ClockSourceError(f"{files[0]}: no drive clock: the scene has no overlay and "

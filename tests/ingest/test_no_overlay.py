@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drivelake.ingest.drive_clock import _creation_start
 from drivelake.ingest.pipeline import ingest
 from drivelake.sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
 from drivelake.warehouse import Lake, connect
@@ -93,6 +94,20 @@ def test_creation_time_then_file_name_then_start_utc(tmp_path):
         "SELECT clock_source, strftime(start_utc, '%H:%M:%S') FROM drives ORDER BY 2").fetchall()
     assert rows == [("creation_time", "12:00:40"), ("file_name", "13:00:00"),
                     ("start_utc", "14:00:00")]
+
+
+@pytest.mark.parametrize("tag, why", [
+    ("1904-01-01T00:00:00.000000Z", "reads as 1904-01-01, not a clock time"),
+    ("Mon Jan 01 00:00:00 2001", "not used (time 'Mon Jan 01 00:00:00 2001' is not ISO 8601"),
+])
+def test_an_unset_or_garbled_creation_time_is_reported_not_used(tag, why):
+    # MP4 as ffmpeg writes it drops such tags; AVI/MOV from other recorders carry them
+    problems: list[str] = []
+    assert _creation_start(tag, Path("scene.avi"), problems) is None
+    [line] = problems
+    assert line.startswith("scene.avi: container creation_time") and why in line, line
+    assert _creation_start("2026-05-04T12:00:40Z", Path("scene.avi"), problems) == dt.datetime(
+        2026, 5, 4, 12, 0, 40, tzinfo=dt.UTC)
 
 
 def test_no_clock_source_is_one_line_saying_what_to_add(tmp_path):
