@@ -36,7 +36,7 @@ from typing import Final
 
 import duckdb
 
-from drivelake.warehouse.lake import Lake, write_bytes_atomic
+from drivelake.warehouse.lake import Lake, has_data_file, write_bytes_atomic
 from drivelake.warehouse.params import Param, load_params, params_file
 from drivelake.warehouse.runs import RunLog, params_hash
 from drivelake.warehouse.schemas import TABLES
@@ -96,23 +96,12 @@ def schema_path(folder: Path, per_drive: bool) -> Path:
     return folder.joinpath(*SCHEMA_PARTITION, SCHEMA_FILE) if per_drive else folder / SCHEMA_FILE
 
 
-def _has_data(folder: Path) -> bool:
-    """Whether a derived view's folder holds a drive's file (stops at the first)."""
-    if not folder.is_dir():
-        return False
-    for participant in os.scandir(folder):
-        for day in os.scandir(participant.path) if participant.is_dir() else ():
-            if any(f.name.endswith(".parquet") and not f.name.startswith("_")
-                   for f in os.scandir(day.path)):
-                return True
-    return False
-
-
 def derived_scan_glob(lake: Lake, view: str, persistent: bool = False) -> str | None:
     """The glob of a derived view's files; None where it has none (nor, `persistent`, a
     schema file)."""
     folder = derived_dir(lake) / view
-    if _has_data(folder) or (persistent and schema_path(folder, True).exists()):
+    if has_data_file(folder, "*/*/*.parquet") or (
+            persistent and schema_path(folder, True).exists()):
         return derived_glob(lake, view)
     return None
 

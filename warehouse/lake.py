@@ -110,6 +110,12 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         fh.write(data)
 
 
+def has_data_file(folder: Path, pattern: str) -> bool:
+    """Whether `folder` holds a file matching `pattern` that is data, not a `_schema.parquet`
+    or other underscore file (stops at the first one found)."""
+    return folder.is_dir() and any(not p.name.startswith("_") for p in folder.glob(pattern))
+
+
 class Lake:
     """A lake rooted at one folder; the only code that knows paths and partitions."""
 
@@ -152,9 +158,7 @@ class Lake:
 
     def has_files(self, name: str) -> bool:
         """Whether table `name` has a data file (stops at the first one found)."""
-        base = self.table_dir(name)
-        return base.exists() and any(not p.name.startswith("_")
-                                     for p in base.glob(self._pattern(name)))
+        return has_data_file(self.table_dir(name), self._pattern(name))
 
     def drive_path(self, name: str, participant_id: str, drive_date: dt.date,
                    drive_id: str) -> Path:
