@@ -1,26 +1,33 @@
-"""`objects` cost per option (ms/frame) and what each finds on the ApolloScape frames.
+"""`objects` cost per detector and option (ms/frame) and what each finds on the ApolloScape frames.
 
-    python -m benchmarks.objects_cost
+    python -m benchmarks.objects_cost [--yolox PATH]
 
-Baseline in the same run: the plain 300x300 SSD pass on the same frames. Reports ms/frame for
-plain, upper-crop (a second pass on the upper-central quarter), 3 upper tiles and
-every-3rd-frame, and per class the frame recall against our presence labels
-(`benchmarks/data/apolloscape_presence.csv`: frames where a person sees the class, found by the
-option) and the frames where it reports a class nobody saw.
+Baseline in the same run: the packaged SSD's plain 300x300 pass on the same frames. Each
+detector runs on one thread (as in a pipeline worker) plain, with the upper-crop pass and with
+3 upper tiles; every row's detections are cleaned as the `objects` processor cleans them (one
+box per vehicle, none on the hood estimated from these frames). Per class it reports the
+frame recall against our presence labels (`benchmarks/data/apolloscape_presence.csv`: frames
+where a person sees the class, found by the option) and the frames where it reports a class
+nobody saw; the SSD's uncleaned pass shows what cleaning removed.
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import time
 from pathlib import Path
 
 import cv2
 
+from drivelake.processors.detection_filters import Cleaned, EgoMask
 from drivelake.processors.detectors import SsdMobileNet, UpperCrop, UpperTiles
+from drivelake.processors.hood import HoodRows
+from drivelake.processors.yolox import YoloxOnnx
 
-APOLLO = (Path(__file__).resolve().parents[1].parent
-          / "shared/realdata/apolloscape-road05-subset/ColorImage_road05")
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+APOLLO = SHARED / "realdata/apolloscape-road05-subset/ColorImage_road05"
+YOLOX = SHARED / "models/yolox-nano/yolox_nano.onnx"
 PRESENCE = Path(__file__).with_name("data") / "apolloscape_presence.csv"
 CLASSES = ("car", "person", "bicycle", "motorcycle", "truck", "traffic light")
 
@@ -45,30 +52,45 @@ def recall_line(found: list, seen: list[set[str]]) -> str:
         n_seen = sum(cls in s for s in seen)
         hits = sum(r and cls in s for r, s in zip(reported, seen, strict=True))
         extra = sum(r and cls not in s for r, s in zip(reported, seen, strict=True))
-        parts.append(f"{cls} {hits}/{n_seen} (+{extra})")
-    return ", ".join(parts)
+        parts.append(f"{hits}/{n_seen} (+{extra})")
+    return " | ".join(parts)
+
+
+def hood_mask(frames: list) -> EgoMask:
+    """The hood estimated from the frames, as the processor estimates it from a drive."""
+    rows = HoodRows(fps=1.0)
+    for i, frame in enumerate(frames):
+        rows.add(i, cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+    return EgoMask(rows.hood_row_px())
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--yolox", default=str(YOLOX), help="a YOLOX ONNX export")
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
     frames, seen = _frames()
-    plain = SsdMobileNet()
-    crop = UpperCrop(plain)
-    plain.detect(frames[0])  # warm up
+    mask = hood_mask(frames)
+    ssd, yolox = SsdMobileNet(), YoloxOnnx(args.yolox)
+    options = {"ssd uncleaned": ssd}
+    for name, inner in (("ssd", ssd), ("yolox-nano", yolox)):
+        options[f"{name} plain"] = Cleaned(inner, mask)
+        options[f"{name} upper crop"] = Cleaned(UpperCrop(inner), mask)
+        options[f"{name} 3 upper tiles"] = Cleaned(UpperTiles(inner, 3), mask)
     results = {}
-    for name, detector in (("plain", plain), ("upper-crop", crop),
-                           ("3 upper tiles", UpperTiles(plain, 3))):
+    for name, detector in options.items():
+        detector.detect(frames[0])  # warm up
         t0 = time.perf_counter()
         found = [detector.detect(f) for f in frames]
-        ms = (time.perf_counter() - t0) / len(frames) * 1000
-        results[name] = (ms, found)
-    base_ms = results["plain"][0]
-    print(f"{len(frames)} ApolloScape frames resized to 1920 wide; per class: frames found / "
-          f"frames a person sees it in (+ frames reporting one nobody saw)")
+        results[name] = ((time.perf_counter() - t0) / len(frames) * 1000, found)
+    base_ms = results["ssd uncleaned"][0]
+    print(f"{len(frames)} ApolloScape frames resized to 1920 wide, one thread; hood row "
+          f"{mask.hood_row_px}; per class: frames found / frames a person sees it in "
+          f"(+ frames reporting one nobody saw)\n")
+    print("| option | ms/frame | x SSD plain | " + " | ".join(CLASSES) + " |")
+    print("|---" * (3 + len(CLASSES)) + "|")
     for name, (ms, found) in results.items():
-        print(f"{name:13s} {ms:6.1f} ms/frame ({ms / base_ms:.2f}x plain); "
-              f"{recall_line(found, seen)}")
-    print(f"every 3rd frame: {base_ms / 3:.1f} ms/frame on average "
-          f"(signage rule then > 20/3 frames)")
+        print(f"| {name} | {ms:.1f} | {ms / base_ms:.2f} | {recall_line(found, seen)} |")
 
 
 if __name__ == "__main__":

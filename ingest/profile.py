@@ -65,6 +65,15 @@ class CameraGeometry:
 
 
 @dataclass(frozen=True)
+class EgoMaskSpec:
+    """`[<camera>.ego_mask]`: what of the frame is the ego vehicle or burned in, so that no
+    detection counts there: the hood's top row and any fixed bands (profile pixels)."""
+
+    hood_row_px: float | None = None
+    boxes_px: tuple[Box, ...] = ()
+
+
+@dataclass(frozen=True)
 class CameraSpec:
     size_px: tuple[int, int]
     file_glob: str
@@ -73,6 +82,7 @@ class CameraSpec:
     head_crop_box_px: Box | None = None  # [<camera>.head_crop] box_px: where the head is
     motion_rows_px: tuple[float, float] | None = None  # [<camera>.motion] rows_px: flow band
     geometry: CameraGeometry = field(default_factory=CameraGeometry)
+    ego_mask: EgoMaskSpec | None = None
 
     def scale_box(self, box: Box, width_px: int, height_px: int) -> tuple[int, int, int, int]:
         """`box` in pixels of a `width_px` x `height_px` frame, clipped to it."""
@@ -211,9 +221,21 @@ def _rows(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> tupl
     return float(rows[0]), float(rows[1])
 
 
+def _ego_mask(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> EgoMaskSpec:
+    table = _table(path, key, value, ("hood_row_px", "boxes_px"))
+    hood = table.get("hood_row_px")
+    if hood is not None:
+        hood = _number(path, f"{key}.hood_row_px", hood, 1, size[1])
+    boxes = table.get("boxes_px", [])
+    if not isinstance(boxes, list):
+        raise _fail(path, f"{key}.boxes_px", f"must be a list of [x0, y0, x1, y1], got {boxes!r}")
+    return EgoMaskSpec(hood, tuple(_box(path, f"{key}.boxes_px[{i}]", b, size)
+                                   for i, b in enumerate(boxes)))
+
+
 def _camera(path: Path | str, name: str, value: Any) -> CameraSpec:
     table = _table(path, name, value, ("size_px", "file_glob", "overlay", "stopline", "head_crop",
-                                       "motion", "camera"))
+                                       "motion", "camera", "ego_mask"))
     size = table.get("size_px", list(PROFILE_SIZES_PX[name]))
     if (not isinstance(size, list) or len(size) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
@@ -230,12 +252,14 @@ def _camera(path: Path | str, name: str, value: Any) -> CameraSpec:
     overlay = table.get("overlay")
     motion = table.get("motion")
     camera = table.get("camera")
+    ego = table.get("ego_mask")
     return CameraSpec(
         size_t, glob,
         overlay=None if overlay is None else _overlay(path, f"{name}.overlay", overlay, size_t),
         motion_rows_px=None if motion is None else _rows(path, f"{name}.motion", motion, size_t),
         geometry=(CameraGeometry() if camera is None
                   else _geometry(path, f"{name}.camera", camera)),
+        ego_mask=None if ego is None else _ego_mask(path, f"{name}.ego_mask", ego, size_t),
         **boxes)
 
 

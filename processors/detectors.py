@@ -96,16 +96,24 @@ class SsdMobileNet:
         return found
 
 
-def letterbox(bgr: np.ndarray, size: int) -> tuple[np.ndarray, float, tuple[float, float]]:
-    """Resize keeping aspect into a size x size grey canvas: (blob, scale, (pad_x, pad_y))."""
+def letterbox_canvas(bgr: np.ndarray, size: int, centred: bool = True
+                     ) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Resize keeping aspect into a size x size grey (114) canvas, centred or at the top-left:
+    (canvas, scale, (pad_x, pad_y))."""
     h, w = bgr.shape[:2]
     scale = min(size / w, size / h)
     nw, nh = round(w * scale), round(h * scale)
     canvas = np.full((size, size, 3), 114, np.uint8)
-    px, py = (size - nw) / 2, (size - nh) / 2
-    canvas[int(py):int(py) + nh, int(px):int(px) + nw] = cv2.resize(bgr, (nw, nh))
+    px, py = (int((size - nw) / 2), int((size - nh) / 2)) if centred else (0, 0)
+    canvas[py:py + nh, px:px + nw] = cv2.resize(bgr, (nw, nh))
+    return canvas, scale, (px, py)
+
+
+def letterbox(bgr: np.ndarray, size: int) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """The Ultralytics input: a centred letterbox as an RGB 0-1 NCHW blob, with scale and pad."""
+    canvas, scale, pad = letterbox_canvas(bgr, size)
     blob = canvas[:, :, ::-1].transpose(2, 0, 1)[None].astype(np.float32) / 255.0
-    return np.ascontiguousarray(blob), scale, (int(px), int(py))
+    return np.ascontiguousarray(blob), scale, pad
 
 
 def decode_yolo(output: np.ndarray, min_score: float) -> list[tuple[int, float, np.ndarray]]:
@@ -209,12 +217,18 @@ def build_detector(backend: str = "ssd", model_path: str | None = None, min_scor
     """The detector a profile's `[processors.objects]` asks for."""
     if backend == "ssd":
         detector: Detector = SsdMobileNet(min_score)
-    elif backend == "yolo":
+    elif backend in ("yolo", "yolox"):
         if not model_path:
-            raise ValueError("[processors.objects] backend = 'yolo' needs model_path")
-        detector = YoloOnnx(model_path, min_score)
+            raise ValueError(f"[processors.objects] backend = {backend!r} needs model_path")
+        if backend == "yolo":
+            detector = YoloOnnx(model_path, min_score)
+        else:
+            from drivelake.processors.yolox import YoloxOnnx
+
+            detector = YoloxOnnx(model_path, min_score)
     else:
-        raise ValueError(f"[processors.objects] backend {backend!r}: use 'ssd' or 'yolo'")
+        raise ValueError(f"[processors.objects] backend {backend!r}: use 'ssd', 'yolo' or "
+                         f"'yolox'")
     if upper_tiles > 0:
         return UpperTiles(detector, int(upper_tiles))
     return UpperCrop(detector) if upper_crop else detector

@@ -2,11 +2,16 @@
 
 The default detector ships inside a registry package and runs offline (SSD-MobileNet-v2 in
 OpenCV DNN); `[processors.objects] backend = "yolo"` with `model_path` plugs in a user's
-Ultralytics ONNX export. `every_n_frames` thins the frames (stored on each row; the signage
-rule then counts each detection frame N times, and a sign leaves the view N frames after it
-was last seen), `upper_crop = 1` adds a pass on the upper-central part of the
-frame for small, distant traffic lights, `upper_tiles = N` instead adds N overlapping tiles
-across the upper 60% (small stop signs at the right edge too).
+Ultralytics ONNX export, `backend = "yolox"` a YOLOX export. `every_n_frames` thins the frames
+(stored on each row; the signage rule then counts each detection frame N times, and a sign
+leaves the view N frames after it was last seen), `upper_crop = 1` adds a pass on the
+upper-central part of the frame for small, distant traffic lights, `upper_tiles = N` instead
+adds N overlapping tiles across the upper 60% (small stop signs at the right edge too).
+
+Every frame's detections are cleaned (`detection_filters.clean`): clipped, one box per vehicle,
+none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay boxes; where
+the profile gives no hood row, the hood is estimated from the drive's own frames
+(`hood.HoodRows`) and detections on it are dropped when the drive's windows are done.
 """
 
 from __future__ import annotations
@@ -16,25 +21,42 @@ from typing import Any, ClassVar
 import numpy as np
 import pyarrow as pa
 
+from drivelake.ingest.profile import CameraSpec
 from drivelake.processors.base import DriveContext, Processor
-from drivelake.processors.detectors import Detector, build_detector
+from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMask
+from drivelake.processors.detectors import Detection, Detector, build_detector
+from drivelake.processors.hood import HoodRows
 
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 2
+    version: ClassVar[int] = 3
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects",)
     needs_colour: ClassVar[bool] = True
     defaults: ClassVar[dict[str, Any]] = {"backend": "ssd", "model_path": "", "min_score": 0.3,
-                                          "every_n_frames": 1, "upper_crop": 0, "upper_tiles": 0}
+                                          "every_n_frames": 1, "upper_crop": 0, "upper_tiles": 0,
+                                          "estimate_hood": 1}
+
+    @classmethod
+    def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
+        """The ego mask: the profile's `[scene.ego_mask]` and the overlay's boxes."""
+        overlay = camera_spec.overlay
+        return {"size_px": camera_spec.size_px, "ego_mask": camera_spec.ego_mask,
+                "overlay_boxes": None if overlay is None else
+                (overlay.clock_box_px, overlay.date_box_px, overlay.speed_box_px)}
 
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
-        self.detector = detector_for(self.params)
+        self.mask = profile_mask(ctx.camera_spec, ctx.width_px, ctx.height_px)
+        self.detector = Cleaned(detector_for(self.params), self.mask)
+        self.hood = (HoodRows(ctx.fps) if self.mask.hood_row_px is None
+                     and self.params["estimate_hood"] else None)
         self.rows: list[dict[str, object]] = []
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
+        if self.hood is not None:
+            self.hood.add(index, gray)
         if bgr is None or index % int(self.params["every_n_frames"]):
             return
         for n, det in enumerate(self.detector.detect(bgr)):
@@ -43,7 +65,35 @@ class Objects(Processor):
                               "every_n_frames": int(self.params["every_n_frames"])})
 
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
-        return {"objects": self.rows_table("objects", self.rows)}
+        hood_row = self.hood.hood_row_px() if self.hood is not None else None
+        rows = self.rows if hood_row is None else off_the_hood(self.rows, hood_row)
+        return {"objects": self.rows_table("objects", rows)}
+
+
+def off_the_hood(rows: list[dict[str, object]], hood_row_px: float) -> list[dict[str, object]]:
+    """The detection rows less those lying mostly on the hood, renumbered per frame."""
+    mask = EgoMask(hood_row_px)
+    kept: list[dict[str, object]] = []
+    for row in rows:
+        det = Detection(str(row["class"]), float(row["score"]), float(row["x0_px"]),
+                        float(row["y0_px"]), float(row["x1_px"]), float(row["y1_px"]))
+        if mask.share(det) < MASKED_SHARE:
+            same_frame = kept and kept[-1]["frame"] == row["frame"]
+            kept.append({**row, "det_no": int(kept[-1]["det_no"]) + 1 if same_frame else 0})
+    return kept
+
+
+def profile_mask(camera: CameraSpec, width_px: int, height_px: int) -> EgoMask:
+    """The profile's ego mask and overlay boxes in a video's pixels."""
+    spec = camera.ego_mask
+    boxes = list(spec.boxes_px) if spec else []
+    if camera.overlay is not None:
+        boxes += [b for b in (camera.overlay.clock_box_px, camera.overlay.date_box_px,
+                              camera.overlay.speed_box_px) if b is not None]
+    hood = None
+    if spec is not None and spec.hood_row_px is not None:
+        hood = spec.hood_row_px * height_px / camera.size_px[1]
+    return EgoMask(hood, tuple(camera.scale_box(b, width_px, height_px) for b in boxes))
 
 
 def detector_for(params: dict[str, Any]) -> Detector:

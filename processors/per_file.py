@@ -13,8 +13,9 @@ import numpy as np
 
 from drivelake.ingest.profile import Profile, load_profile
 from drivelake.media.video import is_image, iter_frames
+from drivelake.processors.detection_filters import Cleaned
 from drivelake.processors.headpose import Headpose, HeadposeEstimator
-from drivelake.processors.objects import Objects, detector_for
+from drivelake.processors.objects import Objects, detector_for, profile_mask
 
 
 def _profile(path: str | Path | None) -> Profile | None:
@@ -22,10 +23,15 @@ def _profile(path: str | Path | None) -> Profile | None:
     return load_profile(path, for_ingest=False) if path else None
 
 
-def detector_from_profile(profile: str | Path | None):
-    """The detector the profile's `[processors.objects]` configures (default: packaged SSD)."""
+def detector_from_profile(profile: str | Path | None, width_px: int, height_px: int):
+    """The detector the profile's `[processors.objects]` configures, its detections cleaned
+    with the profile's ego mask (the hood is not estimated from one file)."""
     parsed = _profile(profile)
-    return detector_for(Objects.merged_params(parsed.overrides("objects") if parsed else None))
+    detector = detector_for(Objects.merged_params(parsed.overrides("objects") if parsed
+                                                  else None))
+    if parsed is None:
+        return Cleaned(detector)
+    return Cleaned(detector, profile_mask(parsed.camera("scene"), width_px, height_px))
 
 
 def _frames(path: Path, every_n: int) -> Iterator[tuple[int, np.ndarray]]:
@@ -69,6 +75,8 @@ def headpose_file(path: str | Path, profile: str | Path | None = None,
 def detect_file(path: str | Path, profile: str | Path | None = None,
                 every_n: int = 1) -> Iterator[dict[str, object]]:
     """One record per (every Nth) frame: `frame` and `detections`."""
-    detector = detector_from_profile(profile)
+    detector = None
     for index, bgr in _frames(Path(path), every_n):
+        if detector is None:
+            detector = detector_from_profile(profile, bgr.shape[1], bgr.shape[0])
         yield {"frame": index, "detections": [d.as_row() for d in detector.detect(bgr)]}

@@ -43,6 +43,10 @@ def test_good_profile_loads_and_scales_boxes_to_the_video():
     (lambda t: t.replace("clock_box_px = [0, 1030, 700, 1080]\n", ""),
      "[scene.overlay.clock_box_px]"),
     (lambda t: t + "\n[ingest]\nmax_speed_mps = -1\n", "[ingest.max_speed_mps]"),
+    (lambda t: t.replace("[scene.overlay]", "[scene.ego_mask]\nboxes_px = [[0, 900, 2000, 1080]]"
+                                            "\n[scene.overlay]"), "[scene.ego_mask.boxes_px[0]]"),
+    (lambda t: t.replace("[scene.overlay]", "[scene.ego_mask]\nhood_row_px = 1200"
+                                            "\n[scene.overlay]"), "[scene.ego_mask.hood_row_px]"),
     (lambda t: t.replace("[scene]", "[scene"), "not valid TOML"),
 ])
 def test_broken_profiles_name_file_and_key(edit, key):
@@ -103,3 +107,13 @@ def test_a_profile_for_one_file_needs_no_time_zone_or_overlay():
     assert profile.cameras["cabin"].head_crop_box_px == (440.0, 210.0, 840.0, 510.0)
     with pytest.raises(ProfileError, match=r"\[time_zone\] missing"):
         parse_profile("[cabin.head_crop]\nbox_px = [440, 210, 840, 510]\n")
+
+
+def test_the_ego_mask_reaches_the_objects_processor_in_video_pixels():
+    from drivelake.processors.objects import profile_mask
+
+    text = GOOD.replace("[scene.overlay]", "[scene.ego_mask]\nhood_row_px = 900\n"
+                                           "boxes_px = [[0, 0, 400, 60]]\n[scene.overlay]")
+    mask = profile_mask(parse_profile(text).cameras["scene"], 960, 540)
+    assert mask.hood_row_px == 450
+    assert mask.boxes_px == ((0, 0, 200, 30), (0, 515, 350, 540), (750, 515, 950, 540))

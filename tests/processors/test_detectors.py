@@ -106,3 +106,33 @@ def test_upper_tiles_find_what_the_full_frame_pass_misses_in_frame_pixels():
     assert _FixedSize().detect(image) == []
     [det] = UpperTiles(_FixedSize(), 3).detect(image)  # tiles 240 px tall: 42 px
     assert (det.x0_px, det.y0_px, det.x1_px, det.y1_px) == (1000, 50, 1060, 150)
+
+
+def test_yolox_grid_output_decodes_to_frame_pixels(tmp_path):
+    from drivelake.processors.yolox import YoloxOnnx, anchor_grid
+
+    cells, strides = anchor_grid(64)  # 8x8 + 4x4 + 2x2 rows
+    assert len(cells) == 84 and strides[0] == 8 and strides[-1] == 32
+    out = np.zeros((1, 84, 85))
+    row = 2 * 8 + 3  # stride-8 cell x=3, y=2
+    out[0, row, :5] = [0.5, 0.5, np.log(2.0), 0.0, 0.9]  # centre (28, 20), 16 x 8 px
+    out[0, row, 5 + 11] = 0.8  # stop sign: 0.72 after objectness
+    out[0, 70, :5] = [0, 0, 0, 0, 0.9]
+    out[0, 70, 5 + 14] = 0.9  # a bird: not a traffic class
+    _constant_model(tmp_path / "yolox.onnx", out)
+    [det] = YoloxOnnx(tmp_path / "yolox.onnx").detect(np.zeros((64, 128, 3), np.uint8))
+    assert det.cls == "stop sign" and det.score == pytest.approx(0.72)
+    # scale 0.5, padded at the top-left: input pixels / 0.5
+    assert (det.x0_px, det.y0_px, det.x1_px, det.y1_px) == pytest.approx((40, 32, 72, 48))
+
+
+def test_a_model_of_another_layout_is_refused_naming_the_file(tmp_path):
+    from drivelake.processors.model_cache import ModelError
+    from drivelake.processors.yolox import YoloxOnnx
+
+    _constant_model(tmp_path / "v8.onnx", np.zeros((1, 84, 3)))
+    with pytest.raises(ModelError, match=r"v8\.onnx: output \[1, 84, 3\] is not the YOLOX layout"):
+        YoloxOnnx(tmp_path / "v8.onnx")
+    (tmp_path / "junk.onnx").write_bytes(b"not a model")
+    with pytest.raises(ModelError, match=r"junk\.onnx: not a usable ONNX model"):
+        YoloxOnnx(tmp_path / "junk.onnx")

@@ -1,0 +1,80 @@
+"""YOLOX (Megvii) ONNX exports: the grid output decoded to COCO boxes in frame pixels.
+
+The export takes a BGR 0-255 image letterboxed at the top-left with grey 114, no scaling, and
+gives (1, N, 5 + 80): per anchor point of the stride-8, 16 and 32 grids, raw centre offsets and
+log sizes, then objectness and the 80 class scores (already through a sigmoid). A box's score
+is objectness times its best class score.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from drivelake.processors.detectors import N_COCO, YOLO_IDS, Detection, letterbox_canvas, nms
+from drivelake.processors.model_cache import ModelError, cpu_session, require
+
+STRIDES: Final = (8, 16, 32)
+
+
+def anchor_grid(input_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each output row's grid cell (x, y) and its stride, in the export's row order."""
+    cells, strides = [], []
+    for stride in STRIDES:
+        n = input_px // stride
+        yy, xx = np.mgrid[0:n, 0:n]
+        cells.append(np.stack([xx.ravel(), yy.ravel()], axis=1))
+        strides.append(np.full(n * n, stride))
+    return np.concatenate(cells).astype(np.float32), np.concatenate(strides).astype(np.float32)
+
+
+def decode_yolox(pred: np.ndarray, cells: np.ndarray, strides: np.ndarray,
+                 min_score: float) -> list[tuple[int, float, np.ndarray]]:
+    """(class id, score, [cx, cy, w, h] in input pixels) of rows scoring >= min_score."""
+    scores_all = pred[:, 5:] * pred[:, 4:5]
+    cls_ids = scores_all.argmax(axis=1)
+    scores = scores_all[np.arange(len(pred)), cls_ids]
+    keep = np.flatnonzero(scores >= min_score)
+    s = strides[keep, None]
+    centres = (pred[keep, :2] + cells[keep]) * s
+    sizes = np.exp(np.minimum(pred[keep, 2:4], 10.0)) * s
+    return [(int(c), float(sc), np.concatenate([xy, wh])) for c, sc, xy, wh in
+            zip(cls_ids[keep], scores[keep], centres, sizes, strict=True)]
+
+
+class YoloxOnnx:
+    """A YOLOX COCO export (e.g. YOLOX-Nano at 416 px) as the traffic-object detector."""
+
+    def __init__(self, model_path: str | Path, min_score: float = 0.3):
+        path = require(Path(model_path), "YOLOX model")
+        try:
+            self._session = cpu_session(path)
+        except Exception as exc:  # onnxruntime raises its own types for a file it cannot parse
+            raise ModelError(f"{path}: not a usable ONNX model ({exc})") from exc
+        shape = self._session.get_inputs()[0].shape
+        out = self._session.get_outputs()[0].shape
+        if len(shape) != 4 or not isinstance(shape[2], int) or shape[2] != shape[3]:
+            raise ModelError(f"{path}: YOLOX needs a square fixed-size image input, got {shape}")
+        self.input_px = int(shape[2])
+        self._cells, self._strides = anchor_grid(self.input_px)
+        if len(out) != 3 or out[1] != len(self._cells) or out[2] != 5 + N_COCO:
+            raise ModelError(f"{path}: output {out} is not the YOLOX layout "
+                             f"[1, {len(self._cells)}, {5 + N_COCO}] for {self.input_px} px input")
+        self._input = self._session.get_inputs()[0].name
+        self.name = f"yolox-onnx:{path.name}"
+        self.min_score = min_score
+
+    def detect(self, bgr: np.ndarray) -> list[Detection]:
+        canvas, scale, _ = letterbox_canvas(bgr, self.input_px, centred=False)
+        blob = np.ascontiguousarray(canvas.transpose(2, 0, 1)[None], dtype=np.float32)
+        pred = self._session.run(None, {self._input: blob})[0][0]
+        found = []
+        for cls_id, score, (cx, cy, w, h) in decode_yolox(pred, self._cells, self._strides,
+                                                           self.min_score):
+            if cls_id in YOLO_IDS:
+                found.append(Detection(YOLO_IDS[cls_id], score, (cx - w / 2) / scale,
+                                       (cy - h / 2) / scale, (cx + w / 2) / scale,
+                                       (cy + h / 2) / scale))
+        return nms(found)
