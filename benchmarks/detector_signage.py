@@ -21,7 +21,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import cv2
-import duckdb
+import pyarrow.parquet as pq
 
 from drivelake.evaluation.objects import object_recall
 from drivelake.media.video import iter_frames
@@ -73,9 +73,8 @@ def main() -> None:
                  duration_s=args.seconds, workers=2, preset=args.preset)
         print(f"rendered {args.participants} x {args.drives} drives of {args.seconds:g} s "
               f"({args.preset}, seed {args.seed}) in {time.perf_counter() - t0:.0f} s: {src}")
-    truth = duckdb.sql(f"SELECT * FROM '{src}/truth/signage_boxes.parquet'").pl().to_dicts()
-    drives = {r["drive_id"]: r for r in duckdb.sql(
-        f"SELECT * FROM '{src}/truth/drives.parquet'").pl().to_dicts()}
+    truth = pq.read_table(src / "truth/signage_boxes.parquet").to_pylist()
+    drives = {r["drive_id"]: r for r in pq.read_table(src / "truth/drives.parquet").to_pylist()}
     detectors = options(args.yolox)
     found: dict[str, list[dict]] = defaultdict(list)
     seconds: dict[str, float] = defaultdict(float)
@@ -86,6 +85,7 @@ def main() -> None:
         wanted = {int(t["frame"]) for t in truth if t["drive_id"] == drive_id
                   and int(t["frame"]) % args.every == 0}
         frames, hood = _drive_frames(src / drive["participant_id"], drive["folder"], wanted)
+        print(flush=True)
         print(f"{drive_id} ({drive['lighting']}): hood row estimated {hood.hood_row_px()}, "
               f"truth {drive['hood_row_px']}; {len(frames)} signage frames")
         mask = EgoMask(hood.hood_row_px(), (tuple(drive["scene_clock_box_px"]),

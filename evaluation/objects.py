@@ -66,3 +66,34 @@ def object_recall(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping
     return {cls: {key: {"n_boxes": n, "recall": hits / n}
                   for key, (n, hits) in sorted(bins.items())}
             for cls, bins in sorted(counts.items())}
+
+
+def light_state_agreement(truth: Iterable[Mapping[str, Any]],
+                          detected: Iterable[Mapping[str, Any]], height_of: Mapping[str, int],
+                          min_height_px: float = 20.0, min_iou: float = 0.3) -> dict[str, Any]:
+    """Detected traffic-light boxes that match a truth head (IoU >= min_iou) at least
+    `min_height_px` tall (at 1080 rows): how many, the share whose `light_state` is the truth's
+    (`unknown` counts as wrong), the share read `unknown`, and truth -> read counts."""
+    heads: dict[tuple[str, int], list[tuple[Box, str]]] = {}
+    for t in truth:
+        if t["class"] == "traffic light" and t.get("light_state"):
+            scale = 1080.0 / height_of.get(t["drive_id"], 1080)
+            if (t["y1_px"] - t["y0_px"]) * scale >= min_height_px:
+                heads.setdefault((t["drive_id"], int(t["frame"])), []).append(
+                    (_box(t), t["light_state"]))
+    confusion: dict[str, dict[str, int]] = {}
+    for d in detected:
+        if d["class"] != "traffic light":
+            continue
+        candidates = heads.get((d["drive_id"], int(d["frame"])), [])
+        best = max(candidates, key=lambda h: iou(h[0], _box(d)), default=None)
+        if best is None or iou(best[0], _box(d)) < min_iou:
+            continue
+        read = d.get("light_state") or "unknown"
+        row = confusion.setdefault(best[1], {})
+        row[read] = row.get(read, 0) + 1
+    n = sum(sum(r.values()) for r in confusion.values())
+    agree = sum(r.get(state, 0) for state, r in confusion.items())
+    unknown = sum(r.get("unknown", 0) for r in confusion.values())
+    return {"n_boxes": n, "agreement": agree / n if n else None,
+            "unknown": unknown / n if n else None, "confusion": confusion}

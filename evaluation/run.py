@@ -26,7 +26,7 @@ from drivelake.evaluation.measures import (
     measures,
     spurious_bounds,
 )
-from drivelake.evaluation.objects import object_recall
+from drivelake.evaluation.objects import light_state_agreement, object_recall
 from drivelake.evaluation.scans import Scan, Zones, scan_measures
 from drivelake.evaluation.stoplines import stopline_measures
 from drivelake.evaluation.truth import (
@@ -260,10 +260,12 @@ def evaluate(lake: Lake, truth_path: str | Path,
             processed=_processed(con, "stoplines"))
     boxes = load_signage_boxes(truth_path)
     if boxes is not None:
-        found = records(con, 'SELECT drive_id, frame, "class", x0_px, y0_px, x1_px, y1_px '
-                             "FROM objects")
-        heights = con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()
-        report["objects"] = object_recall(boxes.to_pylist(), found, _looked_at(con), dict(heights))
+        found = records(con, 'SELECT drive_id, frame, "class", x0_px, y0_px, x1_px, y1_px, '
+                             "light_state FROM objects")
+        heights = dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall())
+        report["objects"] = object_recall(boxes.to_pylist(), found, _looked_at(con), heights)
+        if "light_state" in boxes.column_names:
+            report["light_state"] = light_state_agreement(boxes.to_pylist(), found, heights)
     if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
         report["headpose"] = _headpose(con, truth_headpose)
     if (truth_scans := load_beside(truth_path, "scans")) is not None:
@@ -327,6 +329,10 @@ def step_lines(report: dict[str, Any]) -> list[str]:
                      f"{bins['all']['n_boxes']}; "
                      + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"
                                  for k, v in bins.items() if k != "all"))
+    if (ls := report.get("light_state")) is not None and ls["n_boxes"]:
+        lines.append(f"traffic-light state: {_pct(ls['agreement'])} of {ls['n_boxes']} detected "
+                     f"heads >= 20 px read as the truth, {_pct(ls['unknown'])} unknown; "
+                     + ", ".join(f"{t} read {r}" for t, r in sorted(ls["confusion"].items())))
     if (h := report.get("headpose")) is not None:
         a = h["all"]
         lines.append(f"head pose: yaw MAE {_num(a['mae_deg'])} deg, RMSE {_num(a['rmse_deg'])} "

@@ -11,7 +11,8 @@ adds N overlapping tiles across the upper 60% (small stop signs at the right edg
 Every frame's detections are cleaned (`detection_filters.clean`): clipped, one box per vehicle,
 none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay boxes; where
 the profile gives no hood row, the hood is estimated from the drive's own frames
-(`hood.HoodRows`) and detections on it are dropped when the drive's windows are done.
+(`hood.HoodRows`) and detections on it are dropped when the drive's windows are done. Each
+traffic light's state (red, amber, green, unknown) is read from its lit lamp (`light_state`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from drivelake.processors.base import DriveContext, Processor
 from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMask
 from drivelake.processors.detectors import Detection, Detector, build_detector
 from drivelake.processors.hood import HoodRows
+from drivelake.processors.light_state import light_state
 
 
 class Objects(Processor):
@@ -60,7 +62,9 @@ class Objects(Processor):
         if bgr is None or index % int(self.params["every_n_frames"]):
             return
         for n, det in enumerate(self.detector.detect(bgr)):
-            self.rows.append({"frame": index, "det_no": n, **det.as_row(),
+            state = (light_state(bgr, (det.x0_px, det.y0_px, det.x1_px, det.y1_px))
+                     if det.cls == "traffic light" else None)
+            self.rows.append({"frame": index, "det_no": n, **det.as_row(), "light_state": state,
                               "detector": self.detector.name,
                               "every_n_frames": int(self.params["every_n_frames"])})
 

@@ -141,6 +141,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     speeds = shown_speeds(motion, spec)
     keys = {"participant_id": spec.participant_id, "drive_id": spec.drive_id}
     frames: list[dict[str, object]] = []
+    road_users: list[dict[str, object]] = []
     scene_w = _SegmentedWriter(folder, "scene", spec, spec.scene_size)
     cabin_w = _SegmentedWriter(folder, "cabin", spec, spec.cabin_size)
     try:
@@ -151,6 +152,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             speed_text = spec.style.speed_text(float(speeds[k]))
             red = frozenset(m for m, until in red_until.items() if k < until)
             scene = scene_r.render(float(motion.odometer_m[k]), red, float(motion.t_s[k]))
+            road_users += [{**keys, "frame": k, "user_id": uid, "kind": kind,
+                            **dict(zip(("x0_px", "y0_px", "x1_px", "y1_px"), box, strict=True))}
+                           for uid, kind, box in scene_r.road_users(float(motion.odometer_m[k]),
+                                                                    float(motion.t_s[k]))]
             scene = windscreen.apply(scene, float(motion.t_s[k]))
             overlay.draw(scene, scene_lay, clock_text, speed_text)
             scene_w.write(scene)
@@ -207,7 +212,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             "scans": scan_rows(motion, keys),
             "headpose": [{**keys, "frame": k, "yaw_deg": float(motion.yaw_deg[k]),
                           "pitch_deg": float(pitch_deg[k])} for k in range(motion.n_frames)],
-            "signage_boxes": signage_box_rows(motion, camera, keys),
+            "signage_boxes": signage_box_rows(motion, camera, keys, red_until),
+            "road_users": road_users,
             "waypoints": [{**keys, **f} for f in fixes]}
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from drivelake.sim.layout import Layout, signal_stations, stop_sign_xy
 from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from drivelake.sim.path import Path, Piece
-from drivelake.sim.traffic import Traffic, draw_traffic
+from drivelake.sim.traffic import Traffic, draw_traffic, road_user_boxes
 from drivelake.sim.world import STRAIGHT_ROUTE, Intersection
 
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
@@ -253,6 +253,12 @@ class SceneRenderer:
                 for station_m in signal_stations(x):
                     self._draw_signal(frame, pose, x, station_m, x.mark_id in red)
         return frame
+
+    def road_users(self, odometer_m: float, t_s: float) -> list[tuple[str, str, tuple]]:
+        """(user id, kind, box in pixels) of the other road users drawn in this frame."""
+        if self.traffic is None:
+            return []
+        return road_user_boxes(self.camera, self.pose(odometer_m), self.traffic, self.path, t_s)
 
     def _ground(self, odometer_m: float, pose: tuple[float, float, float],
                 near: list[Intersection]) -> np.ndarray:

@@ -232,40 +232,88 @@ def draw_box(frame: np.ndarray, camera, pose, footprint: np.ndarray, z0_m: float
                            tuple(min(255, int(c * 1.05)) for c in colour), cv2.LINE_AA, shift=2)
 
 
+Part = tuple[np.ndarray, float, float]  # footprint corners, bottom and top in metres
+
+
+def _car_parts(cx: float, cy: float, heading: float) -> list[Part]:
+    """(footprint, bottom, top) of a car's wheels, body and glass, as drawn."""
+    return [*((_corners(cx, cy, heading, 0.7, 1.85, along), 0.0, 0.65) for along in (1.35, -1.35)),
+            (_corners(cx, cy, heading, CAR_LENGTH_M, 1.8), 0.3, 1.0),
+            (_corners(cx, cy, heading, 2.3, 1.6, -0.3), 1.0, 1.45)]
+
+
+def _pedestrian_parts(cx: float, cy: float, heading: float) -> list[Part]:
+    """(footprint, bottom, top) of a pedestrian's legs, body and head (its bounding box)."""
+    return [(_corners(cx, cy, heading, 0.3, 0.4), 0.0, 0.85),
+            (_corners(cx, cy, heading, 0.3, 0.5), 0.85, 1.5),
+            (_corners(cx, cy, heading, 0.22, 0.22), 1.51, 1.73)]
+
+
 def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
              colour: tuple[int, int, int]) -> None:
-    wheel = (25, 25, 25)
-    for along in (1.35, -1.35):
-        draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.7, 1.85, along), 0.0, 0.65, wheel)
-    draw_box(frame, camera, pose, _corners(cx, cy, heading, CAR_LENGTH_M, 1.8), 0.3, 1.0, colour)
-    glass = tuple(int(c * 0.35) + 15 for c in colour)
-    draw_box(frame, camera, pose, _corners(cx, cy, heading, 2.3, 1.6, -0.3), 1.0, 1.45, glass)
+    wheels_a, wheels_b, body, glass = _car_parts(cx, cy, heading)
+    for part in (wheels_a, wheels_b):
+        draw_box(frame, camera, pose, *part, (25, 25, 25))
+    draw_box(frame, camera, pose, *body, colour)
+    draw_box(frame, camera, pose, *glass, tuple(int(c * 0.35) + 15 for c in colour))
 
 
 def draw_pedestrian(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
                     colour: tuple[int, int, int]) -> None:
-    draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.3, 0.4), 0.0, 0.85, (50, 45, 40))
-    draw_box(frame, camera, pose, _corners(cx, cy, heading, 0.3, 0.5), 0.85, 1.5, colour)
+    legs, body, _head = _pedestrian_parts(cx, cy, heading)
+    draw_box(frame, camera, pose, *legs, (50, 45, 40))
+    draw_box(frame, camera, pose, *body, colour)
     u, v, z = camera.project(pose, (cx, cy), 1.62)
     if z > 0.5:
         cv2.circle(frame, (int(u), int(v)), max(1, int(camera.focal_px * 0.11 / z)),
                    (120, 150, 190), -1, cv2.LINE_AA)
 
 
-def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float) -> None:
-    """Everyone within range, far to near."""
+def _ahead(pose, traffic: Traffic, path: Path, t_s: float) -> list[tuple]:
+    """(distance, user id, kind, x, y, heading, colour) of everyone ahead within range at
+    `t_s`, far to near. Ids are stable over the drive: parked-N, mover-N, oncoming-N."""
     px, py = pose[0], pose[1]
-    items = [("car", x, y, h, c) for x, y, h, c in traffic.parked]
-    for m in traffic.movers:
+    items = [(f"parked-{i}", "car", x, y, h, c) for i, (x, y, h, c) in enumerate(traffic.parked)]
+    for i, m in enumerate(traffic.movers):
         at = m.at(t_s)
         if at:
-            items.append((m.kind, at[0], at[1], m.heading_rad, m.colour_bgr))
-    for o in traffic.oncoming:
+            items.append((f"mover-{i}", m.kind, at[0], at[1], m.heading_rad, m.colour_bgr))
+    for i, o in enumerate(traffic.oncoming):
         at = o.at(path, t_s)
         if at:
-            items.append(("car", at[0], at[1], at[2], o.colour_bgr))
-    ahead = [(math.hypot(x - px, y - py), kind, x, y, h, c) for kind, x, y, h, c in items
+            items.append((f"oncoming-{i}", "car", at[0], at[1], at[2], o.colour_bgr))
+    ahead = [(math.hypot(x - px, y - py), uid, kind, x, y, h, c) for uid, kind, x, y, h, c in items
              if (x - px) * math.cos(pose[2]) + (y - py) * math.sin(pose[2]) > 1.0
              and math.hypot(x - px, y - py) < VIEW_RANGE_M]
-    for _d, kind, x, y, h, c in sorted(ahead, reverse=True):
+    return sorted(ahead, key=lambda a: -a[0])
+
+
+def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float) -> None:
+    """Everyone within range, far to near."""
+    for _d, _uid, kind, x, y, h, c in _ahead(pose, traffic, path, t_s):
         (draw_car if kind == "car" else draw_pedestrian)(frame, camera, pose, x, y, h, c)
+
+
+def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float
+                    ) -> list[tuple[str, str, tuple[float, float, float, float]]]:
+    """(user id, kind, box) of each road user drawn at `t_s`: the bounding box of its drawn
+    parts in pixels (a part is drawn only when wholly in front of the camera), clipped to the
+    frame above the hood. Users hidden behind others still count."""
+    out = []
+    for _d, uid, kind, x, y, h, _c in _ahead(pose, traffic, path, t_s):
+        us, vs = [], []
+        for footprint, bottom_m, top_m in (_car_parts if kind == "car" else _pedestrian_parts)(
+                x, y, h):
+            projected = [camera.project(pose, (footprint[:, 0], footprint[:, 1]), z_m)
+                         for z_m in (bottom_m, top_m)]
+            if all(np.all(z > 0.5) for _u, _v, z in projected):
+                for u, v, _z in projected:
+                    us += u.tolist()
+                    vs += v.tolist()
+        if not us:
+            continue
+        x0, x1 = max(0.0, min(us)), min(float(camera.width_px), max(us))
+        y0, y1 = max(0.0, min(vs)), min(float(camera.hood_row_px), max(vs))
+        if x1 - x0 >= 1 and y1 - y0 >= 1:
+            out.append((uid, kind, (x0, y0, x1, y1)))
+    return out

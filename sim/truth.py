@@ -230,9 +230,12 @@ def scan_rows(motion: Motion, keys: dict[str, str]) -> list[dict[str, object]]:
     return rows
 
 
-def signage_box_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str]) -> list[dict]:
+def signage_box_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str],
+                     red_until: dict[str, int] | None = None) -> list[dict]:
     """Each frame's stop-sign faces and signal heads as drawn, clipped to the frame: what an
-    object detector should find (signs are drawn last, so nothing hides them)."""
+    object detector should find (signs are drawn last, so nothing hides them). A signal head's
+    `light_state` is red before `red_until[mark_id]` (the frame after the ego's halt there),
+    else green; NULL for a stop sign."""
     pose = motion.pose()
     rows = []
     for x in motion.intersections:
@@ -246,8 +249,11 @@ def signage_box_rows(motion: Motion, camera: SceneCamera, keys: dict[str, str]) 
         for cls, xy, shape in objects:
             box = camera.upright_box(pose, xy, *shape[:3])
             x0, y0, x1, y1, _ = box
+            until = (red_until or {}).get(x.mark_id, 0)
             for k in np.flatnonzero(camera.shows(box, shape[3]) & drawn):
+                state = None if cls == "stop sign" else ("red" if k < until else "green")
                 rows.append({**keys, "mark_id": x.mark_id, "frame": int(k), "class": cls,
+                             "light_state": state,
                              "x0_px": float(max(x0[k], 0.0)), "y0_px": float(max(y0[k], 0.0)),
                              "x1_px": float(min(x1[k], camera.width_px)),
                              "y1_px": float(min(y1[k], camera.height_px))})

@@ -240,7 +240,7 @@ TURNS = TableSpec(
 
 OBJECTS = TableSpec(
     name="objects",
-    version=2,
+    version=3,
     sort_keys=DRIVE_KEYS + ("frame", "det_no"),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -254,6 +254,8 @@ OBJECTS = TableSpec(
         ("y0_px", pa.float32()),
         ("x1_px", pa.float32()),
         ("y1_px", pa.float32()),
+        # traffic lights: red | amber | green | unknown (lamp not readable); NULL otherwise
+        ("light_state", pa.string()),
         ("detector", pa.string()),
         ("every_n_frames", pa.int16()),  # the detector ran on every Nth frame (1 = all)
         *PROVENANCE,

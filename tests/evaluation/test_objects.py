@@ -44,3 +44,20 @@ def test_recall_per_class_and_height_on_the_frames_looked_at():
 def test_a_drive_the_detector_never_ran_on_counts_nothing():
     got = object_recall([_box(10, "stop sign", 0, 0, 50, 50, drive_id="e")], [], {}, {})
     assert got == {}
+
+
+def test_light_state_agreement_counts_detected_heads_of_20_px_and_more():
+    from drivelake.evaluation.objects import light_state_agreement
+
+    def head(frame, state, y1=80):
+        return {**_box(frame, "traffic light", 300, 50, 310, y1), "light_state": state}
+
+    truth = [head(1, "red"), head(2, "red"), head(3, "green"), head(4, "green", y1=55),
+             _box(5, "stop sign", 100, 100, 110, 110) | {"light_state": None}]
+    detected = [head(1, "red"), head(2, "unknown"), head(3, "green"),
+                head(4, "red", y1=55),  # 5 px -> 10 at 1080 rows: too small to count
+                {**_box(3, "traffic light", 0, 0, 5, 5), "light_state": "red"}]  # no truth head
+    report = light_state_agreement(truth, detected, {"d": 540})
+    assert report["n_boxes"] == 3 and report["agreement"] == pytest.approx(2 / 3)
+    assert report["unknown"] == pytest.approx(1 / 3)
+    assert report["confusion"] == {"red": {"red": 1, "unknown": 1}, "green": {"green": 1}}

@@ -67,3 +67,28 @@ def test_the_lead_car_pulls_away_before_the_ego_moves():
     assert lead.at(5.0) == (0.0, 0.0) and lead.at(10.0) == (0.0, 0.0)
     assert lead.at(12.0)[0] == pytest.approx(4.0)  # 0.5 * 2 * 2^2
     assert lead.at(17.0)[0] == pytest.approx(36.0 + 12.0)  # 6 s ramp to 12 m/s, then 1 s on
+
+
+def test_road_user_truth_boxes_bound_what_is_drawn(drive_with_traffic):
+    """Rendered with and without the other road users, the pixels that differ lie inside the
+    union of the truth boxes (give or take 2 px of antialiased edge), and each box holds drawn
+    pixels."""
+    from drivelake.sim.scene import SceneCamera, SceneRenderer
+
+    motion, traffic = drive_with_traffic
+    camera = SceneCamera(480, 270, 1.3, 100.0)
+    with_users = SceneRenderer(camera, np.random.default_rng(0), [], motion.path, traffic)
+    without = SceneRenderer(camera, np.random.default_rng(0), [], motion.path, None)
+    checked = 0
+    for k in range(0, motion.n_frames, 37):
+        odo, t_s = float(motion.odometer_m[k]), float(motion.t_s[k])
+        boxes = with_users.road_users(odo, t_s)
+        changed = np.any(with_users.render(odo, t_s=t_s) != without.render(odo, t_s=t_s), axis=2)
+        inside = np.zeros_like(changed)
+        for _uid, _kind, (x0, y0, x1, y1) in boxes:
+            inside[max(0, int(y0) - 2):int(y1) + 3, max(0, int(x0) - 2):int(x1) + 3] = True
+            drawn = changed[int(y0):int(np.ceil(y1)) + 1, int(x0):int(np.ceil(x1)) + 1]
+            assert drawn.any() or (x1 - x0) * (y1 - y0) < 4
+        assert not (changed & ~inside).any(), k
+        checked += len(boxes)
+    assert checked > 0

@@ -1,0 +1,56 @@
+"""The state of a detected traffic light (red, amber, green, unknown) from its lit lamp.
+
+A lit lamp is the brightest, saturated part of the signal head's box: pixels within 85 % of
+the box's brightest value (and at least 120 of 255) with saturation >= 90. Their hues vote
+(OpenCV hue, 0-180): red below 12 or from 160, amber 12-34, green 35-100 (LED greens run to
+cyan). A state holds 60 % of the votes; otherwise the lit pixels' centre along the head's long
+side decides (top or left third red, middle amber, bottom or right green: the lamp order of
+vertical and horizontal heads). Boxes under 8 px on their long side, or without at least 3 lit
+pixels, are `unknown`: too small or too washed out to say.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import cv2
+import numpy as np
+
+STATES: Final = ("red", "amber", "green", "unknown")
+MIN_LONG_SIDE_PX: Final = 8
+MIN_LIT_PX: Final = 3
+LIT_OF_BRIGHTEST: Final = 0.85
+MIN_LIT_VALUE: Final = 120
+MIN_LIT_SATURATION: Final = 90
+MAJORITY: Final = 0.6
+
+
+def _hue_state(hue: np.ndarray) -> np.ndarray:
+    """Per lit pixel: 0 red, 1 amber, 2 green, 3 none of them (blue, magenta)."""
+    out = np.full(hue.shape, 3)
+    out[(hue < 12) | (hue >= 160)] = 0
+    out[(hue >= 12) & (hue < 35)] = 1
+    out[(hue >= 35) & (hue <= 100)] = 2
+    return out
+
+
+def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> str:
+    """The state of the signal head inside `box_px` (x0, y0, x1, y1) of a BGR frame."""
+    h_px, w_px = bgr.shape[:2]
+    x0, y0 = max(0, int(box_px[0])), max(0, int(box_px[1]))
+    x1, y1 = min(w_px, int(np.ceil(box_px[2]))), min(h_px, int(np.ceil(box_px[3])))
+    if max(x1 - x0, y1 - y0) < MIN_LONG_SIDE_PX or min(x1 - x0, y1 - y0) < 1:
+        return "unknown"
+    hsv = cv2.cvtColor(np.ascontiguousarray(bgr[y0:y1, x0:x1]), cv2.COLOR_BGR2HSV)
+    hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
+    lit = (val >= max(MIN_LIT_VALUE, LIT_OF_BRIGHTEST * float(val.max()))) & (
+        sat >= MIN_LIT_SATURATION)
+    if int(lit.sum()) < MIN_LIT_PX:
+        return "unknown"
+    votes = np.bincount(_hue_state(hue[lit].astype(np.int32)), minlength=4)[:3]
+    if votes.sum() and votes.max() >= MAJORITY * lit.sum():
+        return STATES[int(votes.argmax())]
+    ys, xs = np.nonzero(lit)
+    vertical = (y1 - y0) >= (x1 - x0)
+    along = ys.mean() / (y1 - y0) if vertical else xs.mean() / (x1 - x0)
+    return STATES[min(2, int(along * 3))]

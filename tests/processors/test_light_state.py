@@ -1,0 +1,53 @@
+"""Traffic-light state from the lit lamp: drawn heads of known state."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from drivelake.processors.light_state import light_state
+
+LAMPS_BGR = {"red": (40, 40, 230), "amber": (20, 170, 250), "green": (120, 230, 60)}
+DARK_BGR = (30, 35, 35)
+
+
+def _head(lit: str | None, vertical: bool = True, size_px: int = 60, lamp_bgr=None) -> tuple:
+    """A grey frame with a dark signal head at (100, 50); the `lit` lamp on, the others dim."""
+    frame = np.full((300, 400, 3), 150, np.uint8)
+    long_px, short_px = size_px, size_px // 3
+    w, h = (short_px, long_px) if vertical else (long_px, short_px)
+    cv2.rectangle(frame, (100, 50), (100 + w, 50 + h), DARK_BGR, -1)
+    for k, state in enumerate(("red", "amber", "green")):
+        centre = ((100 + w // 2, 50 + int(h * (k + 0.5) / 3)) if vertical
+                  else (100 + int(w * (k + 0.5) / 3), 50 + h // 2))
+        on = lamp_bgr or LAMPS_BGR[state]
+        colour = on if state == lit else tuple(int(c * 0.25) for c in LAMPS_BGR[state])
+        cv2.circle(frame, centre, max(1, int(short_px * 0.33)), colour, -1, cv2.LINE_AA)
+    return frame, (100.0, 50.0, 100.0 + w, 50.0 + h)
+
+
+@pytest.mark.parametrize("state", ["red", "amber", "green"])
+@pytest.mark.parametrize("vertical", [True, False])
+def test_the_lit_lamp_gives_the_state(state, vertical):
+    frame, box = _head(state, vertical)
+    assert light_state(frame, box) == state
+
+
+def test_a_white_washed_lamp_is_placed_by_its_position():
+    frame, box = _head("green", lamp_bgr=(235, 235, 235))  # no hue left: glare
+    assert light_state(frame, box) == "unknown"  # unsaturated: nothing lit to read
+    frame, box = _head("green", lamp_bgr=(200, 60, 200))  # a magenta cast: hue says nothing
+    assert light_state(frame, box) == "green"  # its place at the bottom does
+
+
+def test_a_dark_or_tiny_head_is_unknown():
+    frame, box = _head(None)
+    assert light_state(frame, box) == "unknown"
+    frame, box = _head("red", size_px=6)
+    assert light_state(frame, box) == "unknown"
+
+
+def test_a_box_reaching_past_the_frame_is_read_inside_it():
+    frame, (x0, y0, x1, y1) = _head("red")
+    assert light_state(frame, (x0, y0 - 80, x1, y1)) == "red"
