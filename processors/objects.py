@@ -13,6 +13,8 @@ none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay b
 the profile gives no hood row, the hood is estimated from the drive's own frames
 (`hood.HoodRows`) and detections on it are dropped when the drive's windows are done. Each
 traffic light's state (red, amber, green, unknown) is read from its lit lamp (`light_state`).
+Vehicles, people and cyclists are tracked across the drive's frames (`tracks`) into
+`object_tracks`; each detection row carries its `track_no`.
 """
 
 from __future__ import annotations
@@ -28,13 +30,14 @@ from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMas
 from drivelake.processors.detectors import Detection, Detector, build_detector
 from drivelake.processors.hood import HoodRows
 from drivelake.processors.light_state import light_state
+from drivelake.processors.tracks import track_rows
 
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
     version: ClassVar[int] = 3
     camera: ClassVar[str] = "scene"
-    tables: ClassVar[tuple[str, ...]] = ("objects",)
+    tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
     defaults: ClassVar[dict[str, Any]] = {"backend": "ssd", "model_path": "", "min_score": 0.3,
                                           "every_n_frames": 1, "upper_crop": 0, "upper_tiles": 0,
@@ -71,7 +74,10 @@ class Objects(Processor):
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         hood_row = self.hood.hood_row_px() if self.hood is not None else None
         rows = self.rows if hood_row is None else off_the_hood(self.rows, hood_row)
-        return {"objects": self.rows_table("objects", rows)}
+        tracks, track_of = track_rows(rows, self.ctx.fps, self.ctx.width_px)
+        rows = [{**row, "track_no": track_of.get(i)} for i, row in enumerate(rows)]
+        return {"objects": self.rows_table("objects", rows),
+                "object_tracks": self.rows_table("object_tracks", tracks)}
 
 
 def off_the_hood(rows: list[dict[str, object]], hood_row_px: float) -> list[dict[str, object]]:

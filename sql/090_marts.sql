@@ -3,6 +3,86 @@
 -- video, head pose not run or failed, or no bounds to measure the zones from); 0 means
 -- measured and none.
 
+-- Tracked road users per usable visit (processors/tracks.py): the vehicles seen at any time in
+-- the visit's window, and those that crossed the ego's path (went from one side of the view
+-- to the other while the ego itself turned less than crossing_max_turn_deg; NULL where
+-- motion did not run, so the turn is not known). NULL where objects did not run.
+CREATE OR REPLACE VIEW int_visit_tracks AS
+WITH ran AS (
+    SELECT participant_id, drive_id, motion_missing IS NULL AS motion_ran
+    FROM int_processor_missing WHERE objects_missing IS NULL
+), t AS (
+    SELECT v.visit_id, v.participant_id, v.drive_id, r.motion_ran, t.track_no, t.first_frame,
+           t.last_frame, (t.first_side, t.last_side) IN (('left', 'right'), ('right', 'left'))
+               AS across
+    FROM int_ok_visits v
+    JOIN ran r USING (participant_id, drive_id)
+    JOIN object_tracks t ON t.participant_id = v.participant_id AND t.drive_id = v.drive_id
+     AND t.kind = 'vehicle' AND t.last_frame >= v.start_frame AND t.first_frame <= v.end_frame
+), turned AS (
+    SELECT t.visit_id, t.track_no, abs(sum(m.yaw_rate_dps) / any_value(d.scene_fps)) AS turn_deg
+    FROM t
+    JOIN drives d USING (participant_id, drive_id)
+    JOIN motion m ON m.participant_id = t.participant_id AND m.drive_id = t.drive_id
+     AND m.frame BETWEEN t.first_frame AND t.last_frame
+    WHERE t.across
+    GROUP BY ALL
+), per_visit AS (
+    SELECT t.visit_id, count(*) AS unique_vehicles,
+           CASE WHEN bool_and(t.motion_ran) THEN
+               count(*) FILTER (WHERE t.across AND u.turn_deg < param('crossing_max_turn_deg'))
+           END AS crossing_vehicles
+    FROM t LEFT JOIN turned u USING (visit_id, track_no)
+    GROUP BY ALL
+)
+SELECT v.visit_id, coalesce(p.unique_vehicles, 0) AS unique_vehicles,
+       CASE WHEN r.motion_ran THEN coalesce(p.crossing_vehicles, 0) END AS crossing_vehicles
+FROM int_ok_visits v
+JOIN ran r USING (participant_id, drive_id)
+LEFT JOIN per_visit p USING (visit_id);
+
+-- What the objects say at entry: people tracked ahead (the crossing in front) within
+-- pedestrian_entry_window_s of entry, the traffic-light state read most often over the
+-- light_state_window_s before entry (NULL where no lamp was read), and whether a halt ended
+-- in that window while it read red. NULL where objects did not run or there is no entry.
+CREATE OR REPLACE VIEW int_visit_entry_objects AS
+WITH e AS (
+    SELECT b.visit_id, v.participant_id, v.drive_id, b.entry_frame, d.scene_fps AS fps
+    FROM bounds b
+    JOIN int_ok_visits v ON v.visit_id = b.visit_id
+    JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
+    JOIN int_processor_missing p ON p.participant_id = v.participant_id
+     AND p.drive_id = v.drive_id
+    WHERE b.entry_frame IS NOT NULL AND p.objects_missing IS NULL
+), people AS (
+    SELECT e.visit_id, count(*) AS n
+    FROM e JOIN object_tracks t ON t.participant_id = e.participant_id
+     AND t.drive_id = e.drive_id AND t.kind = 'person' AND t.side = 'ahead'
+     AND t.last_frame >= e.entry_frame - param('pedestrian_entry_window_s') * e.fps
+     AND t.first_frame <= e.entry_frame + param('pedestrian_entry_window_s') * e.fps
+    GROUP BY ALL
+), lamps AS (
+    SELECT e.visit_id, o.light_state, count(*) AS n
+    FROM e JOIN objects o ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id
+     AND o."class" = 'traffic light' AND o.light_state IN ('red', 'amber', 'green')
+     AND o.frame BETWEEN e.entry_frame - param('light_state_window_s') * e.fps AND e.entry_frame
+    GROUP BY ALL
+), red_frames AS (
+    SELECT e.visit_id, min(o.frame) AS first_red, max(o.frame) AS last_red
+    FROM e JOIN objects o ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id
+     AND o."class" = 'traffic light' AND o.light_state = 'red'
+     AND o.frame <= e.entry_frame
+    GROUP BY ALL
+)
+SELECT e.visit_id, coalesce(pe.n, 0) AS pedestrians_at_entry,
+       (SELECT arg_max(l.light_state, l.n) FROM lamps l WHERE l.visit_id = e.visit_id)
+           AS light_at_approach,
+       EXISTS (SELECT 1 FROM halts h JOIN red_frames r ON r.visit_id = e.visit_id
+               WHERE h.participant_id = e.participant_id AND h.drive_id = e.drive_id
+                 AND h.end_frame BETWEEN r.first_red AND e.entry_frame
+                 AND h.start_frame <= r.last_red) AS halted_at_red
+FROM e LEFT JOIN people pe USING (visit_id);
+
 CREATE OR REPLACE VIEW visit_summary AS
 WITH scans AS (
     SELECT visit_id,
@@ -29,12 +109,16 @@ SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, m.labe
            AS scans_near_entry,
        s.max_yaw_approach_deg, s.max_yaw_inside_deg, s.max_yaw_near_entry_deg,
        z.scans_missing,
+       vt.unique_vehicles, vt.crossing_vehicles, eo.pedestrians_at_entry,
+       eo.light_at_approach, eo.halted_at_red, p.objects_missing,
        coalesce(v.reason, b.reason) AS reason
 FROM visits v
 LEFT JOIN drives d USING (participant_id, drive_id)
 LEFT JOIN marks m USING (mark_id)
 LEFT JOIN bounds b USING (visit_id)
 LEFT JOIN scans s USING (visit_id)
+LEFT JOIN int_visit_tracks vt USING (visit_id)
+LEFT JOIN int_visit_entry_objects eo USING (visit_id)
 LEFT JOIN int_processor_missing p USING (participant_id, drive_id)
 CROSS JOIN LATERAL (  -- the zones are measured from entry: none without bounds
     SELECT coalesce(p.headpose_missing,
@@ -53,7 +137,9 @@ GROUP BY ALL;
 -- Traffic around each visit [4.4]: vehicle boxes (car, bus, truck, motorcycle) per processed
 -- scene frame of the window, those seen side-on (width >= cross_traffic_min_aspect x height)
 -- as cross traffic, and both as moving averages over traffic_window_s of the drive clock.
--- Where the detector ran on every Nth frame only those frames are averaged.
+-- Where the detector ran on every Nth frame only those frames are averaged. Beside them, the
+-- visit's tracked vehicles: how many were seen and how many crossed the ego's path
+-- (int_visit_tracks), the same on every frame row of the visit.
 CREATE OR REPLACE VIEW traffic_density AS
 WITH step AS (
     SELECT participant_id, drive_id, coalesce(max(every_n_frames), 1) AS every_n
@@ -79,8 +165,9 @@ WITH step AS (
     FROM f LEFT JOIN boxes b USING (drive_id, frame)
 )
 SELECT visit_id, participant_id, drive_id, frame, ts_utc, n_vehicles, n_cross,
-       avg(n_vehicles) OVER w AS vehicles_avg, avg(n_cross) OVER w AS cross_traffic_avg
-FROM per_frame
+       avg(n_vehicles) OVER w AS vehicles_avg, avg(n_cross) OVER w AS cross_traffic_avg,
+       t.unique_vehicles, t.crossing_vehicles
+FROM per_frame LEFT JOIN int_visit_tracks t USING (visit_id)
 WINDOW w AS (PARTITION BY visit_id ORDER BY ts_utc
              RANGE BETWEEN to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) PRECEDING
                        AND to_milliseconds(CAST(500 * param('traffic_window_s') AS BIGINT)) FOLLOWING);

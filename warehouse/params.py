@@ -55,6 +55,13 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("traffic_window_s", 1.0, "s", "traffic density is a moving average over this window"),
     Param("cross_traffic_min_aspect", 1.6, "ratio", "a vehicle box this many times wider than "
           "tall is seen side-on: cross traffic", "drivelake"),
+    Param("crossing_max_turn_deg", 20.0, "deg", "a tracked vehicle that went from one side of "
+          "the view to the other crossed the ego's path only if the ego turned less than this "
+          "meanwhile", "drivelake"),
+    Param("light_state_window_s", 3.0, "s", "the light at the approach is the state read most "
+          "often in this long before entry", "drivelake"),
+    Param("pedestrian_entry_window_s", 2.0, "s", "people tracked ahead within this of entry are "
+          "on the crossing at entry", "drivelake"),
     # bounds (4.5)
     Param("light_single_entry_before_m", 15.0, "m", "entry this far before passing a single array"),
     Param("light_single_exit_after_m", 15.0, "m", "exit this far after passing a single array"),

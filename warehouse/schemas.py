@@ -256,6 +256,7 @@ OBJECTS = TableSpec(
         ("y1_px", pa.float32()),
         # traffic lights: red | amber | green | unknown (lamp not readable); NULL otherwise
         ("light_state", pa.string()),
+        ("track_no", pa.int32()),  # its object_tracks row; NULL: signage, or too short to track
         ("detector", pa.string()),
         ("every_n_frames", pa.int16()),  # the detector ran on every Nth frame (1 = all)
         *PROVENANCE,
@@ -287,9 +288,31 @@ HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so v
     ),
 )
 
+OBJECT_TRACKS = TableSpec(
+    name="object_tracks",
+    version=1,
+    sort_keys=DRIVE_KEYS + ("track_no",),
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("drive_id", pa.string()),
+        ("track_no", pa.int32()),
+        ("kind", pa.string()),  # vehicle | person | cyclist
+        ("class", pa.string()),  # the group's class with the largest summed score
+        ("first_frame", pa.int64()),  # scene frames of its first and last detection
+        ("last_frame", pa.int64()),
+        ("n_detections", pa.int32()),
+        ("max_height_px", pa.float32()),
+        ("side", pa.string()),  # left | ahead | right of the frame's middle fifth (median)
+        ("first_side", pa.string()),  # the same at its first and last detection
+        ("last_side", pa.string()),
+        *PROVENANCE,
+        required=DRIVE_KEYS + ("track_no",),
+    ),
+)
+
 TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
     DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS,
-    OBJECTS, HEADPOSE)}
+    OBJECTS, OBJECT_TRACKS, HEADPOSE)}
 
 
 def spec(name: str) -> TableSpec:

@@ -1,0 +1,149 @@
+"""Road users tracked across frames: one track per vehicle, person or cyclist seen in a drive.
+
+Association in the manner of ByteTrack (Zhang et al., 2022), per group (vehicle = car, bus,
+truck, motorcycle; person; cyclist = bicycle), frame by frame:
+1. each open track's box is carried forward by its velocity (a smoothed per-frame change of
+   its corners) to the frame at hand;
+2. confident detections (score >= 0.5) are matched to those boxes by IoU with the assignment
+   solver (scipy's `linear_sum_assignment` on 1 - IoU), a pair counting at IoU >= 0.2;
+3. the weaker detections are matched the same way to the tracks still unmatched, so a car
+   fading into glare keeps its track instead of starting a new one;
+4. a confident detection left over opens a track; a track unseen for 1 s is closed.
+Tracks with fewer than 3 detections are dropped as noise. Gaps from `every_n_frames` or a
+wiper are bridged by the prediction.
+
+No maintained tracker fits beside our dependencies (supervision dropped its ByteTrack;
+`trackers` needs the non-headless OpenCV; norfair pins numpy 1.x), so the association is ours.
+
+Per track: its first and last frame, class (the group's class with the largest summed score),
+side of the road (where its median box centre lies: left or right of the middle fifth of the
+frame, else ahead) and the side at its first and last detection. A track that went from left
+to right or back crossed the ego's path; that is read in the image, so the `traffic_density`
+view counts it only where the ego's own heading changed little meanwhile (when the ego turns,
+parked cars sweep across the view too).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+GROUPS: Final = {"car": "vehicle", "bus": "vehicle", "truck": "vehicle",
+                 "motorcycle": "vehicle", "person": "person", "bicycle": "cyclist"}
+HIGH_SCORE: Final = 0.5
+MIN_IOU: Final = 0.2
+MAX_LOST_S: Final = 1.0
+MIN_DETECTIONS: Final = 3
+VELOCITY_KEEP: Final = 0.6  # smoothing of the per-frame corner change
+MIDDLE_SHARE: Final = 0.2  # the middle fifth of the frame is "ahead"
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of every box in a (n, 4) against every box in b (m, 4), (x0, y0, x1, y1)."""
+    x0 = np.maximum(a[:, None, 0], b[None, :, 0])
+    y0 = np.maximum(a[:, None, 1], b[None, :, 1])
+    x1 = np.minimum(a[:, None, 2], b[None, :, 2])
+    y1 = np.minimum(a[:, None, 3], b[None, :, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-9)
+
+
+@dataclass
+class Track:
+    group: str
+    box: np.ndarray  # last seen (x0, y0, x1, y1)
+    last_frame: int
+    rows: list[int] = field(default_factory=list)  # indices of the detection rows it holds
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    def predicted(self, frame: int) -> np.ndarray:
+        return self.box + self.velocity * (frame - self.last_frame)
+
+    def take(self, frame: int, box: np.ndarray, row: int) -> None:
+        step = (box - self.box) / max(frame - self.last_frame, 1)
+        self.velocity = VELOCITY_KEEP * self.velocity + (1 - VELOCITY_KEEP) * step
+        self.box, self.last_frame = box, frame
+        self.rows.append(row)
+
+
+def _match(tracks: list[Track], frame: int, boxes: np.ndarray,
+           rows: list[int]) -> tuple[list[tuple[int, int]], list[int]]:
+    """(track index, row position) pairs at IoU >= MIN_IOU, and the row positions unmatched."""
+    if not tracks or not rows:
+        return [], list(range(len(rows)))
+    predicted = np.stack([t.predicted(frame) for t in tracks])
+    overlap = iou_matrix(predicted, boxes[rows])
+    ti, di = linear_sum_assignment(1.0 - overlap)
+    pairs = [(int(t), int(d)) for t, d in zip(ti, di, strict=True) if overlap[t, d] >= MIN_IOU]
+    matched = {d for _t, d in pairs}
+    return pairs, [d for d in range(len(rows)) if d not in matched]
+
+
+def track(detections: list[dict[str, Any]], fps: float) -> list[list[int]]:
+    """Group detection rows (`frame`, `class`, `score`, `x0_px` .. `y1_px`, in frame order)
+    into tracks: per track, the indices of its rows (see the module note)."""
+    max_lost = max(1, round(MAX_LOST_S * fps))
+    boxes = np.array([[d["x0_px"], d["y0_px"], d["x1_px"], d["y1_px"]] for d in detections],
+                     dtype=float).reshape(-1, 4)
+    by_frame: dict[int, list[int]] = defaultdict(list)
+    for i, d in enumerate(detections):
+        if d["class"] in GROUPS:
+            by_frame[int(d["frame"])].append(i)
+    open_tracks: list[Track] = []
+    done: list[Track] = []
+    for frame in sorted(by_frame):
+        still = [t for t in open_tracks if frame - t.last_frame <= max_lost]
+        done += [t for t in open_tracks if frame - t.last_frame > max_lost]
+        open_tracks = still
+        for group in {GROUPS[detections[i]["class"]] for i in by_frame[frame]}:
+            here = [i for i in by_frame[frame] if GROUPS[detections[i]["class"]] == group]
+            strong = [i for i in here if detections[i]["score"] >= HIGH_SCORE]
+            weak = [i for i in here if detections[i]["score"] < HIGH_SCORE]
+            mine = [t for t in open_tracks if t.group == group]
+            pairs, left = _match(mine, frame, boxes, strong)
+            for t, d in pairs:
+                mine[t].take(frame, boxes[strong[d]], strong[d])
+            rest = [t for k, t in enumerate(mine) if k not in {p for p, _ in pairs}]
+            for t, d in _match(rest, frame, boxes, weak)[0]:
+                rest[t].take(frame, boxes[weak[d]], weak[d])
+            for d in left:
+                new = Track(group, boxes[strong[d]], frame)
+                new.rows.append(strong[d])
+                open_tracks.append(new)
+    return [t.rows for t in done + open_tracks if len(t.rows) >= MIN_DETECTIONS]
+
+
+def side_of(centre_x_share: float) -> str:
+    if centre_x_share < 0.5 - MIDDLE_SHARE / 2:
+        return "left"
+    return "right" if centre_x_share > 0.5 + MIDDLE_SHARE / 2 else "ahead"
+
+
+def track_rows(detections: list[dict[str, Any]], fps: float, width_px: int
+               ) -> tuple[list[dict[str, Any]], dict[int, int]]:
+    """The `object_tracks` rows (without keys) and, per detection row index, its track_no."""
+    out, track_of = [], {}
+    tracks = sorted(track(detections, fps), key=lambda rows: (detections[rows[0]]["frame"],
+                                                               rows[0]))
+    for no, rows in enumerate(tracks):
+        dets = [detections[i] for i in rows]
+        score_of: dict[str, float] = defaultdict(float)
+        for d in dets:
+            score_of[d["class"]] += float(d["score"])
+        centres = np.array([(d["x0_px"] + d["x1_px"]) / 2 for d in dets]) / width_px
+        sides = [side_of(c) for c in centres]
+        out.append({"track_no": no, "kind": GROUPS[dets[0]["class"]],
+                    "class": max(score_of, key=score_of.get),
+                    "first_frame": int(dets[0]["frame"]), "last_frame": int(dets[-1]["frame"]),
+                    "n_detections": len(dets),
+                    "max_height_px": float(max(d["y1_px"] - d["y0_px"] for d in dets)),
+                    "side": side_of(float(np.median(centres))),
+                    "first_side": sides[0], "last_side": sides[-1]})
+        track_of.update({i: no for i in rows})
+    return out, track_of

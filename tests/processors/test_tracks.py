@@ -1,0 +1,76 @@
+"""Tracking detections across frames: synthetic road users with known identities."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drivelake.processors.tracks import iou_matrix, side_of, track, track_rows
+
+W = 960
+
+
+def _det(frame, cls, x0, y0, w, h, score=0.8):
+    return {"frame": frame, "class": cls, "score": score, "x0_px": float(x0),
+            "y0_px": float(y0), "x1_px": float(x0 + w), "y1_px": float(y0 + h)}
+
+
+def _scene(gaps=(), weak=(), frames=60):
+    """A car crossing left to right at 12 px/frame, a parked car on the right growing as the
+    ego nears it, and a pedestrian standing ahead; `gaps` frames lose every detection, and in
+    `weak` frames the crossing car scores 0.3."""
+    rows = []
+    for f in range(frames):
+        if f in gaps:
+            continue
+        rows.append(_det(f, "car", 100 + 12 * f, 300, 80, 50, 0.3 if f in weak else 0.8))
+        rows.append(_det(f, "truck" if f % 7 == 0 else "car", 700 + 2 * f, 320 - f, 40 + f,
+                         30 + f // 2))
+        rows.append(_det(f, "person", 470, 280, 20, 50, 0.6))
+    return rows
+
+
+def test_iou_matrix():
+    a = np.array([[0, 0, 10, 10], [0, 0, 10, 10]], float)
+    b = np.array([[5, 0, 15, 10]], float)
+    assert np.allclose(iou_matrix(a, b), np.full((2, 1), 50 / 150))
+
+
+def test_each_road_user_is_one_track_with_its_class_and_sides():
+    rows = _scene()
+    tracks, track_of = track_rows(rows, fps=30.0, width_px=W)
+    assert len(tracks) == 3 and len(track_of) == len(rows)
+    by_group = {(t["kind"], t["side"]): t for t in tracks}
+    crossing = by_group[("vehicle", "ahead")]
+    assert (crossing["first_side"], crossing["last_side"]) == ("left", "right")
+    parked = by_group[("vehicle", "right")]
+    assert parked["class"] == "car" and parked["n_detections"] == 60  # a truck label now and then
+    assert by_group[("person", "ahead")]["first_frame"] == 0
+
+
+def test_a_gap_of_lost_frames_is_bridged_by_the_motion():
+    rows = _scene(gaps=set(range(20, 26)))  # a wiper hides everything for 6 frames
+    assert len(track(rows, fps=30.0)) == 3
+
+
+def test_weak_detections_keep_a_track_but_do_not_start_one():
+    rows = _scene(weak=set(range(10, 40)))
+    assert len(track(rows, fps=30.0)) == 3
+    lone = [_det(f, "car", 500, 100, 30, 20, 0.3) for f in range(10)]
+    assert track(lone, fps=30.0) == []
+
+
+def test_a_track_unseen_for_a_second_is_closed_and_a_new_one_opens():
+    rows = [_det(f, "car", 400, 300, 60, 40) for f in [*range(10), *range(50, 60)]]
+    assert [len(t) for t in track(rows, fps=30.0)] == [10, 10]
+
+
+def test_two_detections_are_noise_not_a_track():
+    assert track([_det(f, "car", 400, 300, 60, 40) for f in range(2)], fps=30.0) == []
+
+
+def test_signage_is_not_tracked():
+    assert track([_det(f, "stop sign", 400, 300, 60, 60) for f in range(10)], fps=30.0) == []
+
+
+def test_sides_of_the_frame():
+    assert [side_of(x) for x in (0.1, 0.45, 0.55, 0.61)] == ["left", "ahead", "ahead", "right"]
