@@ -7,7 +7,9 @@ then, on one core: decode-only of both videos (luma, and to BGR as the colour pr
 the engine's whole-drive job with every processor (objects, stoplines, motion on the scene;
 headpose on the cabin), and each processor alone on 150 pre-decoded frames. Prints frames/s,
 the ratio to decode-only and the real-time factor (video seconds per wall second, both cameras),
-and the lake's bytes per video frame per table against the videos' bytes per frame.
+and the lake's bytes per video frame per table against the videos' bytes per frame. Last, the
+same drive twice (as two participants) through `drivelake process --full --workers 2`: the
+machine's real-time factor with both cores busy, against the same two drives' decode-only.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from benchmarks.ingest_throughput import clip_from_args, decode_only
 from drivelake.ingest.pipeline import ingest
 from drivelake.media.video import iter_frames
 from drivelake.processors.base import DriveContext
-from drivelake.processors.engine import plan, process_drive
+from drivelake.processors.engine import plan, process_drive, run
 from drivelake.processors.registry import PROCESSORS
 from drivelake.warehouse import Lake
 
@@ -81,6 +83,23 @@ def main() -> None:
             lake.write_drive(table, data, job.participant_id, job.drive_date, job.drive_id)
     storage(lake, scene + cabin, n_s + n_c)
     shutil.rmtree(lake.root)
+    two_workers(participant, 2 * video_s, 2 * (t_s + t_c))
+
+
+def two_workers(participant: Path, video_s: float, decode_s: float) -> None:
+    """The clip as two participants' drives through the engine on two worker processes."""
+    src = Path(tempfile.mkdtemp(prefix="drivelake_bench_two_"))
+    for pid in ("P01", "P02"):
+        shutil.copytree(participant, src / pid)
+    lake = Lake(src / "lake")
+    ingest(src, lake, progress=False, echo=lambda _l: None)
+    t0 = time.perf_counter()
+    failed = run(lake, full=True, workers=2, echo=lambda _l: None, progress=False)
+    t_run = time.perf_counter() - t0
+    print(f"two drives, --workers 2 (whole machine): {t_run:.1f} s for {video_s:.0f} s of video "
+          f"= {video_s / t_run:.2f}x real time (both cameras; luma decode-only on one core "
+          f"{video_s / decode_s:.1f}x); {failed} failed; includes the derived tables")
+    shutil.rmtree(src)
 
 
 def storage(lake: Lake, videos: list[Path], n_frames: int) -> None:

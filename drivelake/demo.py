@@ -26,7 +26,7 @@ STAMP: Final = "demo.json"
 # the demo's processor settings, written into each participant's profile: the COCO detector on
 # every 3rd scene frame (the signage rule accounts for it) with a second pass on the upper
 # centre, where small traffic lights vanish at the detector's 300x300 input
-PROFILE_OVERRIDES: Final = "\n[processors.objects]\nevery_n_frames = 3\nupper_crop = 1\n"
+PROFILE_OVERRIDES: Final = ""  # the demo runs the processors' defaults
 
 
 def _models_if_needed() -> None:

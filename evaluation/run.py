@@ -26,7 +26,11 @@ from drivelake.evaluation.measures import (
     measures,
     spurious_bounds,
 )
-from drivelake.evaluation.objects import light_state_agreement, object_recall
+from drivelake.evaluation.objects import (
+    light_state_agreement,
+    object_recall,
+    unique_vehicle_counts,
+)
 from drivelake.evaluation.scans import Scan, Zones, scan_measures
 from drivelake.evaluation.stoplines import stopline_measures
 from drivelake.evaluation.truth import (
@@ -266,6 +270,13 @@ def evaluate(lake: Lake, truth_path: str | Path,
         report["objects"] = object_recall(boxes.to_pylist(), found, _looked_at(con), heights)
         if "light_state" in boxes.column_names:
             report["light_state"] = light_state_agreement(boxes.to_pylist(), found, heights)
+    if (users := load_beside(truth_path, "road_users")) is not None:
+        report["vehicle_counts"] = unique_vehicle_counts(
+            users.to_pylist(), records(con, "SELECT * FROM object_tracks"),
+            records(con, "SELECT drive_id, visit_id, start_frame, end_frame FROM int_ok_visits "
+                         "WHERE drive_id IN (SELECT drive_id FROM runs WHERE step = 'objects' "
+                         "AND status = 'ok')"),
+            dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()))
     if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
         report["headpose"] = _headpose(con, truth_headpose)
     if (truth_scans := load_beside(truth_path, "scans")) is not None:
@@ -329,6 +340,10 @@ def step_lines(report: dict[str, Any]) -> list[str]:
                      f"{bins['all']['n_boxes']}; "
                      + ", ".join(f"{k} px {_pct(v['recall'])} of {v['n_boxes']}"
                                  for k, v in bins.items() if k != "all"))
+    if (vc := report.get("vehicle_counts")) is not None and vc["n_visits"]:
+        lines.append(f"unique vehicles per visit (tracked vs truth): within +-1 on "
+                     f"{_pct(vc['within_one'])} of {vc['n_visits']} visits, mean abs difference "
+                     f"{_num(vc['mean_abs_diff'])}")
     if (ls := report.get("light_state")) is not None and ls["n_boxes"]:
         lines.append(f"traffic-light state: {_pct(ls['agreement'])} of {ls['n_boxes']} detected "
                      f"heads >= 20 px read as the truth, {_pct(ls['unknown'])} unknown; "

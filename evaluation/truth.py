@@ -144,11 +144,14 @@ def load_signage_boxes(path: str | Path) -> pa.Table | None:
     return None if found is None else _read(found, BOX_COLUMNS)
 
 
-BESIDE_COLUMNS: Final = {"headpose": HEADPOSE_COLUMNS, "scans": SCAN_COLUMNS}
+ROAD_USER_COLUMNS: Final = ("drive_id", "frame", "user_id", "kind", "x0_px", "y0_px", "x1_px",
+                             "y1_px")
+BESIDE_COLUMNS: Final = {"headpose": HEADPOSE_COLUMNS, "scans": SCAN_COLUMNS,
+                         "road_users": ROAD_USER_COLUMNS}
 
 
 def load_beside(path: str | Path, stem: str) -> pa.Table | None:
-    """An optional truth table beside the visits file (`headpose`, `scans`), checked for its
-    columns; None where there is none."""
+    """An optional truth table beside the visits file (`headpose`, `scans`, `road_users`),
+    checked for its columns; None where there is none."""
     found = _beside(path, stem)
     return None if found is None else _read(found, BESIDE_COLUMNS[stem])

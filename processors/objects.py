@@ -1,8 +1,9 @@
 """Traffic objects [paper 4.4]: a COCO detector on scene frames -> the `objects` table.
 
-The default detector ships inside a registry package and runs offline (SSD-MobileNet-v2 in
-OpenCV DNN); `[processors.objects] backend = "yolo"` with `model_path` plugs in a user's
-Ultralytics ONNX export, `backend = "yolox"` a YOLOX export. `every_n_frames` thins the frames
+The default detector is YOLOX-Nano, shipped in the repository with its licence
+(`processors/models/SOURCE.md`); `backend = "ssd"` selects SSD-MobileNet-v2 from a registry
+package (OpenCV DNN), `backend = "yolo"` with `model_path` a user's Ultralytics ONNX export and
+`backend = "yolox"` with `model_path` another YOLOX export. `every_n_frames` thins the frames
 (stored on each row; the signage rule then counts each detection frame N times, and a sign
 leaves the view N frames after it was last seen), `upper_crop = 1` adds a pass on the
 upper-central part of the frame for small, distant traffic lights, `upper_tiles = N` instead
@@ -27,7 +28,7 @@ import pyarrow as pa
 from drivelake.ingest.profile import CameraSpec
 from drivelake.processors.base import DriveContext, Processor
 from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMask
-from drivelake.processors.detectors import Detection, Detector, build_detector
+from drivelake.processors.detectors import MIN_SCORE, Detection, Detector, build_detector
 from drivelake.processors.hood import HoodRows
 from drivelake.processors.light_state import light_state
 from drivelake.processors.tracks import track_rows
@@ -39,9 +40,12 @@ class Objects(Processor):
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
-    defaults: ClassVar[dict[str, Any]] = {"backend": "ssd", "model_path": "", "min_score": 0.3,
-                                          "every_n_frames": 1, "upper_crop": 0, "upper_tiles": 0,
-                                          "estimate_hood": 1}
+    # chosen on measures (docs/performance.md): YOLOX-Nano with 3 upper tiles on every 3rd
+    # frame finds more signal heads than the SSD with its upper crop on every 3rd, at under
+    # half its cost; tracks bridge the frames between
+    defaults: ClassVar[dict[str, Any]] = {
+        "backend": "yolox", "model_path": "", "min_score": MIN_SCORE, "every_n_frames": 3,
+        "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1}
 
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:

@@ -13,10 +13,19 @@ from typing import Final
 
 import numpy as np
 
-from drivelake.processors.detectors import N_COCO, YOLO_IDS, Detection, letterbox_canvas, nms
+from drivelake.processors.detectors import (
+    MIN_SCORE,
+    N_COCO,
+    YOLO_IDS,
+    Detection,
+    letterbox_canvas,
+    nms,
+)
 from drivelake.processors.model_cache import ModelError, cpu_session, require
 
 STRIDES: Final = (8, 16, 32)
+PACKAGED: Final = Path(__file__).with_name("models") / "yolox_nano.onnx"  # see models/SOURCE.md
+PACKAGED_SHA256: Final = "695e750a5d5754bb5a8d5325643b59282191a7e7a564e435a415fd3c578eab14"
 
 
 def anchor_grid(input_px: int) -> tuple[np.ndarray, np.ndarray]:
@@ -47,7 +56,7 @@ def decode_yolox(pred: np.ndarray, cells: np.ndarray, strides: np.ndarray,
 class YoloxOnnx:
     """A YOLOX COCO export (e.g. YOLOX-Nano at 416 px) as the traffic-object detector."""
 
-    def __init__(self, model_path: str | Path, min_score: float = 0.3):
+    def __init__(self, model_path: str | Path = PACKAGED, min_score: float = MIN_SCORE):
         path = require(Path(model_path), "YOLOX model")
         try:
             self._session = cpu_session(path)

@@ -61,3 +61,25 @@ def test_light_state_agreement_counts_detected_heads_of_20_px_and_more():
     assert report["n_boxes"] == 3 and report["agreement"] == pytest.approx(2 / 3)
     assert report["unknown"] == pytest.approx(1 / 3)
     assert report["confusion"] == {"red": {"red": 1, "unknown": 1}, "green": {"green": 1}}
+
+
+def test_unique_vehicle_counts_per_visit_window():
+    from drivelake.evaluation.objects import unique_vehicle_counts
+
+    def user(frame, uid, h=30, kind="car"):
+        return {"drive_id": "d", "frame": frame, "user_id": uid, "kind": kind,
+                "x0_px": 0, "y0_px": 0, "x1_px": 40, "y1_px": h}
+
+    truth = ([user(f, "a") for f in range(0, 40)] + [user(f, "b") for f in range(30, 35)]
+             + [user(f, "c", h=5) for f in range(0, 40)]  # too small at 540 rows (10 at 1080)
+             + [user(f, "p", kind="pedestrian") for f in range(0, 40)])
+    tracks = [{"drive_id": "d", "kind": "vehicle", "first_frame": 2, "last_frame": 38,
+               "max_height_px": 30.0},
+              {"drive_id": "d", "kind": "vehicle", "first_frame": 500, "last_frame": 600,
+               "max_height_px": 30.0}]
+    windows = [{"drive_id": "d", "visit_id": "v1", "start_frame": 0, "end_frame": 100},
+               {"drive_id": "d", "visit_id": "v2", "start_frame": 400, "end_frame": 700}]
+    report = unique_vehicle_counts(truth, tracks, windows, {"d": 540})
+    assert report["visits"] == [{"visit_id": "v1", "truth": 1, "tracked": 1},
+                                {"visit_id": "v2", "truth": 0, "tracked": 1}]
+    assert report["within_one"] == 1.0 and report["mean_abs_diff"] == 0.5

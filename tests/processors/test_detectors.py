@@ -136,3 +136,21 @@ def test_a_model_of_another_layout_is_refused_naming_the_file(tmp_path):
     (tmp_path / "junk.onnx").write_bytes(b"not a model")
     with pytest.raises(ModelError, match=r"junk\.onnx: not a usable ONNX model"):
         YoloxOnnx(tmp_path / "junk.onnx")
+
+
+def test_the_packaged_yolox_is_the_recorded_file_and_the_default():
+    from drivelake.processors.model_cache import sha256_of
+    from drivelake.processors.objects import Objects, detector_for
+    from drivelake.processors.yolox import PACKAGED, PACKAGED_SHA256
+
+    assert sha256_of(PACKAGED) == PACKAGED_SHA256
+    assert detector_for(Objects.defaults).name == "yolox-onnx:yolox_nano.onnx+3-upper-tiles"
+
+
+def test_packaged_yolox_finds_the_cars_on_the_nextbase_frame():
+    from drivelake.processors.yolox import YoloxOnnx
+
+    image = cv2.imread(str(need_real(NEXTBASE_JPG)))
+    cars = [d for d in YoloxOnnx().detect(image) if d.cls == "car"]
+    lead = max(cars, key=lambda d: (d.x1_px - d.x0_px) * (d.y1_px - d.y0_px))
+    assert 900 < (lead.x0_px + lead.x1_px) / 2 < 1150 and 650 < (lead.y0_px + lead.y1_px) / 2 < 780

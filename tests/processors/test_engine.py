@@ -77,8 +77,13 @@ def test_unknown_processor_name_is_refused(lake):
 def test_objects_processor_writes_detections_with_the_detector_named(lake):
     assert run(lake, only=["objects"], echo=lambda _l: None, progress=False) == 0
     con = connect(lake)
-    detectors = con.execute("SELECT DISTINCT detector FROM objects").fetchall()
-    assert detectors in ([], [("ssd-mobilenet-v2-coco",)])  # the sim has no cars yet
+    detectors = con.execute("SELECT DISTINCT detector, every_n_frames FROM objects").fetchall()
+    assert detectors == [("yolox-onnx:yolox_nano.onnx+3-upper-tiles", 3)]
+    assert con.execute("SELECT count(*) FROM objects WHERE frame % 3 <> 0").fetchone() == (0,)
+    tracked = con.execute("SELECT count(*), min(n_detections) FROM object_tracks").fetchone()
+    linked = con.execute("SELECT count(DISTINCT (drive_id, track_no)) FROM objects "
+                         "WHERE track_no IS NOT NULL").fetchone()
+    assert tracked[0] == linked[0] and (tracked[0] == 0 or tracked[1] >= 3)
     assert con.execute("SELECT count(*) FROM runs WHERE step = 'objects' AND status = 'ok'"
                        ).fetchone() == (2,)
 
