@@ -1,4 +1,5 @@
-"""The default object detector on real footage (../shared/realdata), cleaned as `objects` is.
+"""The default object detector on real footage (../shared/realdata), cleaned as `objects` is,
+and on a simulated night approach to a stop sign.
 
 - Udacity `test_video.mp4` (1280x720, 25 fps, 38 frames): a highway; a black and a white car
   ahead on our carriageway in every frame, far cars a few pixels tall, and (from frame ~20)
@@ -13,6 +14,7 @@
 from __future__ import annotations
 
 import cv2
+import numpy as np
 import pytest
 
 from drivelake.evaluation.objects import iou
@@ -69,3 +71,25 @@ def test_the_apolloscape_hood_estimate_lies_on_the_hood(apollo_frames):
         rows.add(k, cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
     row = rows.hood_row_px()
     assert row is not None and APOLLO_HOOD_PX[0][1] <= row <= 1534 * 0.97  # on it, not past it
+
+
+def test_a_stop_sign_at_night_is_missed_by_the_full_frame_pass_and_found_by_the_tiles():
+    """The simulator's night approach (headlights, dark sky, sensor noise) to a stop sign 8-16 m
+    ahead at 1920x1080: YOLOX-Nano on the whole frame finds none; the default adds 3 tiles
+    across the upper frame (the right one at 2.7x the scale: the paper's right-half second
+    pass) and finds it on the right half every time."""
+    from drivelake.processors.yolox import YoloxOnnx
+    from drivelake.sim.lighting import Lighting
+    from drivelake.sim.scene import SceneCamera, SceneRenderer
+    from drivelake.sim.world import Intersection
+
+    camera = SceneCamera(1920, 1080)
+    sign = Intersection("S", 80.0, 88.0, True, 1.0, "stop_sign")
+    night = Lighting("night", 0.15, 0.85, 0.0, 4.0, 0.3, (1.0, 1.0, 1.05))
+    renderer = SceneRenderer(camera, np.random.default_rng(0), [sign], lighting=night)
+    default = detector_for(Objects.defaults)
+    for ahead_m in (8.0, 12.0, 16.0):
+        frame = renderer.render(80.0 - 0.3 - ahead_m)
+        assert not [d for d in YoloxOnnx().detect(frame) if d.cls == "stop sign"], ahead_m
+        signs = [d for d in default.detect(frame) if d.cls == "stop sign"]
+        assert len(signs) == 1 and signs[0].x0_px > 960, ahead_m
