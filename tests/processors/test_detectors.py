@@ -154,3 +154,14 @@ def test_packaged_yolox_finds_the_cars_on_the_nextbase_frame():
     cars = [d for d in YoloxOnnx().detect(image) if d.cls == "car"]
     lead = max(cars, key=lambda d: (d.x1_px - d.x0_px) * (d.y1_px - d.y0_px))
     assert 900 < (lead.x0_px + lead.x1_px) / 2 < 1150 and 650 < (lead.y0_px + lead.y1_px) / 2 < 780
+
+
+def test_a_box_cut_by_a_tile_edge_is_left_to_the_whole_frame_pass():
+    from drivelake.processors.detectors import UpperTiles, tile_detections
+
+    image = np.zeros((400, 1200, 3), np.uint8)
+    image[100:300, 1000:1060, 2] = 255  # crosses the tiles' bottom edge at row 240
+    assert _FixedSize().detect(image[:240, 700:])  # the tile alone sees its top 140 rows
+    assert tile_detections(_FixedSize(), image, 700, 1200, 240) == []  # cut: dropped
+    [whole] = UpperTiles(_FixedSize(), 3).detect(image)  # the whole-frame pass finds it whole
+    assert (whole.y0_px, whole.y1_px) == (100, 300)
