@@ -66,7 +66,8 @@ def drive_window(con, drive_id: str) -> Window:
 
 
 QUERIES = {
-    "objects": """SELECT frame, "class", score, x0_px, y0_px, x1_px, y1_px FROM objects
+    "objects": """SELECT frame, "class", score, x0_px, y0_px, x1_px, y1_px, light_state,
+                         track_no FROM objects
                   WHERE drive_id = $d AND frame BETWEEN $a AND $b ORDER BY frame, det_no""",
     "stopline_peaks": """SELECT frame, row_px, angle_deg FROM stopline_peaks
                          WHERE drive_id = $d AND frame BETWEEN $a AND $b ORDER BY frame""",

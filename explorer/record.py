@@ -82,11 +82,20 @@ def _scalars(rec: rr.RecordingStream, path: str, ts_s: np.ndarray, values: np.nd
                          columns=rr.Scalars.columns(scalars=values[ok].astype(np.float64)))
 
 
+def object_label(row: dict[str, Any]) -> str:
+    """`car #3 0.81`: class, track (where tracked), the lamp's state for lights, score."""
+    parts = [row["class"]]
+    if row.get("track_no") is not None:
+        parts.append(f"#{row['track_no']}")
+    if row.get("light_state"):
+        parts.append(row["light_state"])
+    return " ".join([*parts, f"{row['score']:.2f}"])
+
+
 def _scene_overlays(rec: rr.RecordingStream, data: ExplorerData, shown: np.ndarray) -> None:
     f = data.frames["scene"]
     _per_frame_boxes(rec, "scene/video/objects", shown, data.tables["objects"], f, "scene",
-                     lambda r: f"{r['class']} {r['score']:.2f}",
-                     lambda r: CLASS_COLOURS.get(r["class"], (200, 200, 200)))
+                     object_label, lambda r: CLASS_COLOURS.get(r["class"], (200, 200, 200)))
     scene = load_profile(data.drive["profile_file"]).camera("scene")
     if scene.stopline_box_px is not None:
         x0, y0, x1, y1 = scene.box("stopline", "scene", data.drive["scene_width_px"],

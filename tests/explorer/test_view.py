@@ -149,3 +149,12 @@ def test_serve_listens_on_localhost_only(visit_lake, tmp_path):
             p.kill()
         proc.kill()
         proc.wait()
+
+
+def test_object_labels_name_the_track_and_the_lamp():
+    from drivelake.explorer.record import object_label
+
+    assert object_label({"class": "car", "score": 0.812, "track_no": 3,
+                         "light_state": None}) == "car #3 0.81"
+    assert object_label({"class": "traffic light", "score": 0.5, "track_no": None,
+                         "light_state": "red"}) == "traffic light red 0.50"
