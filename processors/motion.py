@@ -104,9 +104,18 @@ def odometer_speed_mps(ctx: DriveContext, frame: int, half_window_s: float = 0.5
     return float(speed) if np.isfinite(speed) else float(ctx.frame_speed_mps[frame])
 
 
+def heading_change_deg(frames: np.ndarray, yaw_dps: np.ndarray, fps: float) -> float:
+    """|The heading change| over consecutive processed frames: the yaw rate integrated over
+    the time between them (NaN rates, unmeasured frames, count as no turn)."""
+    if len(frames) < 2:
+        return 0.0
+    rates = np.nan_to_num(np.asarray(yaw_dps, float)[:-1])
+    return float(abs(np.sum(rates * np.diff(np.asarray(frames, float)) / fps)))
+
+
 class Motion(Processor):
     name: ClassVar[str] = "motion"
-    version: ClassVar[int] = 4
+    version: ClassVar[int] = 5
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
     defaults: ClassVar[dict[str, float]] = {
@@ -203,6 +212,8 @@ class Motion(Processor):
                 merged = {**top, "start_frame": prev["start_frame"], "end_frame": turn["end_frame"],
                           "start_ts_utc": prev["start_ts_utc"], "end_ts_utc": turn["end_ts_utc"]}
                 merged["span_m"] = float(dist[merged["end_frame"]] - dist[merged["start_frame"]])
+                merged["heading_change_deg"] = (prev["heading_change_deg"]
+                                                + turn["heading_change_deg"])
                 out[-1] = merged
             else:
                 out.append(turn)
@@ -226,8 +237,8 @@ class Motion(Processor):
         for peak, lo, hi in zip(peaks, left, right, strict=True):
             if peak < edge or peak >= len(frames) - edge:
                 continue
-            start = int(frames[int(math.floor(lo))])
-            end = int(frames[int(math.ceil(hi))])
+            ilo, ihi = int(math.floor(lo)), int(math.ceil(hi))
+            start, end = int(frames[ilo]), int(frames[ihi])
             top = int(frames[peak])
             span = float(ctx.frame_dist_m[end] - ctx.frame_dist_m[start])
             speed = odometer_speed_mps(ctx, top)
@@ -239,5 +250,7 @@ class Motion(Processor):
                         "peak_ts_utc": utc(ctx.frame_ts_s[top]),
                         "end_ts_utc": utc(ctx.frame_ts_s[end]),
                         "peak_height": float(strength[peak]), "span_m": span,
-                        "peak_speed_mps": speed})
+                        "peak_speed_mps": speed,
+                        "heading_change_deg": heading_change_deg(frames[ilo:ihi + 1],
+                                                                 yaw_dps[ilo:ihi + 1], ctx.fps)})
         return out

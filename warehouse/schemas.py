@@ -217,7 +217,7 @@ MOTION = TableSpec(
 
 TURNS = TableSpec(
     name="turns",
-    version=1,
+    version=2,
     sort_keys=DRIVE_KEYS + ("turn_no",),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -233,6 +233,7 @@ TURNS = TableSpec(
         ("peak_height", pa.float32()),  # normalised |M1| at the peak
         ("span_m", pa.float64()),  # distance travelled from start to end
         ("peak_speed_mps", pa.float32()),
+        ("heading_change_deg", pa.float32()),  # |integrated yaw rate| from start to end
         *PROVENANCE,
         required=DRIVE_KEYS + ("turn_no",),
     ),

@@ -146,3 +146,15 @@ def test_sparse_frames_take_their_own_time_steps_for_the_yaw_rate():
     yaw = motion.finish([(0, 4)])["motion"].column("yaw_rate_dps").to_numpy()
     per_step = np.degrees(np.arctan(-60.0 / (W / 2)))  # the view slid left 60 px: right turn
     assert yaw == pytest.approx([per_step, per_step, per_step / 10, per_step], abs=0.3)
+
+
+def test_heading_change_integrates_the_yaw_rate_over_the_frames_between():
+    from drivelake.processors.motion import heading_change_deg
+
+    frames = np.arange(31)
+    assert heading_change_deg(frames, np.full(31, -90.0), 30.0) == pytest.approx(90.0)
+    sparse = np.arange(0, 31, 3)  # every 3rd frame: each rate holds for 3 frames
+    assert heading_change_deg(sparse, np.full(len(sparse), 45.0), 30.0) == pytest.approx(45.0)
+    with_gap = np.full(31, 90.0)
+    with_gap[10:20] = np.nan
+    assert heading_change_deg(frames, with_gap, 30.0) == pytest.approx(60.0)
