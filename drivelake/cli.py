@@ -218,9 +218,8 @@ def cmd_headpose(args: argparse.Namespace) -> int:
             if args.json:
                 print(json.dumps(r))
             else:
-                seen = "face" if r["face_found"] else "carried"
                 print(f"{r['frame']:>6}  yaw {r['yaw_deg']:7.1f}  pitch {r['pitch_deg']:6.1f}  "
-                      f"roll {r['roll_deg']:6.1f}  score {r['score']:.2f}  {seen}")
+                      f"roll {r['roll_deg']:6.1f}  score {r['score']:.2f}  {r['pose_source']}")
     except (ValueError, FileNotFoundError, VideoError, ModelError) as exc:
         _err(str(exc))
         return EXIT_FAIL

@@ -91,19 +91,20 @@ def forward_offset_deg(yaw_raw_deg: np.ndarray, speed_mps: np.ndarray, min_speed
 
 
 class HeadTracker:
-    """Face box in crop pixels across frames: detected, else carried, else the whole crop."""
+    """Face box in crop pixels across frames: detected (`face`), else carried from the last
+    detection (`tracked`), else the whole crop (`crop`: no face seen yet)."""
 
     def __init__(self, detector: FaceDetector, crop_w_px: int, crop_h_px: int):
         self.detector = detector
         self.last: FaceBox | None = None
         self.whole = FaceBox(0.0, 0.0, float(crop_w_px), float(crop_h_px), 0.0)
 
-    def box(self, crop_bgr: np.ndarray) -> tuple[FaceBox, bool]:
+    def box(self, crop_bgr: np.ndarray) -> tuple[FaceBox, str]:
         found = pick_face(self.detector.detect(crop_bgr), self.last)
         if found is not None:
             self.last = found
-            return found, True
-        return (self.last or self.whole), False
+            return found, "face"
+        return (self.last, "tracked") if self.last is not None else (self.whole, "crop")
 
 
 class HeadposeEstimator:
@@ -126,18 +127,19 @@ class HeadposeEstimator:
     def estimate(self, bgr: np.ndarray) -> dict[str, Any]:
         x0, y0, x1, y1 = self.crop
         crop = enhance(bgr[y0:y1, x0:x1], self.clahe)
-        face, found = self.tracker.box(crop)
+        face, source = self.tracker.box(crop)
         bx0, by0, bx1, by1 = square_box(face, self.box_scale, x1 - x0, y1 - y0)
         pose = self.pose.estimate(crop[by0:by1, bx0:bx1])
         return {"yaw_raw_deg": self.yaw_sign * pose.yaw_deg, "pitch_deg": pose.pitch_deg,
                 "roll_deg": pose.roll_deg, "score": pose.score,
                 "x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
-                "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1), "face_found": found}
+                "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1),
+                "face_found": source == "face", "pose_source": source}
 
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 1
+    version: ClassVar[int] = 2
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -172,5 +174,40 @@ class Headpose(Processor):
                                         int(self.params["offset_min_frames"]))
             for row in self.rows:
                 row["yaw_offset_deg"] = offset
-                row["yaw_deg"] = (row["yaw_raw_deg"] - offset + 180.0) % 360.0 - 180.0
-        return {"headpose": self.rows_table("headpose", self.rows)}
+                row["yaw_deg"] = wrap_deg(row["yaw_raw_deg"] - offset)
+        rows = interpolated(self.rows, int(self.params["every_n_frames"]))
+        return {"headpose": self.rows_table("headpose", rows)}
+
+
+def wrap_deg(angle_deg: float) -> float:
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+INTERPOLATED: Final = ("yaw_deg", "yaw_raw_deg", "pitch_deg", "roll_deg", "x0_px", "y0_px",
+                       "x1_px", "y1_px")
+
+
+def interpolated(rows: list[dict[str, Any]], every_n: int) -> list[dict[str, Any]]:
+    """The estimated rows with the frames skipped between them (`every_n_frames` > 1) filled in
+    where both neighbours saw the head (`face` or `tracked`, at most every_n frames apart):
+    angles along the shorter way round, the box linearly; `pose_source` 'interpolated', no
+    score. Frames next to a `crop` estimate (no head seen) stay without a row."""
+    out: list[dict[str, Any]] = []
+    for a, b in zip(rows, rows[1:], strict=False):
+        out.append(a)
+        gap = int(b["frame"]) - int(a["frame"])
+        if gap > every_n or "crop" in (a["pose_source"], b["pose_source"]):
+            continue
+        for k in range(1, gap):
+            t = k / gap
+            row = {**a, "frame": int(a["frame"]) + k, "score": None, "face_found": False,
+                   "pose_source": "interpolated"}
+            for key in INTERPOLATED:
+                step = b[key] - a[key]
+                if key.endswith("_deg"):
+                    step = wrap_deg(step)
+                row[key] = a[key] + t * step
+                if key.endswith("_deg"):
+                    row[key] = wrap_deg(row[key])
+            out.append(row)
+    return out + rows[-1:]

@@ -267,7 +267,7 @@ OBJECTS = TableSpec(
 
 HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so views bind
     name="headpose",
-    version=2,
+    version=3,
     sort_keys=DRIVE_KEYS + ("frame",),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -284,6 +284,9 @@ HEADPOSE = TableSpec(  # written by the cabin processor (issue 5); declared so v
         ("x1_px", pa.float32()),
         ("y1_px", pa.float32()),
         ("face_found", pa.bool_()),  # False: the box is carried from an earlier frame or the crop
+        # face: detected on this frame | tracked: the box carried from the last detection |
+        # crop: no face seen yet, the whole crop | interpolated: between estimated frames
+        ("pose_source", pa.string()),
         *PROVENANCE,
         required=DRIVE_KEYS + ("frame",),
     ),

@@ -77,10 +77,10 @@ def test_a_lost_face_carries_the_last_box_and_before_any_face_the_whole_crop():
     face = FaceBox(50, 40, 150, 160, 0.8)
     tracker = HeadTracker(_Scripted([[], [face], [], []]), 400, 300)
     crop = np.zeros((300, 400, 3), np.uint8)
-    assert tracker.box(crop) == (FaceBox(0, 0, 400, 300, 0.0), False)
-    assert tracker.box(crop) == (face, True)
-    assert tracker.box(crop) == (face, False)
-    assert tracker.box(crop) == (face, False)
+    assert tracker.box(crop) == (FaceBox(0, 0, 400, 300, 0.0), "crop")
+    assert tracker.box(crop) == (face, "face")
+    assert tracker.box(crop) == (face, "tracked")
+    assert tracker.box(crop) == (face, "tracked")
 
 
 def test_the_pose_crop_is_a_loose_square_clipped_to_the_head_crop():
@@ -180,3 +180,20 @@ def test_a_yolo_style_head_detector_plugs_in_by_config(tmp_path):
         build_face_detector("yolo", None, 0.5)
     with pytest.raises(ModelError, match="nowhere.onnx: head detector model not found"):
         build_face_detector("yolo", str(tmp_path / "nowhere.onnx"), 0.5)
+
+
+def test_skipped_frames_are_interpolated_inside_seen_stretches_only():
+    from drivelake.processors.headpose import interpolated
+
+    def row(frame, yaw, source="face"):
+        return {"frame": frame, "yaw_deg": yaw, "yaw_raw_deg": yaw, "pitch_deg": 0.0,
+                "roll_deg": 0.0, "x0_px": 0.0, "y0_px": 0.0, "x1_px": 10.0, "y1_px": 10.0,
+                "score": 0.9, "face_found": source == "face", "pose_source": source}
+
+    rows = [row(0, 170.0), row(3, -170.0, "tracked"), row(6, 0.0, "crop"), row(9, 10.0),
+            row(30, 20.0)]
+    out = interpolated(rows, every_n=3)
+    assert [r["frame"] for r in out] == [0, 1, 2, 3, 6, 9, 30]  # not next to 'crop', nor a gap
+    assert [round(r["yaw_deg"], 3) for r in out[:4]] == [170.0, 176.667, -176.667, -170.0]
+    assert out[1]["pose_source"] == "interpolated" and out[1]["score"] is None
+    assert interpolated(rows, every_n=1) == rows
