@@ -150,3 +150,27 @@ def test_kill_9_during_ingest_and_process_leaves_every_table_readable(cohort, in
     assert not list(processed.rglob(".*.tmp"))
     con = connect(processed)
     assert con.execute("SELECT count(DISTINCT drive_id) FROM motion").fetchone() == (2,)
+
+
+def test_a_detector_model_of_the_wrong_layout_fails_objects_alone_naming_the_file(
+        cohort_copy, tmp_path, capsys):
+    import numpy as np
+
+    from tests.processors.test_detectors import _constant_model
+
+    model = tmp_path / "v8.onnx"
+    _constant_model(model, np.zeros((1, 84, 3)))  # an Ultralytics v8 layout, not YOLOX's
+    profile = cohort_copy / "P01" / "profile.toml"
+    profile.write_text(profile.read_text()
+                       + f'\n[processors.objects]\nbackend = "yolox"\nmodel_path = "{model}"\n')
+    lake = tmp_path / "lake"
+    assert main(["ingest", str(cohort_copy), "--lake", str(lake), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["process", "--only", "objects,stoplines", "--lake", str(lake), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if "v8.onnx" in line]
+    assert lines and "is not the YOLOX layout" in lines[0], err
+    runs = connect(lake).execute("SELECT participant_id, step, status FROM runs WHERE step IN "
+                                 "('objects', 'stoplines') ORDER BY ALL").fetchall()
+    assert runs == [("P01", "objects", "failed"), ("P01", "stoplines", "ok"),
+                    ("P02", "objects", "ok"), ("P02", "stoplines", "ok")]
