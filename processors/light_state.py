@@ -1,12 +1,13 @@
 """The state of a detected traffic light (red, amber, green, unknown) from its lit lamp.
 
-A lit lamp is the brightest, saturated part of the signal head's box: pixels within 85 % of
-the box's brightest value (and at least 120 of 255) with saturation >= 90. Their hues vote
+A lit lamp is the brightest coloured part of the signal head's box: among the pixels with some
+colour (saturation >= 40 of 255, brightness >= 100: not the grey or white sky around a thin
+head, not the dark unlit lenses), those within 85 % of the brightest of them. Their hues vote
 (OpenCV hue, 0-180): red below 12 or from 160, amber 12-34, green 35-100 (LED greens run to
-cyan). A state holds 60 % of the votes; otherwise the lit pixels' centre along the head's long
-side decides (top or left third red, middle amber, bottom or right green: the lamp order of
-vertical and horizontal heads). Boxes under 8 px on their long side, or without at least 3 lit
-pixels, are `unknown`: too small or too washed out to say.
+cyan; a lamp washed out by glare keeps its hue at low saturation). A state holds 60 % of the
+votes; otherwise the lit pixels' centre along the head's long side decides (top or left third
+red, middle amber, bottom or right green: the lamp order of vertical and horizontal heads).
+Boxes under 8 px on their long side, or with fewer than 2 lit pixels, are `unknown`.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ import numpy as np
 
 STATES: Final = ("red", "amber", "green", "unknown")
 MIN_LONG_SIDE_PX: Final = 8
-MIN_LIT_PX: Final = 3
+MIN_LIT_PX: Final = 2
 LIT_OF_BRIGHTEST: Final = 0.85
-MIN_LIT_VALUE: Final = 120
-MIN_LIT_SATURATION: Final = 90
+MIN_LIT_VALUE: Final = 100
+MIN_LIT_SATURATION: Final = 40
 MAJORITY: Final = 0.6
 
 
@@ -43,8 +44,10 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
         return "unknown"
     hsv = cv2.cvtColor(np.ascontiguousarray(bgr[y0:y1, x0:x1]), cv2.COLOR_BGR2HSV)
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
-    lit = (val >= max(MIN_LIT_VALUE, LIT_OF_BRIGHTEST * float(val.max()))) & (
-        sat >= MIN_LIT_SATURATION)
+    coloured = (sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
+    if int(coloured.sum()) < MIN_LIT_PX:
+        return "unknown"
+    lit = coloured & (val >= LIT_OF_BRIGHTEST * float(val[coloured].max()))
     if int(lit.sum()) < MIN_LIT_PX:
         return "unknown"
     votes = np.bincount(_hue_state(hue[lit].astype(np.int32)), minlength=4)[:3]
