@@ -50,10 +50,8 @@ class Objects(Processor):
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
         """The ego mask: the profile's `[scene.ego_mask]` and the overlay's boxes."""
-        overlay = camera_spec.overlay
         return {"size_px": camera_spec.size_px, "ego_mask": camera_spec.ego_mask,
-                "overlay_boxes": None if overlay is None else
-                (overlay.clock_box_px, overlay.date_box_px, overlay.speed_box_px)}
+                "overlay_boxes": overlay_boxes(camera_spec)}
 
     def __init__(self, ctx: DriveContext, overrides=None):
         super().__init__(ctx, overrides)
@@ -97,13 +95,19 @@ def off_the_hood(rows: list[dict[str, object]], hood_row_px: float) -> list[dict
     return kept
 
 
+def overlay_boxes(camera: CameraSpec) -> list[tuple[float, float, float, float]]:
+    """The burned-in overlay's boxes (profile pixels): part of the ego mask."""
+    overlay = camera.overlay
+    if overlay is None:
+        return []
+    return [b for b in (overlay.clock_box_px, overlay.date_box_px, overlay.speed_box_px)
+            if b is not None]
+
+
 def profile_mask(camera: CameraSpec, width_px: int, height_px: int) -> EgoMask:
     """The profile's ego mask and overlay boxes in a video's pixels."""
     spec = camera.ego_mask
-    boxes = list(spec.boxes_px) if spec else []
-    if camera.overlay is not None:
-        boxes += [b for b in (camera.overlay.clock_box_px, camera.overlay.date_box_px,
-                              camera.overlay.speed_box_px) if b is not None]
+    boxes = [*(spec.boxes_px if spec else ()), *overlay_boxes(camera)]
     hood = None
     if spec is not None and spec.hood_row_px is not None:
         hood = spec.hood_row_px * height_px / camera.size_px[1]

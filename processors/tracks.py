@@ -109,7 +109,8 @@ def track(detections: list[dict[str, Any]], fps: float) -> list[list[int]]:
             pairs, left = _match(mine, frame, boxes, strong)
             for t, d in pairs:
                 mine[t].take(frame, boxes[strong[d]], strong[d])
-            rest = [t for k, t in enumerate(mine) if k not in {p for p, _ in pairs}]
+            taken = {t for t, _d in pairs}
+            rest = [t for k, t in enumerate(mine) if k not in taken]
             for t, d in _match(rest, frame, boxes, weak)[0]:
                 rest[t].take(frame, boxes[weak[d]], weak[d])
             for d in left:
