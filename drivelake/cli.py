@@ -336,6 +336,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="drives rendered in parallel")
     p.add_argument("--segment", type=float, default=None, metavar="S",
                    help="split each camera's video into files of S seconds")
+    p.add_argument("--groups", default="", metavar="G1,G2",
+                   help="split participants among study groups that scan differently "
+                        "(vfl, control) and write participants.csv")
+    p.add_argument("--days-between", type=float, default=3.0, metavar="D",
+                   help="days between a participant's drives (30: one drive a month)")
     p = add("ingest", cmd_ingest, "ingest raw drives (see README: input layout) into the lake")
     p.add_argument("src")
     p.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -38,6 +38,7 @@ from drivelake.ingest.drivelog import DriveLog, DriveLogError, read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.ingest.overlay.parse import parse_clock
 from drivelake.ingest.overlay.reader import OverlayRead, read_overlay
+from drivelake.ingest.participants import ParticipantsError, import_participants, participants_file
 from drivelake.ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
 from drivelake.ingest.speed import SpeedTrack, speed_track
 from drivelake.media.video import (
@@ -479,5 +480,21 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                      drive_id=drive_id, code_version=INGEST_VERSION, params=stamp,
                      source=str(source.folder), started_utc=started,
                      duration_s=time.perf_counter() - t0, message="; ".join(problems))
+        _ingest_participants(Path(src), lake, {d.participant_id for d in drives}, report, echo)
         refresh(lake, echo, runs)
     return report
+
+
+def _ingest_participants(src: Path, lake: Lake, known: set[str], report: IngestReport,
+                         echo: Callable[[str], None]) -> None:
+    """SRC's participants file (if any) into the `participants` table; a bad file is one
+    error line and leaves the table as it was."""
+    try:
+        path = participants_file(src)
+        notes = import_participants(path, lake, known) if path else []
+    except ParticipantsError as exc:
+        report.failed.append(str(exc))
+        echo(f"error: {exc}")
+        return
+    for note in notes:
+        echo(f"note: {note}")

@@ -18,7 +18,7 @@ from drivelake.sim.drive import DriveSpec, profile_toml, write_drive
 from drivelake.sim.overlay import OverlayStyle
 from drivelake.sim.presets import PRESETS
 from drivelake.sim.vehicle import draw_vehicle
-from drivelake.sim.world import M_PER_DEG_LAT, Route
+from drivelake.sim.world import M_PER_DEG_LAT, Route, ScanHabit
 
 # Overlay styles and home regions by participant, so the cohort spans real-world variety.
 STYLES: Final = (
@@ -27,41 +27,76 @@ STYLES: Final = (
     (OverlayStyle("DMY", False, "km/h"), "Europe/London", (51.5072, -0.1276)),
 )
 MARK_ERROR_M: Final = 3.0
+# Study groups a simulated cohort may be split into: drivers with left visual-field loss who
+# compensate (more scans, wider, the first one more often to the blind side), and controls.
+GROUP_HABITS: Final = {
+    "control": (ScanHabit(), "none"),
+    "vfl": (ScanHabit((2, 4), (0.3, 0.45, 0.25), 0.75), "left"),
+}
+
+
+def participant_groups(participants: int, groups: tuple[str, ...]) -> dict[str, str]:
+    """Participant id -> group, the groups taken in turn (P01 the first, P02 the second...)."""
+    return {f"P{p + 1:02d}": groups[p % len(groups)] for p in range(participants)} if groups else {}
 
 
 def _specs(participants: int, drives: int, rng: np.random.Generator, size: tuple[int, int],
            fps: float, duration_s: float, segment_s: float | None,
-           preset: str, seed: int) -> list[DriveSpec]:
+           preset: str, seed: int, groups: dict[str, str],
+           days_between_drives: float) -> list[DriveSpec]:
     chosen = PRESETS[preset]
     specs = []
     for p in range(participants):
         style, zone, (lat0, lon0) = STYLES[p % len(STYLES)]
         pid = f"P{p + 1:02d}"
         vehicle = draw_vehicle(np.random.default_rng([seed, 11, p]), chosen)  # its own stream
+        habit = GROUP_HABITS[groups[pid]][0] if pid in groups else ScanHabit()
         day = dt.datetime(2026, 5, 4, 7, 30) + dt.timedelta(days=int(rng.integers(0, 20)))
         for d in range(drives):
-            start = (day + dt.timedelta(days=d * 3, hours=float(rng.uniform(0, 9)))).replace(
+            start = (day + dt.timedelta(days=d * days_between_drives,
+                                        hours=float(rng.uniform(0, 9)))).replace(
                 microsecond=int(rng.uniform(0.2, 0.8) * 1e6))
             route = Route(lat0 + rng.uniform(-0.02, 0.02), lon0 + rng.uniform(-0.02, 0.02),
                           float(rng.uniform(0, 360)))
             specs.append(DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
                                    style, route,
-                                   int(rng.integers(0, 2**31)), segment_s, chosen, vehicle))
+                                   int(rng.integers(0, 2**31)), segment_s, chosen, vehicle,
+                                   habit))
     return specs
+
+
+def _write_participants(out: Path, groups: dict[str, str]) -> None:
+    """participants.csv beside the participant folders, as a study would keep it."""
+    with open(out / "participants.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["participant_id", "group", "field_loss_side"])
+        for pid, group in groups.items():
+            writer.writerow([pid, group, GROUP_HABITS[group][1]])
 
 
 def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int = 0,
              size: tuple[int, int] = (960, 540), fps: float = 30.0, duration_s: float = 20.0,
              segment_s: float | None = None, preset: str = "default",
              on_drive: Callable[[str], None] | None = None,
-             workers: int = 1) -> dict[str, list[dict[str, object]]]:
+             workers: int = 1, groups: tuple[str, ...] = (),
+             days_between_drives: float = 3.0) -> dict[str, list[dict[str, object]]]:
     """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows.
 
-    Drives render in `workers` spawned processes; the result is the same for any number.
+    `groups` (names of GROUP_HABITS): participants are split among them in turn, each group
+    scanning its own way, and `out/participants.csv` says who is in which. Drives render in
+    `workers` spawned processes; the result is the same for any number.
     """
     out = Path(out)
     rng = np.random.default_rng(seed)
-    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset, seed)
+    unknown = set(groups) - set(GROUP_HABITS)
+    if unknown:
+        raise ValueError(f"unknown group(s) {sorted(unknown)}; known: {', '.join(GROUP_HABITS)}")
+    membership = participant_groups(participants, groups)
+    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset, seed,
+                   membership, days_between_drives)
+    if membership:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_participants(out, membership)
     for spec in specs:
         if spec.folder == "drive_01":
             (out / spec.participant_id).mkdir(parents=True, exist_ok=True)

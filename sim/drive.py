@@ -29,6 +29,7 @@ from drivelake.sim.vehicle import Vehicle, draw_vehicle, user_calibration
 from drivelake.sim.world import (
     Motion,
     Route,
+    ScanHabit,
     assign_controls,
     assign_leads,
     assign_light_arrays,
@@ -61,6 +62,7 @@ class DriveSpec:
     # the `easy` preset's one fixed camera unless the cohort draws the participant's own
     vehicle: Vehicle = field(
         default_factory=lambda: draw_vehicle(np.random.default_rng(0), PRESETS["easy"]))
+    scan_habit: ScanHabit = ScanHabit()
 
     @property
     def cabin_size(self) -> tuple[int, int]:
@@ -131,7 +133,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     red_until = {x.mark_id: halt[1] + 1 for x in motion.intersections
                  if x.control == "traffic_light" and (halt := halt_at(motion, x))}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
-    motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion))
+    motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion, spec.scan_habit))
     pitch_deg = head_pitch_track(np.random.default_rng([spec.seed, 8]), motion.t_s)
     camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))
     cabin_r = CabinRenderer(*spec.cabin_size, cabin_rng, camera_offset_deg,

@@ -182,12 +182,24 @@ def _bump(t_s: np.ndarray, centre_s: float, sigma_s: float) -> np.ndarray:
     return np.exp(-0.5 * ((t_s - centre_s) / sigma_s) ** 2)
 
 
-def head_yaw_track(rng: np.random.Generator, motion: Motion) -> np.ndarray:
+@dataclass(frozen=True)
+class ScanHabit:
+    """How a driver scans at intersections: how many scans per crossing (inclusive range), how
+    far (weights of 25-60, 60-95 and 95-130 deg), and how often the first goes left. Groups of
+    a simulated study differ in it (sim.cohort.GROUP_HABITS)."""
+
+    scans_per_crossing: tuple[int, int] = (1, 3)
+    amplitude_weights: tuple[float, float, float] = (0.6, 0.3, 0.1)
+    left_first_share: float = 0.5
+
+
+def head_yaw_track(rng: np.random.Generator, motion: Motion,
+                   habit: ScanHabit = ScanHabit()) -> np.ndarray:
     """Driver head yaw per frame (deg, + = driver's left): ahead, small glances, and scans.
 
-    Around each stop-line crossing 1-3 scans in the 4 s before to 2 s after it; most go beyond
-    20 deg, some past 90; some are compound (a second push out on the same side before the
-    head comes back).
+    Around each stop-line crossing `habit.scans_per_crossing` scans (1-3 by default) in the 4 s
+    before to 2 s after it, alternating sides; most go beyond 20 deg, some past 90; some are
+    compound (a second push out on the same side before the head comes back).
     """
     t = motion.t_s
     yaw = np.convolve(rng.normal(0.0, 1.5, t.size), np.ones(9) / 9, mode="same")
@@ -197,10 +209,11 @@ def head_yaw_track(rng: np.random.Generator, motion: Motion) -> np.ndarray:
         crossing = int(np.searchsorted(motion.odometer_m + BUMPER_AHEAD_M, x.stop_line_m))
         if not 0 < crossing < t.size:
             continue
-        side = 1 if rng.random() < 0.5 else -1
-        for centre_s in np.sort(t[crossing] + rng.uniform(-4.0, 2.0, rng.integers(1, 4))):
+        side = 1 if rng.random() < habit.left_first_share else -1
+        lo, hi = habit.scans_per_crossing
+        for centre_s in np.sort(t[crossing] + rng.uniform(-4.0, 2.0, rng.integers(lo, hi + 1))):
             amplitude = rng.choice([rng.uniform(25, 60), rng.uniform(60, 95), rng.uniform(95, 130)],
-                                   p=[0.6, 0.3, 0.1])
+                                   p=list(habit.amplitude_weights))
             sigma_s = rng.uniform(0.35, 0.7)
             yaw += side * amplitude * _bump(t, centre_s, sigma_s)
             if rng.random() < 0.3:  # compound: out again before returning inside 20 deg

@@ -40,7 +40,8 @@ WITH probes AS (
     SELECT * EXCLUDE (target, at_frame, at_ts_utc, at_dist_m), at_dist_m AS peak_dist_m
     FROM odometer_at_or_before('probes', true) WHERE at_dist_m IS NOT NULL
 ), zoned AS (
-    SELECT b.visit_id, p.scan_id, p.direction, p.peak_yaw_deg, p.duration_s,
+    SELECT b.visit_id, p.scan_id, p.direction, p.peak_yaw_deg, p.duration_s, p.start_ts_utc,
+           p.peak_ts_utc,
            p.peak_dist_m >= b.entry_dist_m - param('approach_zone_m')
                AND p.peak_dist_m < b.entry_dist_m AS in_approach,
            p.peak_ts_utc BETWEEN b.entry_ts_utc AND b.exit_ts_utc AS in_bounds,
@@ -50,3 +51,42 @@ WITH probes AS (
     WHERE b.entry_frame IS NOT NULL
 )
 SELECT * FROM zoned WHERE in_approach OR in_bounds OR near_entry;
+
+-- The three zones of each visit with an entry, as windows of the drive clock: approach (from
+-- the first frame within approach_zone_m of travel before entry, the drive's first frame where
+-- it started nearer, to entry), inside (entry to exit; NULL end without an exit) and near
+-- entry (+-entry_window_s). Zones are where visit_scans puts a scan's peak.
+CREATE OR REPLACE VIEW int_visit_zones AS
+WITH b AS (
+    SELECT visit_id, participant_id, drive_id, entry_ts_utc, exit_ts_utc,
+           entry_dist_m - param('approach_zone_m') AS target_m
+    FROM bounds WHERE entry_frame IS NOT NULL
+), approach AS (
+    FROM odometer_at_or_past('b')
+), window_s AS (
+    SELECT to_milliseconds(CAST(1000 * param('entry_window_s') AS BIGINT)) AS half
+)
+SELECT visit_id, participant_id, drive_id, 'approach' AS zone, at_ts_utc AS start_ts_utc,
+       entry_ts_utc AS end_ts_utc, entry_ts_utc
+FROM approach
+UNION ALL
+SELECT visit_id, participant_id, drive_id, 'inside', entry_ts_utc, exit_ts_utc, entry_ts_utc
+FROM b
+UNION ALL
+SELECT visit_id, participant_id, drive_id, 'near_entry', entry_ts_utc - w.half,
+       entry_ts_utc + w.half, entry_ts_utc
+FROM b CROSS JOIN window_s w;
+
+-- Head pose over each zone: its cabin frames, those with a yaw (any pose_source), and those
+-- looking beyond +-scan_yaw_threshold_deg, with the cabin's frame rate to turn them into time.
+CREATE OR REPLACE VIEW int_zone_pose AS
+SELECT z.visit_id, z.zone, count(c.frame) AS cabin_frames, count(h.yaw_deg) AS pose_frames,
+       count(*) FILTER (WHERE abs(h.yaw_deg) > param('scan_yaw_threshold_deg')) AS beyond_frames,
+       any_value(d.cabin_fps) AS cabin_fps
+FROM int_visit_zones z
+JOIN drives d USING (participant_id, drive_id)
+LEFT JOIN frames c ON c.participant_id = z.participant_id AND c.drive_id = z.drive_id
+ AND c.camera = 'cabin' AND c.ts_utc BETWEEN z.start_ts_utc AND z.end_ts_utc
+LEFT JOIN headpose h ON h.participant_id = c.participant_id AND h.drive_id = c.drive_id
+ AND h.frame = c.frame
+GROUP BY z.visit_id, z.zone;

@@ -124,14 +124,69 @@ CROSS JOIN LATERAL (  -- the zones are measured from entry: none without bounds
     SELECT coalesce(p.headpose_missing,
                     CASE WHEN b.entry_frame IS NULL THEN 'no bounds' END) AS scans_missing) z;
 
+-- Scanning per visit and zone (approach, inside, near_entry; see int_visit_zones): how many
+-- scans peaked there and to which side, the widest each side (NULL where that side had none),
+-- when the first began relative to entry (s, negative before), the time spent looking beyond
+-- +-scan_yaw_threshold_deg, and the share of the zone's cabin frames with a head pose. Every
+-- visit has three rows. The metrics are NULL, not 0, where they were not measured, and
+-- `metrics_missing` says why: the visit is unusable, head pose did not run (or there is no
+-- cabin), the bounds' reason where there is no entry, no exit bounds the inside zone, or the pose covers less than
+-- scan_min_pose_coverage of it.
+CREATE OR REPLACE VIEW visit_scan_metrics AS
+WITH s AS (
+    SELECT z.visit_id, z.zone, count(*) AS n, count(*) FILTER (WHERE s.direction = 'left') AS n_left,
+           count(*) FILTER (WHERE s.direction = 'right') AS n_right,
+           max(abs(s.peak_yaw_deg)) FILTER (WHERE s.direction = 'left') AS max_left_deg,
+           max(abs(s.peak_yaw_deg)) FILTER (WHERE s.direction = 'right') AS max_right_deg,
+           min(epoch(s.start_ts_utc) - epoch(z.entry_ts_utc)) AS first_scan_s
+    FROM int_visit_zones z
+    JOIN visit_scans s ON s.visit_id = z.visit_id
+     AND CASE z.zone WHEN 'approach' THEN s.in_approach WHEN 'inside' THEN s.in_bounds
+                     ELSE s.near_entry END
+    GROUP BY ALL
+), cells AS (
+    SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, b.signage,
+           b.maneuver, zn.zone, z.start_ts_utc AS zone_start_ts_utc,
+           z.end_ts_utc AS zone_end_ts_utc, p.cabin_frames,
+           CASE WHEN m.headpose_missing IS NULL AND p.cabin_frames > 0
+                THEN p.pose_frames / p.cabin_frames END AS pose_coverage,
+           p.beyond_frames / p.cabin_fps AS beyond_s,
+           coalesce(v.reason, m.headpose_missing,
+                    CASE WHEN b.entry_frame IS NULL THEN coalesce(b.reason, 'no bounds') END,
+                    CASE WHEN z.end_ts_utc IS NULL THEN 'no exit' END,
+                    CASE WHEN coalesce(p.cabin_frames, 0) = 0 THEN 'no cabin frames in zone' END,
+                    CASE WHEN p.pose_frames < param('scan_min_pose_coverage') * p.cabin_frames
+                         THEN 'pose coverage below scan_min_pose_coverage' END)
+               AS metrics_missing
+    FROM visits v
+    CROSS JOIN (VALUES ('approach'), ('inside'), ('near_entry')) zn(zone)
+    LEFT JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
+    LEFT JOIN bounds b ON b.visit_id = v.visit_id
+    LEFT JOIN int_processor_missing m ON m.participant_id = v.participant_id
+     AND m.drive_id = v.drive_id
+    LEFT JOIN int_visit_zones z ON z.visit_id = v.visit_id AND z.zone = zn.zone
+    LEFT JOIN int_zone_pose p ON p.visit_id = v.visit_id AND p.zone = zn.zone
+)
+SELECT c.* EXCLUDE (beyond_s, metrics_missing),
+       CASE WHEN c.metrics_missing IS NULL THEN coalesce(s.n, 0) END AS scans,
+       CASE WHEN c.metrics_missing IS NULL THEN coalesce(s.n_left, 0) END AS scans_left,
+       CASE WHEN c.metrics_missing IS NULL THEN coalesce(s.n_right, 0) END AS scans_right,
+       CASE WHEN c.metrics_missing IS NULL THEN s.max_left_deg END AS max_left_deg,
+       CASE WHEN c.metrics_missing IS NULL THEN s.max_right_deg END AS max_right_deg,
+       CASE WHEN c.metrics_missing IS NULL THEN s.first_scan_s END AS first_scan_s,
+       CASE WHEN c.metrics_missing IS NULL THEN c.beyond_s END AS beyond_threshold_s,
+       c.metrics_missing
+FROM cells c LEFT JOIN s USING (visit_id, zone);
+
 CREATE OR REPLACE VIEW participant_month AS
-SELECT participant_id, strftime(drive_date, '%Y-%m') AS month, signage, maneuver,
+SELECT participant_id, p.group_label, strftime(drive_date, '%Y-%m') AS month, signage, maneuver,
        count(*) AS visits,
        count(*) FILTER (WHERE entry_frame IS NOT NULL) AS visits_with_bounds,
        avg(scans_approach) FILTER (WHERE entry_frame IS NOT NULL) AS scans_approach_per_visit,
        avg(scans_inside) FILTER (WHERE entry_frame IS NOT NULL) AS scans_inside_per_visit,
        avg(max_yaw_near_entry_deg) AS mean_max_yaw_near_entry_deg
 FROM visit_summary
+LEFT JOIN participants p USING (participant_id)
 GROUP BY ALL;
 
 -- Traffic around each visit [4.4]: vehicle boxes (car, bus, truck, motorcycle) per processed

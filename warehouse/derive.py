@@ -57,7 +57,8 @@ DERIVED_VIEWS: Final = (
     "int_processor_missing", "int_ok_visits", "halts", "visit_stopline", "int_visit_turn",
     "int_sign_detections", "int_stop_sign_track", "visit_signage", "visit_maneuver",
     "int_light_pass", "int_light_density", "int_light_arrays", "int_halt_release",
-    "int_evidence_missing", "bounds", "head_scans", "visit_scans", "int_visit_tracks",
+    "int_evidence_missing", "bounds", "head_scans", "visit_scans", "int_visit_zones",
+    "int_zone_pose", "visit_scan_metrics", "int_visit_tracks",
     "int_visit_entry_objects", "visit_summary", "traffic_density")
 _OBJECT = re.compile(r"CREATE OR REPLACE (?:VIEW|MACRO) (\w+)")
 _PARAM = re.compile(r"param\('(\w+)'\)")

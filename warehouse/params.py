@@ -95,6 +95,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     Param("scan_min_frames", 5.0, "frames", "... for at least this many frames"),
     Param("approach_zone_m", 20.0, "m", "scans this far before entry are in the approach zone"),
     Param("entry_window_s", 5.0, "s", "scans within this of entry"),
+    Param("scan_min_pose_coverage", 0.5, "share", "a zone's scan metrics are NULL (not measured) "
+          "where fewer of its cabin frames have a head pose", "drivelake"),
 )
 
 

@@ -134,6 +134,24 @@ MARKS = TableSpec(
     ),
 )
 
+# Who the participants are (ingest/participants.py, from SRC/participants.csv|toml): the group a
+# study compares (e.g. vfl, control), the side of any visual-field loss, and the file's other
+# columns as one JSON object (`attributes_json ->> 'age'`).
+PARTICIPANTS = TableSpec(
+    name="participants",
+    version=1,
+    sort_keys=("participant_id",),
+    per_drive=False,
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("group_label", pa.string()),  # NULL: not in any group
+        ("field_loss_side", pa.string()),  # left | right | both | none; NULL: not stated
+        ("attributes_json", pa.string()),
+        ("source_file", pa.string()),
+        required=("participant_id",),
+    ),
+)
+
 RUNS = TableSpec(
     name="runs",
     version=1,
@@ -315,8 +333,8 @@ OBJECT_TRACKS = TableSpec(
 )
 
 TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
-    DRIVES, WAYPOINTS, FRAMES, MARKS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS, MOTION, TURNS,
-    OBJECTS, OBJECT_TRACKS, HEADPOSE)}
+    DRIVES, WAYPOINTS, FRAMES, MARKS, PARTICIPANTS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS,
+    MOTION, TURNS, OBJECTS, OBJECT_TRACKS, HEADPOSE)}
 
 
 def spec(name: str) -> TableSpec:
