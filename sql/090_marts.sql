@@ -125,7 +125,8 @@ CROSS JOIN LATERAL (  -- the zones are measured from entry: none without bounds
                     CASE WHEN b.entry_frame IS NULL THEN 'no bounds' END) AS scans_missing) z;
 
 -- Scanning per visit and zone (approach, inside, near_entry; see int_visit_zones): how many
--- scans peaked there and to which side, the widest each side (NULL where that side had none),
+-- scans peaked there and to which side, the widest each side and either side (NULL where
+-- there was none),
 -- when the first began relative to entry (s, negative before), the time spent looking beyond
 -- +-scan_yaw_threshold_deg, and the share of the zone's cabin frames with a head pose. Every
 -- visit has three rows. The metrics are NULL, not 0, where they were not measured, and
@@ -173,6 +174,8 @@ SELECT c.* EXCLUDE (beyond_s, metrics_missing),
        CASE WHEN c.metrics_missing IS NULL THEN coalesce(s.n_right, 0) END AS scans_right,
        CASE WHEN c.metrics_missing IS NULL THEN s.max_left_deg END AS max_left_deg,
        CASE WHEN c.metrics_missing IS NULL THEN s.max_right_deg END AS max_right_deg,
+       CASE WHEN c.metrics_missing IS NULL THEN greatest(s.max_left_deg, s.max_right_deg) END
+           AS max_deg,
        CASE WHEN c.metrics_missing IS NULL THEN s.first_scan_s END AS first_scan_s,
        CASE WHEN c.metrics_missing IS NULL THEN c.beyond_s END AS beyond_threshold_s,
        c.metrics_missing

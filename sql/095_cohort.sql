@@ -9,8 +9,7 @@
 CREATE OR REPLACE VIEW int_scan_cells AS
 WITH v AS (
     SELECT *, strftime(drive_date, '%Y-%m') AS month_k,
-           coalesce(signage, 'unknown') AS signage_k, coalesce(maneuver, 'unknown') AS maneuver_k,
-           greatest(max_left_deg, max_right_deg) AS max_deg
+           coalesce(signage, 'unknown') AS signage_k, coalesce(maneuver, 'unknown') AS maneuver_k
     FROM visit_scan_metrics
 )
 SELECT participant_id, zone,

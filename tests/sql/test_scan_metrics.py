@@ -111,3 +111,23 @@ def test_participant_marts_carry_the_group_and_the_visits_behind_each_rate(tmp_p
     assert month == [("2026-05", "all", "all", 1.0), ("2026-05", "all", "straight", 1.0),
                      ("2026-05", "stop_sign", "all", 1.0)]
     assert con.execute("SELECT group_label FROM participant_month").fetchone() == ("vfl",)
+
+
+def test_polars_frames_equal_the_duckdb_rows_of_every_mart(tmp_path):
+    from drivelake.cohort import frame
+
+    lake = _stop_sign_visit(tmp_path, SCANS)
+    lake.write_batch("participants", pa.Table.from_pylist(
+        [{"participant_id": "P01", "group_label": "control"}]), "participants")
+    con = connect(lake)
+    for view in ("visit_summary", "visit_scan_metrics", "participant_month",
+                 "participant_scan_summary", "participant_month_scans", "visit_scans"):
+        expected = con.execute(f"SELECT * FROM {view}").fetchall()
+        data = frame(view, con=con)
+        assert data.height == len(expected) > 0, view
+        columns = [d[0] for d in con.execute(f"SELECT * FROM {view}").description]
+        assert sorted(data.select(columns).rows(), key=repr) == sorted(expected, key=repr), view
+        assert ("group_label" in data.columns) == ("participant_id" in columns), view
+    assert con.sql("SELECT * FROM participant_scan_summary").pl().height > 0  # .pl() works
+    with pytest.raises(KeyError, match="no view or table 'visit_sumary'"):
+        frame("visit_sumary", con=con)
