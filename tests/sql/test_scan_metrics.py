@@ -122,10 +122,11 @@ def test_polars_frames_equal_the_duckdb_rows_of_every_mart(tmp_path):
     con = connect(lake)
     for view in ("visit_summary", "visit_scan_metrics", "participant_month",
                  "participant_scan_summary", "participant_month_scans", "visit_scans"):
-        expected = con.execute(f"SELECT * FROM {view}").fetchall()
+        result = con.execute(f"SELECT * FROM {view}")
+        columns = [d[0] for d in result.description]
+        expected = result.fetchall()
         data = frame(view, con=con)
         assert data.height == len(expected) > 0, view
-        columns = [d[0] for d in con.execute(f"SELECT * FROM {view}").description]
         assert sorted(data.select(columns).rows(), key=repr) == sorted(expected, key=repr), view
         assert ("group_label" in data.columns) == ("participant_id" in columns), view
     assert con.sql("SELECT * FROM participant_scan_summary").pl().height > 0  # .pl() works
