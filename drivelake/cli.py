@@ -87,6 +87,18 @@ def cmd_sql(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from drivelake.cohort.report import build_report
+    from drivelake.warehouse.params import ParamsError
+
+    try:
+        build_report(_existing_lake(args), args.out, zone=args.zone, progress=not args.quiet)
+    except (ParamsError, ValueError) as exc:
+        _err(str(exc).splitlines()[0])
+        return EXIT_FAIL
+    return EXIT_OK
+
+
 def cmd_catalog(args: argparse.Namespace) -> int:
     from drivelake.warehouse import export_catalog
     from drivelake.warehouse.catalog import READABLE_BY
@@ -350,6 +362,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=["table", "csv", "json"], default="table")
     p.add_argument("--params", help="TOML of parameter overrides (default: $DRIVELAKE_PARAMS or "
                                     "<lake>/params.toml)")
+    p = add("report", cmd_report, "write a static cohort report (HTML, plots, CSV, report.json)")
+    p.add_argument("--out", required=True, help="folder for index.html and its files")
+    p.add_argument("--zone", default="near_entry", choices=["approach", "inside", "near_entry"],
+                   help="the zone whose scans the report compares (default near_entry)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p = add("catalog", cmd_catalog, "export a DuckDB catalog file of views over the lake")
     p.add_argument("action", choices=["export"])
     p.add_argument("file")

@@ -208,7 +208,7 @@ def set_mode(con: duckdb.DuckDBPyConnection, mode: str, reason: str | None) -> N
 
 def connection_mode(con: duckdb.DuckDBPyConnection) -> tuple[str, str | None]:
     """('derived', None), or ('live', why the views are computed on this connection)."""
-    return con.execute(f"SELECT mode, reason FROM {CONNECTION_MODE}").fetchone()
+    return con.execute(f"SELECT mode, reason FROM {CONNECTION_MODE}").fetchall()[0]
 
 
 def live_reason(lake: Lake, params: list[Param]) -> str | None:
