@@ -91,7 +91,8 @@ def build_drive(lake: Lake, d: int, per_drive: int, fps: float) -> list[dict]:
                                            "face_found": np.ones(n, bool)}), pid, day, drive)
     lake.write_drive("drives", pa.Table.from_pylist([{
         "participant_id": pid, "drive_id": drive, "drive_date": day,
-        "scene_width_px": 1920, "scene_height_px": 1080}]), pid, day, drive)
+        "scene_width_px": 1920, "scene_height_px": 1080, "scene_fps": fps,
+        "cabin_fps": fps}]), pid, day, drive)
     return marks
 
 
