@@ -11,8 +11,8 @@ from __future__ import annotations
 import pytest
 
 from drivelake.evaluation.cohort import cohort_agreement
-from drivelake.ingest.pipeline import ingest
 from drivelake.ingest.marks import import_marks
+from drivelake.ingest.pipeline import ingest
 from drivelake.processors.engine import run
 from drivelake.sim.cohort import simulate
 from drivelake.warehouse import Lake, connect
