@@ -74,6 +74,16 @@ def test_metrics_are_null_without_head_pose_and_zero_where_the_driver_looked_ahe
     lake = _stop_sign_visit(tmp_path / "none", {}, steps=("objects", "motion"))
     assert {r[1:] for r in _metrics(lake)} == {
         (0, None, None, None, None, None, None, None, None, "headpose not run")}
+    from drivelake.warehouse import RunLog
+
+    RunLog(lake).add(step="headpose", status="no_input", participant_id="P01", drive_id=DRIVE,
+                     message="no cabin video")
+    assert {r[1:] for r in _metrics(lake)} == {
+        (0, None, None, None, None, None, None, None, None, "headpose: no cabin video")}
+    summary = connect(lake).execute("SELECT visits, visits_measured, scans_per_visit "
+                                    "FROM participant_scan_summary WHERE signage = 'all' "
+                                    "AND maneuver = 'all'").fetchall()
+    assert summary == [(1, 0, None)] * 3  # a rate over no measured visit is NULL, not 0
     lake = _stop_sign_visit(tmp_path / "ahead", {})
     assert _metrics(lake) == [(zone, n, 1.0, 0, 0, 0, None, None, None, 0.0, None)
                               for zone, n in (("approach", 21), ("inside", 31),
