@@ -153,6 +153,7 @@ def group_comparison(comparisons: pl.DataFrame, path: Path) -> Path:
         ax.errorbar(diff, y, xerr=err, fmt="o", capsize=3)
         ax.axvline(0, color="k", linewidth=0.8)
         ax.set_yticks(y, labels, fontsize=8)
+        ax.set_ylim(part.height - 0.5, -0.5)  # the overall row ("all") on top
         ax.set_title(f"{metric}: minus {part['reference'][0]}", fontsize=9)
     fig.suptitle("Group differences (participant means, 95% bootstrap interval)")
     return _save(fig, path)

@@ -1,6 +1,6 @@
 """A simulated study end to end: two groups that scan differently, over three months.
 
-4 participants (vfl, control, vfl, control) x 3 drives a month apart, 24 s each: rendered,
+4 participants (vfl, control, vfl, control) x 3 drives a month apart, 24 s at 15 fps: rendered,
 ingested with participants.csv, processed, and the group difference measured from the lake
 compared with the same metric computed from the simulator's truth (truth/scans and the true
 yaw), visit by visit and group by group.
@@ -25,8 +25,8 @@ SEED = 10  # every drive of this seed passes an intersection with an entry and a
 def study(tmp_path_factory):
     need_models()
     src = tmp_path_factory.mktemp("study_src")
-    simulate(src, participants=4, drives=3, seed=SEED, size=(640, 360), duration_s=24.0,
-             groups=("vfl", "control"), days_between_drives=30.0, workers=2)
+    simulate(src, participants=4, drives=3, seed=SEED, size=(640, 360), fps=15.0,
+             duration_s=24.0, groups=("vfl", "control"), days_between_drives=30.0, workers=2)
     lake = Lake(tmp_path_factory.mktemp("study_lake"))
     assert len(ingest(src, lake, progress=False, echo=lambda _l: None).ingested) == 12
     with lake.writer():
