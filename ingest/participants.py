@@ -150,6 +150,11 @@ def import_participants(path: Path, lake: Lake, known: set[str]) -> list[str]:
     """Validate `path` and write it as the participants table (replacing the last one); returns
     notes on ids without drives. The caller holds the lake's lock."""
     rows = read_participants(path)
-    lake.write_batch("participants", pa.Table.from_pylist(rows), "participants")
+
+    def by_id(table: list[dict[str, object]]) -> list[dict[str, object]]:
+        return sorted(table, key=lambda r: str(r["participant_id"]))
+
+    if by_id(lake.read("participants").to_pylist()) != by_id(rows):  # unchanged: not rewritten
+        lake.write_batch("participants", pa.Table.from_pylist(rows), "participants")
     unknown = sorted({str(r["participant_id"]) for r in rows} - known)
     return [f"{path}: no drives for participant(s) {', '.join(unknown)}"] if unknown else []

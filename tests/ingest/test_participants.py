@@ -81,6 +81,9 @@ def test_ingest_writes_the_table_and_a_bad_file_leaves_it_as_it_was(cohort_copy,
     table = lake.read("participants").to_pylist()
     assert [(r["participant_id"], r["group_label"]) for r in table] == [
         ("P01", "vfl"), ("P02", "control"), ("P09", "vfl")]
+    written = lake.files("participants")[0].stat().st_mtime_ns
+    ingest(cohort_copy, lake, progress=False, echo=lines.append)
+    assert lake.files("participants")[0].stat().st_mtime_ns == written  # unchanged: kept
     (cohort_copy / "participants.csv").write_text("id,field_loss\nP01,upper\n")
     lines.clear()
     report = ingest(cohort_copy, lake, progress=False, echo=lines.append)
