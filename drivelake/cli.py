@@ -116,9 +116,39 @@ def cmd_catalog(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _propose_marks(args: argparse.Namespace) -> int:
+    from drivelake.maps.osm import OsmError
+    from drivelake.maps.propose import drive_tracks, propose_marks, write_marks
+    from drivelake.warehouse import LakeError
+
+    if not args.osm:
+        _err("mark propose needs --osm FILE.osm.pbf|.osm")
+        return EXIT_USAGE
+    try:
+        tracks = drive_tracks(_existing_lake(args))
+    except LakeError as exc:
+        print(f"note: {exc}: every junction of the extract proposed", file=sys.stderr)
+        tracks = None
+    try:
+        marks = propose_marks(args.osm, tracks)
+    except OsmError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    out = write_marks(marks, args.out)
+    counts = marks["geometry_class"].value_counts().to_dict()
+    print(f"proposed {len(marks)} mark(s) ({', '.join(f'{v} {k}' for k, v in counts.items())}) "
+          f"-> {out}; check them (QGIS opens it), then `drivelake mark import {out}`")
+    return EXIT_OK
+
+
 def cmd_mark(args: argparse.Namespace) -> int:
     from drivelake.ingest.marks import MarksError, import_marks
 
+    if args.action == "propose":
+        return _propose_marks(args)
+    if not args.file:
+        _err("mark import needs FILE (CSV, GeoJSON)")
+        return EXIT_USAGE
     lake = _lake(args)
     try:
         with lake.writer():
@@ -371,9 +401,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=["export"])
     p.add_argument("file")
     p.add_argument("--params", help="TOML of parameter overrides")
-    p = add("mark", cmd_mark, "import intersection marks (CSV or GeoJSON)")
-    p.add_argument("action", choices=["import"])
-    p.add_argument("file")
+    p = add("mark", cmd_mark, "import intersection marks (CSV or GeoJSON), or propose them "
+                              "from OpenStreetMap along the lake's drives")
+    p.add_argument("action", choices=["import", "propose"])
+    p.add_argument("file", nargs="?", help="import: the marks file")
+    p.add_argument("--osm", help="propose: the OSM extract (.osm.pbf, .osm)")
+    p.add_argument("--out", default="marks_proposed.geojson",
+                   help="propose: the marks file to write (.geojson, .gpkg or .csv)")
     p = add("overlay", cmd_overlay, "what a video's or image's overlay says", lake=False)
     p.add_argument("action", choices=["detect", "read"])
     p.add_argument("file")

@@ -1,8 +1,9 @@
 """Intersection marks made by an annotator on a map: CSV or GeoJSON -> the `marks` table.
 
-CSV needs columns `mark_id` (or `id`), `lat`, `lon` and may have `label`. GeoJSON takes
-Point features with `properties.mark_id`/`id`/`name` (else the feature id) and optional
-`properties.label`. Each imported file becomes one file of the table; re-importing it
+CSV needs columns `mark_id` (or `id`), `lat`, `lon` and may have `label` and `osm_control`
+(what the map says controls it, as `mark propose` writes). GeoJSON takes Point features with
+`properties.mark_id`/`id`/`name` (else the feature id) and optional `properties.label` and
+`properties.osm_control`. Each imported file becomes one file of the table; re-importing it
 replaces it; a mark id already taken by another import is an error.
 """
 
@@ -24,8 +25,12 @@ class MarksError(ValueError):
     """A marks file that cannot be imported; the message names the file and the place."""
 
 
+def _text(value: object) -> str | None:
+    return None if value in (None, "") else str(value)
+
+
 def _row(path: Path, where: str, mark_id: object, lat: object, lon: object,
-         label: object) -> dict[str, object]:
+         label: object, osm_control: object = None) -> dict[str, object]:
     try:
         lat_f, lon_f = float(lat), float(lon)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -35,8 +40,8 @@ def _row(path: Path, where: str, mark_id: object, lat: object, lon: object,
     if mark_id is None or not str(mark_id).strip():
         raise MarksError(f"{path}: {where}: mark has no id")
     return {"mark_id": str(mark_id).strip(), "lat_deg": lat_f, "lon_deg": lon_f,
-            "label": None if label in (None, "") else str(label),
-            "source_file": str(path.resolve())}
+            "label": _text(label), "source_file": str(path.resolve()),
+            "osm_control": _text(osm_control)}
 
 
 def _read_csv(path: Path) -> list[dict[str, object]]:
@@ -48,7 +53,8 @@ def _read_csv(path: Path) -> list[dict[str, object]]:
             raise MarksError(f"{path}: header needs mark_id (or id), lat and lon; "
                              f"got {reader.fieldnames}")
         return [_row(path, f"line {n}", r[id_col], r[fields["lat"]], r[fields["lon"]],
-                     r.get(fields.get("label", ""), None))
+                     r.get(fields.get("label", ""), None),
+                     r.get(fields.get("osm_control", ""), None))
                 for n, r in enumerate(reader, start=2)]
 
 
@@ -69,7 +75,8 @@ def _read_geojson(path: Path) -> list[dict[str, object]]:
         lon, lat = (geometry.get("coordinates") or [None, None])[:2]
         props = feature.get("properties") or {}
         mark_id = props.get("mark_id") or props.get("id") or props.get("name") or feature.get("id")
-        rows.append(_row(path, f"feature {n}", mark_id, lat, lon, props.get("label")))
+        rows.append(_row(path, f"feature {n}", mark_id, lat, lon, props.get("label"),
+                         props.get("osm_control")))
     return rows
 
 

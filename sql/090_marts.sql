@@ -95,7 +95,7 @@ WITH scans AS (
     FROM visit_scans GROUP BY visit_id
 )
 SELECT v.participant_id, d.drive_date, v.drive_id, v.visit_id, v.mark_id, m.label AS mark_label,
-       b.signage, b.maneuver,
+       b.signage, b.maneuver, m.osm_control,
        b.entry_frame, b.entry_ts_utc, b.entry_dist_m, b.entry_rule,
        b.exit_frame, b.exit_ts_utc, b.exit_dist_m, b.exit_rule,
        epoch(b.exit_ts_utc) - epoch(b.entry_ts_utc) AS time_inside_s,

@@ -121,7 +121,7 @@ FRAMES = TableSpec(
 
 MARKS = TableSpec(
     name="marks",
-    version=1,
+    version=2,
     sort_keys=("mark_id",),
     per_drive=False,
     schema=_fields(
@@ -130,6 +130,9 @@ MARKS = TableSpec(
         ("lon_deg", pa.float64()),
         ("label", pa.string()),
         ("source_file", pa.string()),
+        # the map's signage (`mark propose`: traffic_light | stop_sign | give_way | none),
+        # evidence beside the video's; NULL where the marks file does not say
+        ("osm_control", pa.string()),
         required=("mark_id", "lat_deg", "lon_deg"),
     ),
 )
