@@ -70,7 +70,8 @@ def test_a_parameter_change_rewrites_only_the_views_that_read_it(tmp_path):
     (lake.root / "params.toml").write_text("scan_yaw_threshold_deg = 35\n")
     assert connection_mode(connect(lake))[0] == "live"  # stale until refreshed
     _refresh(lake)
-    assert _rewritten(before, _files(lake)) == {"head_scans", "visit_scans", "visit_summary"}
+    assert _rewritten(before, _files(lake)) == {"head_scans", "visit_scans", "int_zone_pose",
+                                                "visit_scan_metrics", "visit_summary"}
     assert connection_mode(connect(lake))[0] == "derived"
     assert stale_drives(lake, load_params(lake.root / "params.toml")) == []
 
