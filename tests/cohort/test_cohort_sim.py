@@ -18,7 +18,7 @@ from drivelake.sim.cohort import simulate
 from drivelake.warehouse import Lake, connect
 from tests.conftest import need_models
 
-SEED = 10  # every drive of this seed passes an intersection with an entry and an exit
+SEED = 21  # each drive passes one intersection with an entry and exit; vfl scan more, wider
 
 
 @pytest.fixture(scope="module")
