@@ -86,13 +86,14 @@ def truth_scan_metrics(truth_dir: str | os.PathLike, lake: Lake, fps: float) -> 
 
 def cohort_agreement(lake: str | os.PathLike | Lake, truth_dir: str | os.PathLike,
                      metric: str = "scans", zone: str = "near_entry") -> dict[str, object]:
-    """The lake's group comparison of `metric` beside the truth's, and the lake's error per
-    visit on the visits both have (matched by drive and mark)."""
+    """The lake's group comparison of `metric` beside the truth's (on the drives the truth
+    covers), and the lake's error per visit on the visits both have (by drive and mark)."""
     lake = lake if isinstance(lake, Lake) else Lake(lake)
     con = connect(lake)
     fps = con.execute("SELECT median(cabin_fps) FROM drives").fetchall()[0][0]
     truth = truth_scan_metrics(truth_dir, lake, fps)
-    measured = frame("visit_scan_metrics", con=con)
+    simulated = pl.read_parquet(Path(truth_dir) / "drives.parquet")["drive_id"]
+    measured = frame("visit_scan_metrics", con=con).filter(pl.col("drive_id").is_in(simulated))
     sides = {"lake": compare(metric, zone=zone, data=measured),
              "truth": compare(metric, zone=zone, data=truth)}
     groups = {name: table.filter(pl.col("within_value") == "all")
