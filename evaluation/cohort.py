@@ -92,7 +92,7 @@ def cohort_agreement(lake: str | os.PathLike | Lake, truth_dir: str | os.PathLik
     con = connect(lake)
     fps = con.execute("SELECT median(cabin_fps) FROM drives").fetchall()[0][0]
     truth = truth_scan_metrics(truth_dir, lake, fps)
-    simulated = pl.read_parquet(Path(truth_dir) / "drives.parquet")["drive_id"]
+    simulated = pl.read_parquet(Path(truth_dir) / "drives.parquet")["drive_id"].to_list()
     measured = frame("visit_scan_metrics", con=con).filter(pl.col("drive_id").is_in(simulated))
     sides = {"lake": compare(metric, zone=zone, data=measured),
              "truth": compare(metric, zone=zone, data=truth)}

@@ -47,7 +47,8 @@ def test_the_participants_file_gives_each_drive_its_group_over_three_months(stud
 def test_the_lake_recovers_the_true_group_difference(study, metric, tolerance):
     lake, truth = study
     result = cohort_agreement(lake, truth, metric=metric, zone="near_entry")
-    assert result["visits_measured"] >= 0.8 * result["visits_truth"] >= 10, result
+    assert result["visits_truth"] >= 10, result
+    assert result["visits_measured"] >= 0.8 * result["visits_truth"], result
     lake_vfl, truth_vfl = (next(g for g in result["groups"][side] if g["group_label"] == "vfl")
                            for side in ("lake", "truth"))
     assert truth_vfl["diff_vs_reference"] > 0, result  # the simulated vfl drivers scan more
