@@ -42,7 +42,7 @@ def main() -> None:
         print(f"generated and derived {args.drives} drives in {time.perf_counter() - t0:.0f} s")
     t0 = time.perf_counter()
     con = connect(lake)
-    n_visits = con.sql("SELECT * FROM visit_summary").arrow().num_rows
+    n_visits = con.sql("SELECT * FROM visit_summary").arrow().read_all().num_rows
     t_summary = time.perf_counter() - t0
     out = Path(tempfile.mkdtemp(prefix="drivelake_bench_report_out_"))
     t0 = time.perf_counter()
