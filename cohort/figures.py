@@ -73,23 +73,31 @@ def scans_by_signage_and_maneuver(summary: pl.DataFrame, zone: str, path: Path) 
     return _save(fig, path)
 
 
+def _group_histograms(ax: plt.Axes, rows: pl.DataFrame, values: pl.Expr, bins: np.ndarray,
+                      unit: str, share: bool) -> None:
+    """One step histogram per group of `values` (clipped into the outer bins), as a share of
+    the group's rows where `share`, else counts."""
+    colours = _colours(rows["group_label"].to_list())
+    for (group,), part in rows.sort("group_label", nulls_last=True).group_by(
+            ["group_label"], maintain_order=True):
+        x = part.select(values).to_series().to_numpy()
+        ax.hist(np.clip(x, bins[0], bins[-1] - 1e-9), bins, histtype="step", linewidth=2,
+                weights=np.full(x.size, 1 / x.size) if share else None, color=colours[group],
+                label=f"{group or 'no group'} ({x.size} {unit})")
+    ax.legend()
+
+
 def scan_magnitude(scans: pl.DataFrame, path: Path) -> Path:
     """Histogram of scan peaks |yaw| per group (share of the group's scans)."""
     fig, ax = plt.subplots(figsize=(7, 4))
     if scans.is_empty():
         _empty(ax, "scans")
         return _save(fig, path)
-    colours = _colours(scans["group_label"].to_list())
-    for (group,), part in scans.sort("group_label", nulls_last=True).group_by(
-            ["group_label"], maintain_order=True):
-        values = part["peak_yaw_deg"].abs().to_numpy()
-        ax.hist(np.clip(values, None, MAGNITUDE_BINS_DEG[-1] - 1), MAGNITUDE_BINS_DEG,
-                weights=np.full(values.size, 1 / values.size), histtype="step", linewidth=2,
-                color=colours[group], label=f"{group or 'no group'} ({values.size} scans)")
+    _group_histograms(ax, scans, pl.col("peak_yaw_deg").abs(), MAGNITUDE_BINS_DEG, "scans",
+                      share=True)
     ax.set_xlabel("scan peak |yaw| (deg; the last bin holds wider ones)")
     ax.set_ylabel("share of the group's scans")
     ax.set_title("Distribution of scan magnitude")
-    ax.legend()
     return _save(fig, path)
 
 
@@ -100,18 +108,11 @@ def first_scan_timing(metrics: pl.DataFrame, zone: str, path: Path) -> Path:
     if rows.is_empty():
         _empty(ax, "visits with a scan")
         return _save(fig, path)
-    colours = _colours(rows["group_label"].to_list())
-    for (group,), part in rows.sort("group_label", nulls_last=True).group_by(
-            ["group_label"], maintain_order=True):
-        values = part["first_scan_s"].to_numpy()
-        ax.hist(np.clip(values, TIMING_BINS_S[0], TIMING_BINS_S[-1]), TIMING_BINS_S,
-                histtype="step", linewidth=2, color=colours[group],
-                label=f"{group or 'no group'} ({values.size} visits)")
+    _group_histograms(ax, rows, pl.col("first_scan_s"), TIMING_BINS_S, "visits", share=False)
     ax.axvline(0, color="k", linewidth=0.8)
     ax.set_xlabel(f"first scan's onset relative to entry (s, {zone}; negative: before)")
     ax.set_ylabel("visits")
     ax.set_title("When the first scan begins")
-    ax.legend()
     return _save(fig, path)
 
 
