@@ -3,8 +3,9 @@ junction per place (a dual carriageway's two crossings, a roundabout's entries),
 count and a geometry class.
 
 An arm is a way leaving a node: a way through the node gives two, a way ending there one. A node
-with three or more arms is a junction node. Junction nodes closer than `merge_m`, or on the same
-roundabout, are one junction. Its arms are the ways that leave the group (followed until they
+with three or more arms is a junction node. Junction nodes closer than `merge_m` that one way
+joins within LINK_FACTOR * merge_m along it, or on the same roundabout, are one junction (an
+overpass above a junction is not part of it). Its arms are the ways that leave the group (followed until they
 reach another member, which makes them internal, or until they are `merge_m` away), and arms
 pointing the same way within `same_arm_deg` (the two one-way halves of a dual carriageway) count
 once. Classes: roundabout; 4-way; T (three arms, two of them opposite within 30 deg); Y (three
@@ -26,6 +27,7 @@ from shapely import STRtree, points
 from drivelake.maps.osm import Roads
 
 MERGE_M: Final = 25.0
+LINK_FACTOR: Final = 2.0  # merged nodes are joined along one way within this many merge_m
 SAME_ARM_DEG: Final = 30.0
 OPPOSITE_TOLERANCE_DEG: Final = 30.0
 
@@ -106,6 +108,28 @@ def _geometry_class(bearings: list[float], roundabout: bool) -> str:
     return "other"
 
 
+def _linked(roads: Roads, xy: dict[int, tuple[float, float]], a_nodes: list[int],
+            b_nodes: list[int], reach_m: float) -> np.ndarray:
+    """For each pair of nodes: do they lie on one way within `reach_m` of each other along
+    it? Junction nodes near each other but not joined by a road (an overpass above a junction,
+    two streets that come close) are not one junction."""
+    wanted = set(a_nodes) | set(b_nodes)
+    places: dict[int, list[tuple[int, float]]] = defaultdict(list)  # node -> (way, station)
+    for w, way in enumerate(roads.ways):
+        if wanted.isdisjoint(way.node_ids):
+            continue
+        pts = np.array([xy[n] for n in way.node_ids])
+        station = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        for node, s_m in zip(way.node_ids, station.tolist(), strict=True):
+            if node in wanted:
+                places[node].append((w, s_m))
+    out = np.zeros(len(a_nodes), dtype=bool)
+    for k, (a, b) in enumerate(zip(a_nodes, b_nodes, strict=True)):
+        out[k] = a == b or any(wa == wb and abs(sa - sb) <= reach_m
+                               for wa, sa in places[a] for wb, sb in places[b])
+    return out
+
+
 def find_junctions(roads: Roads, xy: dict[int, tuple[float, float]],
                    keep: set[int] | None = None, merge_m: float = MERGE_M) -> list[Junction]:
     """The network's junctions (only those with a node in `keep`, where given: a roundabout
@@ -118,6 +142,9 @@ def find_junctions(roads: Roads, xy: dict[int, tuple[float, float]],
     coords = np.array([xy[n] for n in nodes])
     tree = STRtree(points(coords))
     left, right = tree.query(points(coords), predicate="dwithin", distance=merge_m)
+    linked = _linked(roads, xy, [nodes[k] for k in left], [nodes[k] for k in right],
+                     LINK_FACTOR * merge_m)
+    left, right = left[linked], right[linked]
     index = {n: k for k, n in enumerate(nodes)}
     ring_pairs = []
     for way in roads.ways:

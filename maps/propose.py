@@ -24,7 +24,7 @@ from drivelake.maps.junctions import MERGE_M, find_junctions
 from drivelake.maps.osm import OsmError, read_roads
 from drivelake.warehouse import Lake, connect
 
-BUFFER_M: Final = 20.0
+BUFFER_M: Final = 30.0  # GPS noise, outliers and a wide Y turn put a track 20+ m off the node
 CONTROL_M: Final = 30.0
 WRITERS: Final = {".geojson": "GeoJSON", ".json": "GeoJSON", ".gpkg": "GPKG"}
 

@@ -14,7 +14,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from drivelake.sim.drive import DriveSpec, profile_toml, write_drive
+from drivelake.sim.drive import DriveSpec, planned_drive, profile_toml, write_drive
+from drivelake.sim.osm_world import OsmWorld, add_drive, write_osm
 from drivelake.sim.overlay import OverlayStyle
 from drivelake.sim.presets import PRESETS
 from drivelake.sim.vehicle import draw_vehicle
@@ -27,6 +28,7 @@ STYLES: Final = (
     (OverlayStyle("DMY", False, "km/h"), "Europe/London", (51.5072, -0.1276)),
 )
 MARK_ERROR_M: Final = 3.0
+MAP_NAME: Final = "map.osm"  # the simulated world as OpenStreetMap (sim.osm_world)
 # Study groups a simulated cohort may be split into: drivers with left visual-field loss who
 # compensate (more scans, wider, the first one more often to the blind side), and controls.
 GROUP_HABITS: Final = {
@@ -40,10 +42,11 @@ def participant_groups(participants: int, groups: tuple[str, ...]) -> dict[str, 
     return {f"P{p + 1:02d}": groups[p % len(groups)] for p in range(participants)} if groups else {}
 
 
-def _specs(participants: int, drives: int, rng: np.random.Generator, size: tuple[int, int],
+def drive_specs(participants: int, drives: int, rng: np.random.Generator, size: tuple[int, int],
            fps: float, duration_s: float, segment_s: float | None,
            preset: str, seed: int, groups: dict[str, str],
            days_between_drives: float) -> list[DriveSpec]:
+    """Every drive of the cohort, drawn from `rng` in order: who, when, where, which camera."""
     chosen = PRESETS[preset]
     specs = []
     for p in range(participants):
@@ -80,7 +83,8 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
              on_drive: Callable[[str], None] | None = None,
              workers: int = 1, groups: tuple[str, ...] = (),
              days_between_drives: float = 3.0) -> dict[str, list[dict[str, object]]]:
-    """Write the cohort under `out` and `out/truth/*.parquet`; returns the truth rows.
+    """Write the cohort under `out`, `out/truth/*.parquet` and the study's map `out/map.osm`;
+    returns the truth rows.
 
     `groups` (names of GROUP_HABITS): participants are split among them in turn, each group
     scanning its own way, and `out/participants.csv` says who is in which. Drives render in
@@ -92,7 +96,7 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
     if unknown:
         raise ValueError(f"unknown group(s) {sorted(unknown)}; known: {', '.join(GROUP_HABITS)}")
     membership = participant_groups(participants, groups)
-    specs = _specs(participants, drives, rng, size, fps, duration_s, segment_s, preset, seed,
+    specs = drive_specs(participants, drives, rng, size, fps, duration_s, segment_s, preset, seed,
                    membership, days_between_drives)
     if membership:
         out.mkdir(parents=True, exist_ok=True)
@@ -119,7 +123,17 @@ def simulate(out: str | Path, participants: int = 1, drives: int = 1, seed: int 
         for table, rows in by_drive[spec.drive_id].items():
             truth.setdefault(table, []).extend(rows)
     _write_truth(out, truth, rng)
+    write_map(specs, out / MAP_NAME)
     return truth
+
+
+def write_map(specs: list[DriveSpec], out: Path) -> Path:
+    """The study's OpenStreetMap file: every drive's roads, controls tagged as the map says."""
+    world = OsmWorld()
+    for spec in specs:
+        plan, _ = planned_drive(spec)
+        add_drive(world, plan.path, plan.intersections, spec.route, spec.drive_id)
+    return write_osm(world, out)
 
 
 def _write_truth(out: Path, truth: dict[str, list[dict[str, object]]],

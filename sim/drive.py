@@ -27,12 +27,14 @@ from drivelake.sim.traffic import plan_traffic
 from drivelake.sim.truth import scan_rows, signage_box_rows, turn_rows, visit_rows
 from drivelake.sim.vehicle import Vehicle, draw_vehicle, user_calibration
 from drivelake.sim.world import (
+    DrivePlan,
     Motion,
     Route,
     ScanHabit,
     assign_controls,
     assign_leads,
     assign_light_arrays,
+    assign_map_controls,
     closest_odometer_m,
     crossing_frame,
     drive_route,
@@ -112,15 +114,50 @@ def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
     return np.array([spec.style.shown_speed(v) for v in true_at_tick])
 
 
-def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]]:
-    """Render and write one drive; returns its truth rows by table."""
+def planned_drive(spec: DriveSpec) -> tuple[DrivePlan, np.random.Generator]:
+    """The drive's route and intersections with their controls (true and as mapped), and the
+    drive's generator as the plan leaves it: the same for the renderer and the map export."""
     rng = np.random.default_rng(spec.seed)
     plan = plan_drive(rng, spec.duration_s, f"{spec.participant_id}_{spec.folder}_i", spec.preset)
     controlled = assign_controls(np.random.default_rng([spec.seed, 3]), plan.intersections)
     controlled = assign_light_arrays(np.random.default_rng([spec.seed, 4]), controlled)
     controlled = assign_leads(np.random.default_rng([spec.seed, 7]), controlled,
                               spec.preset.lead_share)
-    motion = drive_route(rng, replace(plan, intersections=controlled), spec.duration_s, spec.fps)
+    controlled = assign_map_controls(np.random.default_rng([spec.seed, 14]), controlled,
+                                     spec.preset.map_wrong_share)
+    return replace(plan, intersections=controlled), rng
+
+
+def write_drive_log(path: Path, fixes: list[dict[str, object]]) -> Path:
+    """The GPS log as a phone app writes it: ISO UTC time, latitude, longitude."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["ts_utc", "lat", "lon"])
+        for fix in fixes:
+            writer.writerow([fix["ts_utc"].strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z",
+                             f"{fix['lat']:.7f}", f"{fix['lon']:.7f}"])
+    return path
+
+
+def passed_marks(motion: Motion, route: Route,
+                 keys: dict[str, str]) -> list[dict[str, object]]:
+    """Truth marks: the intersections the drive passes, at their nodes, with the true control
+    and the one the map gives."""
+    marks = []
+    for x in motion.intersections:
+        closest_m = closest_odometer_m(motion, x)
+        if closest_m is not None:
+            lat, lon = route.lat_lon(*x.node_xy)
+            marks.append({"mark_id": x.mark_id, "lat": float(lat), "lon": float(lon),
+                          "centre_odometer_m": closest_m, "kind": x.kind,
+                          "control": x.control, "map_control": x.map_control, **keys})
+    return marks
+
+
+def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]]:
+    """Render and write one drive; returns its truth rows by table."""
+    plan, rng = planned_drive(spec)
+    motion = drive_route(rng, plan, spec.duration_s, spec.fps)
     folder = out / spec.participant_id / spec.folder
     folder.mkdir(parents=True, exist_ok=True)
     camera = spec.vehicle.scene_camera(spec.scene_size)
@@ -176,12 +213,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
         cabin_w.close()
     fixes = gps_fixes(rng, motion, spec.route, spec.start_utc, noise_m=spec.preset.gps_noise_m,
                       outlier_share=spec.preset.gps_outlier_share)
-    with open(folder / "drive_log.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["ts_utc", "lat", "lon"])
-        for fix in fixes:
-            writer.writerow([fix["ts_utc"].strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z",
-                             f"{fix['lat']:.7f}", f"{fix['lon']:.7f}"])
+    write_drive_log(folder / "drive_log.csv", fixes)
     stoplines = []
     for x in motion.intersections:
         crossing = crossing_frame(motion, x.stop_line_m)
@@ -189,13 +221,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             stoplines.append({**keys, "mark_id": x.mark_id, "stop_line_m": x.stop_line_m,
                               "contrast": x.stop_line_contrast, "crossing_frame": crossing,
                               "halts": x.halts})
-    marks = []
-    for x in motion.intersections:
-        closest_m = closest_odometer_m(motion, x)
-        if closest_m is not None:
-            lat, lon = spec.route.lat_lon(*x.node_xy)
-            marks.append({"mark_id": x.mark_id, "lat": float(lat), "lon": float(lon),
-                          "centre_odometer_m": closest_m, "kind": x.kind, **keys})
+    marks = passed_marks(motion, spec.route, keys)
     drive = {**keys, "folder": spec.folder, "start_utc": spec.start_utc, "fps": spec.fps,
              "n_frames": motion.n_frames, "time_zone": spec.time_zone,
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,

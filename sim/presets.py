@@ -44,6 +44,8 @@ class Preset:
     dusk_share: float = 0.15
     night_share: float = 0.15
     vignette: tuple[float, float] = (0.0, 0.25)
+    # the study's map (sim.osm_world): share of intersections whose control the map gets wrong
+    map_wrong_share: float = 0.15
 
 
 PRESETS: Final[dict[str, Preset]] = {
@@ -53,7 +55,8 @@ PRESETS: Final[dict[str, Preset]] = {
                    crosswalk_share=0.0, arrow_share=0.0, text_share=0.0, worn_share=0.0,
                    piecemeal_share=0.0, camera_height_m=(1.3, 1.3), hfov_deg=(120.0, 120.0),
                    horizon_share=(0.42, 0.42), hood_past_bumper_m=(0.9, 0.9), crf=(23, 23),
-                   dusk_share=0.0, night_share=0.0, vignette=(0.0, 0.0)),
+                   dusk_share=0.0, night_share=0.0, vignette=(0.0, 0.0),
+                   map_wrong_share=0.0),
     "default": Preset("default"),
     "hard": Preset("hard", line_contrasts=(0.0, 0.35, 0.5, 0.7),
                    line_weights=(0.25, 0.35, 0.25, 0.15),
@@ -63,5 +66,6 @@ PRESETS: Final[dict[str, Preset]] = {
                    dusk_share=0.2, night_share=0.3, vignette=(0.1, 0.45),
                    cabin_light=(0.3, 0.6), camera_offset_deg=(15.0, 30.0), curve_share=0.6,
                    maneuver_weights=(0.2, 0.2, 0.6), spacing_m=(95.0, 160.0), piecemeal_share=0.4,
-                   worn_share=0.5, glare_share=0.5, wiper_share=0.5),
+                   worn_share=0.5, glare_share=0.5, wiper_share=0.5,
+                   map_wrong_share=0.3),
 }

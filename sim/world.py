@@ -39,6 +39,7 @@ class Intersection:
     halts: bool
     stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
     control: str = "none"  # stop_sign | traffic_light | none (assign_controls)
+    map_control: str = "none"  # what the study's map says (assign_map_controls): may be wrong
     arrays_m: tuple[float, ...] = ()  # approach station of each signal head (assign_light_arrays)
     kind: str = "4way"  # 4way | T | Y
     maneuver: str = "straight"  # left | right | straight
@@ -116,6 +117,20 @@ def assign_controls(rng: np.random.Generator,
         else:
             control = "traffic_light" if rng.random() < PASS_LIGHT_SHARE else "none"
         out.append(replace(x, control=control))
+    return out
+
+
+def assign_map_controls(rng: np.random.Generator, intersections: list[Intersection],
+                        wrong_share: float) -> list[Intersection]:
+    """What the study's map says about each control: the truth, except at `wrong_share` of the
+    intersections one of the other two (a light mapped as a stop sign, a stop sign not mapped,
+    signals mapped at an uncontrolled crossing), as the paper found of OpenStreetMap."""
+    out = []
+    for x in intersections:
+        mapped = x.control
+        if rng.random() < wrong_share:
+            mapped = str(rng.choice([c for c in CONTROLS if c != x.control]))
+        out.append(replace(x, map_control=mapped))
     return out
 
 
