@@ -8,8 +8,8 @@ joins within LINK_FACTOR * merge_m along it, or on the same roundabout, are one 
 overpass above a junction is not part of it). Its arms are the ways that leave the group
 (followed until they reach another member, which makes them internal, or until they are
 `merge_m` away), and arms pointing the same way within `same_arm_deg` (the two one-way
-halves of a dual carriageway) count once. Classes: roundabout; 4-way; T (three arms, two of them opposite within 30 deg); Y (three
-arms otherwise); other.
+halves of a dual carriageway) count once. Classes: roundabout; 4-way; T (three arms, two of
+them opposite within 30 deg); Y (three arms otherwise); other.
 """
 
 from __future__ import annotations
