@@ -160,6 +160,35 @@ def cmd_mark(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_privacy(args: argparse.Namespace) -> int:
+    from drivelake.maps.home_zones import (
+        ends_from_lake,
+        ends_from_source,
+        suggest_zones,
+        write_zone_file,
+    )
+    from drivelake.warehouse import LakeError
+
+    if args.src:
+        if not Path(args.src).is_dir():
+            _err(f"{args.src}: not a folder")
+            return EXIT_FAIL
+        ends, problems = ends_from_source(args.src)
+        for line in problems:
+            print(f"warning: {line}; its trip ends left out", file=sys.stderr)
+    else:
+        try:
+            ends = ends_from_lake(_existing_lake(args))
+        except LakeError as exc:
+            _err(str(exc))
+            return EXIT_FAIL
+    zones = suggest_zones(ends, args.radius_m, args.min_ends)
+    out = write_zone_file(zones, args.out)
+    print(f"suggested {len(zones)} zone(s) from {ends.height} trip end(s) -> {out}; check them "
+          f"(QGIS opens it), then name it in [privacy] zones and ingest again")
+    return EXIT_OK
+
+
 def _overlay_camera(args: argparse.Namespace):
     from drivelake.ingest.overlay.per_file import proposed_camera
     from drivelake.ingest.profile import load_profile
@@ -408,6 +437,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--osm", help="propose: the OSM extract (.osm.pbf, .osm)")
     p.add_argument("--out", default="marks_proposed.geojson",
                    help="propose: the marks file to write (.geojson, .gpkg or .csv)")
+    p = add("privacy", cmd_privacy, "suggest home zones from where trips start and end")
+    p.add_argument("action", choices=["suggest"])
+    p.add_argument("src", nargs="?", help="raw drive folders (default: the lake's waypoints)")
+    p.add_argument("--out", default="zones.geojson", help="the zone file to write")
+    p.add_argument("--radius-m", type=float, default=200.0,
+                   help="trip ends this near one another are one place; the least zone radius")
+    p.add_argument("--min-ends", type=int, default=2, help="trip ends that make a place a zone")
     p = add("overlay", cmd_overlay, "what a video's or image's overlay says", lake=False)
     p.add_argument("action", choices=["detect", "read"])
     p.add_argument("file")

@@ -39,6 +39,15 @@ from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.ingest.overlay.parse import parse_clock
 from drivelake.ingest.overlay.reader import OverlayRead, read_overlay
 from drivelake.ingest.participants import ParticipantsError, import_participants, participants_file
+from drivelake.ingest.privacy import (
+    PRIVATE_FLAG,
+    ZoneError,
+    Zones,
+    lake_zones,
+    private_fixes,
+    profile_zones,
+    write_zones,
+)
 from drivelake.ingest.profile import PROFILE_NAME, CameraSpec, Profile, ProfileError, load_profile
 from drivelake.ingest.speed import SpeedTrack, speed_track
 from drivelake.media.video import (
@@ -191,11 +200,23 @@ def _frames_table(camera: str, result: CameraResult, keys: dict[str, str],
     })
 
 
-def _waypoints_table(log: DriveLog | None, keys: dict[str, str]) -> pa.Table:
-    rows = [] if log is None else [
-        {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg, "lon_deg": w.lon_deg,
-         "log_speed_mps": w.log_speed_mps, "flag": w.flag, "usable": w.usable}
-        for w in log.waypoints]
+def _waypoints_table(log: DriveLog | None, keys: dict[str, str],
+                     zones: list[Zones]) -> pa.Table:
+    """The log's fixes; those in a home zone (or whose line to a neighbour crosses one) kept
+    without position, speed or use."""
+    waypoints = [] if log is None else log.waypoints
+    private = np.zeros(len(waypoints), dtype=bool)
+    for found in zones:
+        private |= private_fixes(np.array([w.lat_deg for w in waypoints], dtype=float),
+                                 np.array([w.lon_deg for w in waypoints], dtype=float),
+                                 found.of(keys["participant_id"]))
+    rows = [{**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg,
+             "lon_deg": w.lon_deg, "log_speed_mps": w.log_speed_mps, "flag": w.flag,
+             "usable": w.usable}
+            if not hidden else
+            {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": None, "lon_deg": None,
+             "log_speed_mps": None, "flag": PRIVATE_FLAG, "usable": False}
+            for w, hidden in zip(waypoints, private.tolist(), strict=True)]
     if not rows:
         return WAYPOINTS.schema.empty_table()
     return pa.Table.from_pylist(rows, schema=WAYPOINTS.schema)
@@ -283,13 +304,15 @@ def file_fingerprints(src: DriveSource) -> dict[Path, str | None]:
     return {f: fingerprint(f) if f.exists() else None for f in files}
 
 
-def source_hash(fingerprints: dict[Path, str | None], profile: Profile) -> str:
+def source_hash(fingerprints: dict[Path, str | None], profile: Profile,
+                zones: list[Zones] = ()) -> str:
     """What a drive's ingest depends on: code version, the fingerprint of every video and log,
-    and the profile's overlay, clock and file sections (a processor's section edited leaves
-    the frames as they are)."""
+    the profile's overlay, clock and file sections (a processor's section edited leaves
+    the frames as they are), and the home zones in force."""
     return params_hash({"version": INGEST_VERSION, "profile": profile.ingest_sections(),
                         "files": {f.name: fp for f, fp in fingerprints.items()
-                                  if f.name != PROFILE_NAME}})
+                                  if f.name != PROFILE_NAME},
+                        **({"zones": sorted(z.fingerprint() for z in zones)} if zones else {})})
 
 
 def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
@@ -300,8 +323,10 @@ def _current_sources(lake: Lake) -> dict[str, tuple[str, str]]:
 
 def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
                  fingerprints: dict[Path, str | None] | None = None,
-                 profile: Profile | None = None) -> tuple[str, list[str]]:
-    """Ingest one drive; returns its drive_id and the problems it was ingested with."""
+                 profile: Profile | None = None,
+                 zones: list[Zones] = ()) -> tuple[str, list[str]]:
+    """Ingest one drive (`zones`: the home zones whose positions it must not keep); returns
+    its drive_id and the problems it was ingested with."""
     fingerprints = fingerprints if fingerprints is not None else file_fingerprints(src)
     if profile is None:
         try:
@@ -359,7 +384,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     drive_date = start_utc.astimezone(zoneinfo.ZoneInfo(profile.time_zone)).date()
     keys = {"participant_id": src.participant_id, "drive_id": drive_id}
     scene_dist = scene.speed.dist_m
-    tables = {"waypoints": _waypoints_table(log, keys),
+    tables = {"waypoints": _waypoints_table(log, keys, list(zones)),
               "frames": _frames_table("scene", scene, keys, scene_dist)}
     if cabin is not None:
         ok = ~np.isnan(scene.clock.utc_s) & ~np.isnan(scene_dist)
@@ -371,7 +396,8 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     drive_row = {
         **keys, "drive_date": drive_date, "start_utc": start_utc, "end_utc": end_utc,
         "duration_s": (end_utc - start_utc).total_seconds(), "time_zone": profile.time_zone,
-        "source_dir": str(src.folder.resolve()), "source_hash": source_hash(fingerprints, profile),
+        "source_dir": str(src.folder.resolve()),
+        "source_hash": source_hash(fingerprints, profile, list(zones)),
         "profile_file": str(Path(profile.path).resolve()),
         "profile_fingerprint": fingerprints[src.profile_file],
         "log_file": str(src.log_file.resolve()) if src.log_file else None,
@@ -446,6 +472,13 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
         report.failed.append(f"{src}: no drive folders found (see README: input layout)")
         echo(f"error: {report.failed[-1]}")
         return report
+    try:
+        study_zones = lake_zones(lake.root)
+    except ZoneError as exc:  # ingesting anything now could keep a home's positions
+        report.failed.append(f"{exc}; nothing ingested")
+        echo(f"error: {report.failed[-1]}")
+        return report
+    zones_read: dict[str, Zones | None] = {}  # participant -> own zones, profiles that loaded
     with lake.writer():
         runs = RunLog(lake)
         current = {} if force else _current_sources(lake)
@@ -458,7 +491,14 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
             except ProfileError as exc:
                 _failed(report, runs, source, started, t0, str(exc), echo)
                 continue
-            stamp = source_hash(fingerprints, profile)
+            try:
+                own = profile_zones(source.profile_file, source.participant_id)
+            except ZoneError as exc:
+                _failed(report, runs, source, started, t0, f"{exc}; drive not ingested", echo)
+                continue
+            zones_read[source.participant_id] = own
+            zones = [z for z in (study_zones, own) if z is not None]
+            stamp = source_hash(fingerprints, profile, zones)
             known = current.get(str(source.folder.resolve()))
             if known and known[0] == stamp:
                 report.current.append(known[1])
@@ -468,7 +508,8 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                          duration_s=time.perf_counter() - t0, message="current")
                 continue
             try:
-                drive_id, problems = ingest_drive(source, lake, progress, fingerprints, profile)
+                drive_id, problems = ingest_drive(source, lake, progress, fingerprints, profile,
+                                                  zones)
             except (DriveError, OSError) as exc:
                 _failed(report, runs, source, started, t0, str(exc), echo)
                 continue
@@ -481,6 +522,8 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                      source=str(source.folder), started_utc=started,
                      duration_s=time.perf_counter() - t0, message="; ".join(problems))
         _ingest_participants(Path(src), lake, {d.participant_id for d in drives}, report, echo)
+        found = [study_zones] if study_zones else []
+        write_zones(lake, found + [z for z in zones_read.values() if z], set(zones_read))
         refresh(lake, echo, runs)
     return report
 

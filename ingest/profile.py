@@ -23,7 +23,8 @@ from drivelake.media.boxes import PROFILE_SIZES_PX, inside, scale_box
 
 PROFILE_NAME: Final = "profile.toml"
 CAMERAS: Final = ("scene", "cabin")
-TOP_KEYS: Final = ("vehicle", "time_zone", "clock", "ingest", "processors", *CAMERAS)
+TOP_KEYS: Final = ("vehicle", "time_zone", "clock", "ingest", "processors", "privacy",
+                   *CAMERAS)
 CLOCK_SOURCES: Final = ("auto", "overlay", "log", "creation_time", "file_name", "start_utc")
 
 

@@ -24,28 +24,54 @@ CREATE OR REPLACE MACRO haversine_m(lat1, lon1, lat2, lon2) AS
         + cos(radians(lat1)) * cos(radians(lat2)) * sin(radians(lon2 - lon1) / 2) ^ 2));
 
 -- Usable fixes with their distance from the neighbours' interpolation (NaN at the ends).
+-- `track_part` counts the home-zone fixes before each (ingest/privacy.py: kept without a
+-- position): no line, neighbour or interpolation joins fixes either side of a zone.
 CREATE OR REPLACE VIEW stg_fixes AS
-WITH nb AS (
-    SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg,
+WITH parts AS (
+    SELECT *, count(*) FILTER (WHERE flag = 'private')
+                  OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS track_part
+    FROM waypoints
+), nb AS (
+    SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
            lag(ts_utc) OVER w AS p_ts, lag(lat_deg) OVER w AS p_lat, lag(lon_deg) OVER w AS p_lon,
            lead(ts_utc) OVER w AS n_ts, lead(lat_deg) OVER w AS n_lat, lead(lon_deg) OVER w AS n_lon
-    FROM waypoints
+    FROM parts
     WHERE usable
-    WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq)
+    WINDOW w AS (PARTITION BY participant_id, drive_id, track_part ORDER BY ts_utc, seq)
 ), frac AS (
     SELECT *, (epoch(ts_utc) - epoch(p_ts)) / nullif(epoch(n_ts) - epoch(p_ts), 0) AS f
     FROM nb
 )
-SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg,
+SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
        haversine_m(lat_deg, lon_deg, p_lat + f * (n_lat - p_lat), p_lon + f * (n_lon - p_lon))
            AS off_track_m
 FROM frac;
 
 CREATE OR REPLACE VIEW int_track AS
-SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg,
+SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg, track_part,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS fix_no
 FROM stg_fixes
 WHERE coalesce(off_track_m, 0) <= param('visit_outlier_m');
+
+-- Marks inside a participant's home zones (privacy_zones, a zone's ring in lon/lat; a ray cast
+-- east from the mark crosses its edges an odd number of times): no visit is made there.
+CREATE OR REPLACE VIEW int_private_marks AS
+WITH edges AS (
+    SELECT participant_id, zone_id, lat_deg AS lat0, lon_deg AS lon0,
+           lead(lat_deg) OVER w AS lat1, lead(lon_deg) OVER w AS lon1
+    FROM privacy_zones
+    WINDOW w AS (PARTITION BY zone_id ORDER BY vertex_no)
+), inside AS (
+    SELECT e.participant_id, e.zone_id, m.mark_id
+    FROM marks m JOIN edges e
+      ON e.lat1 IS NOT NULL AND (e.lat0 > m.lat_deg) <> (e.lat1 > m.lat_deg)
+     AND m.lon_deg < e.lon0 + (m.lat_deg - e.lat0) * (e.lon1 - e.lon0) / (e.lat1 - e.lat0)
+    GROUP BY ALL
+    HAVING count(*) % 2 = 1
+)
+SELECT DISTINCT d.participant_id, i.mark_id
+FROM inside i JOIN (SELECT DISTINCT participant_id FROM drives) d
+  ON i.participant_id IS NULL OR i.participant_id = d.participant_id;
 
 -- Segments between consecutive fixes, positioned relative to each nearby mark.
 CREATE OR REPLACE VIEW int_mark_segments AS
@@ -54,7 +80,7 @@ WITH seg AS (
            ts_utc AS a_ts, lat_deg AS a_lat, lon_deg AS a_lon,
            lead(ts_utc) OVER w AS b_ts, lead(lat_deg) OVER w AS b_lat, lead(lon_deg) OVER w AS b_lon
     FROM int_track
-    WINDOW w AS (PARTITION BY participant_id, drive_id ORDER BY fix_no)
+    WINDOW w AS (PARTITION BY participant_id, drive_id, track_part ORDER BY fix_no)
 ), grid AS (  -- cells of one search reach: a mark meets only segments in its 3x3 cells
     SELECT (param('visit_search_radius_m') + 100) / 111000.0 AS lat_cell_deg,
            (param('visit_search_radius_m') + 100) / 111000.0
@@ -76,6 +102,7 @@ WITH seg AS (
            north_m(coalesce(s.b_lat, s.a_lat), m.lat_deg) AS b_n
     FROM seg_cells s
     JOIN mark_cells m USING (cell_i, cell_j)
+    ANTI JOIN int_private_marks p ON p.participant_id = s.participant_id AND p.mark_id = m.mark_id
 ), proj AS (
     SELECT *,
            greatest(0.0, least(1.0, CASE WHEN (b_e - a_e) ^ 2 + (b_n - a_n) ^ 2 > 0
@@ -182,19 +209,21 @@ CREATE OR REPLACE VIEW frame_positions AS
 WITH f AS (
     SELECT participant_id, drive_id, frame, ts_utc, dist_m FROM frames WHERE camera = 'scene'
 ), before AS (
-    SELECT f.*, t.ts_utc AS t0, t.lat_deg AS lat0, t.lon_deg AS lon0
+    SELECT f.*, t.ts_utc AS t0, t.lat_deg AS lat0, t.lon_deg AS lon0, t.track_part AS part0
     FROM f ASOF LEFT JOIN int_track t
       ON t.participant_id = f.participant_id AND t.drive_id = f.drive_id AND f.ts_utc >= t.ts_utc
 ), around AS (
-    SELECT b.*, t.ts_utc AS t1, t.lat_deg AS lat1, t.lon_deg AS lon1
+    SELECT b.*, t.ts_utc AS t1, t.lat_deg AS lat1, t.lon_deg AS lon1, t.track_part AS part1
     FROM before b ASOF LEFT JOIN int_track t
       ON t.participant_id = b.participant_id AND t.drive_id = b.drive_id AND b.ts_utc <= t.ts_utc
 )
 SELECT participant_id, drive_id, frame, ts_utc, dist_m,
-       CASE WHEN t1 = t0 THEN lat0
+       CASE WHEN part1 <> part0 THEN NULL  -- across a home zone
+            WHEN t1 = t0 THEN lat0
             ELSE lat0 + (lat1 - lat0) * (epoch(ts_utc) - epoch(t0)) / (epoch(t1) - epoch(t0))
        END AS lat_deg,
-       CASE WHEN t1 = t0 THEN lon0
+       CASE WHEN part1 <> part0 THEN NULL
+            WHEN t1 = t0 THEN lon0
             ELSE lon0 + (lon1 - lon0) * (epoch(ts_utc) - epoch(t0)) / (epoch(t1) - epoch(t0))
        END AS lon_deg
 FROM around;

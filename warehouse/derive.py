@@ -60,6 +60,8 @@ DERIVED_VIEWS: Final = (
     "int_evidence_missing", "bounds", "head_scans", "visit_scans", "int_visit_zones",
     "int_zone_pose", "visit_scan_metrics", "int_visit_tracks",
     "int_visit_entry_objects", "visit_summary", "traffic_density")
+# tables of one file per batch that per-drive views read whole
+LAKE_WIDE: Final = tuple(n for n, t in TABLES.items() if not t.per_drive and n != "runs")
 _OBJECT = re.compile(r"CREATE OR REPLACE (?:VIEW|MACRO) (\w+)")
 _PARAM = re.compile(r"param\('(\w+)'\)")
 
@@ -247,12 +249,14 @@ class StampInputs:
     """What the stamps of every drive are made of, read once."""
 
     params: dict[str, float]
-    marks: tuple[tuple[str, tuple[int, int] | None], ...]
+    # the files of each lake-wide table (marks, participants, privacy_zones): name, signature
+    batches: dict[str, tuple[tuple[str, tuple[int, int] | None], ...]]
     runs: dict[str, dict[str, str]]  # drive_id -> step -> last status
 
     @classmethod
     def read(cls, lake: Lake, params: list[Param]) -> StampInputs:
-        marks = tuple((p.name, _file_sig(str(p))) for p in lake.files("marks"))
+        batches = {name: tuple((p.name, _file_sig(str(p))) for p in lake.files(name))
+                   for name in LAKE_WIDE}
         runs: dict[str, dict[str, str]] = {}
         files = lake.files("runs")
         if files:
@@ -263,19 +267,20 @@ class StampInputs:
                 [[str(f) for f in files]]).fetchall()
             for drive_id, step, status in rows:
                 runs.setdefault(drive_id, {})[step] = status
-        return cls({p.name: p.value for p in params}, marks, runs)
+        return cls({p.name: p.value for p in params}, batches, runs)
 
 
 @cache
-def _view_inputs(view: str) -> tuple[str, tuple[str, ...], tuple[str, ...], bool, bool]:
+def _view_inputs(view: str) -> tuple[str, tuple[str, ...], tuple[str, ...], tuple[str, ...],
+                                      bool]:
     """What a view's stamp is made of, beyond the drive: the hash of its SQL and of what it
-    reads, the parameters and per-drive tables it reads, and whether it reads marks, runs."""
+    reads, the parameters, per-drive and lake-wide tables it reads, and whether it reads runs."""
     objects = sql_objects()
     names = closure(view) | {view}
     sql = params_hash({n: objects[n].text for n in sorted(names & set(objects))})
     params = tuple(sorted({p for n in names & set(objects) for p in objects[n].params}))
     tables = tuple(sorted(t for t in names if t in TABLES and TABLES[t].per_drive))
-    return sql, params, tables, "marks" in names, "runs" in names
+    return sql, params, tables, tuple(sorted(names & set(LAKE_WIDE))), "runs" in names
 
 
 def view_stamps(lake: Lake, drive: DriveKey, inputs: StampInputs) -> dict[str, str]:
@@ -285,9 +290,9 @@ def view_stamps(lake: Lake, drive: DriveKey, inputs: StampInputs) -> dict[str, s
     runs = repr(sorted(inputs.runs.get(drive.drive_id, {}).items()))
     out = {}
     for view in DERIVED_VIEWS:
-        sql, params, tables, marks, reads_runs = _view_inputs(view)
+        sql, params, tables, lake_wide, reads_runs = _view_inputs(view)
         parts = [sql, repr([inputs.params[p] for p in params]), repr([sigs[t] for t in tables]),
-                 repr(inputs.marks) if marks else "", runs if reads_runs else ""]
+                 repr([inputs.batches[t] for t in lake_wide]), runs if reads_runs else ""]
         out[view] = hashlib.sha256("\x1f".join(parts).encode()).hexdigest()[:16]
     return out
 

@@ -123,7 +123,7 @@ def load_params(path: Path | None) -> list[Param]:
         raise ParamsError(f"{path}: cannot read ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParamsError(f"{path}: not valid TOML ({exc})") from None
-    overrides = data.get("params", data)
+    overrides = data.get("params", {k: v for k, v in data.items() if k != "privacy"})
     known = {p.name: p for p in DEFAULTS}
     for key, value in overrides.items():
         if key not in known:

@@ -91,7 +91,8 @@ WAYPOINTS = TableSpec(
         ("lat_deg", pa.float64()),
         ("lon_deg", pa.float64()),
         ("log_speed_mps", pa.float32()),
-        ("flag", pa.string()),  # ok | duplicate | out_of_order | jump
+        # ok | duplicate | out_of_order | jump | private (in a home zone: position masked)
+        ("flag", pa.string()),
         ("usable", pa.bool_()),
         required=DRIVE_KEYS + ("seq",),
     ),
@@ -152,6 +153,25 @@ PARTICIPANTS = TableSpec(
         ("attributes_json", pa.string()),
         ("source_file", pa.string()),
         required=("participant_id",),
+    ),
+)
+
+# Home zones (ingest/privacy.py): the places whose positions the lake must not keep, as the
+# closed outer ring of each polygon (a circle as a 64-gon). A NULL participant_id: a zone of
+# every participant (the lake's config); else one participant's (their profile).
+PRIVACY_ZONES = TableSpec(
+    name="privacy_zones",
+    version=1,
+    sort_keys=("zone_id", "vertex_no"),
+    per_drive=False,
+    schema=_fields(
+        ("participant_id", pa.string()),
+        ("zone_id", pa.string()),
+        ("vertex_no", pa.int32()),
+        ("lat_deg", pa.float64()),
+        ("lon_deg", pa.float64()),
+        ("source_file", pa.string()),
+        required=("zone_id", "vertex_no", "lat_deg", "lon_deg"),
     ),
 )
 
@@ -336,7 +356,8 @@ OBJECT_TRACKS = TableSpec(
 )
 
 TABLES: Final[dict[str, TableSpec]] = {t.name: t for t in (
-    DRIVES, WAYPOINTS, FRAMES, MARKS, PARTICIPANTS, RUNS, STOPLINE_PEAKS, STOPLINE_CROSSINGS,
+    DRIVES, WAYPOINTS, FRAMES, MARKS, PARTICIPANTS, PRIVACY_ZONES, RUNS, STOPLINE_PEAKS,
+    STOPLINE_CROSSINGS,
     MOTION, TURNS, OBJECTS, OBJECT_TRACKS, HEADPOSE)}
 
 
