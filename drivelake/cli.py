@@ -160,6 +160,20 @@ def cmd_mark(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from drivelake.maps.export import export_geo
+    from drivelake.warehouse import LakeError
+
+    try:
+        out, counts, maps = export_geo(_existing_lake(args), args.out)
+    except LakeError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    print(f"wrote {', '.join(f'{k} {v}' for k, v in counts.items())} -> {out}; "
+          f"{len(maps)} participant map(s) in {maps[0].parent if maps else '(none)'}")
+    return EXIT_OK
+
+
 def cmd_privacy(args: argparse.Namespace) -> int:
     from drivelake.maps.home_zones import (
         ends_from_lake,
@@ -437,6 +451,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--osm", help="propose: the OSM extract (.osm.pbf, .osm)")
     p.add_argument("--out", default="marks_proposed.geojson",
                    help="propose: the marks file to write (.geojson, .gpkg or .csv)")
+    p = add("export", cmd_export, "write tracks, fixes, marks, visits and bounds for GIS "
+                                  "(GeoPackage or GeoParquet) and a map PNG per participant")
+    p.add_argument("what", choices=["geo"])
+    p.add_argument("--out", required=True, help="study.gpkg, or a folder for GeoParquet files")
     p = add("privacy", cmd_privacy, "suggest home zones from where trips start and end")
     p.add_argument("action", choices=["suggest"])
     p.add_argument("src", nargs="?", help="raw drive folders (default: the lake's waypoints)")
