@@ -101,8 +101,8 @@ QUERIES = {
                     AND "class" IN ('car', 'bus', 'truck', 'motorcycle')
                    GROUP BY frame ORDER BY frame""",
     "waypoints": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg, flag, usable FROM waypoints
-                    WHERE drive_id = $d ORDER BY seq""",
-    "track": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg FROM int_track
+                    WHERE drive_id = $d AND lat_deg IS NOT NULL ORDER BY seq""",
+    "track": """SELECT epoch(ts_utc) AS ts_s, lat_deg, lon_deg, track_part FROM int_track
                 WHERE drive_id = $d ORDER BY ts_utc""",
     "positions": """SELECT frame, lat_deg, lon_deg FROM frame_positions
                     WHERE drive_id = $d AND frame BETWEEN $a AND $b AND lat_deg IS NOT NULL

@@ -211,11 +211,13 @@ def _map(rec: rr.RecordingStream, data: ExplorerData) -> None:
         rec.log("map/waypoints", rr.GeoPoints(
             lat_lon=[[w["lat_deg"], w["lon_deg"]] for w in wp], radii=rr.Radius.ui_points(4.0),
             colors=[(60, 120, 255) if w["usable"] else (255, 60, 60) for w in wp]), static=True)
-    track = data.tables["track"]
-    if len(track) > 1:
-        rec.log("map/track", rr.GeoLineStrings(
-            lat_lon=[[[t["lat_deg"], t["lon_deg"]] for t in track]], colors=(40, 40, 40),
-            radii=rr.Radius.ui_points(2.0)), static=True)
+    parts: dict[int, list[list[float]]] = {}  # a home zone splits the track (track_part)
+    for t in data.tables["track"]:
+        parts.setdefault(t["track_part"], []).append([t["lat_deg"], t["lon_deg"]])
+    strips = [p for p in parts.values() if len(p) > 1]
+    if strips:
+        rec.log("map/track", rr.GeoLineStrings(lat_lon=strips, colors=(40, 40, 40),
+                                               radii=rr.Radius.ui_points(2.0)), static=True)
     marks = data.tables["marks"]
     if marks:
         rec.log("map/marks", rr.GeoPoints(lat_lon=[[m["lat_deg"], m["lon_deg"]] for m in marks],
