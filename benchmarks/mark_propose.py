@@ -3,17 +3,19 @@ simulated studies whose world the simulator exported as OpenStreetMap.
 
     python -m benchmarks.mark_propose [--repeat 3] [--sim-participants 30]
 
-Printed in the same run: one bare pyosmium pass over the extract (the baseline), read_roads
-(the drivable network with locations), and propose_marks along the extract's 7 phone trips,
-each the best of `--repeat`, with their ratio to the baseline. Then, per preset, on a simulated
-study of `--sim-participants` x 4 drives of 300 s (no video): true intersections passed,
-proposals, recall (a proposal within 10 m), duplicates, the map's tags agreeing with the
-proposal, and the share of the map's tags that are wrong against the truth.
+Printed in the same run: one bare pyosmium pass over every object of the extract (the
+baseline: reading the file alone), read_roads (drivable ways and control nodes, filtered in
+C++, with locations) and propose_marks along the extract's 6 Android phone trips, each the best
+of `--repeat`, with their ratio to the baseline. Then, per preset, on 3 drives of 1500 s whose
+worlds lie apart and on `--sim-participants` x 4 drives of 300 s (no video): true
+intersections passed, proposals, recall (a proposal within 10 m), duplicates, the map's tags
+agreeing with the proposal, and the share of the map's tags that are wrong against the truth.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import tempfile
 import time
 from pathlib import Path
@@ -67,14 +69,18 @@ def kings(repeat: int) -> None:
 
 
 def simulated(participants: int) -> None:
-    for preset, seed in (("default", 101), ("hard", 202)):
+    """Two layouts per preset: one long drive in each of the 3 regions (worlds apart, as on a
+    real map), and `participants` x 4 drives, whose separately drawn roads cross one another's
+    without shared nodes (the simulator's artefact: extra proposals and a few duplicates)."""
+    for (preset, seed), (people, drives, duration_s) in itertools.product(
+            (("default", 101), ("hard", 202)), ((3, 1, 1500.0), (participants, 4, 300.0))):
         with tempfile.TemporaryDirectory() as tmp:
-            tracks, truth, osm = map_study(Path(tmp), preset, seed, participants, 4, 300.0)
+            tracks, truth, osm = map_study(Path(tmp), preset, seed, people, drives, duration_s)
             t0 = time.perf_counter()
             proposals = propose_marks(osm, tracks)
             took_s = time.perf_counter() - t0
         found = agreement(proposals, truth)
-        print(f"{preset}: {found.n_true} true intersections passed, {found.n_proposals} "
+        print(f"{preset}, {people} x {drives} drives of {duration_s:g} s: {found.n_true} true intersections passed, {found.n_proposals} "
               f"proposals in {took_s:.2f} s; recall {found.recall:.1%} (missed "
               f"{len(found.missed)}); duplicates {found.duplicates}; proposals at no passed "
               f"intersection {found.unmatched_proposals}; tags as mapped "
