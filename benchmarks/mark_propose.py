@@ -81,7 +81,8 @@ def simulated(participants: int) -> None:
             took_s = time.perf_counter() - t0
         found = agreement(proposals, truth)
         print(f"{preset}, {people} x {drives} drives of {duration_s:g} s: {found.n_true} true "
-              f"intersections passed, {found.n_proposals} proposals in {took_s:.2f} s; recall {found.recall:.1%} (missed "
+              f"intersections passed, {found.n_proposals} proposals in {took_s:.2f} s; "
+              f"recall {found.recall:.1%} (missed "
               f"{len(found.missed)}); duplicates {found.duplicates}; proposals at no passed "
               f"intersection {found.unmatched_proposals}; tags as mapped "
               f"{found.tags_as_mapped:.1%}; map tags wrong vs truth {found.map_wrong:.1%}, "
