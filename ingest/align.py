@@ -20,7 +20,7 @@ from typing import Final
 
 import numpy as np
 
-from drivelake.ingest.drivelog import haversine_m
+from drivelake.ingest.drivelog import distance_m
 
 COARSE_STEP_S: Final = 0.1
 FINE_STEP_S: Final = 0.01
@@ -155,7 +155,7 @@ def log_speed(t_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
     have = np.isfinite(speed_mps)
     if have.sum() >= max(2, 0.5 * len(speed_mps)):
         return t_s[have], speed_mps[have], "log speed"
-    dist_m = haversine_m(lat_deg[:-1], lon_deg[:-1], lat_deg[1:], lon_deg[1:])
+    dist_m = distance_m(lat_deg[:-1], lon_deg[:-1], lat_deg[1:], lon_deg[1:])
     dt_s = np.diff(t_s)
     keep = dt_s > 0
     return (0.5 * (t_s[:-1] + t_s[1:]))[keep], (dist_m[keep] / dt_s[keep]), "GPS positions"

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
-import numpy as np
+from pyproj import Geod
 
 from drivelake.ingest.logformats import LogFormatError, Rejected, read_points
 
-EARTH_RADIUS_M: Final = 6_371_008.8
+WGS84_GEOD: Final = Geod(ellps="WGS84")
 LOG_SUFFIXES: Final = (".csv", ".tsv", ".gpx", ".nmea")
 SHOWN_REJECTS: Final = 3
 
@@ -64,12 +64,10 @@ class DriveLog:
         return out
 
 
-def haversine_m(lat1, lon1, lat2, lon2):
-    """Great-circle distance in metres; scalars or numpy arrays of degrees."""
-    p1, p2 = np.radians(lat1), np.radians(lat2)
-    dp, dl = p2 - p1, np.radians(np.subtract(lon2, lon1))
-    h = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
-    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.minimum(1.0, h)))
+def distance_m(lat1, lon1, lat2, lon2):
+    """Geodesic distance on the WGS 84 ellipsoid (pyproj); scalars or numpy arrays of
+    degrees."""
+    return WGS84_GEOD.inv(lon1, lat1, lon2, lat2)[2]
 
 
 def _flag(waypoints: list[Waypoint], max_speed_mps: float) -> list[Waypoint]:
@@ -87,10 +85,10 @@ def _flag(waypoints: list[Waypoint], max_speed_mps: float) -> list[Waypoint]:
             continue
         if last is not None:
             dt_s = (w.ts_utc - last.ts_utc).total_seconds()
-            if haversine_m(last.lat_deg, last.lon_deg, w.lat_deg, w.lon_deg) / dt_s > max_speed_mps:
+            if distance_m(last.lat_deg, last.lon_deg, w.lat_deg, w.lon_deg) / dt_s > max_speed_mps:
                 nxt = ordered[i + 1] if i + 1 < len(ordered) else None
                 # a lone spike: the next point agrees with the last good one, not with this one
-                back = nxt is not None and nxt.ts_utc > last.ts_utc and haversine_m(
+                back = nxt is not None and nxt.ts_utc > last.ts_utc and distance_m(
                     last.lat_deg, last.lon_deg, nxt.lat_deg, nxt.lon_deg) / (
                     nxt.ts_utc - last.ts_utc).total_seconds() <= max_speed_mps
                 if back or nxt is None:

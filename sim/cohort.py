@@ -13,13 +13,14 @@ from typing import Final
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from pyproj import Geod
 
 from drivelake.sim.drive import DriveSpec, planned_drive, profile_toml, write_drive
 from drivelake.sim.osm_world import OsmWorld, add_drive, write_osm
 from drivelake.sim.overlay import OverlayStyle
 from drivelake.sim.presets import PRESETS
 from drivelake.sim.vehicle import draw_vehicle
-from drivelake.sim.world import M_PER_DEG_LAT, Route, ScanHabit
+from drivelake.sim.world import Route, ScanHabit
 
 # Overlay styles and home regions by participant, so the cohort spans real-world variety.
 STYLES: Final = (
@@ -28,6 +29,7 @@ STYLES: Final = (
     (OverlayStyle("DMY", False, "km/h"), "Europe/London", (51.5072, -0.1276)),
 )
 MARK_ERROR_M: Final = 3.0
+GEOD: Final = Geod(ellps="WGS84")
 MAP_NAME: Final = "map.osm"  # the simulated world as OpenStreetMap (sim.osm_world)
 # Study groups a simulated cohort may be split into: drivers with left visual-field loss who
 # compensate (more scans, wider, the first one more often to the blind side), and controls.
@@ -147,8 +149,8 @@ def _write_truth(out: Path, truth: dict[str, list[dict[str, object]]],
         writer = csv.writer(fh)
         writer.writerow(["mark_id", "lat", "lon", "label"])
         for mark in truth.get("marks", []):
-            err = rng.normal(0, MARK_ERROR_M / 2, 2)
-            lat = float(mark["lat"]) + err[0] / M_PER_DEG_LAT
-            lon = float(mark["lon"]) + err[1] / (M_PER_DEG_LAT
-                                                 * np.cos(np.radians(float(mark["lat"]))))
+            north_m, east_m = rng.normal(0, MARK_ERROR_M / 2, 2)
+            lon, lat, _ = GEOD.fwd(float(mark["lon"]), float(mark["lat"]),
+                                   np.degrees(np.arctan2(east_m, north_m)),
+                                   np.hypot(east_m, north_m))
             writer.writerow([mark["mark_id"], f"{lat:.7f}", f"{lon:.7f}", "simulated"])

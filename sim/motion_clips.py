@@ -16,12 +16,13 @@ from typing import Final
 
 import cv2
 import numpy as np
+from pyproj import Geod
 
 from drivelake.media.encode import H264Writer
 from drivelake.media.video import iter_frames, probe
 
 SpeedFn = Callable[[np.ndarray], np.ndarray]
-M_PER_DEG_LAT: Final = 111_195.0
+GEOD: Final = Geod(ellps="WGS84")
 
 
 def stop_and_go_mps(t_s: np.ndarray, stops: tuple[tuple[float, float], ...] = (
@@ -79,7 +80,8 @@ def drive_log_csv(path: Path, speed: SpeedFn, start_utc: dt.datetime, duration_s
     for t in np.arange(0.0, duration_s, every_s):
         north = float(np.interp(t, fine_s, north_m)) + rng.normal(0.0, gps_noise_m)
         stamp = (start_utc + dt.timedelta(seconds=float(t))).isoformat()
-        row = f"{stamp},{42.0 + north / M_PER_DEG_LAT:.7f},-71.0"
+        _, lat, _ = GEOD.fwd(-71.0, 42.0, 0.0, north)  # due north along the ellipsoid
+        row = f"{stamp},{lat:.7f},-71.0"
         if with_speed:
             shown = max(0.0, float(speed(np.array([t]))[0]) + rng.normal(0.0, speed_noise_mps))
             row += f",{shown * 3.6:.1f}"

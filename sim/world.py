@@ -8,17 +8,18 @@ really was. The road network itself is planned in `sim.network`.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Final
 
 import numpy as np
+from pyproj import CRS, Transformer
 
 from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M, Junction, plan_network
 from drivelake.sim.path import Path, Piece
 from drivelake.sim.presets import PRESETS, Preset
 
-M_PER_DEG_LAT: Final = 111_320.0
 CRUISE_MPS: Final = (9.0, 14.0)
 ACCEL_MPS2: Final = 1.5
 DECEL_MPS2: Final = 2.0
@@ -155,6 +156,14 @@ class Motion:
         return len(self.t_s)
 
 
+@functools.cache
+def _local_to_lon_lat(lat0_deg: float, lon0_deg: float) -> Transformer:
+    """Metres east/north of the origin to lon/lat: an azimuthal equidistant projection there."""
+    local = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0_deg} +lon_0={lon0_deg} +ellps=WGS84 "
+                           "+units=m")
+    return Transformer.from_crs(local, CRS.from_epsg(4326), always_xy=True)
+
+
 @dataclass(frozen=True)
 class Route:
     """Where the drive's local frame lies on Earth: its origin and the compass bearing of the
@@ -166,13 +175,14 @@ class Route:
 
     def lat_lon(self, x_m: np.ndarray | float,
                 y_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """(lat, lon) of local points (x right of the start heading, y along it), turned to
+        east/north by the bearing and projected with pyproj (exact on the ellipsoid)."""
         bearing = math.radians(self.heading_deg)
-        x, y = np.asarray(x_m), np.asarray(y_m)
+        x, y = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
         east = x * math.cos(bearing) + y * math.sin(bearing)
         north = -x * math.sin(bearing) + y * math.cos(bearing)
-        lat = self.lat0_deg + north / M_PER_DEG_LAT
-        lon = self.lon0_deg + east / (M_PER_DEG_LAT * math.cos(math.radians(self.lat0_deg)))
-        return lat, lon
+        lon, lat = _local_to_lon_lat(self.lat0_deg, self.lon0_deg).transform(east, north)
+        return np.asarray(lat), np.asarray(lon)
 
 
 def plan_intersections(rng: np.random.Generator, length_m: float, prefix: str,
@@ -351,13 +361,11 @@ def gps_fixes(rng: np.random.Generator, motion: Motion, route: Route, start_utc:
     while t <= end_s:
         odo = float(np.interp(t, motion.t_s, motion.odometer_m))
         x_m, y_m, _ = motion.path.pose(odo)
-        lat, lon = route.lat_lon(float(x_m[0]), float(y_m[0]))
-        err_m = rng.normal(0.0, noise_m, 2)
+        err_m = rng.normal(0.0, noise_m, 2)  # isotropic: the same in any local axes
         if rng.random() < outlier_share:
             angle = rng.uniform(0, 2 * math.pi)
             err_m = rng.uniform(15.0, 30.0) * np.array([math.cos(angle), math.sin(angle)])
-        lat += err_m[0] / M_PER_DEG_LAT
-        lon += err_m[1] / (M_PER_DEG_LAT * math.cos(math.radians(route.lat0_deg)))
+        lat, lon = route.lat_lon(float(x_m[0]) + err_m[1], float(y_m[0]) + err_m[0])
         fixes.append({"ts_utc": start_utc + dt.timedelta(seconds=t), "lat": float(lat),
                       "lon": float(lon), "true_odometer_m": odo})
         t += interval_s + rng.uniform(-0.3, 0.3)

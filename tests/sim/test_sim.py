@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+from pyproj import Geod
 
 from drivelake.ingest.profile import load_profile
 from drivelake.sim.drive import DriveSpec, profile_toml
@@ -83,8 +84,9 @@ def test_gps_fixes_every_two_seconds_with_metre_noise():
     gaps = np.diff([f["ts_utc"].timestamp() for f in fixes])
     assert 1.6 < gaps.min() and gaps.max() < 2.4 and abs(gaps.mean() - 2.0) < 0.1
     x_m, y_m, _ = motion.path.pose(np.array([f["true_odometer_m"] for f in fixes]))
-    true_lat, _ = route.lat_lon(x_m, y_m)
-    err_m = np.abs(np.array([f["lat"] for f in fixes]) - true_lat) * 111_320
+    true_lat, true_lon = route.lat_lon(x_m, y_m)
+    err_m = np.asarray(Geod(ellps="WGS84").inv(true_lon, true_lat, [f["lon"] for f in fixes],
+                                               [f["lat"] for f in fixes])[2])
     assert np.median(err_m) < 4 and err_m.max() < 31
 
 
