@@ -27,6 +27,7 @@ from shapely import STRtree, points
 from drivelake.maps.osm import Roads
 
 MERGE_M: Final = 25.0
+SLIP_LANE_M: Final = 60.0
 LINK_FACTOR: Final = 2.0  # merged nodes are joined along one way within this many merge_m
 SAME_ARM_DEG: Final = 30.0
 OPPOSITE_TOLERANCE_DEG: Final = 30.0
@@ -42,6 +43,7 @@ class Junction:
     way_ids: list[int] = field(default_factory=list)
     road_classes: list[str] = field(default_factory=list)
     names: list[str] = field(default_factory=list)
+    slip_lane_ids: list[int] = field(default_factory=list)  # nodes of slip lanes folded in
 
 
 def _arms_by_node(roads: Roads) -> dict[int, list[tuple[int, int, int]]]:
@@ -183,3 +185,35 @@ def find_junctions(roads: Roads, xy: dict[int, tuple[float, float]],
                             sorted({roads.ways[w].highway for w in ways}),
                             sorted({roads.ways[w].name for w in ways if roads.ways[w].name})))
     return out
+
+
+def merge_slip_lanes(junctions: list[Junction], roads: Roads,
+                     reach_m: float = SLIP_LANE_M) -> list[Junction]:
+    """Fold slip lanes into the junction they bypass. A slip lane (a `*_link` way) meets its
+    roads in small junctions a few tens of metres from the main one; each junction with a link
+    arm that lies within `reach_m` of a junction with at least as many arms, on one of the same
+    roads, joins the nearest such one (its nodes in `slip_lane_ids`; the main junction keeps
+    its centre, arms and class)."""
+    highway = {w.way_id: w.highway for w in roads.ways}
+    is_link = {way_id: cls.endswith("_link") for way_id, cls in highway.items()}
+    xy = np.array([(j.x_m, j.y_m) for j in junctions]).reshape(-1, 2)
+    gone: set[int] = set()
+    order = sorted(range(len(junctions)), key=lambda k: junctions[k].arms)
+    for k in order:
+        small = junctions[k]
+        roads_of = {w for w in small.way_ids if not is_link[w]}
+        if not any(is_link[w] for w in small.way_ids) or not roads_of:
+            continue
+        dist_m = np.hypot(*(xy - xy[k]).T)
+        hosts = [h for h in np.argsort(dist_m).tolist()
+                 if h != k and h not in gone and dist_m[h] <= reach_m
+                 and junctions[h].arms >= small.arms and roads_of & set(junctions[h].way_ids)]
+        if not hosts:
+            continue
+        host = junctions[hosts[0]]
+        host.slip_lane_ids = sorted(set(host.slip_lane_ids) | set(small.node_ids)
+                                    | set(small.slip_lane_ids))
+        host.way_ids = sorted(set(host.way_ids) | set(small.way_ids))
+        host.road_classes = sorted(set(host.road_classes) | set(small.road_classes))
+        gone.add(k)
+    return [j for k, j in enumerate(junctions) if k not in gone]

@@ -20,7 +20,7 @@ import shapely
 from pyproj import Transformer
 
 from drivelake.maps.crs import WGS84, local_crs
-from drivelake.maps.junctions import MERGE_M, find_junctions
+from drivelake.maps.junctions import MERGE_M, find_junctions, merge_slip_lanes
 from drivelake.maps.osm import OsmError, read_roads
 from drivelake.warehouse import Lake, connect
 
@@ -86,7 +86,8 @@ def propose_marks(osm: str | os.PathLike, tracks: pl.DataFrame | None = None,
                            f"lat {lat0:.3f}..{lat1:.3f}) lies within {buffer_m:g} m of the "
                            f"lake's {tracks.height} fixes: it does not cover the drives")
     # a ramp leaving a motorway at a shallow angle has two arms once merged: not a junction
-    junctions = [j for j in find_junctions(roads, xy, keep, merge_m) if j.arms >= 3]
+    junctions = merge_slip_lanes([j for j in find_junctions(roads, xy, keep, merge_m)
+                                  if j.arms >= 3], roads)
     centres = shapely.points([(j.x_m, j.y_m) for j in junctions])
     tags_near: list[list[str]] = [[] for _ in junctions]
     if roads.controls and junctions:
@@ -104,7 +105,7 @@ def propose_marks(osm: str | os.PathLike, tracks: pl.DataFrame | None = None,
     frame = gpd.GeoDataFrame({
         "mark_id": [f"osm{j.node_ids[0]}" for j in junctions],
         "label": [" & ".join(j.names[:3]) or None for j in junctions],
-        "osm_node_ids": [";".join(map(str, j.node_ids)) for j in junctions],
+        "osm_node_ids": [";".join(map(str, j.node_ids + j.slip_lane_ids)) for j in junctions],
         "arms": [j.arms for j in junctions],
         "geometry_class": [j.geometry_class for j in junctions],
         "osm_control": [_osm_control(t) for t in tags_near],

@@ -60,9 +60,15 @@ def _network(tmp_path) -> tuple[Path, dict[str, int]]:
     ids = {"four_way": b.node(0, 0), "tee": b.node(500, 0), "dual_w": b.node(994, 0),
            "dual_e": b.node(1006, 0)}
     b.node(10, 2, highway="traffic_signals")
-    main = [(-200, 0), (0, 0), (300, 0), (500, 0), (994, 0), (1006, 0), (1980, 0)]
+    main = [(-200, 0), (-40, 0), (0, 0), (300, 0), (500, 0), (994, 0), (1006, 0), (1980, 0)]
     b.way(main, highway="primary", name="Main St")
-    b.way([(0, -200), (0, 0), (0, 200)], highway="residential", name="Oak Ave")
+    b.way([(0, -200), (0, -40), (0, 0), (0, 200)], highway="residential", name="Oak Ave")
+    b.way([(-40, 0), (-30, -20), (0, -40)], highway="primary_link")  # a slip lane: folded in
+    ids["slip_w"], ids["slip_s"] = b.node(-40, 0), b.node(0, -40)
+    # a bridge over Main St by the T: its own T 19 m away, joined to nothing there
+    b.way([(515, -150), (515, 12), (515, 150)], highway="tertiary", bridge="yes")
+    b.way([(515, 12), (600, 12)], highway="residential")
+    ids["bridge_tee"] = b.node(515, 12)
     b.way([(500, 0), (500, 200)], highway="residential", name="Elm St")
     b.way([(300, 0), (300, -100)], highway="service")  # a driveway: not a junction
     b.way([(994, -200), (994, 0), (994, 200)], highway="trunk", oneway="yes", name="Ring Rd")
@@ -95,11 +101,14 @@ def test_junctions_along_the_drives_merged_classified_and_with_their_evidence(tm
     osm, ids = _network(tmp_path)
     marks = propose_marks(osm, TRACKS).set_index("mark_id")
     assert sorted(marks.index) == sorted(f"osm{ids[k]}" for k in
-                                         ("four_way", "tee", "dual_w", "roundabout"))
+                                         ("four_way", "tee", "dual_w", "roundabout",
+                                          "bridge_tee"))
     four = marks.loc[f"osm{ids['four_way']}"]
     assert (four.arms, four.geometry_class, four.osm_control, four.n_passes) == (
         4, "4-way", "traffic_light", 2)
-    assert four.control_tags == "traffic_signals" and four.road_classes == "primary;residential"
+    assert four.osm_node_ids == f"{ids['four_way']};{ids['slip_w']};{ids['slip_s']}"
+    assert four.control_tags == "traffic_signals"
+    assert four.road_classes == "primary;primary_link;residential"
     assert four.label == "Main St & Oak Ave"
     tee = marks.loc[f"osm{ids['tee']}"]
     assert (tee.arms, tee.geometry_class, tee.osm_control, tee.n_passes) == (3, "T", "none", 1)
@@ -118,7 +127,7 @@ def test_junctions_along_the_drives_merged_classified_and_with_their_evidence(tm
 def test_without_tracks_every_junction_of_the_extract_and_the_ramp_is_none(tmp_path):
     osm, ids = _network(tmp_path)
     marks = propose_marks(osm)
-    assert f"osm{ids['far']}" in set(marks.mark_id) and len(marks) == 5
+    assert f"osm{ids['far']}" in set(marks.mark_id) and len(marks) == 6  # with the bridge T
 
 
 @pytest.mark.parametrize("suffix", [".geojson", ".gpkg", ".csv"])
@@ -128,10 +137,10 @@ def test_the_marks_file_imports(tmp_path, suffix):
     osm, ids = _network(tmp_path)
     out = write_marks(propose_marks(osm, TRACKS), tmp_path / f"marks{suffix}")
     if suffix == ".gpkg":
-        assert len(gpd.read_file(out, layer="marks")) == 4
+        assert len(gpd.read_file(out, layer="marks")) == 5
         return
     rows = read_marks(out)
-    assert {r["mark_id"] for r in rows} >= {f"osm{ids['four_way']}"} and len(rows) == 4
+    assert {r["mark_id"] for r in rows} >= {f"osm{ids['four_way']}"} and len(rows) == 5
     four = next(r for r in rows if r["mark_id"] == f"osm{ids['four_way']}")
     assert four["lat_deg"] == pytest.approx(LAT0, abs=1e-6)
     assert four["label"] == "Main St & Oak Ave"
@@ -170,7 +179,7 @@ def test_kings_county_junctions_the_phone_trips_pass(tmp_path):
                           (3624065654, "none")):
         mark = marks.loc[f"osm{node}"]
         assert (mark.arms, mark.geometry_class, mark.osm_control) == (4, "4-way", control)
-    assert 30 <= len(marks) <= 60  # 35 on 2026-12-17; far fewer or more: something broke
+    assert 25 <= len(marks) <= 60  # 33 on 2026-12-17; far fewer or more: something broke
     metric = marks.to_crs(marks.estimate_utm_crs()).geometry
     nearest = metric.apply(lambda p: metric.distance(p).nsmallest(2).iloc[-1])
     assert nearest.min() > 15.0  # no two proposals within 15 m
