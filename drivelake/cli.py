@@ -353,12 +353,14 @@ def cmd_view(args: argparse.Namespace) -> int:
     from drivelake.warehouse import connect
 
     lake = _existing_lake(args)
+    if args.query:
+        return _view_query(lake, args.query, args.out)
     target = args.drive or args.visit_id
     if not target:
-        _err("name a VISIT_ID (see visit_summary) or --drive DRIVE_ID")
+        _err("name a VISIT_ID (see visit_summary), --drive DRIVE_ID or --query SQL")
         return EXIT_USAGE
     try:
-        threshold = connect(lake).execute("SELECT param('scan_yaw_threshold_deg')").fetchone()[0]
+        threshold = _scan_threshold(connect(lake))
         path, counts = record(lake, target, args.out, bool(args.drive), threshold)
     except (ViewError, VideoError, OSError) as exc:
         _err(str(exc))
@@ -369,6 +371,59 @@ def cmd_view(args: argparse.Namespace) -> int:
         print(f"open it with: rerun {path}")
         return EXIT_OK
     return show(path, args.serve, args.port)
+
+
+def _scan_threshold(con) -> float:
+    return con.execute("SELECT param('scan_yaw_threshold_deg')").fetchall()[0][0]
+
+
+def _view_query(lake, query: str, out: str | None) -> int:
+    """One recording per visit the query names (its `visit_id` column), in folder `out`."""
+    import duckdb
+
+    from drivelake.explorer.data import ViewError
+    from drivelake.explorer.view import record
+    from drivelake.media.video import VideoError
+    from drivelake.warehouse import connect
+
+    con = connect(lake)
+    try:
+        result = con.sql(query)
+        if result is None or "visit_id" not in result.columns:
+            _err(f"--query must return a visit_id column: {query}")
+            return EXIT_USAGE
+        visits = [row[0] for row in result.select("visit_id").fetchall()]
+    except duckdb.Error as exc:
+        _err(f"--query: {str(exc).splitlines()[0]}")
+        return EXIT_USAGE
+    folder = Path(out) if out else lake.root / "views"
+    failed = 0
+    for visit_id in visits:
+        try:
+            path, _ = record(lake, visit_id, folder / f"{visit_id}.rrd", False,
+                             _scan_threshold(con))
+            print(f"wrote {path}")
+        except (ViewError, VideoError, OSError) as exc:
+            _err(str(exc))
+            failed += 1
+    print(f"{len(visits) - failed} of {len(visits)} visit(s) recorded in {folder}")
+    return EXIT_FAIL if failed else EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from drivelake.explorer.data import ViewError, load
+    from drivelake.explorer.plot import plot_visit
+    from drivelake.warehouse import connect
+
+    lake = _existing_lake(args)
+    try:
+        data = load(lake, visit_id=args.visit_id)
+    except ViewError as exc:
+        _err(str(exc))
+        return EXIT_FAIL
+    out, missing = plot_visit(data, args.out, _scan_threshold(connect(lake)))
+    print(f"wrote {out}" + (f" (not measured: {', '.join(missing)})" if missing else ""))
+    return EXIT_OK
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -508,10 +563,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("view", cmd_view, "write or show a Rerun recording of a visit (or a whole drive)")
     p.add_argument("visit_id", nargs="?")
     p.add_argument("--drive", help="show this whole drive, decimated, with every visit marked")
+    p.add_argument("--query", help="SQL returning visit_id: one .rrd per visit, in --out DIR "
+                                   "(default <lake>/views)")
     p.add_argument("--out", help="write the .rrd here (and do not open a viewer)")
     p.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
     p.add_argument("--port", type=int, default=9090,
                    help="web viewer port (with --serve; its gRPC proxy takes the next one)")
+    p = add("plot", cmd_plot, "one visit's signals as a PNG (the paper's Figures 5-9)")
+    p.add_argument("visit_id")
+    p.add_argument("--out", required=True, help="the PNG to write")
     return parser
 
 

@@ -158,3 +158,25 @@ def test_object_labels_name_the_track_and_the_lamp():
                          "light_state": None}) == "car #3 0.81"
     assert object_label({"class": "traffic light", "score": 0.5, "track_no": None,
                          "light_state": "red"}) == "traffic light red 0.50"
+
+
+def test_plot_draws_every_panel_of_a_visit(visit_lake, tmp_path, capsys):
+    from drivelake.explorer.data import load
+    from drivelake.explorer.plot import plot_visit
+
+    lake, visit_id, *_ = visit_lake
+    out, missing = plot_visit(load(lake, visit_id=visit_id), tmp_path / "visit.png")
+    assert missing == [] and out.stat().st_size > 20_000
+    assert main(["plot", visit_id, "--lake", str(lake.root), "--out", str(tmp_path / "v.png")]) == 0
+    assert f"wrote {tmp_path / 'v.png'}" in capsys.readouterr().out
+    assert main(["plot", "no_such_visit", "--lake", str(lake.root), "--out", "x.png"]) == 1
+
+
+def test_view_query_writes_one_recording_per_visit(visit_lake, tmp_path, capsys):
+    lake, visit_id, *_ = visit_lake
+    query = "SELECT visit_id FROM visit_summary WHERE maneuver IS NOT NULL"
+    assert main(["view", "--query", query, "--lake", str(lake.root), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / f"{visit_id}.rrd").stat().st_size > 0
+    assert "1 of 1 visit(s) recorded" in capsys.readouterr().out
+    assert main(["view", "--query", "SELECT 1 AS x", "--lake", str(lake.root)]) == 2
+    assert main(["view", "--query", "SELECT nope FROM nowhere", "--lake", str(lake.root)]) == 2
