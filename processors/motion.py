@@ -33,7 +33,6 @@ import cv2
 import numpy as np
 import pyarrow as pa
 from scipy.ndimage import median_filter
-from scipy.signal import find_peaks, peak_widths
 
 from drivelake.ingest.profile import CameraSpec
 from drivelake.processors.base import DriveContext, Processor, utc
@@ -224,6 +223,8 @@ class Motion(Processor):
         return median_filter(filled, size=self.smooth_frames, mode="nearest")
 
     def _turns(self, frames: np.ndarray, yaw_dps: np.ndarray) -> list[dict[str, object]]:
+        from scipy.signal import find_peaks, peak_widths  # ~2 s to import: only when needed
+
         p, ctx = self.params, self.ctx
         strength = np.abs(yaw_dps) / p["ref_yaw_rate_dps"]
         peaks, _ = find_peaks(strength, height=p["min_peak_height"],

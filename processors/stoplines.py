@@ -34,7 +34,6 @@ from typing import Any, ClassVar, Final
 
 import numpy as np
 import pyarrow as pa
-from scipy.signal import find_peaks
 
 from drivelake.ingest.profile import CameraSpec
 from drivelake.processors.base import DriveContext, Processor, profile_box, utc
@@ -156,6 +155,8 @@ class StopLines(Processor):
         if span < p["min_contrast"]:
             return
         profile = (raw - raw.min()) / span
+        from scipy.signal import find_peaks  # ~2 s to import, so not at module import
+
         rows, props = find_peaks(profile, height=p["min_height"],
                                  prominence=max(p["min_prominence"], p["min_contrast"] / span),
                                  width=(p["min_width_px"] * self.scale,
