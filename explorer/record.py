@@ -47,9 +47,11 @@ def _video(rec: rr.RecordingStream, data: ExplorerData, camera: str, every_n: in
     rec.log(f"{camera}/video", asset, static=True)
     pts_ns = asset.read_frame_timestamps_nanos()
     n = min(len(pts_ns), len(clip.frames))
-    rec.send_columns(f"{camera}/video", indexes=_times(f, clip.frames[:n], camera),
-                     columns=rr.VideoFrameReference.columns_nanos(pts_ns[:n]))
-    return clip.frames[:n]
+    inside = (clip.frames[:n] >= f["frame"][0]) & (clip.frames[:n] <= f["frame"][-1])
+    shown = clip.frames[:n][inside]  # a copied clip starts at the keyframe before the window
+    rec.send_columns(f"{camera}/video", indexes=_times(f, shown, camera),
+                     columns=rr.VideoFrameReference.columns_nanos(pts_ns[:n][inside]))
+    return shown
 
 
 def _per_frame_boxes(rec: rr.RecordingStream, path: str, shown: np.ndarray,
