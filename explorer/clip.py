@@ -39,7 +39,7 @@ def cut(files: Sequence[str], all_pts_s: np.ndarray, all_segment: np.ndarray, fi
         copied = _copy(Path(files[int(all_segment[first])]), all_pts_s, all_segment, first, last)
         if copied is not None:
             return copied
-    return _reencode(files, all_pts_s, all_segment, first, last, fps, every_n)
+    return reencode(files, all_pts_s, all_segment, first, last, fps, every_n)
 
 
 def _copy(path: Path, all_pts_s: np.ndarray, all_segment: np.ndarray, first: int,
@@ -89,7 +89,7 @@ def _copy(path: Path, all_pts_s: np.ndarray, all_segment: np.ndarray, first: int
     return Clip(data, frames.astype(np.int64), True)
 
 
-def _reencode(files: Sequence[str], all_pts_s: np.ndarray, all_segment: np.ndarray, first: int,
+def reencode(files: Sequence[str], all_pts_s: np.ndarray, all_segment: np.ndarray, first: int,
               last: int, fps: float, every_n: int) -> Clip:
     """Frames first..last (every Nth), decoded and encoded again at fps / every_n."""
     kept: list[int] = []
