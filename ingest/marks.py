@@ -1,10 +1,11 @@
-"""Intersection marks made by an annotator on a map: CSV or GeoJSON -> the `marks` table.
+"""Intersection marks made by an annotator on a map: CSV, GeoJSON or GeoPackage -> `marks`.
 
 CSV needs columns `mark_id` (or `id`), `lat`, `lon` and may have `label` and `osm_control`
 (what the map says controls it, as `mark propose` writes). GeoJSON takes Point features with
 `properties.mark_id`/`id`/`name` (else the feature id) and optional `properties.label` and
-`properties.osm_control`. Each imported file becomes one file of the table; re-importing it
-replaces it; a mark id already taken by another import is an error.
+`properties.osm_control`; a GeoPackage (as QGIS saves one) the same columns in its `marks`
+layer (or its only layer), in any CRS. Each imported file becomes one file of the table;
+re-importing it replaces it; a mark id already taken by another import is an error.
 """
 
 from __future__ import annotations
@@ -17,16 +18,13 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from drivelake.ingest.cells import text_or_none
 from drivelake.warehouse import Lake
 from drivelake.warehouse.derive import refresh
 
 
 class MarksError(ValueError):
     """A marks file that cannot be imported; the message names the file and the place."""
-
-
-def _text(value: object) -> str | None:
-    return None if value in (None, "") else str(value)
 
 
 def _row(path: Path, where: str, mark_id: object, lat: object, lon: object,
@@ -40,8 +38,8 @@ def _row(path: Path, where: str, mark_id: object, lat: object, lon: object,
     if mark_id is None or not str(mark_id).strip():
         raise MarksError(f"{path}: {where}: mark has no id")
     return {"mark_id": str(mark_id).strip(), "lat_deg": lat_f, "lon_deg": lon_f,
-            "label": _text(label), "source_file": str(path.resolve()),
-            "osm_control": _text(osm_control)}
+            "label": text_or_none(label), "source_file": str(path.resolve()),
+            "osm_control": text_or_none(osm_control)}
 
 
 def _read_csv(path: Path) -> list[dict[str, object]]:
@@ -80,11 +78,42 @@ def _read_geojson(path: Path) -> list[dict[str, object]]:
     return rows
 
 
+def _read_gpkg(path: Path) -> list[dict[str, object]]:
+    """The `marks` layer of a GeoPackage (else its only layer): Points, any CRS."""
+    import geopandas as gpd
+    import pyogrio
+
+    try:
+        layers = [name for name, _ in pyogrio.list_layers(path)]
+        layer = "marks" if "marks" in layers else layers[0] if len(layers) == 1 else None
+        if layer is None:
+            raise MarksError(f"{path}: no layer named marks among {layers}")
+        frame = gpd.read_file(path, layer=layer)
+    except pyogrio.errors.DataSourceError as exc:
+        raise MarksError(f"{path}: not a readable GeoPackage ({str(exc).splitlines()[0]})") \
+            from None
+    if frame.crs is not None:
+        frame = frame.to_crs(4326)
+    rows = []
+    for n, feature in enumerate(frame.itertuples(index=False)):
+        point = feature.geometry
+        if point is None or point.geom_type != "Point":
+            kind = None if point is None else point.geom_type
+            raise MarksError(f"{path}: feature {n}: geometry is {kind!r}, not Point")
+        mark_id = next((getattr(feature, k) for k in ("mark_id", "id", "name")
+                        if text_or_none(getattr(feature, k, None))), None)
+        rows.append(_row(path, f"feature {n}", mark_id, point.y, point.x,
+                         getattr(feature, "label", None), getattr(feature, "osm_control", None)))
+    return rows
+
+
 def read_marks(path: str | Path) -> list[dict[str, object]]:
     path = Path(path)
     if not path.exists():
         raise MarksError(f"{path}: file not found")
-    reader = _read_geojson if path.suffix.lower() in (".geojson", ".json") else _read_csv
+    suffix = path.suffix.lower()
+    reader = (_read_geojson if suffix in (".geojson", ".json") else
+              _read_gpkg if suffix == ".gpkg" else _read_csv)
     rows = reader(path)
     if not rows:
         raise MarksError(f"{path}: no marks")

@@ -24,6 +24,7 @@ from typing import Final
 
 import pyarrow as pa
 
+from drivelake.ingest.cells import text_or_none
 from drivelake.ingest.discover import PARTICIPANT_RE
 from drivelake.warehouse import Lake
 
@@ -45,10 +46,6 @@ def _pick(record: dict[str, object], names: tuple[str, ...]) -> tuple[str | None
     return None, None
 
 
-def _text(value: object) -> str | None:
-    return None if value is None or str(value).strip() == "" else str(value).strip()
-
-
 def _value(text: object) -> object:
     """A CSV cell as a number where it reads as one, else the text."""
     if not isinstance(text, str):
@@ -63,7 +60,7 @@ def _value(text: object) -> object:
 
 def _row(path: Path, where: str, record: dict[str, object]) -> dict[str, object]:
     id_key, pid = _pick(record, _ID_NAMES)
-    pid = _text(pid)
+    pid = text_or_none(pid)
     if pid is None:
         raise ParticipantsError(f"{path}: {where}: no participant id "
                                 f"(a column or key named {' or '.join(_ID_NAMES)})")
@@ -72,12 +69,12 @@ def _row(path: Path, where: str, record: dict[str, object]) -> dict[str, object]
                                 "(letters, digits, '_' and '-')")
     group_key, group = _pick(record, _GROUP_NAMES)
     side_key, side = _pick(record, _SIDE_NAMES)
-    side = _text(side)
+    side = text_or_none(side)
     if side is not None and side.lower() not in FIELD_LOSS_SIDES:
         raise ParticipantsError(f"{path}: {where}: field_loss_side {side!r} is not one of "
                                 f"{', '.join(FIELD_LOSS_SIDES)}")
     extra = {k: _value(v) for k, v in record.items() if k not in (id_key, group_key, side_key)}
-    return {"participant_id": pid, "group_label": _text(group),
+    return {"participant_id": pid, "group_label": text_or_none(group),
             "field_loss_side": side.lower() if side else None,
             "attributes_json": json.dumps(extra, sort_keys=True, default=str),
             "source_file": str(path.resolve())}

@@ -137,8 +137,7 @@ def test_the_marks_file_imports(tmp_path, suffix):
     osm, ids = _network(tmp_path)
     out = write_marks(propose_marks(osm, TRACKS), tmp_path / f"marks{suffix}")
     if suffix == ".gpkg":
-        assert len(gpd.read_file(out, layer="marks")) == 5
-        return
+        assert len(gpd.read_file(out, layer="marks")) == 5  # QGIS opens it as a layer
     rows = read_marks(out)
     assert {r["mark_id"] for r in rows} >= {f"osm{ids['four_way']}"} and len(rows) == 5
     four = next(r for r in rows if r["mark_id"] == f"osm{ids['four_way']}")
