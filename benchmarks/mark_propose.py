@@ -23,10 +23,9 @@ from pathlib import Path
 import osmium
 import polars as pl
 
-from drivelake.evaluation.proposals import agreement
+from drivelake.evaluation.proposals import agreement, map_study
 from drivelake.maps.osm import read_roads
 from drivelake.maps.propose import propose_marks
-from drivelake.sim.map_study import map_study
 
 KINGS = Path(__file__).resolve().parents[2] / "shared/realdata/pyosmroute-kings-county/example-data"
 

@@ -40,7 +40,6 @@ class Intersection:
     halts: bool
     stop_line_contrast: float  # 0 = no line, 1 = fresh white paint
     control: str = "none"  # stop_sign | traffic_light | none (assign_controls)
-    map_control: str = "none"  # what the study's map says (assign_map_controls): may be wrong
     arrays_m: tuple[float, ...] = ()  # approach station of each signal head (assign_light_arrays)
     kind: str = "4way"  # 4way | T | Y
     maneuver: str = "straight"  # left | right | straight
@@ -56,6 +55,7 @@ class Intersection:
     crosswalk: bool = False  # zebra bars between the stop line and the cross street
     lane_arrow: bool = False  # a straight-ahead arrow painted before the stop line
     road_text: bool = False  # "STOP" painted in the lane before the line
+    map_control: str = "none"  # what the study's map says (assign_map_controls): may be wrong
 
     @property
     def far_edge_m(self) -> float:

@@ -7,10 +7,9 @@ from __future__ import annotations
 import polars as pl
 import pytest
 
-from drivelake.evaluation.proposals import agreement
+from drivelake.evaluation.proposals import agreement, map_study
 from drivelake.maps.osm import read_roads
 from drivelake.maps.propose import propose_marks
-from drivelake.sim.map_study import map_study
 from drivelake.sim.presets import PRESETS
 
 

@@ -58,9 +58,10 @@ def test_derived_tables_equal_the_live_views_and_connect_reads_them(tmp_path):
     assert connection_mode(con) == ("derived", None)
     assert con.execute(SUMMARY).fetchall() == live
     assert live[0][6:8] == ("stop_sign", "straight")  # the fixture is not empty
+    live_con = connect(lake, live=True)  # binding every view live takes DuckDB ~1-2 min
     for view in ("visits", "bounds", "head_scans", "visit_scans", "traffic_density"):
         query = f"SELECT * FROM {view} ORDER BY ALL"
-        assert con.execute(query).fetchall() == connect(lake, live=True).execute(query).fetchall()
+        assert con.execute(query).fetchall() == live_con.execute(query).fetchall()
 
 
 def test_a_parameter_change_rewrites_only_the_views_that_read_it(tmp_path):
