@@ -293,6 +293,13 @@ def cmd_detect(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _pose_line(r: dict) -> str:
+    if r["yaw_deg"] is None:
+        return f"{r['frame']:>6}  no face seen yet: no angle  {r['pose_source']}"
+    return (f"{r['frame']:>6}  yaw {r['yaw_deg']:7.1f}  pitch {r['pitch_deg']:6.1f}  "
+            f"roll {r['roll_deg']:6.1f}  score {r['score']:.2f}  {r['pose_source']}")
+
+
 def cmd_headpose(args: argparse.Namespace) -> int:
     from drivelake.media.video import VideoError
     from drivelake.processors.model_cache import ModelError
@@ -303,8 +310,7 @@ def cmd_headpose(args: argparse.Namespace) -> int:
             if args.json:
                 print(json.dumps(r))
             else:
-                print(f"{r['frame']:>6}  yaw {r['yaw_deg']:7.1f}  pitch {r['pitch_deg']:6.1f}  "
-                      f"roll {r['roll_deg']:6.1f}  score {r['score']:.2f}  {r['pose_source']}")
+                print(_pose_line(r))
     except (ValueError, FileNotFoundError, VideoError, ModelError) as exc:
         _err(str(exc))
         return EXIT_FAIL

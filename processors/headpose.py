@@ -125,16 +125,21 @@ class HeadposeEstimator:
         self.yaw_sign = float(params["yaw_sign"])
 
     def estimate(self, bgr: np.ndarray) -> dict[str, Any]:
+        """The pose, or no angle at all (`crop`: no face seen yet, e.g. an empty seat): a pose
+        model shown a seat answers some angle, and that would be a fabricated one."""
         x0, y0, x1, y1 = self.crop
         crop = enhance(bgr[y0:y1, x0:x1], self.clahe)
         face, source = self.tracker.box(crop)
         bx0, by0, bx1, by1 = square_box(face, self.box_scale, x1 - x0, y1 - y0)
+        box = {"x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
+               "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1),
+               "face_found": source == "face", "pose_source": source}
+        if source == "crop":
+            return {"yaw_raw_deg": None, "pitch_deg": None, "roll_deg": None, "score": None,
+                    **box}
         pose = self.pose.estimate(crop[by0:by1, bx0:bx1])
         return {"yaw_raw_deg": self.yaw_sign * pose.yaw_deg, "pitch_deg": pose.pitch_deg,
-                "roll_deg": pose.roll_deg, "score": pose.score,
-                "x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
-                "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1),
-                "face_found": source == "face", "pose_source": source}
+                "roll_deg": pose.roll_deg, "score": pose.score, **box}
 
 
 class Headpose(Processor):
@@ -174,7 +179,8 @@ class Headpose(Processor):
                                         int(self.params["offset_min_frames"]))
             for row in self.rows:
                 row["yaw_offset_deg"] = offset
-                row["yaw_deg"] = wrap_deg(row["yaw_raw_deg"] - offset)
+                row["yaw_deg"] = (None if row["yaw_raw_deg"] is None
+                                  else wrap_deg(row["yaw_raw_deg"] - offset))
         rows = interpolated(self.rows, int(self.params["every_n_frames"]))
         return {"headpose": self.rows_table("headpose", rows)}
 

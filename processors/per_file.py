@@ -68,7 +68,8 @@ def headpose_file(path: str | Path, profile: str | Path | None = None,
                     raise ValueError(f"{profile}: {exc}") from None
             estimator = HeadposeEstimator(params, crop)
         est = estimator.estimate(bgr)
-        yield {"frame": index, "yaw_deg": round(est.pop("yaw_raw_deg"), 2),
+        yaw = est.pop("yaw_raw_deg")
+        yield {"frame": index, "yaw_deg": None if yaw is None else round(yaw, 2),
                **{k: round(v, 2) if isinstance(v, float) else v for k, v in est.items()}}
 
 

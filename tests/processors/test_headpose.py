@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -197,3 +198,21 @@ def test_skipped_frames_are_interpolated_inside_seen_stretches_only():
     assert [round(r["yaw_deg"], 3) for r in out[:4]] == [170.0, 176.667, -176.667, -170.0]
     assert out[1]["pose_source"] == "interpolated" and out[1]["score"] is None
     assert interpolated(rows, every_n=1) == rows
+
+
+def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
+    """No face seen yet (an empty seat): yaw, pitch and roll are NULL (`crop`), the forward
+    offset ignores them, and the cabin processor writes rows without angles."""
+    need_models()
+    proc = Headpose(DriveContext("p", "d", "cabin", 30.0, 640, 360, np.arange(6) / 30.0,
+                                 np.zeros(6), np.full(6, 10.0),
+                                 CameraSpec((640, 360), "cabin*", head_crop_box_px=[0, 0, 640,
+                                                                                    360])))
+    seat = np.full((360, 640, 3), 70, np.uint8)
+    cv2.rectangle(seat, (220, 80), (430, 330), (40, 40, 45), -1)  # the seat back, no one in it
+    for k in range(6):
+        proc.frame(k, cv2.cvtColor(seat, cv2.COLOR_BGR2GRAY), seat)
+    rows = proc.finish([(0, 5)])["headpose"].to_pylist()
+    assert len(rows) == 6 and {r["pose_source"] for r in rows} == {"crop"}
+    assert all(r["yaw_deg"] is None and r["pitch_deg"] is None and not r["face_found"]
+               for r in rows)
