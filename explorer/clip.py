@@ -42,6 +42,16 @@ def cut(files: Sequence[str], all_pts_s: np.ndarray, all_segment: np.ndarray, fi
     return reencode(files, all_pts_s, all_segment, first, last, fps, every_n)
 
 
+def _nearest(sorted_s: np.ndarray, at_s: np.ndarray) -> np.ndarray:
+    """Index of the nearest value in ascending `sorted_s` for each of `at_s` (a segment can
+    hold an hour of frames: no frames x packets matrix)."""
+    if len(sorted_s) == 1:
+        return np.zeros(len(at_s), dtype=np.int64)
+    right = np.clip(np.searchsorted(sorted_s, at_s), 1, len(sorted_s) - 1)
+    left = right - 1
+    return np.where(np.abs(sorted_s[left] - at_s) <= np.abs(sorted_s[right] - at_s), left, right)
+
+
 def _copy(path: Path, all_pts_s: np.ndarray, all_segment: np.ndarray, first: int,
           last: int) -> Clip | None:
     """The window's packets from the keyframe before `first`, remuxed; None where the file's
@@ -74,7 +84,7 @@ def _copy(path: Path, all_pts_s: np.ndarray, all_segment: np.ndarray, first: int
         if not packets:
             return None
         shown_s = np.sort([float(p.pts * tb) for p in packets]) - start_s
-        frames = seg_idx[0] + np.abs(seg_rel_s[None, :] - shown_s[:, None]).argmin(axis=1)
+        frames = seg_idx[0] + _nearest(seg_rel_s, shown_s)
         offset = min(p.dts for p in packets)
         with tempfile.TemporaryDirectory() as tmp:
             out_path = Path(tmp) / "clip.mp4"

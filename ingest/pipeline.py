@@ -205,11 +205,11 @@ def _waypoints_table(log: DriveLog | None, keys: dict[str, str],
     """The log's fixes; those in a home zone (or whose line to a neighbour crosses one) kept
     without position, speed or use."""
     waypoints = [] if log is None else log.waypoints
+    lat = np.array([w.lat_deg for w in waypoints], dtype=float)
+    lon = np.array([w.lon_deg for w in waypoints], dtype=float)
     private = np.zeros(len(waypoints), dtype=bool)
     for found in zones:
-        private |= private_fixes(np.array([w.lat_deg for w in waypoints], dtype=float),
-                                 np.array([w.lon_deg for w in waypoints], dtype=float),
-                                 found.of(keys["participant_id"]))
+        private |= private_fixes(lat, lon, found.of(keys["participant_id"]))
     rows = [{**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg,
              "lon_deg": w.lon_deg, "log_speed_mps": w.log_speed_mps, "flag": w.flag,
              "usable": w.usable}

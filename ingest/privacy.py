@@ -22,6 +22,7 @@ from typing import Final
 import geopandas as gpd
 import numpy as np
 import pyarrow as pa
+import pyogrio
 import shapely
 from pyproj import Transformer
 
@@ -70,7 +71,8 @@ def read_zones(path: str | Path, participant_id: str | None = None) -> Zones:
         raise ZoneError(f"{path}: zone file not found")
     try:
         frame = gpd.read_file(path)
-    except Exception as exc:  # pyogrio raises its own errors for every kind of bad file
+    except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError, OSError,
+            ValueError) as exc:
         raise ZoneError(f"{path}: not a readable GeoJSON zone file "
                         f"({str(exc).splitlines()[0][:120]})") from None
     if frame.empty:
