@@ -492,7 +492,7 @@ def ingest(src: str | Path, lake: Lake, progress: bool = True,
                 _failed(report, runs, source, started, t0, str(exc), echo)
                 continue
             try:
-                own = profile_zones(source.profile_file, source.participant_id)
+                own = profile_zones(profile, source.participant_id)
             except ZoneError as exc:
                 _failed(report, runs, source, started, t0, f"{exc}; drive not ingested", echo)
                 continue

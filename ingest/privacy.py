@@ -26,6 +26,7 @@ import pyogrio
 import shapely
 from pyproj import Transformer
 
+from drivelake.ingest.profile import Profile
 from drivelake.maps.crs import WGS84, local_crs
 from drivelake.warehouse import Lake
 from drivelake.warehouse.params import LAKE_PARAMS_FILE
@@ -102,7 +103,7 @@ def read_zones(path: str | Path, participant_id: str | None = None) -> Zones:
 
 
 def _zones_setting(config: Path) -> Path | None:
-    """The zone file a TOML file's `[privacy] zones` names (relative to that file)."""
+    """The zone file the lake config's `[privacy] zones` names (relative to that file)."""
     try:
         section = tomllib.loads(config.read_text()).get("privacy", {})
     except (OSError, tomllib.TOMLDecodeError) as exc:
@@ -124,10 +125,9 @@ def lake_zones(lake_root: Path) -> Zones | None:
     return read_zones(found) if found else None
 
 
-def profile_zones(profile_file: Path, participant_id: str) -> Zones | None:
+def profile_zones(profile: Profile, participant_id: str) -> Zones | None:
     """The zones a participant's profile names in its [privacy] section, if any."""
-    found = _zones_setting(profile_file)
-    return read_zones(found, participant_id) if found else None
+    return read_zones(profile.zones_file, participant_id) if profile.zones_file else None
 
 
 def private_fixes(lat_deg: np.ndarray, lon_deg: np.ndarray,

@@ -116,6 +116,7 @@ class Profile:
     max_accel_mps2: float = 8.0
     processors: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     clock: ClockSpec = field(default_factory=ClockSpec)
+    zones_file: str | None = None  # [privacy] zones, resolved beside the profile (docs/maps.md)
 
     def camera(self, name: str) -> CameraSpec:
         """The camera's section, or the defaults where the profile has none."""
@@ -341,7 +342,13 @@ def parse_profile(text: str, path: Path | str = PROFILE_NAME, *, for_ingest: boo
         raise _fail(path, "vehicle", f"must be a string, got {vehicle!r}")
     processors = _processors(path, data.get("processors", {}),
                              processor_defaults() if defaults is None else defaults)
+    privacy = _table(path, "privacy", data.get("privacy", {}), ("zones",))
+    zones = privacy.get("zones")
+    if zones is not None and (not isinstance(zones, str) or not zones):
+        raise _fail(path, "privacy.zones", f"must be a GeoJSON file name, got {zones!r}")
+    zones_file = str((Path(path).parent / zones).resolve()) if zones else None
     return Profile(str(path), vehicle, tz or "", cameras, processors=processors, clock=clock,
+                   zones_file=zones_file,
                    **numbers)
 
 

@@ -178,3 +178,15 @@ def test_a_broken_zone_file_stops_ingest_and_keeps_the_lake(study, tmp_path):
     assert not report.ingested and len(report.failed) == 1
     assert str(bad) in report.failed[0] and "nothing ingested" in report.failed[0]
     assert connect(copy).sql("SELECT count(*) FROM waypoints").fetchall() == before
+
+
+def test_a_profile_privacy_section_is_checked_by_the_profile_parser(tmp_path):
+    from drivelake.ingest.profile import ProfileError, parse_profile
+
+    base = 'time_zone = "UTC"\n[clock]\nsource = "log"\n'
+    profile = parse_profile(base + '[privacy]\nzones = "home.geojson"\n', tmp_path / "p.toml")
+    assert profile.zones_file == str((tmp_path / "home.geojson").resolve())
+    for section, key in (('[privacy]\nzones = 3\n', "privacy.zones"),
+                         ('[privacy]\nzone = "a.geojson"\n', "privacy.zone")):
+        with pytest.raises(ProfileError, match=rf"p.toml: \[{key}\]"):
+            parse_profile(base + section, tmp_path / "p.toml")
