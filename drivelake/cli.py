@@ -354,9 +354,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     from drivelake.explorer.data import ViewError
-    from drivelake.explorer.view import record, show
+    from drivelake.explorer.view import record, scan_threshold_deg, show
     from drivelake.media.video import VideoError
-    from drivelake.warehouse import connect
 
     lake = _existing_lake(args)
     if args.query:
@@ -366,7 +365,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         _err("name a VISIT_ID (see visit_summary), --drive DRIVE_ID or --query SQL")
         return EXIT_USAGE
     try:
-        threshold = _scan_threshold(connect(lake))
+        threshold = scan_threshold_deg(lake)
         path, counts = record(lake, target, args.out, bool(args.drive), threshold)
     except (ViewError, VideoError, OSError) as exc:
         _err(str(exc))
@@ -379,16 +378,12 @@ def cmd_view(args: argparse.Namespace) -> int:
     return show(path, args.serve, args.port)
 
 
-def _scan_threshold(con) -> float:
-    return con.execute("SELECT param('scan_yaw_threshold_deg')").fetchall()[0][0]
-
-
 def _view_query(lake, query: str, out: str | None) -> int:
     """One recording per visit the query names (its `visit_id` column), in folder `out`."""
     import duckdb
 
     from drivelake.explorer.data import ViewError
-    from drivelake.explorer.view import record
+    from drivelake.explorer.view import record, scan_threshold_deg
     from drivelake.media.video import VideoError
     from drivelake.warehouse import connect
 
@@ -407,7 +402,7 @@ def _view_query(lake, query: str, out: str | None) -> int:
     for visit_id in visits:
         try:
             path, _ = record(lake, visit_id, folder / f"{visit_id}.rrd", False,
-                             _scan_threshold(con))
+                             scan_threshold_deg(lake))
             print(f"wrote {path}")
         except (ViewError, VideoError, OSError) as exc:
             _err(str(exc))
@@ -419,7 +414,7 @@ def _view_query(lake, query: str, out: str | None) -> int:
 def cmd_plot(args: argparse.Namespace) -> int:
     from drivelake.explorer.data import ViewError, load
     from drivelake.explorer.plot import plot_visit
-    from drivelake.warehouse import connect
+    from drivelake.explorer.view import scan_threshold_deg
 
     lake = _existing_lake(args)
     try:
@@ -427,7 +422,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     except ViewError as exc:
         _err(str(exc))
         return EXIT_FAIL
-    out, missing = plot_visit(data, args.out, _scan_threshold(connect(lake)))
+    out, missing = plot_visit(data, args.out, scan_threshold_deg(lake))
     print(f"wrote {out}" + (f" (not measured: {', '.join(missing)})" if missing else ""))
     return EXIT_OK
 
@@ -440,6 +435,33 @@ def cmd_status(args: argparse.Namespace) -> int:
         print(json.dumps(status, indent=2, default=str))
     else:
         print("\n".join(status_lines(status)))
+    return EXIT_OK
+
+
+def cmd_review(args: argparse.Namespace) -> int:
+    from drivelake.explorer.view import rerun_cli
+    from drivelake.explorer.webviewer import LOCALHOST, WebViewerError, serve, viewer_assets
+    from drivelake.review.app import ReviewConfig, create_app
+
+    lake = _existing_lake(args)
+    for flag, value in (("--osm", args.osm), ("--proposed", args.proposed)):
+        if value and not Path(value).exists():
+            _err(f"{flag} {value}: file not found (the marks page says so and goes on)")
+    try:
+        assets = viewer_assets(rerun_cli())
+    except (WebViewerError, OSError) as exc:
+        _err(f"recordings not linked: {exc}")
+        assets = None
+    folder = lake.root / "review"
+    config = ReviewConfig(
+        lake=lake, truth=Path(args.truth) if args.truth else folder / "truth",
+        marks_out=Path(args.marks_out) if args.marks_out else folder / "marks.geojson",
+        osm=Path(args.osm) if args.osm else None,
+        proposed=Path(args.proposed) if args.proposed else None,
+        reviewer=args.reviewer, viewer_assets=assets)
+    print(f"review pages on http://{LOCALHOST}:{args.port}/ (Ctrl-C to stop); truth -> "
+          f"{config.truth}, marks -> {config.marks_out}", flush=True)
+    serve(create_app(config), args.port)
     return EXIT_OK
 
 
@@ -573,11 +595,21 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(default <lake>/views)")
     p.add_argument("--out", help="write the .rrd here (and do not open a viewer)")
     p.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
-    p.add_argument("--port", type=int, default=9090,
-                   help="web viewer port (with --serve; its gRPC proxy takes the next one)")
+    p.add_argument("--port", type=int, default=9090, help="web viewer port (with --serve)")
     p = add("plot", cmd_plot, "one visit's signals as a PNG (the paper's Figures 5-9)")
     p.add_argument("visit_id")
     p.add_argument("--out", required=True, help="the PNG to write")
+    p = add("review", cmd_review, "review marks on a map, annotate visits into truth and "
+                                  "evaluate against it (a local web app on 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8765)
+    p.add_argument("--osm", help="the study's OSM extract: the marks page's base map")
+    p.add_argument("--proposed", help="`mark propose`'s marks file, to accept, reject or move")
+    p.add_argument("--marks-out", help="the reviewed marks file the page writes "
+                                       "(default <lake>/review/marks.geojson)")
+    p.add_argument("--truth", help="folder of the truth the annotate page writes "
+                                   "(default <lake>/review/truth)")
+    p.add_argument("--reviewer", default=os.environ.get("USER", ""),
+                   help="your name, written with every decision (default $USER)")
     return parser
 
 

@@ -234,6 +234,9 @@ def evaluate(lake: Lake, truth_path: str | Path,
     con = connect(lake, params=params)
     con.register("truth_visits", truth)
     estimates = _visits(records(con, ESTIMATES), with_window=True)
+    if "visit_id" in truth.column_names:  # a sample reviewed visit by visit (drivelake review)
+        named = set(truth.column("visit_id").to_pylist())
+        estimates = [e for e in estimates if e.visit_id in named]
     matching = match(_truth_visits(con, truth, "entry_frame", "exit_frame", True), estimates)
     window_s = con.execute("SELECT param('entry_window_s')").fetchall()[0][0]
     peaks: dict[str, list[float]] = {}

@@ -13,10 +13,14 @@ One row per annotated pass of a drive past a marked intersection, in CSV or Parq
 | `entry_dist_m` | no | your odometer at entry (m from the drive's start), compared apart |
 | `lighting` | no | `day`, `dusk` or `night`: Table 1 gains a row for each |
 | `physical_entry_frame`, `physical_exit_frame` | no | bounds by the road's geometry (1) |
+| `visit_id` | no | the lake's visit the annotator saw (2) |
 
 (1) A second set of bounds from the road itself: entry when the front bumper is over the stop
 line or the crossing road's near edge, exit when the rear bumper is past the junction box;
 reported apart as `physical`.
+
+(2) As `drivelake review` writes it for a sample of visits: only the named visits are then
+estimates to match, so the visits nobody annotated do not count as extra.
 
 `entry_frame`/`exit_frame` are the bounds by the paper's section 4.5 criteria, as its annotators
 marked them.

@@ -18,7 +18,7 @@ def blueprint(data: ExplorerData) -> rrb.Blueprint:
     )
     videos = rrb.Horizontal(rrb.Spatial2DView(origin="scene", name="scene"),
                             rrb.Spatial2DView(origin="cabin", name="cabin"))
-    side = rrb.Vertical(rrb.MapView(origin="map", name="GPS"),
+    side = rrb.Vertical(rrb.Spatial2DView(origin="map", name="GPS (m from the mark, north up)"),
                         rrb.TextDocumentView(origin="summary", name="visit_summary"),
                         rrb.TextLogView(origin="events", name="events"))
     return rrb.Blueprint(

@@ -1,10 +1,11 @@
 """Log one visit (or a decimated drive) into a Rerun recording, the way the algorithms saw it.
 
 Timelines: `ts_utc` (the drive clock) and `scene_frame` / `cabin_frame`. Videos are the
-window's frames re-encoded as H.264 (`AssetVideo`) with one `VideoFrameReference` per frame;
-boxes, the stop-line ROI and peak row, and the head box sit on the videos; signals are logged
-in bulk with `send_columns`; events are one text-log row each; the map holds waypoints, the
-cleaned track, the mark and the entry/exit points; a text panel holds the visit_summary rows.
+window's H.264 clip (explorer/clip.py: packets copied where it can) as `AssetVideo`, with one
+`VideoFrameReference` per frame; boxes, the stop-line ROI and peak row, and the head box sit on
+the videos; signals are logged in bulk with `send_columns`; events are one text-log row each;
+the map (local metres, north up, no web tiles) holds waypoints, the cleaned track, the mark,
+entry/exit and the car at each frame; a text panel holds the visit_summary rows.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any, Final
 
 import numpy as np
 import rerun as rr
+from pyproj import Transformer
 
 from drivelake.explorer.blueprint import blueprint
 from drivelake.explorer.clip import cut
@@ -207,30 +209,59 @@ def _summary_text(data: ExplorerData) -> str:
     return "\n\n".join(parts) if data.summary else parts[0] + "\n\nno visits in this window"
 
 
+def _local_m(data: ExplorerData) -> Transformer | None:
+    """lon/lat -> east/north metres from the visit's mark (else the track's first fix)."""
+    centre = data.tables["marks"] or data.tables["track"] or data.tables["waypoints"]
+    if not centre:
+        return None
+    lat0, lon0 = centre[0]["lat_deg"], centre[0]["lon_deg"]
+    return Transformer.from_crs(
+        "EPSG:4326", f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m",
+        always_xy=True)
+
+
+def _xy(to_m: Transformer, rows: list[dict[str, Any]]) -> np.ndarray:
+    """Image coordinates of the map view: x east, y south (metres), so north is up."""
+    east, north = to_m.transform([r["lon_deg"] for r in rows], [r["lat_deg"] for r in rows])
+    return np.column_stack([east, -np.asarray(north)]).reshape(-1, 2)
+
+
 def _map(rec: rr.RecordingStream, data: ExplorerData) -> None:
+    """Waypoints, cleaned track, marks, entry/exit and the car at each scene frame, in local
+    metres: no web tiles (a tile server would learn where the participant drove)."""
+    to_m = _local_m(data)
+    if to_m is None:
+        return
     wp = data.tables["waypoints"]
     if wp:
-        rec.log("map/waypoints", rr.GeoPoints(
-            lat_lon=[[w["lat_deg"], w["lon_deg"]] for w in wp], radii=rr.Radius.ui_points(4.0),
+        rec.log("map/waypoints", rr.Points2D(
+            _xy(to_m, wp), radii=rr.Radius.ui_points(3.0),
             colors=[(60, 120, 255) if w["usable"] else (255, 60, 60) for w in wp]), static=True)
-    parts: dict[int, list[list[float]]] = {}  # a home zone splits the track (track_part)
+    parts: dict[int, list[dict[str, Any]]] = {}  # a home zone splits the track (track_part)
     for t in data.tables["track"]:
-        parts.setdefault(t["track_part"], []).append([t["lat_deg"], t["lon_deg"]])
-    strips = [p for p in parts.values() if len(p) > 1]
+        parts.setdefault(t["track_part"], []).append(t)
+    strips = [_xy(to_m, p) for p in parts.values() if len(p) > 1]
     if strips:
-        rec.log("map/track", rr.GeoLineStrings(lat_lon=strips, colors=(40, 40, 40),
-                                               radii=rr.Radius.ui_points(2.0)), static=True)
-    marks = data.tables["marks"]
-    if marks:
-        rec.log("map/marks", rr.GeoPoints(lat_lon=[[m["lat_deg"], m["lon_deg"]] for m in marks],
-                                          radii=rr.Radius.ui_points(9.0), colors=(250, 170, 0)),
+        rec.log("map/track", rr.LineStrips2D(strips, colors=(40, 40, 40),
+                                             radii=rr.Radius.ui_points(2.0)), static=True)
+    if data.tables["marks"]:
+        rec.log("map/marks", rr.Points2D(_xy(to_m, data.tables["marks"]),
+                                         radii=rr.Radius.ui_points(9.0), colors=(250, 170, 0),
+                                         labels=[m["mark_id"] for m in data.tables["marks"]]),
                 static=True)
-    at = {p["frame"]: (p["lat_deg"], p["lon_deg"]) for p in data.tables["positions"]}
+    at = {p["frame"]: p for p in data.tables["positions"]}
     for kind, colour in (("entry", (0, 190, 0)), ("exit", (200, 0, 200))):
         points = [at[s[f"{kind}_frame"]] for s in data.summary if s[f"{kind}_frame"] in at]
         if points:
-            rec.log(f"map/{kind}", rr.GeoPoints(lat_lon=points, radii=rr.Radius.ui_points(7.0),
-                                                colors=colour), static=True)
+            rec.log(f"map/{kind}", rr.Points2D(_xy(to_m, points), colors=colour, labels=kind,
+                                               radii=rr.Radius.ui_points(7.0)), static=True)
+    f = data.frames["scene"]
+    ego = [at[k] for k in f["frame"].tolist() if k in at]
+    if ego:
+        frames = np.array([p["frame"] for p in ego])
+        rec.send_columns("map/car", indexes=_times(f, frames, "scene"),
+                         columns=rr.Points2D.columns(positions=_xy(to_m, ego),
+                                                     radii=[rr.Radius.ui_points(6.0)] * len(ego)))
 
 
 def write_recording(data: ExplorerData, out: str | Path, threshold_deg: float = 20.0) -> dict:
