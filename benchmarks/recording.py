@@ -3,7 +3,8 @@
     python -m benchmarks.recording [--seconds 40] [--size 1920x1080]
 
 The benchmark clip (a simulated straight drive, scene at --size and cabin at 2/3 of it) is
-ingested with one mark at its middle, so its visit spans the ±100 m window. Printed: the
+ingested with one mark at its middle and a ±150 m visit window (`visit_half_window_m`), so the
+visit is about 30 s long (--seconds 40 or more). Printed: the
 window's frames and seconds; decode-only of that window (scene and cabin, to BGR); the whole
 `drivelake view --out` recording (queries, clips with the camera's H.264 packets copied,
 signals, boxes) with its size; and, as the old way, re-encoding the two windows alone.
@@ -25,8 +26,12 @@ from drivelake.media.video import iter_window
 from drivelake.warehouse import Lake, connect
 
 
+HALF_WINDOW_M = 150.0  # at the clip's ~10 m/s: a 30 s visit
+
+
 def _lake_with_a_visit(participant: Path) -> tuple[Lake, str]:
     lake = Lake(tempfile.mkdtemp(prefix="drivelake_bench_recording_"))
+    (Path(lake.root) / "params.toml").write_text(f"visit_half_window_m = {HALF_WINDOW_M}\n")
     ingest(participant.parent, lake, progress=False, echo=lambda _l: None)
     [(lat, lon)] = connect(lake).sql("""
         SELECT lat_deg, lon_deg FROM frame_positions WHERE lat_deg IS NOT NULL

@@ -2,7 +2,7 @@
 "use strict";
 
 const state = {marks: new Map(), revision: null, adding: false, added: 0, pins: new Map()};
-const map = L.map("map", {preferCanvas: true});
+const map = L.map("map").setView([0, 0], 2);  // a view before any layer
 const KEPT = ["accepted", "moved", "added"];
 const EVIDENCE = ["label", "osm_control", "arms", "geometry_class", "control_tags",
                   "road_classes", "n_passes", "osm_node_ids", "reviewed_by", "reviewed_at"];
@@ -80,11 +80,11 @@ async function load() {
     const m = state.marks.get(r.mark_id);
     if (m) Object.assign(m, {decision: "rejected", reason: r.reason});
   }
-  for (const m of state.marks.values()) place(m);
   const points = [...state.marks.values()].map((m) => [m.lat, m.lon]);
   const bounds = tracks.getBounds().isValid() ? tracks.getBounds() :
     (points.length ? L.latLngBounds(points) : null);
-  if (bounds) map.fitBounds(bounds.pad(0.05)); else map.setView([0, 0], 2);
+  if (bounds) map.fitBounds(bounds.pad(0.05));
+  for (const m of state.marks.values()) place(m);
   counts();
   document.body.dataset.ready = "1";
 }
