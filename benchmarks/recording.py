@@ -25,7 +25,6 @@ from drivelake.ingest.pipeline import ingest
 from drivelake.media.video import iter_window
 from drivelake.warehouse import Lake, connect
 
-
 HALF_WINDOW_M = 150.0  # at the clip's ~10 m/s: a 30 s visit
 
 
