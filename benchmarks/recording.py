@@ -3,7 +3,7 @@
     python -m benchmarks.recording [--seconds 40] [--size 1920x1080]
 
 The benchmark clip (a simulated straight drive, scene at --size and cabin at 2/3 of it) is
-ingested with one mark at its middle and a ±150 m visit window (`visit_half_window_m`), so the
+ingested with one mark at its middle and a ±180 m visit window (`visit_half_window_m`), so the
 visit is about 30 s long (--seconds 40 or more). Printed: the
 window's frames and seconds; decode-only of that window (scene and cabin, to BGR); the whole
 `drivelake view --out` recording (queries, clips with the camera's H.264 packets copied,
@@ -25,7 +25,7 @@ from drivelake.ingest.pipeline import ingest
 from drivelake.media.video import iter_window
 from drivelake.warehouse import Lake, connect
 
-HALF_WINDOW_M = 150.0  # at the clip's ~10 m/s: a 30 s visit
+HALF_WINDOW_M = 180.0  # at the clip's ~11.7 m/s: a 30 s visit
 
 
 def _lake_with_a_visit(participant: Path) -> tuple[Lake, str]:

@@ -51,6 +51,25 @@ def ingested(cohort, tmp_path_factory) -> Path:
     return lake.root
 
 
+def simulated_visit(tmp_path_factory, name: str):
+    """(src, lake): one simulated 14 s drive (640x360) with one visit, ingested with its marks,
+    stop lines and motion run (the explorer's and the review tools' tests)."""
+    from drivelake.ingest.marks import import_marks
+    from drivelake.ingest.pipeline import ingest
+    from drivelake.processors.engine import run
+    from drivelake.sim.cohort import simulate
+    from drivelake.warehouse import Lake
+
+    src = tmp_path_factory.mktemp(f"{name}_src")
+    simulate(src, participants=1, drives=1, seed=11, size=(640, 360), duration_s=14.0)
+    lake = Lake(tmp_path_factory.mktemp(f"{name}_lake"))
+    ingest(src, lake, progress=False, echo=lambda _l: None)
+    with lake.writer():
+        import_marks(src / "marks.csv", lake)
+    run(lake, only=["stoplines", "motion"], progress=False, echo=lambda _l: None)
+    return src, lake
+
+
 @pytest.fixture
 def cohort_copy(cohort, tmp_path) -> Path:
     dst = tmp_path / "src"

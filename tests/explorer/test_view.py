@@ -12,25 +12,15 @@ import rerun.chunk as rrc
 
 from drivelake.cli import main
 from drivelake.explorer.view import rerun_cli
-from drivelake.warehouse import Lake, connect
+from drivelake.warehouse import connect
+from tests.conftest import simulated_visit
 
 
 @pytest.fixture(scope="module")
 def visit_lake(tmp_path_factory):
     """One simulated 14 s drive with a visit; stoplines and motion run; hand-made objects and
     head pose rows so every overlay has something to show."""
-    from drivelake.ingest.marks import import_marks
-    from drivelake.ingest.pipeline import ingest
-    from drivelake.processors.engine import run
-    from drivelake.sim.cohort import simulate
-
-    src = tmp_path_factory.mktemp("src")
-    simulate(src, participants=1, drives=1, seed=11, size=(640, 360), duration_s=14.0)
-    lake = Lake(tmp_path_factory.mktemp("lake"))
-    ingest(src, lake, progress=False, echo=lambda _l: None)
-    with lake.writer():
-        import_marks(src / "marks.csv", lake)
-    run(lake, only=["stoplines", "motion"], progress=False, echo=lambda _l: None)
+    _src, lake = simulated_visit(tmp_path_factory, "explorer")
     con = connect(lake)
     visit_id, drive_id, first, last = con.execute(
         "SELECT visit_id, drive_id, start_frame, end_frame FROM visits WHERE reason IS NULL "

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from drivelake.warehouse import Lake
+from tests.conftest import simulated_visit
 
 
 @dataclass(frozen=True)
@@ -30,19 +31,9 @@ def study(tmp_path_factory) -> Study:
     import geopandas as gpd
     import pandas as pd
 
-    from drivelake.ingest.marks import import_marks
-    from drivelake.ingest.pipeline import ingest
     from drivelake.maps.propose import drive_tracks, propose_marks, write_marks
-    from drivelake.processors.engine import run
-    from drivelake.sim.cohort import simulate
 
-    src = tmp_path_factory.mktemp("review_src")
-    simulate(src, participants=1, drives=1, seed=11, size=(640, 360), duration_s=14.0)
-    lake = Lake(tmp_path_factory.mktemp("review_lake"))
-    ingest(src, lake, progress=False, echo=lambda _l: None)
-    with lake.writer():
-        import_marks(src / "marks.csv", lake)
-    run(lake, only=["stoplines", "motion"], progress=False, echo=lambda _l: None)
+    src, lake = simulated_visit(tmp_path_factory, "review")
     tracks = drive_tracks(lake)
     marks = propose_marks(src / "map.osm", tracks)
     # and one a person would reject or move: a point on the track that is no junction

@@ -233,6 +233,12 @@ def test_review_listens_on_localhost_only(study, tmp_path):
         listening = [c.laddr for p in [family, *family.children(recursive=True)]
                      for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
         assert listening and all(a.ip == "127.0.0.1" for a in listening), listening
+        with browser.page() as (tab, outside):  # the missing extract, said in the page
+            tab.goto(f"http://127.0.0.1:{port}/static/marks.html")
+            tab.wait_for_selector("body[data-ready='1']")
+            assert "missing.osm: OSM extract not found" in tab.inner_text("#messages")
+            assert tab.locator("path.leaflet-interactive").count() >= 1  # the track still
+            assert outside == []
     finally:
         proc.terminate()
         _out, err = proc.communicate(timeout=20)
