@@ -44,8 +44,8 @@ async function load() {
       link = cell("");
       link.append(a);
     }
-    return [link, w.drive_id, w.mark_id, w.error_s, `${w.truth_signage} / ${w.estimated_signage}`,
-            `${w.truth_maneuver} / ${w.estimated_maneuver}`];
+    return [link, w.drive_id, w.mark_id, w.error_s, `${w.truth_signage} / ${w.estimated_signage ?? "-"}`,
+            `${w.truth_maneuver} / ${w.estimated_maneuver ?? "-"}`];
   });
   document.getElementById("worst").append(table(
     ["visit (recording)", "drive", "mark", "error s", "signage truth / est.",
