@@ -32,7 +32,7 @@ def app_url(study, tmp_path_factory):
         yield url, config
 
 
-def test_the_marks_page_accepts_one_moves_one_and_the_file_imports(app_url, study, tmp_path):
+def test_the_marks_page_accepts_moves_adds_and_the_file_imports(app_url, study, tmp_path):
     from drivelake.ingest.marks import import_marks, read_marks
 
     url, config = app_url
@@ -52,17 +52,24 @@ def test_the_marks_page_accepts_one_moves_one_and_the_file_imports(app_url, stud
         tab.mouse.move(x + 20, y + 10, steps=5)
         tab.mouse.move(x + 40, y + 30, steps=5)
         tab.mouse.up()
+        tab.on("dialog", lambda dialog: dialog.accept("the corner shop"))  # the new mark's label
+        tab.click("#add")
+        box = tab.locator("#map").bounding_box()
+        tab.mouse.click(box["x"] + 60, box["y"] + box["height"] - 60)
+        tab.wait_for_selector("[data-mark-id='added_1']")
         tab.click("#save")
         tab.wait_for_selector("#saved")
         browser.screenshot(tab, "marks_page")
         marks = {m["mark_id"]: m for m in read_marks(config.marks_out)}
-        assert set(marks) == {keep, move}
+        assert set(marks) == {keep, move, "added_1"}
+        assert marks["added_1"]["label"] == "the corner shop"
         before = {f["properties"]["mark_id"]: f["geometry"]["coordinates"] for f in proposed}
         assert marks[keep]["lon_deg"] == pytest.approx(before[keep][0], abs=1e-9)
         assert abs(marks[move]["lon_deg"] - before[move][0]) > 1e-6  # dragged east
         assert marks[move]["lat_deg"] < before[move][1]  # and south
         doc = json.loads(config.marks_out.read_text())
-        assert {f["properties"]["decision"] for f in doc["features"]} == {"accepted", "moved"}
+        assert sorted(f["properties"]["decision"] for f in doc["features"]) == [
+            "accepted", "added", "moved"]
         assert {f["properties"]["reviewed_by"] for f in doc["features"]} == {"tester"}
         # someone else saves meanwhile: this page's next save is refused and says so
         config.marks_out.write_text(config.marks_out.read_text().replace("tester", "other"))
@@ -74,7 +81,7 @@ def test_the_marks_page_accepts_one_moves_one_and_the_file_imports(app_url, stud
         assert outside == []
     lake = copy_lake(study.lake, tmp_path / "lake")
     with lake.writer():
-        assert import_marks(config.marks_out, lake) == 2
+        assert import_marks(config.marks_out, lake) == 3
 
 
 def _truth_row(study, visit_id: str) -> dict:
