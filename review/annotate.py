@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import threading
+import time
 from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -123,7 +124,7 @@ class FrameCache:
                         scale = FRAME_WIDTH_PX / bgr.shape[1]
                         bgr = cv2.resize(bgr, (FRAME_WIDTH_PX, round(bgr.shape[0] * scale)),
                                          interpolation=cv2.INTER_AREA)
-                    ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, 85])
+                    _ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, 85])
                     with self.ready:
                         job.jpegs[frame.index] = data.tobytes()
                         self.ready.notify_all()
@@ -138,20 +139,41 @@ class FrameCache:
 
     def jpeg(self, drive_id: str, camera: str, first: int, last: int, frame: int,
              timeout_s: float = 60.0) -> bytes:
-        key = (drive_id, camera)
+        key = (drive_id, camera, first, last)
         with self.ready:
             job = self.windows.get(key)
-            if job is None or not (job.first <= first and last <= job.last):
-                job = self._start(drive_id, camera, first, last)
-                self.windows[key] = job
+        if job is None:  # the lake is read outside the lock: other windows keep serving
+            started = self._start(drive_id, camera, first, last)
+            with self.ready:
+                job = self.windows.setdefault(key, started)
                 while len(self.windows) > self.keep:
                     self.windows.popitem(last=False)
-            self.windows.move_to_end(key)
+        with self.ready:
+            if key in self.windows:
+                self.windows.move_to_end(key)
             self.ready.wait_for(lambda: frame in job.jpegs or job.done, timeout=timeout_s)
             if frame in job.jpegs:
                 return job.jpegs[frame]
         raise LookupError(f"{camera} frame {frame} of {drive_id} could not be decoded"
                           + (f": {job.error}" if job.error else ""))
+
+
+class ClipCache:
+    """`visit_clip` answers for a few seconds, so stepping frames does not query the lake for
+    every frame (a re-ingest shows within `ttl_s`)."""
+
+    def __init__(self, lake: Lake, ttl_s: float = 30.0) -> None:
+        self.lake, self.ttl_s = lake, ttl_s
+        self.clips: dict[str, tuple[float, dict[str, Any]]] = {}
+
+    def get(self, visit_id: str) -> dict[str, Any]:
+        now = time.monotonic()
+        hit = self.clips.get(visit_id)
+        if hit is None or now - hit[0] > self.ttl_s:
+            hit = (now, visit_clip(self.lake, visit_id))
+            self.clips = {k: v for k, v in self.clips.items() if now - v[0] <= self.ttl_s}
+            self.clips[visit_id] = hit
+        return hit[1]
 
 
 def _read_rows(path: Path) -> list[dict[str, str]]:

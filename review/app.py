@@ -59,6 +59,7 @@ async def _json(request: Request) -> dict[str, Any]:
 
 def create_app(config: ReviewConfig) -> Starlette:
     frames = annotate.FrameCache(config.lake)
+    clips = annotate.ClipCache(config.lake)
     sources = marks.MarksSources(config.lake, config.marks_out, config.osm, config.proposed)
 
     async def home(_request: Request) -> Response:
@@ -114,7 +115,7 @@ def create_app(config: ReviewConfig) -> Starlette:
     async def get_frame(request: Request) -> Response:
         p = request.path_params
         try:
-            clip = await run_in_threadpool(annotate.visit_clip, config.lake, p["visit_id"])
+            clip = await run_in_threadpool(clips.get, p["visit_id"])
             frame = int(p["frame"])
             if p["camera"] not in ("scene", "cabin"):
                 raise LookupError(f"no camera {p['camera']!r}")
