@@ -238,8 +238,9 @@ def save_annotation(lake: Lake, truth: Path, note: dict[str, Any], annotator: st
         for name, columns, keep in (("visits.csv", TRUTH_COLUMNS, not skipped),
                                     ("skipped.csv", SKIP_COLUMNS, skipped)):
             path = truth / name
-            rows = [r for r in _read_rows(path) if r["visit_id"] != row["visit_id"]]
-            if keep or len(rows) != len(_read_rows(path)):
+            before = _read_rows(path)
+            rows = [r for r in before if r["visit_id"] != row["visit_id"]]
+            if keep or len(rows) != len(before):
                 write_atomic(path, _csv([*rows, row] if keep else rows, columns))
     estimate = records(connect(lake), f"SELECT {', '.join(REVEALED)} FROM visit_summary "
                                       "WHERE visit_id = ?", [row["visit_id"]])

@@ -60,6 +60,7 @@ async def _json(request: Request) -> dict[str, Any]:
 def create_app(config: ReviewConfig) -> Starlette:
     frames = annotate.FrameCache(config.lake)
     clips = annotate.ClipCache(config.lake)
+    evaluations = evaluate.Evaluations(config.lake, config.truth)
     sources = marks.MarksSources(config.lake, config.marks_out, config.osm, config.proposed)
 
     async def home(_request: Request) -> Response:
@@ -147,12 +148,11 @@ def create_app(config: ReviewConfig) -> Starlette:
         return JSONResponse(out)
 
     async def get_evaluation(_request: Request) -> Response:
-        result = await run_in_threadpool(evaluate.evaluation, config.lake, config.truth)
-        result.pop("figure10", None)
-        return JSONResponse(result)
+        result = await run_in_threadpool(evaluations.get, True)
+        return JSONResponse({k: v for k, v in result.items() if k != "figure10"})
 
     async def get_figure10(_request: Request) -> Response:
-        result = await run_in_threadpool(evaluate.evaluation, config.lake, config.truth)
+        result = await run_in_threadpool(evaluations.get, False)
         if "figure10" not in result:
             return _problem(404, result.get("message", "no evaluation yet"))
         return Response(result["figure10"], media_type="image/png")

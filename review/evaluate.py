@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import math
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any, Final
 
 from drivelake.evaluation.measures import Pair
 from drivelake.evaluation.truth import FOLDER_FILES, TruthError
+from drivelake.review.files import revision
 from drivelake.warehouse import Lake
 
 N_WORST: Final = 10
@@ -40,6 +42,24 @@ def worst(pairs: list[Pair], n: int = N_WORST) -> list[dict[str, Any]]:
              "truth_maneuver": p.truth.maneuver,
              "estimated_maneuver": p.estimate.maneuver if p.estimate else None}
             for p in ranked]
+
+
+class Evaluations:
+    """The page asks for the tables, then the figure: the tables' request runs `evaluate`
+    (always fresh: the lake may have been reprocessed), the figure's reuses that run while the
+    truth file is unchanged."""
+
+    def __init__(self, lake: Lake, truth: Path) -> None:
+        self.lake, self.truth = lake, truth
+        self.last: tuple[str, dict[str, Any]] | None = None
+        self.lock = threading.Lock()
+
+    def get(self, fresh: bool) -> dict[str, Any]:
+        with self.lock:
+            key = revision(self.truth / FOLDER_FILES[1])
+            if fresh or self.last is None or self.last[0] != key:
+                self.last = (key, evaluation(self.lake, self.truth))
+            return self.last[1]
 
 
 def evaluation(lake: Lake, truth: Path) -> dict[str, Any]:

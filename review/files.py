@@ -51,4 +51,4 @@ def save_if_unchanged(path: Path, data: bytes, base_revision: str) -> str:
             raise StaleRevision(f"{path} changed since this page loaded it (someone else saved, "
                                 f"or it was edited): reload the page; nothing was overwritten")
         write_atomic(path, data)
-        return revision(path)
+        return hashlib.sha256(data).hexdigest()
