@@ -21,6 +21,16 @@ ZOO = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "overlay-zoo
 TRUTH = Path(__file__).resolve().parent / "data" / "overlay_zoo_truth.csv"
 
 
+def position_right(row: dict[str, str], record: dict[str, object] | None) -> bool | None:
+    """Whether the position read equals the one shown (to its shown digits); None where the
+    frame shows none."""
+    if not row["lat_deg"]:
+        return None
+    got = (record or {}).get("lat_deg"), (record or {}).get("lon_deg")
+    return None not in got and all(abs(float(g) - float(row[k])) < 5e-7
+                                   for g, k in zip(got, ("lat_deg", "lon_deg"), strict=True))
+
+
 def judge(row: dict[str, str], record: dict[str, object] | None) -> tuple[bool, bool, bool]:
     """(date right, time right, speed right); a field not shown is right when none is read."""
     shown = str(record.get("time") or "") if record else ""
@@ -38,6 +48,7 @@ def judge(row: dict[str, str], record: dict[str, object] | None) -> tuple[bool, 
 def main() -> None:
     rows = list(csv.DictReader(TRUTH.open()))
     totals = [0, 0, 0, 0]
+    positions = [0, 0]  # read right, shown
     by_file: dict[str, list[dict[str, object]] | str] = {}
     for row in rows:
         path = ZOO / row["path"]
@@ -55,13 +66,19 @@ def main() -> None:
         exact = all(verdict)
         for i, ok in enumerate((*verdict, exact)):
             totals[i] += ok
-        shown = (f"time {record['time']} speed {record['speed_mps']}" if record
+        position = position_right(row, record)
+        if position is not None:
+            positions[0] += position
+            positions[1] += 1
+        shown = (f"time {record['time']} speed {record['speed_mps']}"
+                 f"{'' if position is None else f' position {position}'}" if record
                  else f"nothing read ({got if isinstance(got, str) else 'no such frame'})")
         print(f"{'EXACT' if exact else 'wrong':5s} {row['path']}#{row['frame']}: {shown[:110]}"
               f"  [{time.perf_counter() - t0:.1f} s]")
     n = len(rows)
     print(f"\n{n} frames: date {totals[0]}/{n}, time {totals[1]}/{n}, speed {totals[2]}/{n}, "
-          f"all three exact {totals[3]}/{n}")
+          f"all three exact {totals[3]}/{n}; position {positions[0]}/{positions[1]} of the "
+          f"frames that show one")
 
 
 if __name__ == "__main__":

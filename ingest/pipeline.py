@@ -38,6 +38,7 @@ from drivelake.ingest.drivelog import DriveLog, DriveLogError, read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.ingest.overlay.parse import parse_clock
 from drivelake.ingest.overlay.reader import OverlayRead, read_overlay
+from drivelake.ingest.overlay_positions import OVERLAY_SOURCE, overlay_waypoints
 from drivelake.ingest.participants import ParticipantsError, import_participants, participants_file
 from drivelake.ingest.privacy import (
     PRIVATE_FLAG,
@@ -62,7 +63,7 @@ from drivelake.warehouse import Lake, RunLog, params_hash
 from drivelake.warehouse.derive import refresh
 from drivelake.warehouse.schemas import UTC_TS, WAYPOINTS
 
-INGEST_VERSION: Final = "ingest-3"  # bump when the same input would give other rows
+INGEST_VERSION: Final = "ingest-4"  # bump when the same input would give other rows
 
 
 class DriveError(RuntimeError):
@@ -210,12 +211,13 @@ def _waypoints_table(log: DriveLog | None, keys: dict[str, str],
     private = np.zeros(len(waypoints), dtype=bool)
     for found in zones:
         private |= private_fixes(lat, lon, found.of(keys["participant_id"]))
+    source = OVERLAY_SOURCE if log is not None and log.log_format == OVERLAY_SOURCE else "log"
     rows = [{**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg,
              "lon_deg": w.lon_deg, "log_speed_mps": w.log_speed_mps, "flag": w.flag,
-             "usable": w.usable}
+             "usable": w.usable, "source": source}
             if not hidden else
             {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": None, "lon_deg": None,
-             "log_speed_mps": None, "flag": PRIVATE_FLAG, "usable": False}
+             "log_speed_mps": None, "flag": PRIVATE_FLAG, "usable": False, "source": source}
             for w, hidden in zip(waypoints, private.tolist(), strict=True)]
     if not rows:
         return WAYPOINTS.schema.empty_table()
@@ -339,10 +341,7 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
         raise DriveError(f"{src.folder}: no scene video matching "
                          f"{profile.camera('scene').file_glob!r}")
     log: DriveLog | None = None
-    if src.log_file is None:
-        problems.append(f"{src.folder}: no drive log (*.csv, *.tsv, *.gpx or *.nmea); "
-                        f"waypoints left empty")
-    else:
+    if src.log_file is not None:
         try:
             log = read_drive_log(src.log_file, profile.max_speed_mps)
             problems += log.problems()
@@ -372,13 +371,18 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
                     cabin = _read_camera(cabin_files, profile, "cabin", bar, scene)
                 except VideoError as exc:
                     problems.append(f"{exc} (cabin left out)")
+    if src.log_file is None:
+        log = overlay_waypoints(scene.read, scene.clock.utc_s, str(scene_files[0]))
+        problems.append(f"{src.folder}: no drive log (*.csv, *.tsv, *.gpx or *.nmea); " + (
+            "waypoints left empty" if log is None else
+            f"{len(log.waypoints)} waypoints from the positions the scene overlay shows"))
     problems += _camera_problems("scene", scene)
     if cabin is not None:
         problems += _camera_problems("cabin", cabin)
     valid = np.flatnonzero(~np.isnan(scene.clock.utc_s))
     start_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[0]]), dt.UTC)
     end_utc = dt.datetime.fromtimestamp(float(scene.clock.utc_s[valid[-1]]), dt.UTC)
-    if log is not None:
+    if log is not None and log.log_format != OVERLAY_SOURCE:
         problems += log_overlap_problems(log, start_utc, end_utc)
     drive_id = f"{src.participant_id}_{start_utc.strftime('%Y%m%dT%H%M%S')}"
     drive_date = start_utc.astimezone(zoneinfo.ZoneInfo(profile.time_zone)).date()

@@ -40,9 +40,13 @@ class OverlaySpec:
     clock_box_px: Box | None = None  # time (and usually the date)
     date_box_px: Box | None = None  # only when the date is shown apart from the time
     speed_box_px: Box | None = None
+    position_box_px: Box | None = None  # latitude and longitude, where the camera shows them
     date_order: str = "YMD"
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
+
+
+OVERLAY_BOXES: Final = ("clock_box_px", "date_box_px", "speed_box_px", "position_box_px")
 
 
 @dataclass(frozen=True)
@@ -173,8 +177,8 @@ def _box(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> Box:
 
 
 def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> OverlaySpec:
-    table = _table(path, key, value, ("clock_box_px", "date_box_px", "speed_box_px",
-                                      "date_order", "speed_unit", "speed_lag_s"))
+    table = _table(path, key, value, (*OVERLAY_BOXES, "date_order", "speed_unit",
+                                      "speed_lag_s"))
     date_order = str(table.get("date_order", "YMD")).upper()
     if date_order not in DATE_ORDERS:
         raise _fail(path, f"{key}.date_order", f"must be one of {DATE_ORDERS}, got {date_order!r}")
@@ -184,7 +188,7 @@ def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> O
                     f"must be one of {list(SPEED_UNITS_MPS)}, got {unit!r}")
     lag = _number(path, f"{key}.speed_lag_s", table.get("speed_lag_s", 0.0), 0, 5)
     boxes = {name: _box(path, f"{key}.{name}", table[name], size)
-             for name in ("clock_box_px", "date_box_px", "speed_box_px") if name in table}
+             for name in OVERLAY_BOXES if name in table}
     if "clock_box_px" not in boxes:
         raise _fail(path, f"{key}.clock_box_px", "missing (the overlay must show the time)")
     return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=lag)

@@ -17,17 +17,17 @@ from pyproj import Geod
 
 from drivelake.sim.drive import DriveSpec, planned_drive, profile_toml, write_drive
 from drivelake.sim.osm_world import OsmWorld, add_drive, write_osm
-from drivelake.sim.overlay import OverlayStyle
+from drivelake.sim.overlay import CAMERA_STYLES
 from drivelake.sim.presets import PRESETS
 from drivelake.sim.vehicle import draw_vehicle
 from drivelake.sim.world import Route, ScanHabit
 
-# Overlay styles and home regions by participant, so the cohort spans real-world variety.
-STYLES: Final = (
-    (OverlayStyle("YMD", False, "km/h"), "America/New_York", (42.3601, -71.0589)),
-    (OverlayStyle("MDY", True, "mph"), "America/Los_Angeles", (37.7749, -122.4194)),
-    (OverlayStyle("DMY", False, "km/h"), "Europe/London", (51.5072, -0.1276)),
-)
+# Home regions by participant, and each participant's camera make (sim.overlay), in turn, so
+# the cohort spans real-world variety.
+REGIONS: Final = (("America/New_York", (42.3601, -71.0589)),
+                  ("America/Los_Angeles", (37.7749, -122.4194)),
+                  ("Europe/London", (51.5072, -0.1276)))
+CAMERAS: Final = tuple(CAMERA_STYLES.values())
 MARK_ERROR_M: Final = 3.0
 GEOD: Final = Geod(ellps="WGS84")
 MAP_NAME: Final = "map.osm"  # the simulated world as OpenStreetMap (sim.osm_world)
@@ -52,7 +52,8 @@ def drive_specs(participants: int, drives: int, rng: np.random.Generator, size: 
     chosen = PRESETS[preset]
     specs = []
     for p in range(participants):
-        style, zone, (lat0, lon0) = STYLES[p % len(STYLES)]
+        style = CAMERAS[p % len(CAMERAS)]
+        zone, (lat0, lon0) = REGIONS[p % len(REGIONS)]
         pid = f"P{p + 1:02d}"
         vehicle = draw_vehicle(np.random.default_rng([seed, 11, p]), chosen)  # its own stream
         habit = GROUP_HABITS[groups[pid]][0] if pid in groups else ScanHabit()

@@ -105,13 +105,32 @@ class _SegmentedWriter:
             self._writer.close()
 
 
-def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
-    """Speed the overlay shows per frame: sampled lagged at each overlay tick, held a second."""
+def _overlay_ticks(motion: Motion, spec: DriveSpec) -> np.ndarray:
+    """Time each frame's overlay values were sampled: the start of its overlay second, less
+    the camera's lag."""
     frac = spec.start_local.microsecond / 1e6
     tick_of_frame = np.floor(frac + motion.t_s)  # overlay second index of each frame
-    sample_t = np.clip(tick_of_frame - frac - spec.vehicle.speed_lag_s, 0.0, None)
+    return np.clip(tick_of_frame - frac - spec.vehicle.speed_lag_s, 0.0, None)
+
+
+def shown_speeds(motion: Motion, spec: DriveSpec) -> np.ndarray:
+    """Speed the overlay shows per frame (m/s): sampled lagged at each overlay tick, held a
+    second; NaN (dashes) before a GPS-fed camera's first fix."""
+    sample_t = _overlay_ticks(motion, spec)
     true_at_tick = np.interp(sample_t, motion.t_s, motion.speed_mps)
-    return np.array([spec.style.shown_speed(v) for v in true_at_tick])
+    shown = np.array([spec.style.shown_speed(v) for v in true_at_tick])
+    shown[motion.t_s < spec.style.first_fix_s] = np.nan
+    return shown
+
+
+def shown_positions(motion: Motion, spec: DriveSpec) -> np.ndarray | None:
+    """(lat, lon) the overlay shows per frame, rounded as shown; None if it shows none."""
+    if not spec.style.position:
+        return None
+    x_m, y_m, _ = motion.path.pose(np.interp(_overlay_ticks(motion, spec), motion.t_s,
+                                             motion.odometer_m))
+    lat, lon = spec.route.lat_lon(x_m, y_m)
+    return np.round(np.column_stack([lat, lon]), 5)
 
 
 def planned_drive(spec: DriveSpec) -> tuple[DrivePlan, np.random.Generator]:
@@ -178,6 +197,7 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     scene_lay = overlay.layout(*spec.scene_size, spec.style)
     cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
     speeds = shown_speeds(motion, spec)
+    positions = shown_positions(motion, spec)
     keys = {"participant_id": spec.participant_id, "drive_id": spec.drive_id}
     frames: list[dict[str, object]] = []
     road_users: list[dict[str, object]] = []
@@ -187,8 +207,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
         for k in range(motion.n_frames):
             t = dt.timedelta(seconds=float(motion.t_s[k]))
             wall = (spec.start_local + t).replace(microsecond=0)
-            clock_text = spec.style.clock_text(wall)
-            speed_text = spec.style.speed_text(float(speeds[k]))
+            speed = None if np.isnan(speeds[k]) else float(speeds[k])
+            position = None if positions is None else tuple(positions[k])
             red = frozenset(m for m, until in red_until.items() if k < until)
             scene = scene_r.render(float(motion.odometer_m[k]), red, float(motion.t_s[k]))
             road_users += [{**keys, "frame": k, "user_id": uid, "kind": kind,
@@ -196,14 +216,16 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
                            for uid, kind, box in scene_r.road_users(float(motion.odometer_m[k]),
                                                                     float(motion.t_s[k]))]
             scene = windscreen.apply(scene, float(motion.t_s[k]))
-            overlay.draw(scene, scene_lay, clock_text, speed_text)
+            overlay.draw(scene, scene_lay, wall, speed, position)
             scene_w.write(scene)
             cabin = cabin_r.render(float(motion.yaw_deg[k]), float(pitch_deg[k]))
-            overlay.draw(cabin, cabin_lay, clock_text, speed_text)
+            overlay.draw(cabin, cabin_lay, wall, speed, position)
             cabin_w.write(cabin)
             for cam in ("scene", "cabin"):
                 frames.append({**keys, "camera": cam, "frame": k, "ts_utc": spec.start_utc + t,
-                               "shown_time": wall, "shown_speed_mps": float(speeds[k]),
+                               "shown_time": wall, "shown_speed_mps": speed,
+                               "shown_lat_deg": None if position is None else position[0],
+                               "shown_lon_deg": None if position is None else position[1],
                                "speed_mps": float(motion.speed_mps[k]),
                                "odometer_m": float(motion.odometer_m[k]),
                                "yaw_deg": float(motion.yaw_deg[k]) if cam == "cabin" else None,
@@ -260,6 +282,7 @@ file_glob = "{name}*"
 clock_box_px = {_box(lay.clock_box_px)}
 date_box_px = {_box(lay.date_box_px)}
 speed_box_px = {_box(lay.speed_box_px)}
+{f"position_box_px = {_box(lay.position_box_px)}" if lay.position_box_px else ""}
 date_order = "{style.date_order}"
 speed_unit = "{style.speed_unit}"
 """

@@ -81,7 +81,7 @@ DRIVES = TableSpec(
 
 WAYPOINTS = TableSpec(
     name="waypoints",
-    version=1,
+    version=2,
     sort_keys=DRIVE_KEYS + ("seq",),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -94,6 +94,7 @@ WAYPOINTS = TableSpec(
         # ok | duplicate | out_of_order | jump | private (in a home zone: position masked)
         ("flag", pa.string()),
         ("usable", pa.bool_()),
+        ("source", pa.string()),  # log (the drive log) | overlay (positions the video shows)
         required=DRIVE_KEYS + ("seq",),
     ),
 )

@@ -19,8 +19,8 @@ import numpy as np
 
 from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.ocr import Word
-from drivelake.ingest.overlay.parse import UNIT_RE, unit_of
-from drivelake.ingest.profile import OverlaySpec
+from drivelake.ingest.overlay.parse import UNIT_RE, overlay_text, parse_position, unit_of
+from drivelake.ingest.profile import OVERLAY_BOXES, OverlaySpec
 from drivelake.media.video import is_image, iter_frames, probe
 
 BAND_SHARE: Final = 0.2  # top and bottom fifth of the frame
@@ -29,14 +29,15 @@ SAMPLE_SPAN_FRAMES: Final = 120
 SAME_LINE_OVERLAP: Final = 0.5
 JOIN_GAP_HEIGHTS: Final = 1.5  # date and time closer than this many text heights share a box
 PAD_HEIGHTS: Final = 0.5
-SPEED_PAD_HEIGHTS: Final = 1.5
+SPEED_DIGIT_HEIGHTS: Final = 0.8  # a digit's width is about 0.6 of the text height
 RUN_GAP_HEIGHTS: Final = 0.6
 UPSCALE_BELOW_PX: Final = 640  # frames narrower than this (CIF recorders) are read twice
 UPSCALED_WIDTH_PX: Final = 1280
 
-_TIME_TOKEN = re.compile(r"\d{1,2}\s?[:.]\s?\d{2}\s?[:.]\s?\d{2}")
+_TIME_TOKEN = re.compile(r"(?<!\d)\d{1,2}\s?[:.]\s?\d\s?\d\s?[:.]\s?\d\s?\d(?!\d)")
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
 _NUMBERISH = re.compile(r"^[\d.,\-]+$|^-{2,}$")
+_MERIDIEM = re.compile(r"^[AP]\.?M\.?$")
 
 
 @dataclass
@@ -53,7 +54,7 @@ class Proposal:
         if self.spec is None:
             return "\n".join(lines + ["# no overlay text found"]) + "\n"
         lines.append(f"[{camera}.overlay]")
-        for name in ("clock_box_px", "date_box_px", "speed_box_px"):
+        for name in OVERLAY_BOXES:
             box = getattr(self.spec, name)
             if box is not None:
                 lines.append(f"{name} = [{', '.join(str(int(v)) for v in box)}]")
@@ -153,26 +154,56 @@ def text_runs(words: list[Word]) -> list[Word]:
     return out
 
 
+def _beside(w: Word, words: list[Word], left: bool, pattern: re.Pattern[str]) -> Word | None:
+    """The nearest word on `w`'s line to its left (or right) whose text matches `pattern`,
+    within RUN_GAP_HEIGHTS * 3 text heights."""
+    reach = 3 * RUN_GAP_HEIGHTS * (w.y1_px - w.y0_px)
+    if left:
+        near = [o for o in words if o is not w and _same_line(o, w) and o.x1_px <= w.x0_px
+                and w.x0_px - o.x1_px <= reach and pattern.match(o.text.strip().upper())]
+        return max(near, key=lambda o: o.x1_px, default=None)
+    near = [o for o in words if o is not w and _same_line(o, w) and o.x0_px >= w.x1_px
+            and o.x0_px - w.x1_px <= reach and pattern.match(o.text.strip().upper())]
+    return min(near, key=lambda o: o.x0_px, default=None)
+
+
+def _number_before_unit(members: list[Word]) -> bool:
+    """Whether a speed's digits stand before its unit (`47 KM/H`), not after (`KM/H 141`)."""
+    text = " ".join(m.text for m in sorted(members, key=lambda m: m.x0_px)).upper()
+    unit = UNIT_RE.search(text)
+    digit = re.search(r"\d", text)
+    return not (unit and digit and digit.start() > unit.start())
+
+
 def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
-    """The words that make up each overlay field (clock, date, speed) on one frame."""
+    """The words that make up each overlay field (clock, date, speed) on one frame: a clock
+    takes the AM/PM beside it, a unit the number before it (or, on labelled panels such as
+    `KM/H 141`, after it)."""
     found: dict[str, list[Word]] = {}
     for w in words:
-        upper = w.text.upper()
+        upper = overlay_text(w.text)
         if "clock" not in found and _TIME_TOKEN.search(upper):
-            found["clock"] = [w]
+            meridiem = None if re.search(r"[AP]\.?M", upper) else _beside(w, words, False,
+                                                                          _MERIDIEM)
+            found["clock"] = [w, meridiem] if meridiem else [w]
         if "date" not in found and _DATE_TOKEN.search(_TIME_TOKEN.sub(" ", upper)):
             found["date"] = [w]
         if "speed" not in found and UNIT_RE.search(upper):
+            before, after = (part.strip() for part in UNIT_RE.split(upper, maxsplit=1)[::2])
             number = None
-            if not _NUMBERISH.match(UNIT_RE.split(upper)[0].strip() or "x"):
-                candidates = [o for o in words if o is not w and _same_line(o, w)
-                              and o.x1_px <= w.x0_px and _NUMBERISH.match(o.text.strip())]
-                number = max(candidates, key=lambda o: o.x1_px, default=None)
+            if not _NUMBERISH.match(before or "x") and not _NUMBERISH.match(after or "x"):
+                number = (_beside(w, words, True, _NUMBERISH)
+                          or _beside(w, words, False, _NUMBERISH))
             found["speed"] = [number, w] if number else [w]
+        if "position" not in found and parse_position(upper).value is not None:
+            found["position"] = [w]
     return found
 
 
-def _date_order(date_texts: list[str]) -> tuple[str, str | None]:
+def _date_order(date_texts: list[str], twelve_hour: bool) -> tuple[str, str | None]:
+    """The date order the texts show; where day and month are both <= 12 on every frame,
+    month first if the camera shows a 12 h clock (as US cameras do), else day first (mph
+    says nothing: British cameras show it with day-first dates)."""
     firsts, seconds = [], []
     for text in date_texts:
         match = re.search(r"(\d{1,4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{2,4})", text)
@@ -186,16 +217,17 @@ def _date_order(date_texts: list[str]) -> tuple[str, str | None]:
         return "DMY", None
     if any(v > 12 for v in seconds):
         return "MDY", None
-    return "DMY", "date order is ambiguous on these frames (day and month both <= 12): " \
-                  "check date_order"
+    guess = "MDY" if twelve_hour else "DMY"
+    return guess, (f"date order is ambiguous on these frames (day and month both <= 12): "
+                   f"{guess} assumed{' (a 12 h clock shown)' if twelve_hour else ''}; "
+                   f"check date_order")
 
 
-def propose(frames: list[np.ndarray]) -> Proposal:
-    """Overlay spec proposed from `frames` (BGR, one size)."""
-    if not frames:
-        raise ValueError("no frames to look at")
+def _field_boxes(frames: list[np.ndarray]) -> tuple[dict[str, list[tuple[float, ...]]],
+                                                    dict[str, list[str]], list[str]]:
+    """Per field, its padded box and text on each frame where it was found; every word."""
     height, width = frames[0].shape[:2]
-    per_field: dict[str, list[tuple[float, float, float, float]]] = {}
+    per_field: dict[str, list[tuple[float, ...]]] = {}
     texts: dict[str, list[str]] = {}
     all_words: list[str] = []
     for image in frames:
@@ -205,13 +237,25 @@ def propose(frames: list[np.ndarray]) -> Proposal:
         for name, members in _find_fields(words).items():
             box = _union(*members)
             left, right = _neighbours(members, words)
-            pad = (SPEED_PAD_HEIGHTS if name == "speed" else PAD_HEIGHTS) * (box[3] - box[1])
-            x0 = max(box[0] - pad, left + 1)
-            x1 = min(box[2] + pad, right - 1, width)
+            pad = PAD_HEIGHTS * (box[3] - box[1])
+            # a speed may grow by a digit on the side its number is (room for one more)
+            grow = SPEED_DIGIT_HEIGHTS * (box[3] - box[1]) if name == "speed" else 0.0
+            number_left = name == "speed" and _number_before_unit(members)
+            x0 = max(box[0] - pad - (grow if number_left else 0.0), left + 1)
+            x1 = min(box[2] + pad + (0.0 if number_left else grow), right - 1, width)
             y_pad = 0.2 * (box[3] - box[1])
             per_field.setdefault(name, []).append(
                 (max(0.0, x0), max(0.0, box[1] - y_pad), x1, min(height, box[3] + y_pad)))
             texts.setdefault(name, []).append(" ".join(m.text for m in members))
+    return per_field, texts, all_words
+
+
+def propose(frames: list[np.ndarray]) -> Proposal:
+    """Overlay spec proposed from `frames` (BGR, one size)."""
+    if not frames:
+        raise ValueError("no frames to look at")
+    height, width = frames[0].shape[:2]
+    per_field, texts, all_words = _field_boxes(frames)
     proposal = Proposal((width, height), None, words=all_words)
     if "clock" not in per_field:
         proposal.notes.append("no time of day (HH:MM:SS) found in the top or bottom band")
@@ -228,20 +272,22 @@ def propose(frames: list[np.ndarray]) -> Proposal:
                                 for i, (a, b) in enumerate(zip(clock, date, strict=True))), None
     elif date == clock:
         date = None
-    order, note = _date_order(texts.get("date", []))
-    if note:
-        proposal.notes.append(note)
-    if "date" not in boxes:
-        proposal.notes.append("no date found; times will carry no date")
     unit = "km/h"
     if "speed" in texts:
         unit_match = UNIT_RE.search(texts["speed"][0].upper())
         unit = unit_of(unit_match.group(1)) if unit_match else unit
     else:
         proposal.notes.append("no speed with a unit found")
+    twelve_hour = any(re.search(r"[AP]\.?M", t.upper()) for t in texts["clock"])
+    order, note = _date_order(texts.get("date", []), twelve_hour)
+    if note:
+        proposal.notes.append(note)
+    if "date" not in boxes:
+        proposal.notes.append("no date found; times will carry no date")
     proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
-                                speed_box_px=_int_box(boxes.get("speed")), date_order=order,
-                                speed_unit=unit)
+                                speed_box_px=_int_box(boxes.get("speed")),
+                                position_box_px=_int_box(boxes.get("position")),
+                                date_order=order, speed_unit=unit)
     return proposal
 
 

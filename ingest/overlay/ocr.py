@@ -65,7 +65,9 @@ def recognise(crop: np.ndarray) -> tuple[str, float]:
 
 def detect_words(image: np.ndarray) -> list[Word]:
     """Every word the detector finds in `image`, with its box in `image` pixels."""
-    result = _engine()(_as_bgr(image), use_det=True, use_cls=True, use_rec=True,
+    # no orientation classifier: overlays are never upside down, and it turns seven-segment
+    # digits round ('05/04/2026' read as '9202/h0/50')
+    result = _engine()(_as_bgr(image), use_det=True, use_cls=False, use_rec=True,
                        return_word_box=True)  # rapidocr keeps flags from the last call
     words: list[Word] = []
     if not result.txts:  # nothing found comes back as a flat ('', 1.0, None)

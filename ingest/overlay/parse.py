@@ -16,12 +16,14 @@ from typing import Final
 DATE_ORDERS: Final = ("YMD", "DMY", "MDY")
 BUDDHIST_ERA_OFFSET: Final = 543
 BUDDHIST_ERA_YEARS: Final = (2500, 2700)  # no camera shows a Gregorian year this far ahead
+CAMERA_YEARS: Final = (1990, 2100)  # a date outside these years is a misreading
 SPEED_UNITS_MPS: Final[dict[str, float]] = {"km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0,
                                              "m/s": 1.0}
 _MONTHS: Final = {m: i + 1 for i, m in enumerate(
     ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"])}
 
-_TIME_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[:.]\s?(\d{2})\s?[:.]\s?(\d{2})(?!\d)"
+# a space may split two digits: seven-segment '1's stand at the right of their cell
+_TIME_RE = re.compile(r"(?<![\d:])(?<!:\s)(\d\s?\d|\d)\s?[:.]\s?(\d\s?\d)\s?[:.]\s?(\d\s?\d)(?!\d)"
                       r"(?:\s*([AP])\.?M\b)?")
 _YMD_RE = re.compile(r"(?<!\d)(\d{4})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{1,2})(?!\d)")
 _XXY_RE = re.compile(r"(?<!\d)(\d{1,2})\s?[-/.]\s?(\d{1,2})\s?[-/.]\s?(\d{4}|\d{2})(?![\d:])")
@@ -31,6 +33,8 @@ _NUMBER_RE = re.compile(r"(?<![\d.,])(\d{1,3}(?:[.,]\d{1,2})?)(?![\d])")
 _DASHES_RE = re.compile(r"(?<![\d])[-_\u2013\u2014]{2,}")
 _CONFUSABLE = str.maketrans({"O": "0", "Q": "0", "D": "0", "I": "1", "L": "1", "|": "1",
                              "S": "5", "B": "8", "Z": "2"})
+# in a speed a ':' is a seven-segment '1' too
+_SPEED_CONFUSABLE = str.maketrans({**{chr(k): v for k, v in _CONFUSABLE.items()}, ":": "1"})
 _DIGITISH_RUN = re.compile(r"[0-9OQDIL|SBZ:./\-]{3,}")  # applied after upper-casing
 
 
@@ -53,7 +57,7 @@ def _digitise(text: str) -> str:
     return _DIGITISH_RUN.sub(fix, text)
 
 
-_SHORT_NUMBERISH = re.compile(r"(?<![A-Z0-9])([0-9OQDILSBZ]{1,3}(?:[.,][0-9OQDILSBZ]{1,2})?)"
+_SHORT_NUMBERISH = re.compile(r"(?<![A-Z0-9:])([0-9OQDILSBZ:]{1,3}(?:[.,][0-9OQDILSBZ]{1,2})?)"
                               r"(?=\s*(?:KM|KPH|MPH|M\s?/|$))")
 
 
@@ -61,24 +65,38 @@ def _digitise_speed(text: str) -> str:
     """Fix letter/digit confusions in the short number just before a unit ('S5 MPH' -> '55')."""
 
     def fix(match: re.Match[str]) -> str:
-        token = match.group(1)
+        token, lead = match.group(1), ""
+        if token.startswith(":") and match.start() > 0 and not text[match.start() - 1].isspace():
+            token, lead = token[1:], ":"  # a label's colon ('速度:0.0km/h'), not a '1'
         before_unit = bool(UNIT_RE.match(text[match.end():].lstrip()))
         if any(c.isdigit() for c in token) or before_unit:  # 'O MPH' is a stopped car
-            return token.translate(_CONFUSABLE)
-        return token
+            return lead + token.translate(_SPEED_CONFUSABLE)
+        return lead + token
 
     return _SHORT_NUMBERISH.sub(fix, text)
 
 
+# a date whose time follows with no space ('2019-11-1011:37:01': OCR dropped the gap)
+_GLUED_DATE_TIME = re.compile(r"(\d{4}[-/.]\d{1,2}[-/.]\d{2}|\d{1,2}[-/.]\d{1,2}[-/.]\d{4})"
+                              r"(\d{1,2}[:.]\d{2}[:.]\d{2})")
+
+
 def _normalise(text: str) -> str:
-    return text.upper().replace("\u2236", ":").replace("\uff1a", ":").replace(";", ":")
+    text = text.upper().replace("\u2236", ":").replace("\uff1a", ":").replace(";", ":")
+    return _GLUED_DATE_TIME.sub(r"\1 \2", text)
+
+
+def overlay_text(text: str) -> str:
+    """OCR text as the field finders read it: upper case, one kind of colon, a glued date and
+    time apart, seven-segment '1's read as colons restored."""
+    return seven_segment(_normalise(text))
 
 
 def _find_time(text: str) -> dt.time | None:
     match = _TIME_RE.search(text)
     if not match:
         return None
-    hour, minute, second = (int(g) for g in match.groups()[:3])
+    hour, minute, second = (int(g.replace(" ", "")) for g in match.groups()[:3])
     meridiem = match.group(4)
     if meridiem:
         if not 1 <= hour <= 12:
@@ -104,6 +122,8 @@ def _find_date(text: str, date_order: str) -> dt.date | None:
     for year, month, day in candidates:
         if BUDDHIST_ERA_YEARS[0] <= year <= BUDDHIST_ERA_YEARS[1]:
             year -= BUDDHIST_ERA_OFFSET  # Thai solar calendar: 2566 BE is 2023 CE
+        if not CAMERA_YEARS[0] <= year <= CAMERA_YEARS[1]:
+            return None
         try:
             return dt.date(year, month, day)
         except ValueError:
@@ -111,9 +131,36 @@ def _find_date(text: str, date_order: str) -> dt.date | None:
     return None
 
 
-def _text_variants(text: str) -> tuple[str, str]:
+# two-digit groups of a time or date where OCR may have read a seven-segment '1' as ':'
+_SEGMENT_PAIR = r"([\d:]\s?[\d:])"
+_SEGMENT_FIELDS = (
+    re.compile(rf"(?<![\d:]){_SEGMENT_PAIR}\s?[:.]\s?{_SEGMENT_PAIR}\s?[:.]\s?{_SEGMENT_PAIR}(?!\d)"),
+    re.compile(rf"(?<![\d:]){_SEGMENT_PAIR}\s?[-/.]\s?{_SEGMENT_PAIR}\s?[-/.]\s?(\d{{4}})(?!\d)"),
+    re.compile(rf"(?<![\d:])(\d{{4}})\s?[-/.]\s?{_SEGMENT_PAIR}\s?[-/.]\s?{_SEGMENT_PAIR}(?![\d:])"),
+)
+
+
+def seven_segment(text: str) -> str:
+    """Read ':' as '1' where a time's or date's digit belongs: OCR takes a seven-segment '1'
+    (two short bars, one above the other) for a colon ('::/59:50' -> '11:59:50')."""
+
+    def fix(match: re.Match[str]) -> str:
+        out, last = [], match.start()
+        for i in range(1, len(match.groups()) + 1):
+            out.append(text[last:match.start(i)])
+            out.append(match.group(i).replace(" ", "").replace(":", "1"))
+            last = match.end(i)
+        out.append(text[last:match.end()])
+        return "".join(out)
+
+    for pattern in _SEGMENT_FIELDS:
+        text = pattern.sub(fix, text)
+    return text
+
+
+def _text_variants(text: str) -> tuple[str, ...]:
     norm = _normalise(text)
-    return norm, _digitise(norm)
+    return norm, _digitise(norm), seven_segment(_digitise(norm))
 
 
 def parse_clock(text: str, date_order: str = "YMD",
@@ -157,9 +204,55 @@ def parse_speed(text: str, unit: str = "km/h") -> tuple[Reading, str]:
         numbers = _NUMBER_RE.findall(head)
         if numbers and (unit_match or len(numbers) == 1):
             return Reading(float(numbers[-1].replace(",", ".")), "ok"), found_unit
+        if unit_match:  # a labelled panel: the unit first (`KM/H 141`)
+            tail = variant[unit_match.end():]
+            if _DASHES_RE.match(tail.strip()):
+                return Reading(None, "dashes"), found_unit
+            if after := _NUMBER_RE.findall(tail):
+                return Reading(float(after[0].replace(",", ".")), "ok"), found_unit
         if not unit_match and _DASHES_RE.search(variant):
             return Reading(None, "dashes"), found_unit
     return Reading(None, "unreadable"), unit
+
+
+_COORD = r"(\d{1,3}\.\d{3,})"
+_PREFIXED = {axis: re.compile(rf"(?<![A-Z])([{letters}])\s?{_COORD}")
+             for axis, letters in (("lat", "NS"), ("lon", "EW"))}
+_SUFFIXED = {axis: re.compile(rf"{_COORD}\s?°?\s?([{letters}])(?![A-Z])")
+             for axis, letters in (("lat", "NS"), ("lon", "EW"))}
+_SIGNED_RE = re.compile(r"(?<![\d.])-?\d{1,3}\.\d{3,}(?![\d.])")
+_LONGITUDE_FIRST_RE = re.compile(r"^\D*(?:LON|LNG|经)")  # a longitude label before the first number
+
+
+def _hemisphere_pair(text: str) -> tuple[float, float] | None:
+    """(lat, lon) from hemisphere letters, all before their numbers or all after them."""
+    for patterns, letter_first in ((_PREFIXED, True), (_SUFFIXED, False)):
+        lat, lon = patterns["lat"].search(text), patterns["lon"].search(text)
+        if lat and lon:
+            values = []
+            for match, negative in ((lat, "S"), (lon, "W")):
+                letter, number = match.groups() if letter_first else match.groups()[::-1]
+                values.append(-float(number) if letter == negative else float(number))
+            return values[0], values[1]
+    return None
+
+
+def parse_position(text: str) -> Reading:
+    """Latitude and longitude (degrees) shown in `text`: hemisphere letters (`N42.36010
+    W71.05890`, `42.36010N`) or two signed decimals (`42.36010,-71.05890`), longitude first
+    where a label says so (`LON`, `经度`)."""
+    for variant in _text_variants(text):
+        pair = _hemisphere_pair(variant)
+        if pair is None:
+            numbers = _SIGNED_RE.findall(variant)
+            if len(numbers) < 2:
+                continue
+            pair = (float(numbers[0]), float(numbers[1]))
+            if _LONGITUDE_FIRST_RE.match(variant):
+                pair = pair[::-1]
+        if abs(pair[0]) <= 90.0 and abs(pair[1]) <= 180.0:
+            return Reading(pair, "ok")
+    return Reading(None, "unreadable")
 
 
 def to_mps(value: float, unit: str) -> float:

@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
+import datetime as dt
 from pathlib import Path
 
 import cv2
 
-from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.detect import Proposal, propose, sample_frames
-from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_speed, to_mps
-from drivelake.ingest.overlay.reader import read_overlay
+from drivelake.ingest.overlay.parse import to_mps
+from drivelake.ingest.overlay.reader import field_readers, read_overlay
 from drivelake.ingest.overlay.track import value_per_frame
-from drivelake.ingest.profile import CameraSpec
+from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import is_image
 
 
@@ -29,6 +29,18 @@ def _speed_mps(value: object) -> float | None:
     return round(to_mps(number, unit), 4)
 
 
+def _record(frame: int, values: dict[str, object], spec: OverlaySpec) -> dict[str, object]:
+    """One frame's record from its fields' values (the clock already dated)."""
+    clock = values.get("clock")
+    record: dict[str, object] = {"frame": frame,
+                                 "time": clock.isoformat() if clock else None,
+                                 "speed_mps": _speed_mps(values.get("speed"))}
+    if spec.position_box_px:
+        position = values.get("position")
+        record["lat_deg"], record["lon_deg"] = position if position else (None, None)
+    return record
+
+
 def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
     image = cv2.imread(str(path))
     if image is None:
@@ -36,28 +48,28 @@ def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
     spec = camera.overlay
     assert spec is not None
     height, width = image.shape[:2]
-
-    def text(box):
+    values = {}
+    for name, (box, reader) in field_readers(spec).items():
         x0, y0, x1, y1 = camera.scale_box(box, width, height)
-        return ocr.recognise(image[y0:y1, x0:x1])[0]
-
-    date = parse_date(text(spec.date_box_px), spec.date_order).value if spec.date_box_px else None
-    clock = parse_clock(text(spec.clock_box_px), spec.date_order, fallback_date=date).value
-    speed = None
-    if spec.speed_box_px:
-        reading, unit = parse_speed(text(spec.speed_box_px), spec.speed_unit)
-        speed = None if reading.value is None else round(to_mps(reading.value, unit), 4)
-    return [{"frame": 0, "time": clock.isoformat() if clock else None, "speed_mps": speed}]
+        values[name] = reader(image[y0:y1, x0:x1])[0]
+    if values["clock"] is not None and spec.date_box_px:
+        date = values.get("date")
+        values["clock"] = dt.datetime.combine(date, values["clock"].time()) if date else None
+    return [_record(0, values, spec)]
 
 
 def read_file(path: str | Path, camera: CameraSpec) -> list[dict[str, object]]:
-    """One record per frame: `frame`, `time` (ISO 8601, local as shown), `speed_mps`."""
+    """One record per frame: `frame`, `time` (ISO 8601, local as shown), `speed_mps`, and
+    `lat_deg`, `lon_deg` where the overlay shows a position."""
     path = Path(path)
     if is_image(path):
         return _read_image(path, camera)
+    spec = camera.overlay
+    assert spec is not None
     read = read_overlay([path], camera)
-    times = read.overlay_times()
-    speeds = value_per_frame(read.speed_runs, read.n_frames) if read.speed_runs else None
-    return [{"frame": i, "time": t.isoformat() if t else None,
-             "speed_mps": _speed_mps(speeds[i].value if speeds and speeds[i] else None)}
-            for i, t in enumerate(times)]
+    per_field = {name: value_per_frame(runs, read.n_frames)
+                 for name, runs in (("speed", read.speed_runs), ("position", read.position_runs))
+                 if runs}
+    return [_record(i, {"clock": t, **{name: (runs[i].value if runs[i] else None)
+                                       for name, runs in per_field.items()}}, spec)
+            for i, t in enumerate(read.overlay_times())]

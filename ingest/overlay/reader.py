@@ -6,16 +6,21 @@ import datetime as dt
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Final
 
+import cv2
 import numpy as np
 
 from drivelake.ingest.overlay import ocr
-from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_speed
+from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
 from drivelake.ingest.overlay.track import FieldTracker, Run, value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import Frame, VideoError, iter_frames
 
 _NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
+# of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
+# ~0.15 of it; a colon's dots ~0.35 apart stay apart)
+SEGMENT_GAP_SHARE: Final = 0.2
 
 
 @dataclass
@@ -32,6 +37,7 @@ class OverlayRead:
     speed_unit: str
     n_recognised: int
     decode_error: str | None = None
+    position_runs: list[Run] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -52,43 +58,67 @@ class OverlayRead:
         return out
 
 
+def text_height_px(crop: np.ndarray) -> int:
+    """Height of the tallest band of rows holding bright strokes (Otsu on the crop)."""
+    _, bright = cv2.threshold(crop, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    rows = bright.sum(axis=1) > 0.02 * crop.shape[1]
+    best = run = 0
+    for lit in rows:
+        run = run + 1 if lit else 0
+        best = max(best, run)
+    return best
+
+
+def _recognised(crop: np.ndarray, parse: Callable[[str], object]):
+    """(value, text, score) of one crop; where its text does not parse, read once more with
+    the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':')."""
+    text, score = ocr.recognise(crop)
+    value = parse(text)
+    if value is None and crop.ndim == 2:
+        size = max(3, round(text_height_px(crop) * SEGMENT_GAP_SHARE) | 1)
+        closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
+        text2, score2 = ocr.recognise(closed)
+        if (value2 := parse(text2)) is not None:
+            return value2, text2, score2
+    return value, text, score
+
+
 def _clock_reader(spec: OverlaySpec) -> Callable:
     fallback = _NO_DATE if spec.date_box_px else None
-
-    def read(crop: np.ndarray):
-        text, score = ocr.recognise(crop)
-        reading = parse_clock(text, spec.date_order, fallback_date=fallback)
-        return reading.value, text, score
-
-    return read
+    return lambda crop: _recognised(
+        crop, lambda text: parse_clock(text, spec.date_order, fallback_date=fallback).value)
 
 
 def _date_reader(spec: OverlaySpec) -> Callable:
-    def read(crop: np.ndarray):
-        text, score = ocr.recognise(crop)
-        return parse_date(text, spec.date_order).value, text, score
+    return lambda crop: _recognised(crop, lambda text: parse_date(text, spec.date_order).value)
 
-    return read
+
+def _speed_value(text: str, unit: str) -> object:
+    reading, shown_unit = parse_speed(text, unit)
+    if reading.flag == "dashes":
+        return ("dashes", shown_unit)
+    return None if reading.value is None else (reading.value, shown_unit)
 
 
 def _speed_reader(spec: OverlaySpec) -> Callable:
-    def read(crop: np.ndarray):
-        text, score = ocr.recognise(crop)
-        reading, unit = parse_speed(text, spec.speed_unit)
-        value = ("dashes", unit) if reading.flag == "dashes" else (
-            None if reading.value is None else (reading.value, unit))
-        return value, text, score
-
-    return read
+    return lambda crop: _recognised(crop, lambda text: _speed_value(text, spec.speed_unit))
 
 
-def _fields(spec: OverlaySpec) -> dict[str, tuple[tuple[float, float, float, float], Callable]]:
-    fields = {"clock": (spec.clock_box_px, _clock_reader(spec))}
+def _position_reader(spec: OverlaySpec) -> Callable:
+    return lambda crop: _recognised(crop, lambda text: parse_position(text).value)
+
+
+def field_readers(spec: OverlaySpec) -> dict[str, tuple[tuple[float, float, float, float],
+                                                       Callable]]:
+    """Each field the profile declares: its box and the reader of one crop of it."""
+    readers = {"clock": (spec.clock_box_px, _clock_reader(spec))}
     if spec.date_box_px:
-        fields["date"] = (spec.date_box_px, _date_reader(spec))
+        readers["date"] = (spec.date_box_px, _date_reader(spec))
     if spec.speed_box_px:
-        fields["speed"] = (spec.speed_box_px, _speed_reader(spec))
-    return fields
+        readers["speed"] = (spec.speed_box_px, _speed_reader(spec))
+    if spec.position_box_px:
+        readers["position"] = (spec.position_box_px, _position_reader(spec))
+    return readers
 
 
 def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
@@ -99,8 +129,8 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
     """
     spec = camera.overlay
     assert spec is not None
-    fields = _fields(spec)
-    trackers = {name: FieldTracker(reader, ocr.executor()) for name, (_, reader) in fields.items()}
+    readers = field_readers(spec)
+    trackers = {name: FieldTracker(reader, ocr.executor()) for name, (_, reader) in readers.items()}
     pts: list[float] = []
     segments: list[int] = []
     boxes: dict[str, tuple[int, int, int, int]] = {}
@@ -111,7 +141,7 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
             gray = frame.gray()
             if not boxes:
                 size = (gray.shape[1], gray.shape[0])
-                boxes = {n: camera.scale_box(b, *size) for n, (b, _) in fields.items()}
+                boxes = {n: camera.scale_box(b, *size) for n, (b, _) in readers.items()}
             for name, (x0, y0, x1, y1) in boxes.items():
                 trackers[name].push(frame.index, gray[y0:y1, x0:x1])
             pts.append(frame.pts_s)
@@ -127,4 +157,5 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
         pts_s=np.asarray(pts, dtype=np.float64), segment=np.asarray(segments, dtype=np.int16),
         width_px=size[0], height_px=size[1], clock_runs=runs["clock"],
         date_runs=runs.get("date"), speed_runs=runs.get("speed"), speed_unit=spec.speed_unit,
-        n_recognised=sum(t.n_recognised for t in trackers.values()), decode_error=decode_error)
+        n_recognised=sum(t.n_recognised for t in trackers.values()), decode_error=decode_error,
+        position_runs=runs.get("position"))

@@ -1,8 +1,9 @@
 """Follow one overlay field through a video, reading it only when its crop changes.
 
 Frames are grouped into runs of unchanged crop (the mean absolute difference to the previous
-frame over the most-changed character-sized block stays below a noise-adaptive threshold, so
-one changed digit in a long field still counts); one settled frame per run is recognised and
+frame, over the most-changed character-sized square and only on pixels that were steady the
+frames before, stays below a noise-adaptive threshold: one changed digit in a long field still
+counts, the scene moving behind the text does not); one settled frame per run is recognised and
 neighbouring runs that read the same are merged. Where the reading changes, the boundary is
 refined to the first frame whose crop has moved noticeably from the old text toward the new
 one: video encoders often show the new digits as a faint ghost over the old ones for a frame,
@@ -28,6 +29,11 @@ NOISE_WINDOW: Final = 31
 SETTLE_FRAMES: Final = 2  # recognise the frame this far into a run (past any ghost)
 PIPELINE_DEPTH: Final = 3  # closed runs whose recognition may still be running
 GHOST_ALPHA: Final = 0.25  # share of the old->new change that moves a frame to the new run
+STEADY_GRAY: Final = 10  # a pixel within this of the frame before is unchanged
+STEADY_HISTORY: Final = 4  # a pixel unchanged on at least STEADY_FRAMES of its last
+STEADY_FRAMES: Final = 2  # STEADY_HISTORY frames is part of the overlay, not the scene
+_POPCOUNT: Final = np.array([bin(i).count("1") for i in range(1 << STEADY_HISTORY)], np.uint8)
+TAIL_FRAMES: Final = 3  # a run's last frames kept: two ghost candidates and the one before
 CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this decide alpha
 
 ReadFn = Callable[[np.ndarray], tuple[Hashable, str, float]]  # crop -> (value, text, score)
@@ -51,12 +57,20 @@ class Run:
         return self.end - self.start + 1
 
 
-def block_change(crop: np.ndarray, prev: np.ndarray) -> float:
-    """Largest mean |difference| over a character-wide column block (width = half the height)."""
-    column = cv2.absdiff(crop, prev).mean(axis=0)
-    width = max(2, min(len(column), crop.shape[0] // 2))
-    sums = np.cumsum(np.concatenate([[0.0], column]))
-    return float((sums[width:] - sums[:-width]).max() / width)
+def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None = None) -> float:
+    """Largest mean |difference| over a character-sized square (side half the crop's height).
+
+    With `steady` (pixels unchanged over the last frames: text, outline, band), only those
+    count, less STEADY_GRAY of noise: the scene moving behind outlined text or through a
+    translucent band is not a change of the field, a lit segment turning off is.
+    """
+    diff = cv2.absdiff(crop, prev)
+    if steady is not None:
+        diff = np.where(steady, cv2.subtract(diff, STEADY_GRAY), 0).astype(np.uint8)
+    side = max(2, min(crop.shape[0], crop.shape[1]) // 2)
+    blurred = cv2.boxFilter(diff.astype(np.float32), -1, (side, side), normalize=True,
+                            borderType=cv2.BORDER_CONSTANT)
+    return float(blurred.max())
 
 
 def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray) -> float:
@@ -84,6 +98,7 @@ class FieldTracker:
         self._runs: list[Run] = []
         self._open: Run | None = None
         self._prev: np.ndarray | None = None
+        self._history: np.ndarray | None = None  # per pixel: bits of the last frames unchanged
         self._diffs: deque[float] = deque(maxlen=NOISE_WINDOW)
         self._noise = 0.0  # median of recent unchanged-frame diffs, refreshed every few frames
         self.n_recognised = 0
@@ -93,8 +108,11 @@ class FieldTracker:
         if self._open is None or self._prev is None:
             self._open = Run(index, index, sample=crop, tail=[(index, crop)])
             self._prev = crop
+            self._history = np.zeros(crop.shape, np.uint8)
             return
-        diff = block_change(crop, self._prev)
+        diff = block_change(crop, self._prev, _POPCOUNT[self._history] >= STEADY_FRAMES)
+        unchanged = cv2.absdiff(crop, self._prev) < STEADY_GRAY
+        self._history = ((self._history << 1) | unchanged) & ((1 << STEADY_HISTORY) - 1)
         self._prev = crop
         if index % 8 == 0 and self._diffs:
             self._noise = float(np.median(self._diffs))
@@ -107,7 +125,7 @@ class FieldTracker:
         run.end = index
         if run.n_frames <= SETTLE_FRAMES + 1:
             run.sample = crop
-        run.tail = (run.tail + [(index, crop)])[-2:]
+        run.tail = (run.tail + [(index, crop)])[-TAIL_FRAMES:]
 
     def finish(self) -> list[Run]:
         self._close()
@@ -157,7 +175,7 @@ class FieldTracker:
     def _merge_into_last(self, run: Run) -> None:
         last = self._runs[-1]
         last.end = run.end
-        last.tail = (last.tail + run.tail)[-2:]
+        last.tail = (last.tail + run.tail)[-TAIL_FRAMES:]
         if run.n_frames > SETTLE_FRAMES:  # a settled sample nearer the next boundary
             last.sample = run.sample
 
@@ -170,19 +188,26 @@ class FieldTracker:
                 run.start = min(run.start, index)
             else:
                 before.end = index
-                before.tail = (before.tail + [(index, crop)])[-2:]
+                before.tail = (before.tail + [(index, crop)])[-TAIL_FRAMES:]
         if before.value == run.value:
             return
         self._refine_boundary(before, run)
 
     @staticmethod
     def _refine_boundary(before: Run, after: Run) -> None:
+        """Move the last frames of `before` to `after` where each is a ghost of the new text:
+        it jumps toward the new text from the frame before it. A steady drift (a scene seen
+        through a translucent band or around outlined text) is no ghost."""
         if before.sample is None or after.sample is None:
             return
-        for index, crop in reversed(before.tail):
+        tail = before.tail
+        for i in range(len(tail) - 1, 0, -1):
+            index, crop = tail[i]
             if index <= before.start or index != before.end:
                 break
-            if ghost_alpha(crop, before.sample, after.sample) <= GHOST_ALPHA:
+            jump = (ghost_alpha(crop, before.sample, after.sample)
+                    - ghost_alpha(tail[i - 1][1], before.sample, after.sample))
+            if jump <= GHOST_ALPHA:
                 break
             before.end, after.start = index - 1, index
 

@@ -1,0 +1,92 @@
+"""Overlays of many camera makes, found and read with no profile from the user.
+
+Each simulated style (sim.overlay.CAMERA_STYLES) is rendered into a short drive; the overlay
+is proposed from the video alone (as `drivelake calibrate` does) and read on every frame,
+against the values the simulator drew.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import pytest
+
+from benchmarks.overlay_styles import exact_shares, style_drive
+from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
+from drivelake.ingest.overlay.per_file import proposed_camera, read_file
+from drivelake.ingest.pipeline import ingest
+from drivelake.sim.overlay import CAMERA_STYLES
+from drivelake.warehouse import Lake, connect
+
+SIZE = (960, 540)
+# found wanting, measured (benchmarks.overlay_styles): the small 'MPH' beside seven-segment
+# digits is not read by the text detector, so no speed box is proposed
+NOT_YET = {"segments_corners": "the unit beside seven-segment digits is not detected"}
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.xfail(reason=NOT_YET[n], strict=True)) if n in NOT_YET
+    else n for n in CAMERA_STYLES])
+def test_each_camera_style_is_found_and_read_on_every_frame(tmp_path, name):
+    video, _, truth = style_drive(tmp_path, CAMERA_STYLES[name], 3.0, 10.0, SIZE, seed=5)
+    camera, _ = proposed_camera(video)
+    shares = exact_shares(read_file(video, camera), truth)
+    assert shares["all"] >= 0.99, shares
+
+
+@pytest.mark.parametrize(("text", "value", "unit"), [
+    ("KM/H 141", 141.0, "km/h"),  # a labelled panel: the unit first
+    ("049km/h", 49.0, "km/h"),
+    ("SPEED 48 KM/H", 48.0, "km/h"),
+    (":7MPH", 17.0, "mph"),  # a seven-segment '1' read as ':'
+    ("KM/H ---", None, "km/h"),
+])
+def test_speeds_of_labelled_glued_and_seven_segment_overlays(text, value, unit):
+    reading, shown_unit = parse_speed(text)
+    assert (reading.value, shown_unit) == (value, unit)
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    (":::59:50", dt.time(11, 59, 50)),
+    ("11:59:5 :", dt.time(11, 59, 51)),
+    ("04.05.2026 : 1:59:50", dt.time(11, 59, 50)),
+    ("07:3 1:02 PM", dt.time(19, 31, 2)),
+])
+def test_seven_segment_ones_read_as_colons_or_split_by_a_space(text, expected):
+    reading = parse_clock(text, fallback_date=dt.date(2026, 5, 4))
+    assert reading.value.time() == expected
+
+
+def test_a_seven_segment_date_keeps_its_ones():
+    assert parse_date("14.:1.2026", "DMY").value == dt.date(2026, 11, 14)
+
+
+@pytest.mark.parametrize(("text", "lat", "lon"), [
+    ("N42.36012 W71.05891", 42.36012, -71.05891),
+    ("GPS 42.36012,-71.05891", 42.36012, -71.05891),
+    ("22.503036N 113.896144E", 22.503036, 113.896144),
+    ("S33.86000 E151.20000", -33.86, 151.2),
+    ("经度:113.896144 纬度:22.503036", 22.503036, 113.896144),  # longitude labelled first
+])
+def test_positions_shown_in_hemisphere_signed_and_labelled_forms(text, lat, lon):
+    assert parse_position(text).value == (lat, lon)
+
+
+def test_no_position_is_made_up_from_other_numbers():
+    assert parse_position("SPEED 48 KM/H 2026-05-04").value is None
+    assert parse_position("N95.00000 E10.00000").value is None  # no such latitude
+
+
+def test_a_drive_without_a_log_gets_its_waypoints_from_the_overlay(tmp_path):
+    src = tmp_path / "src"
+    _, _, truth = style_drive(src, CAMERA_STYLES["stacked_gps"], 4.0, 10.0, SIZE, seed=5)
+    (src / "P01" / "drive_01" / "drive_log.csv").unlink()
+    lines: list[str] = []
+    report = ingest(src, Lake(tmp_path / "lake"), progress=False, echo=lines.append)
+    assert len(report.ingested) == 1
+    assert any("waypoints from the positions the scene overlay shows" in line for line in lines)
+    rows = connect(tmp_path / "lake").execute(
+        "SELECT lat_deg, lon_deg, source FROM waypoints ORDER BY seq").fetchall()
+    shown = {(f["shown_lat_deg"], f["shown_lon_deg"]) for f in truth}
+    assert len(rows) >= 3 and {r[2] for r in rows} == {"overlay"}
+    assert {(r[0], r[1]) for r in rows} <= shown
