@@ -37,6 +37,7 @@ UPSCALED_WIDTH_PX: Final = 1280
 _TIME_TOKEN = re.compile(r"(?<!\d)\d{1,2}\s?[:.]\s?\d\s?\d\s?[:.]\s?\d\s?\d(?!\d)")
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
 _NUMBERISH = re.compile(r"^[\d.,\-]+$|^-{2,}$")
+_NO_NUMBER = "speed without digits"
 _MERIDIEM = re.compile(r"^[AP]\.?M\.?$")
 
 
@@ -244,9 +245,16 @@ def _field_boxes(frames: list[np.ndarray]) -> tuple[dict[str, list[tuple[float, 
             x0 = max(box[0] - pad - (grow if number_left else 0.0), left + 1)
             x1 = min(box[2] + pad + (0.0 if number_left else grow), right - 1, width)
             y_pad = 0.2 * (box[3] - box[1])
+            text = " ".join(m.text for m in members)
+            if name == "speed" and not any(c.isdigit() for c in text):
+                name = _NO_NUMBER  # '--- MPH' before a fix: no width for the digits
             per_field.setdefault(name, []).append(
                 (max(0.0, x0), max(0.0, box[1] - y_pad), x1, min(height, box[3] + y_pad)))
-            texts.setdefault(name, []).append(" ".join(m.text for m in members))
+            texts.setdefault(name, []).append(text)
+    for found in (per_field, texts):  # a speed box sized on digits where any frame shows them
+        if _NO_NUMBER in found:
+            found.setdefault("speed", found[_NO_NUMBER])
+            del found[_NO_NUMBER]
     return per_field, texts, all_words
 
 

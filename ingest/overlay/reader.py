@@ -15,12 +15,14 @@ from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
 from drivelake.ingest.overlay.track import FieldTracker, Run, value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
-from drivelake.media.video import Frame, VideoError, iter_frames
+from drivelake.media.video import Frame, VideoError, is_image, iter_frames, probe
 
 _NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
 # of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
 # ~0.15 of it; a colon's dots ~0.35 apart stay apart)
 SEGMENT_GAP_SHARE: Final = 0.2
+MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
+MIN_RUN_FPS: Final = 10.0
 
 
 @dataclass
@@ -130,7 +132,10 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
     spec = camera.overlay
     assert spec is not None
     readers = field_readers(spec)
-    trackers = {name: FieldTracker(reader, ocr.executor()) for name, (_, reader) in readers.items()}
+    fps = probe(paths[0]).fps if paths and not is_image(paths[0]) else 0.0
+    min_run = MIN_RUN_FRAMES if fps >= MIN_RUN_FPS else 1
+    trackers = {name: FieldTracker(reader, ocr.executor(), min_run)
+                for name, (_, reader) in readers.items()}
     pts: list[float] = []
     segments: list[int] = []
     boxes: dict[str, tuple[int, int, int, int]] = {}

@@ -28,7 +28,8 @@ NOISE_FACTOR: Final = 4.0  # ... or this many times the recent median frame-to-f
 NOISE_WINDOW: Final = 31
 SETTLE_FRAMES: Final = 2  # recognise the frame this far into a run (past any ghost)
 PIPELINE_DEPTH: Final = 3  # closed runs whose recognition may still be running
-GHOST_ALPHA: Final = 0.25  # share of the old->new change that moves a frame to the new run
+GHOST_ALPHA: Final = 0.5  # a frame more than half way from the old text to the new is new
+GHOST_JUMP: Final = 0.25  # ... if it moved at least this far toward it from the frame before
 STEADY_GRAY: Final = 10  # a pixel within this of the frame before is unchanged
 STEADY_HISTORY: Final = 4  # a pixel unchanged on at least STEADY_FRAMES of its last
 STEADY_FRAMES: Final = 2  # STEADY_HISTORY frames is part of the overlay, not the scene
@@ -50,6 +51,7 @@ class Run:
     score: float = 0.0
     sample: np.ndarray | None = field(default=None, repr=False)
     tail: list[tuple[int, np.ndarray]] = field(default_factory=list, repr=False)
+    steady: np.ndarray | None = field(default=None, repr=False)  # overlay pixels at `sample`
     reading: Future | None = field(default=None, repr=False)
 
     @property
@@ -73,11 +75,15 @@ def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None =
     return float(blurred.max())
 
 
-def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray) -> float:
-    """How far `crop` has moved from `old` toward `new` (0 = old, 1 = new), on changed pixels."""
+def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray,
+                steady: np.ndarray | None = None) -> float:
+    """How far `crop` has moved from `old` toward `new` (0 = old, 1 = new), on the pixels that
+    change between them (and, given `steady`, belong to the overlay, not the scene)."""
     old_f, new_f = old.astype(np.float32), new.astype(np.float32)
     delta = new_f - old_f
     mask = np.abs(delta) > CHANGED_PIXEL_GRAY
+    if steady is not None:
+        mask &= steady
     if mask.sum() < 4:
         return 0.0
     d = delta[mask]
@@ -91,8 +97,12 @@ class FieldTracker:
     order once their reading is back, at most PIPELINE_DEPTH runs behind.
     """
 
-    def __init__(self, read: ReadFn, executor: Executor | None = None):
+    def __init__(self, read: ReadFn, executor: Executor | None = None,
+                 min_run_frames: int = 1):
+        """`min_run_frames`: a reading shown on fewer frames is a misreading (on video of
+        10 fps or more, an overlay value lasts about a second)."""
         self._read = read
+        self._min_run_frames = min_run_frames
         self._executor = executor
         self._pending: deque[Run] = deque()
         self._runs: list[Run] = []
@@ -110,7 +120,8 @@ class FieldTracker:
             self._prev = crop
             self._history = np.zeros(crop.shape, np.uint8)
             return
-        diff = block_change(crop, self._prev, _POPCOUNT[self._history] >= STEADY_FRAMES)
+        steady = _POPCOUNT[self._history] >= STEADY_FRAMES
+        diff = block_change(crop, self._prev, steady)
         unchanged = cv2.absdiff(crop, self._prev) < STEADY_GRAY
         self._history = ((self._history << 1) | unchanged) & ((1 << STEADY_HISTORY) - 1)
         self._prev = crop
@@ -118,20 +129,20 @@ class FieldTracker:
             self._noise = float(np.median(self._diffs))
         if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise):
             self._close()
-            self._open = Run(index, index, sample=crop, tail=[(index, crop)])
+            self._open = Run(index, index, sample=crop, tail=[(index, crop)], steady=steady)
             return
         self._diffs.append(diff)
         run = self._open
         run.end = index
         if run.n_frames <= SETTLE_FRAMES + 1:
-            run.sample = crop
+            run.sample, run.steady = crop, _POPCOUNT[self._history] >= STEADY_FRAMES
         run.tail = (run.tail + [(index, crop)])[-TAIL_FRAMES:]
 
     def finish(self) -> list[Run]:
         self._close()
         self._drain(keep=0)
         for run in self._runs:
-            run.sample, run.tail = None, []
+            run.sample, run.tail, run.steady = None, [], None
         return self._runs
 
     def _close(self) -> None:
@@ -160,8 +171,9 @@ class FieldTracker:
         if runs and runs[-1].value == run.value:
             self._merge_into_last(run)
             return
-        if (run.value is not None and len(runs) >= 2 and runs[-1].value is None
-                and runs[-1].n_frames <= 2 and runs[-2].value is not None):
+        if (run.value is not None and len(runs) >= 2 and runs[-2].value is not None
+                and (runs[-1].value is None or runs[-1].n_frames < self._min_run_frames)
+                and runs[-1].n_frames <= 2):
             self._absorb_transient(run)
             if runs[-1].value == run.value:
                 self._merge_into_last(run)
@@ -170,21 +182,23 @@ class FieldTracker:
             self._refine_boundary(runs[-1], run)
         runs.append(run)
         if len(runs) > 3:  # only the newest runs can still take part in a refinement
-            runs[-4].sample, runs[-4].tail = None, []
+            runs[-4].sample, runs[-4].tail, runs[-4].steady = None, [], None
 
     def _merge_into_last(self, run: Run) -> None:
         last = self._runs[-1]
         last.end = run.end
         last.tail = (last.tail + run.tail)[-TAIL_FRAMES:]
         if run.n_frames > SETTLE_FRAMES:  # a settled sample nearer the next boundary
-            last.sample = run.sample
+            last.sample, last.steady = run.sample, run.steady
 
     def _absorb_transient(self, run: Run) -> None:
-        """Split a short unreadable run (a mid-change frame) between its two neighbours."""
+        """Split a short unreadable or misread run (a mid-change frame, clutter behind the
+        text for a frame) between its two neighbours."""
         transient = self._runs.pop()
         before = self._runs[-1]
+        overlay = _overlay_pixels(before, run)
         for index, crop in transient.tail:
-            if ghost_alpha(crop, before.sample, run.sample) > GHOST_ALPHA:
+            if ghost_alpha(crop, before.sample, run.sample, overlay) > GHOST_ALPHA:
                 run.start = min(run.start, index)
             else:
                 before.end = index
@@ -195,21 +209,37 @@ class FieldTracker:
 
     @staticmethod
     def _refine_boundary(before: Run, after: Run) -> None:
-        """Move the last frames of `before` to `after` where each is a ghost of the new text:
-        it jumps toward the new text from the frame before it. A steady drift (a scene seen
-        through a translucent band or around outlined text) is no ghost."""
+        """Move the last frames of `before` to `after` where each shows more of the new text
+        than of the old (a ghost) and jumped there from the frame before it, measured where
+        the text changes, on overlay pixels: the scene drifting behind outlined text or a
+        translucent band is no ghost."""
         if before.sample is None or after.sample is None:
             return
-        tail = before.tail
+        tail, overlay = before.tail, _overlay_pixels(before, after)
+        alphas = [ghost_alpha(crop, before.sample, after.sample, overlay) for _, crop in tail]
         for i in range(len(tail) - 1, 0, -1):
-            index, crop = tail[i]
-            if index <= before.start or index != before.end:
+            if tail[i][0] <= before.start or tail[i][0] != before.end:
                 break
-            jump = (ghost_alpha(crop, before.sample, after.sample)
-                    - ghost_alpha(tail[i - 1][1], before.sample, after.sample))
-            if jump <= GHOST_ALPHA:
+            if alphas[i] <= GHOST_ALPHA or alphas[i] - alphas[i - 1] <= GHOST_JUMP:
                 break
-            before.end, after.start = index - 1, index
+            before.end, after.start = tail[i][0] - 1, tail[i][0]
+
+
+def _overlay_pixels(before: Run, after: Run) -> np.ndarray:
+    """Where a ghost of the new text would show: the character-wide column window where the
+    two runs' samples differ most, on pixels steady at both samples (the text and any band,
+    not the scene moving behind them)."""
+    old, new = before.sample, after.sample
+    mask = np.ones(old.shape, bool)
+    if before.steady is not None and after.steady is not None:
+        mask = before.steady & after.steady
+    column = np.where(mask, cv2.absdiff(new, old), 0).sum(axis=0).astype(np.float64)
+    width = max(2, min(len(column), old.shape[0]))
+    sums = np.convolve(column, np.ones(width), mode="valid")
+    x0 = int(np.argmax(sums))
+    window = np.zeros(old.shape, bool)
+    window[:, x0:x0 + width] = True
+    return mask & window
 
 
 def value_per_frame(runs: list[Run], n_frames: int) -> list[Run | None]:

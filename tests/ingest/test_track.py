@@ -1,6 +1,7 @@
 """Run tracking of one overlay field: OCR only on change, ghost frames go to the new second."""
 
 import numpy as np
+import pytest
 
 from drivelake.ingest.overlay.track import FieldTracker, block_change, ghost_alpha
 
@@ -39,18 +40,26 @@ def test_runs_split_where_the_value_changes_and_recognition_runs_once_per_run():
     assert len(calls) == 3
 
 
-def test_a_ghost_frame_belongs_to_the_new_value():
+@pytest.mark.parametrize(("new_share", "ghost_is_new"), [(0.6, True), (0.4, False), (0.1, False)])
+def test_a_ghost_frame_goes_with_the_text_it_shows_more_of(new_share, ghost_is_new):
     old, new = _glyph(3).astype(float), _glyph(4).astype(float)
-    ghost = (0.6 * old + 0.4 * new).astype(np.uint8)  # old digits still showing, new ones fading in
+    ghost = ((1 - new_share) * old + new_share * new).astype(np.uint8)  # encoder pre-echo
     runs, _ = _feed([_glyph(3)] * 8 + [ghost] + [_glyph(4)] * 8)
-    assert [(r.start, r.end, r.value) for r in runs] == [(0, 7, 3), (8, 16, 4)]
+    first_new = 8 if ghost_is_new else 9
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, first_new - 1, 3),
+                                                         (first_new, 16, 4)]
 
 
-def test_faint_pre_echo_below_threshold_stays_with_the_old_value():
-    old, new = _glyph(3).astype(float), _glyph(4).astype(float)
-    faint = (0.9 * old + 0.1 * new).astype(np.uint8)
-    runs, _ = _feed([_glyph(3)] * 8 + [faint] + [_glyph(4)] * 8)
-    assert [(r.start, r.end) for r in runs] == [(0, 8), (9, 16)]
+def test_the_scene_moving_behind_outlined_text_is_no_ghost():
+    rng = np.random.default_rng(1)
+    crops = []
+    for i in range(17):
+        crop = _glyph(3 if i < 9 else 4)
+        if i == 8:  # something passes behind the text just before it changes
+            crop[:, 60:] = rng.integers(100, 255, (H, W - 60), dtype=np.uint8)
+        crops.append(crop)
+    runs, _ = _feed(crops)
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, 8, 3), (9, 16, 4)]
 
 
 def test_compression_noise_does_not_trigger_recognition():
