@@ -82,8 +82,7 @@ class Calibration:
         out = bgr.copy()
         thick = max(1, bgr.shape[1] // 640)
         spec = self.overlay.spec
-        boxes = [] if spec is None else [(n, getattr(spec, f"{n}_box_px"))
-                                         for n in ("clock", "date", "speed")]
+        boxes = [] if spec is None else list(spec.boxes().items())
         if self.stopline_box_px:
             boxes.append(("stopline", self.stopline_box_px))
         for name, box in boxes:
@@ -231,9 +230,7 @@ def calibrate(path: str | Path) -> tuple[Calibration, np.ndarray]:
     height, width = grays[0].shape
     proposal = propose(colour)
     tops = [] if proposal.spec is None else [  # a band reaches about a text height above
-        2 * box[1] - box[3] for box in (proposal.spec.clock_box_px, proposal.spec.date_box_px,
-                                        proposal.spec.speed_box_px)
-        if box is not None and box[1] > height / 2]
+        2 * box[1] - box[3] for box in proposal.spec.boxes().values() if box[1] > height / 2]
     overlay_top = int(min(tops)) if tops else None
     horizon = HorizonEstimator(overlay_top or height, every_n=1)
     for gray in grays:

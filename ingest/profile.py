@@ -45,6 +45,11 @@ class OverlaySpec:
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
 
+    def boxes(self) -> dict[str, Box]:
+        """The boxes the profile gives, by field (clock, date, speed, position)."""
+        return {name.removesuffix("_box_px"): box for name in OVERLAY_BOXES
+                if (box := getattr(self, name)) is not None}
+
 
 OVERLAY_BOXES: Final = ("clock_box_px", "date_box_px", "speed_box_px", "position_box_px")
 

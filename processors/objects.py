@@ -100,8 +100,7 @@ def overlay_boxes(camera: CameraSpec) -> list[tuple[float, float, float, float]]
     overlay = camera.overlay
     if overlay is None:
         return []
-    return [b for b in (overlay.clock_box_px, overlay.date_box_px, overlay.speed_box_px)
-            if b is not None]
+    return list(overlay.boxes().values())
 
 
 def profile_mask(camera: CameraSpec, width_px: int, height_px: int) -> EgoMask:

@@ -33,7 +33,10 @@ GHOST_JUMP: Final = 0.25  # ... if it moved at least this far toward it from the
 STEADY_GRAY: Final = 10  # a pixel within this of the frame before is unchanged
 STEADY_HISTORY: Final = 4  # a pixel unchanged on at least STEADY_FRAMES of its last
 STEADY_FRAMES: Final = 2  # STEADY_HISTORY frames is part of the overlay, not the scene
-_POPCOUNT: Final = np.array([bin(i).count("1") for i in range(1 << STEADY_HISTORY)], np.uint8)
+_LESS_NOISE_LUT: Final = np.maximum(np.arange(256) - STEADY_GRAY, 0).astype(np.uint8)
+_HISTORY_BITS: Final = (1 << STEADY_HISTORY) - 1
+_STEADY_LUT: Final = np.array([255 if bin(i & _HISTORY_BITS).count("1") >= STEADY_FRAMES else 0
+                               for i in range(256)], np.uint8)  # history byte -> steady mask
 TAIL_FRAMES: Final = 3  # a run's last frames kept: two ghost candidates and the one before
 CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this decide alpha
 
@@ -59,20 +62,22 @@ class Run:
         return self.end - self.start + 1
 
 
-def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None = None) -> float:
+def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None = None,
+                 diff: np.ndarray | None = None) -> float:
     """Largest mean |difference| over a character-sized square (side half the crop's height).
 
-    With `steady` (pixels unchanged over the last frames: text, outline, band), only those
-    count, less STEADY_GRAY of noise: the scene moving behind outlined text or through a
-    translucent band is not a change of the field, a lit segment turning off is.
+    With `steady` (pixels unchanged over the last frames: text, outline, band; uint8 0/255 or
+    bool), only those count, less STEADY_GRAY of noise: the scene moving behind outlined text
+    or through a translucent band is not a change of the field, a lit segment turning off is.
+    `diff`: |crop - prev| where the caller has it already.
     """
-    diff = cv2.absdiff(crop, prev)
+    diff = cv2.absdiff(crop, prev) if diff is None else diff
     if steady is not None:
-        diff = np.where(steady, cv2.subtract(diff, STEADY_GRAY), 0).astype(np.uint8)
+        mask = steady if steady.dtype == np.uint8 else steady.astype(np.uint8) * 255
+        diff = cv2.bitwise_and(cv2.LUT(diff, _LESS_NOISE_LUT), mask)
     side = max(2, min(crop.shape[0], crop.shape[1]) // 2)
-    blurred = cv2.boxFilter(diff.astype(np.float32), -1, (side, side), normalize=True,
-                            borderType=cv2.BORDER_CONSTANT)
-    return float(blurred.max())
+    blurred = cv2.boxFilter(diff, cv2.CV_32F, (side, side), borderType=cv2.BORDER_CONSTANT)
+    return float(cv2.minMaxLoc(blurred)[1])
 
 
 def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray,
@@ -120,22 +125,24 @@ class FieldTracker:
             self._prev = crop
             self._history = np.zeros(crop.shape, np.uint8)
             return
-        steady = _POPCOUNT[self._history] >= STEADY_FRAMES
-        diff = block_change(crop, self._prev, steady)
-        unchanged = cv2.absdiff(crop, self._prev) < STEADY_GRAY
-        self._history = ((self._history << 1) | unchanged) & ((1 << STEADY_HISTORY) - 1)
+        steady = cv2.LUT(self._history, _STEADY_LUT)
+        raw = cv2.absdiff(crop, self._prev)
+        diff = block_change(crop, self._prev, steady, raw)
+        unchanged = (raw < STEADY_GRAY).view(np.uint8)
+        self._history = ((self._history << 1) | unchanged) & _HISTORY_BITS
         self._prev = crop
         if index % 8 == 0 and self._diffs:
             self._noise = float(np.median(self._diffs))
         if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise):
             self._close()
-            self._open = Run(index, index, sample=crop, tail=[(index, crop)], steady=steady)
+            self._open = Run(index, index, sample=crop, tail=[(index, crop)],
+                             steady=steady > 0)
             return
         self._diffs.append(diff)
         run = self._open
         run.end = index
         if run.n_frames <= SETTLE_FRAMES + 1:
-            run.sample, run.steady = crop, _POPCOUNT[self._history] >= STEADY_FRAMES
+            run.sample, run.steady = crop, cv2.LUT(self._history, _STEADY_LUT) > 0
         run.tail = (run.tail + [(index, crop)])[-TAIL_FRAMES:]
 
     def finish(self) -> list[Run]:

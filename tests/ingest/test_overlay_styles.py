@@ -19,9 +19,11 @@ from drivelake.sim.overlay import CAMERA_STYLES
 from drivelake.warehouse import Lake, connect
 
 SIZE = (960, 540)
-# found wanting, measured (benchmarks.overlay_styles): the small 'MPH' beside seven-segment
-# digits is not read by the text detector, so no speed box is proposed
-NOT_YET = {"segments_corners": "the unit beside seven-segment digits is not detected"}
+# found wanting, measured (benchmarks.overlay_styles): on seven-segment corner panels the text
+# detector does not read the small 'MPH' beside the digits (no speed box), and the time's box
+# takes in the date stacked above it; with the simulator's own boxes it reads 100%
+NOT_YET = {"segments_corners": "seven-segment corner panels: no speed box proposed, and the "
+                               "clock box takes in the stacked date"}
 
 
 @pytest.mark.parametrize("name", [
