@@ -275,6 +275,8 @@ def _camera_toml(name: str, size: tuple[int, int], style: overlay.OverlayStyle) 
     """A camera's size, file pattern and overlay section, as a user reads them off a frame;
     the overlay's lag is left at the tool's default (no user measures it)."""
     lay = overlay.layout(*size, style)
+    position = (f"position_box_px = {_box(lay.position_box_px)}\n" if lay.position_box_px
+                else "")
     return f"""[{name}]
 size_px = [{size[0]}, {size[1]}]
 file_glob = "{name}*"
@@ -282,8 +284,7 @@ file_glob = "{name}*"
 clock_box_px = {_box(lay.clock_box_px)}
 date_box_px = {_box(lay.date_box_px)}
 speed_box_px = {_box(lay.speed_box_px)}
-{f"position_box_px = {_box(lay.position_box_px)}" if lay.position_box_px else ""}
-date_order = "{style.date_order}"
+{position}date_order = "{style.date_order}"
 speed_unit = "{style.speed_unit}"
 """
 

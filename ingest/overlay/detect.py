@@ -31,6 +31,7 @@ JOIN_GAP_HEIGHTS: Final = 1.5  # date and time closer than this many text height
 PAD_HEIGHTS: Final = 0.5
 SPEED_DIGIT_HEIGHTS: Final = 0.8  # a digit's width is about 0.6 of the text height
 RUN_GAP_HEIGHTS: Final = 0.6
+POSITION_GAP_HEIGHTS: Final = 4.0  # latitude and longitude shown this far apart are one field
 UPSCALE_BELOW_PX: Final = 640  # frames narrower than this (CIF recorders) are read twice
 UPSCALED_WIDTH_PX: Final = 1280
 
@@ -85,18 +86,19 @@ def sample_frames(path: str | Path) -> list[np.ndarray]:
     return frames
 
 
-def _band_words(image: np.ndarray) -> list[Word]:
-    """Words in the top and bottom bands; a small frame (CIF fleet recorders: 352 px) is read
-    once more upscaled, as the detector misses faint text a few pixels tall (and, as often,
-    finds at native size what it misses upscaled)."""
+def _band_words(image: np.ndarray, whole_frame: bool = False) -> list[Word]:
+    """Words in the top and bottom bands (or, with `whole_frame`, anywhere: widgets drawn over
+    the middle of the picture); a small frame (CIF fleet recorders: 352 px) is read once more
+    upscaled, as the detector misses faint text a few pixels tall (and, as often, finds at
+    native size what it misses upscaled)."""
     import cv2
 
     height, width = image.shape[:2]
-    band = int(height * BAND_SHARE)
+    band = height if whole_frame else int(height * BAND_SHARE)
     scales = (1.0, UPSCALED_WIDTH_PX / width) if width < UPSCALE_BELOW_PX else (1.0,)
     words = []
     for scale in scales:
-        for y0 in (0, height - band):
+        for y0 in ((0,) if whole_frame else (0, height - band)):
             crop = image[y0:y0 + band]
             if scale > 1.0:
                 crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
@@ -168,6 +170,18 @@ def _beside(w: Word, words: list[Word], left: bool, pattern: re.Pattern[str]) ->
     return min(near, key=lambda o: o.x0_px, default=None)
 
 
+def _below(label: Word, words: list[Word]) -> Word | None:
+    """The number right under a label (a widget's `MPH` over its big `12`): the nearest
+    numeric word whose top is within a label height of the label's bottom (a big number's box
+    may reach up beside it), whose middle is below the label, and whose span overlaps it."""
+    height = label.y1_px - label.y0_px
+    under = [o for o in words if o is not label and _NUMBERISH.match(o.text.strip())
+             and -height <= o.y0_px - label.y1_px <= 2 * height
+             and (o.y0_px + o.y1_px) / 2 > label.y1_px
+             and min(o.x1_px, label.x1_px) > max(o.x0_px, label.x0_px)]
+    return min(under, key=lambda o: o.y0_px, default=None)
+
+
 def _number_before_unit(members: list[Word]) -> bool:
     """Whether a speed's digits stand before its unit (`47 KM/H`), not after (`KM/H 141`)."""
     text = " ".join(m.text for m in sorted(members, key=lambda m: m.x0_px)).upper()
@@ -194,10 +208,18 @@ def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
             number = None
             if not _NUMBERISH.match(before or "x") and not _NUMBERISH.match(after or "x"):
                 number = (_beside(w, words, True, _NUMBERISH)
-                          or _beside(w, words, False, _NUMBERISH))
+                          or _beside(w, words, False, _NUMBERISH) or _below(w, words))
             found["speed"] = [number, w] if number else [w]
         if "position" not in found and parse_position(upper).value is not None:
             found["position"] = [w]
+    if "position" not in found:  # latitude and longitude apart on one line (`Lat: ..  Lon: ..`)
+        pairs = ((a, b) for a in words for b in words
+                 if a is not b and _same_line(a, b)
+                 and 0 <= b.x0_px - a.x1_px <= POSITION_GAP_HEIGHTS * (a.y1_px - a.y0_px))
+        found["position"] = next(([a, b] for a, b in pairs
+                                  if parse_position(f"{a.text} {b.text}").value is not None), [])
+        if not found["position"]:
+            del found["position"]
     return found
 
 
@@ -224,28 +246,32 @@ def _date_order(date_texts: list[str], twelve_hour: bool) -> tuple[str, str | No
                    f"check date_order")
 
 
-def _field_boxes(frames: list[np.ndarray]) -> tuple[dict[str, list[tuple[float, ...]]],
-                                                    dict[str, list[str]], list[str]]:
+def _field_boxes(frames: list[np.ndarray], whole_frame: bool = False
+                 ) -> tuple[dict[str, list[tuple[float, ...]]], dict[str, list[str]], list[str]]:
     """Per field, its padded box and text on each frame where it was found; every word."""
     height, width = frames[0].shape[:2]
     per_field: dict[str, list[tuple[float, ...]]] = {}
     texts: dict[str, list[str]] = {}
     all_words: list[str] = []
     for image in frames:
-        words = _band_words(image)
+        words = _band_words(image, whole_frame)
         all_words += [w.text for w in words]
         words = words + [r for r in text_runs(words) if " " in r.text or len(r.text) > 1]
         for name, members in _find_fields(words).items():
+            text = " ".join(m.text for m in members)
+            stacked = len(members) == 2 and not _same_line(*members)
+            if stacked:  # a label over its value: the box is the value's
+                members = members[:1]
             box = _union(*members)
             left, right = _neighbours(members, words)
             pad = PAD_HEIGHTS * (box[3] - box[1])
             # a speed may grow by a digit on the side its number is (room for one more)
             grow = SPEED_DIGIT_HEIGHTS * (box[3] - box[1]) if name == "speed" else 0.0
             number_left = name == "speed" and _number_before_unit(members)
-            x0 = max(box[0] - pad - (grow if number_left else 0.0), left + 1)
-            x1 = min(box[2] + pad + (0.0 if number_left else grow), right - 1, width)
+            x0 = max(box[0] - pad - (grow if number_left or stacked else 0.0), left + 1)
+            x1 = min(box[2] + pad + (grow if stacked or not number_left else 0.0), right - 1,
+                     width)
             y_pad = 0.2 * (box[3] - box[1])
-            text = " ".join(m.text for m in members)
             if name == "speed" and not any(c.isdigit() for c in text):
                 name = _NO_NUMBER  # '--- MPH' before a fix: no width for the digits
             per_field.setdefault(name, []).append(
@@ -264,10 +290,20 @@ def propose(frames: list[np.ndarray]) -> Proposal:
         raise ValueError("no frames to look at")
     height, width = frames[0].shape[:2]
     per_field, texts, all_words = _field_boxes(frames)
+    searched_whole = [name for name in ("clock", "speed") if name not in per_field]
+    if searched_whole:  # widgets over the picture, not in a band
+        wide_fields, wide_texts, more = _field_boxes(frames, whole_frame=True)
+        all_words += more
+        for name in wide_fields.keys() - per_field.keys():
+            per_field[name], texts[name] = wide_fields[name], wide_texts[name]
     proposal = Proposal((width, height), None, words=all_words)
     if "clock" not in per_field:
-        proposal.notes.append("no time of day (HH:MM:SS) found in the top or bottom band")
+        proposal.notes.append("no time of day (HH:MM:SS) found anywhere in the frame")
         return proposal
+    found_wide = [name for name in searched_whole if name in per_field]
+    if found_wide:
+        proposal.notes.append(f"{' and '.join(found_wide)} found outside the top and bottom "
+                              f"bands (searched over the whole frame): check the box")
     boxes = {n: tuple(median(b[i] for b in bs) for i in range(4)) for n, bs in per_field.items()}
     clock = boxes["clock"]
     date = boxes.get("date")

@@ -21,6 +21,7 @@ _NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own 
 # of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
 # ~0.15 of it; a colon's dots ~0.35 apart stay apart)
 SEGMENT_GAP_SHARE: Final = 0.2
+RETRY_MIN_SCORE: Final = 0.6  # a second read less sure than this is noise made into text
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
 MIN_RUN_FPS: Final = 10.0
 
@@ -76,11 +77,11 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object]):
     the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':')."""
     text, score = ocr.recognise(crop)
     value = parse(text)
-    if value is None and crop.ndim == 2:
+    if value is None and text and crop.ndim == 2:  # something was read, but not a value
         size = max(3, round(text_height_px(crop) * SEGMENT_GAP_SHARE) | 1)
         closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
         text2, score2 = ocr.recognise(closed)
-        if (value2 := parse(text2)) is not None:
+        if score2 >= RETRY_MIN_SCORE and (value2 := parse(text2)) is not None:
             return value2, text2, score2
     return value, text, score
 

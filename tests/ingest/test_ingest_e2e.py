@@ -248,7 +248,7 @@ def _overlay_video(path: Path, n: int, blank: range) -> None:
             frame = np.clip(noisy, 0, 255).astype(np.uint8)
             wall = (start + dt.timedelta(seconds=k / 30)).replace(microsecond=0)
             if k not in blank:
-                overlay.draw(frame, lay, style.clock_text(wall), style.speed_text(10.0))
+                overlay.draw(frame, lay, wall, 10.0)
             writer.write(frame)
     return lay
 
