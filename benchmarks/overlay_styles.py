@@ -37,9 +37,10 @@ def style_drive(out: Path, style: OverlayStyle, seconds: float, fps: float,
     return video, profile, [f for f in truth["frames"] if f["camera"] == "scene"]
 
 
-def exact_shares(records: list[dict[str, object]],
-                 truth: list[dict[str, object]]) -> dict[str, float]:
-    """Share of frames whose time, speed and position (where shown) equal the truth."""
+def exact_shares(records: list[dict[str, object]], truth: list[dict[str, object]],
+                 wrong: list[str] | None = None) -> dict[str, float]:
+    """Share of frames whose time, speed and position (where shown) equal the truth; each
+    wrong frame described in `wrong` when given."""
     hits = {"time": 0, "speed": 0, "position": 0, "all": 0}
     for record, want in zip(records, truth, strict=False):
         time_ok = record["time"] == want["shown_time"].isoformat()
@@ -52,6 +53,10 @@ def exact_shares(records: list[dict[str, object]],
         for name, ok in (("time", time_ok), ("speed", speed_ok), ("position", position_ok),
                          ("all", time_ok and speed_ok and position_ok)):
             hits[name] += ok
+        if wrong is not None and not (time_ok and speed_ok and position_ok):
+            wrong.append(f"  frame {record['frame']}: read {record['time']} "
+                         f"{record['speed_mps']} m/s, shown {want['shown_time'].isoformat()} "
+                         f"{want_speed} m/s")
     return {name: count / len(truth) for name, count in hits.items()}
 
 
@@ -62,6 +67,8 @@ def main() -> None:
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--styles", nargs="*", default=list(CAMERA_STYLES))
+    parser.add_argument("--verbose", action="store_true",
+                        help="list each wrong frame (proposed boxes) under its style")
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     print(f"{'style':20s} {'frames':>6s}  proposed: time speed  pos   all | given boxes: all"
@@ -75,7 +82,8 @@ def main() -> None:
             given = exact_shares(read_file(video, load_profile(profile).cameras["scene"]), truth)
             try:
                 camera, _ = proposed_camera(video)
-                proposed = exact_shares(read_file(video, camera), truth)
+                wrong: list[str] = []
+                proposed = exact_shares(read_file(video, camera), truth, wrong)
             except ValueError as exc:
                 print(f"{name:20s} nothing proposed: {exc}")
                 worst = 0.0
@@ -84,6 +92,8 @@ def main() -> None:
         print(f"{name:20s} {len(truth):6d}  {proposed['time']:14.1%} {proposed['speed']:5.1%} "
               f"{proposed['position']:5.1%} {proposed['all']:5.1%} | {given['all']:16.1%}"
               f"  [{time.perf_counter() - t0:.0f}]")
+        if args.verbose:
+            print("\n".join(wrong))
     print(f"\nworst style, proposed boxes: {worst:.1%} of frames exact (goal >= 99%)")
 
 

@@ -238,7 +238,10 @@ def cmd_overlay(args: argparse.Namespace) -> int:
                 print(json.dumps(record))
             else:
                 speed = "---" if record["speed_mps"] is None else f"{record['speed_mps']:.2f} m/s"
-                print(f"{record['frame']:>6}  {record['time'] or 'unreadable'}  {speed}")
+                where = ("" if "lat_deg" not in record else "  no position" if
+                         record["lat_deg"] is None else
+                         f"  {record['lat_deg']:.6f}, {record['lon_deg']:.6f}")
+                print(f"{record['frame']:>6}  {record['time'] or 'unreadable'}  {speed}{where}")
     except (ValueError, ProfileError, VideoError) as exc:
         _err(str(exc))
         return EXIT_FAIL
