@@ -39,6 +39,8 @@ _TIME_TOKEN = re.compile(r"(?<!\d)\d{1,2}\s?[:.]\s?\d\s?\d\s?[:.]\s?\d\s?\d(?!\d
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
 _NUMBERISH = re.compile(r"^[\d.,\-]+$|^-{2,}$")
 _NO_NUMBER = "speed without digits"
+_SUMMARY_LABEL = re.compile(r"\b(AVG|AVERAGE|MEAN|MAX|MAXIMUM|MIN|MOY|MOYENNE|MITTEL|MEDIA|"
+                            r"PROMEDIO|TOP)\b|平均|最高|最大|Ø")
 _MERIDIEM = re.compile(r"^[AP]\.?M\.?$")
 
 
@@ -182,6 +184,20 @@ def _below(label: Word, words: list[Word]) -> Word | None:
     return min(under, key=lambda o: o.y0_px, default=None)
 
 
+def _summary_speed(unit: Word, words: list[Word]) -> bool:
+    """Whether a speed is labelled as an average or maximum (`MOYENNE`, `VITESSE MAX.`,
+    `AVG`), by a word on its line before it or just above it: not the current speed."""
+    height = unit.y1_px - unit.y0_px
+    for o in words:
+        beside = _same_line(o, unit) and o.x1_px <= unit.x0_px
+        above = (o.y0_px < unit.y0_px and not _same_line(o, unit)
+                 and unit.y0_px - o.y1_px <= 2 * height and o.x0_px < unit.x1_px
+                 and o.x1_px > unit.x0_px - 3 * height)
+        if (beside or above) and _SUMMARY_LABEL.search(o.text.upper()):
+            return True
+    return False
+
+
 def _number_before_unit(members: list[Word]) -> bool:
     """Whether a speed's digits stand before its unit (`47 KM/H`), not after (`KM/H 141`)."""
     text = " ".join(m.text for m in sorted(members, key=lambda m: m.x0_px)).upper()
@@ -203,7 +219,7 @@ def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
             found["clock"] = [w, meridiem] if meridiem else [w]
         if "date" not in found and _DATE_TOKEN.search(_TIME_TOKEN.sub(" ", upper)):
             found["date"] = [w]
-        if "speed" not in found and UNIT_RE.search(upper):
+        if "speed" not in found and UNIT_RE.search(upper) and not _summary_speed(w, words):
             before, after = (part.strip() for part in UNIT_RE.split(upper, maxsplit=1)[::2])
             number = None
             if not _NUMBERISH.match(before or "x") and not _NUMBERISH.match(after or "x"):
