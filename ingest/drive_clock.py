@@ -114,7 +114,7 @@ def _creation_start(creation_time: str, video: Path,
         return None
 
 
-def _coarse_start(profile: Profile, files: list[Path], folder: Path, creation_time: str | None,
+def coarse_start(profile: Profile, files: list[Path], folder: Path, creation_time: str | None,
                   problems: list[str]) -> tuple[str, dt.datetime, str] | None:
     """(source, start UTC, evidence) of the first coarse source the drive has; sources found
     but unusable are reported in `problems`."""
@@ -190,7 +190,7 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
         reason = alignment.evidence() if alignment else "the log and the video cannot overlap"
         problems.append(f"{log.path}: the video could not be placed in the log by its speed "
                         f"({reason})")
-    coarse = _coarse_start(profile, files, folder, creation_time, problems)
+    coarse = coarse_start(profile, files, folder, creation_time, problems)
     if coarse is None:
         tried = f" ({problems[-1]})" if problems else ""
         raise ClockSourceError(f"{files[0]}: no drive clock: the scene has no overlay and "

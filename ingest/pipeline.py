@@ -28,9 +28,11 @@ from drivelake.ingest.discover import (
     first_video_without_profile,
 )
 from drivelake.ingest.drive_clock import (
+    START_UTC_FILE,
     ClockChoice,
     ClockSourceError,
     clock_without_overlay,
+    coarse_start,
     image_sequence_clock,
     log_speed_track,
 )
@@ -149,10 +151,35 @@ def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profi
                         decode_error), problems
 
 
+def _nearest_date(read: OverlayRead, hint_utc: dt.datetime, time_zone: str) -> dt.date:
+    """The local date on which the overlay's first time of day lies nearest the hint."""
+    local = hint_utc.astimezone(zoneinfo.ZoneInfo(time_zone)).replace(tzinfo=None)
+    shown = read.first_time_of_day()
+    return min((local.date() + dt.timedelta(days=d) for d in (-1, 0, 1)),
+               key=lambda day: abs(dt.datetime.combine(day, shown) - local))
+
+
+def _date_hint(profile: Profile, files: list[Path], folder: Path,
+               log: DriveLog | None) -> tuple[dt.datetime, str] | None:
+    """A rough UTC time of the drive, for an overlay that shows no date: the container's
+    creation_time, the file name, start_utc.txt, else the drive log's first fix."""
+    try:
+        coarse = coarse_start(profile, files, folder, probe(files[0]).creation_time, [])
+    except ClockSourceError:  # a garbled start_utc.txt: the error then says what to add
+        coarse = None
+    if coarse is not None:
+        return coarse[1], coarse[0]
+    fixes = [w.ts_utc for w in (log.waypoints if log else []) if w.usable]
+    return (fixes[0], "the drive log") if fixes else None
+
+
 def _read_camera(files: list[Path], profile: Profile, camera: str, bar: tqdm,
-                 scene: CameraResult | None = None) -> CameraResult:
+                 scene: CameraResult | None = None,
+                 date_hint: Callable[[], tuple[dt.datetime, str] | None] | None = None
+                 ) -> CameraResult:
     """Read one camera whose clock is its own overlay or, without one, the scene's (by
-    container time, assumed to start together: flagged `no_overlay`)."""
+    container time, assumed to start together: flagged `no_overlay`). `date_hint` dates an
+    overlay that shows only the time of day."""
     spec = profile.camera(camera)
     infos = [probe(f) for f in files]
     bar.reset(total=sum(i.n_frames for i in infos) or None)
@@ -167,12 +194,16 @@ def _read_camera(files: list[Path], profile: Profile, camera: str, bar: tqdm,
         return CameraResult(files, infos[0], None, clock, speed, pts, seg,
                             decode_error=decode_error)
     read = read_overlay(files, spec, on_frame=lambda _f: bar.update())
-    clock = fit_clock(read.overlay_times(), read.pts_s, read.segment, profile.time_zone)
+    times, dated_by = read.overlay_times(), ""
+    if read.time_only() and date_hint is not None and (hint := date_hint()) is not None:
+        times = read.overlay_times(on_date := _nearest_date(read, hint[0], profile.time_zone))
+        dated_by = f"; the overlay shows no date: {on_date} from {hint[1]}"
+    clock = fit_clock(times, read.pts_s, read.segment, profile.time_zone)
     speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps,
                         profile.max_accel_mps2, spec.overlay.speed_lag_s)
     ok_share = float(np.mean([f == "ok" for f in clock.time_flag])) if clock.time_flag else 0.0
     choice = ClockChoice("overlay", f"{clock.n_ticks} second ticks; time read on "
-                                    f"{ok_share:.0%} of frames", round(ok_share, 4))
+                                    f"{ok_share:.0%} of frames{dated_by}", round(ok_share, 4))
     return CameraResult(files, infos[0], read, clock, speed, read.pts_s, read.segment, choice,
                         read.decode_error)
 
@@ -241,7 +272,9 @@ def _clock_hint(read: OverlayRead | None) -> str:
     """What to fix in the profile when no frame gave a usable time."""
     texts = [r.text for r in read.clock_runs] if read else []
     if any(parse_clock(t, fallback_date=dt.date(2000, 1, 1)).flag == "ok" for t in texts):
-        return "the clock box shows a time but no date: add [scene.overlay] date_box_px"
+        return ("the clock box shows a time but no date: add [scene.overlay] date_box_px, or "
+                "give the date by a drive log, a container creation_time, [clock] "
+                f"file_time_pattern or {START_UTC_FILE}")
     shown = f"; it reads {texts[0]!r}" if texts and texts[0] else ""
     return f"check [scene.overlay] clock_box_px{shown}"
 
@@ -350,7 +383,8 @@ def ingest_drive(src: DriveSource, lake: Lake, progress: bool = True,
     with tqdm(total=None, unit="frame", leave=False, disable=not progress) as bar:
         try:
             if _uses_overlay(profile) and not is_image_sequence(scene_files):
-                scene = _read_camera(scene_files, profile, "scene", bar)
+                scene = _read_camera(scene_files, profile, "scene", bar, date_hint=lambda: (
+                    _date_hint(profile, scene_files, src.folder, log)))
             else:
                 scene, clock_problems = _read_scene_without_overlay(
                     scene_files, [probe(f) for f in scene_files], profile, log, src.folder, bar)

@@ -9,7 +9,7 @@ import cv2
 
 from drivelake.ingest.overlay.detect import Proposal, propose, sample_frames
 from drivelake.ingest.overlay.parse import to_mps
-from drivelake.ingest.overlay.reader import field_readers, read_overlay
+from drivelake.ingest.overlay.reader import NO_DATE, field_readers, read_overlay
 from drivelake.ingest.overlay.track import value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import is_image
@@ -55,6 +55,8 @@ def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
     if values["clock"] is not None and spec.date_box_px:
         date = values.get("date")
         values["clock"] = dt.datetime.combine(date, values["clock"].time()) if date else None
+    elif values["clock"] is not None and values["clock"].date() == NO_DATE:
+        values["clock"] = None  # a time of day and no date: not a time on its own
     return [_record(0, values, spec)]
 
 

@@ -17,10 +17,11 @@ from drivelake.ingest.overlay.track import FieldTracker, Run, value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import Frame, VideoError, is_image, iter_frames, probe
 
-_NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
+NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
 # of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
 # ~0.15 of it; a colon's dots ~0.35 apart stay apart)
 SEGMENT_GAP_SHARE: Final = 0.2
+_HALF_DAY: Final = dt.timedelta(hours=12)
 RETRY_MIN_SCORE: Final = 0.6  # a second read less sure than this is noise made into text
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
 MIN_RUN_FPS: Final = 10.0
@@ -46,18 +47,37 @@ class OverlayRead:
     def n_frames(self) -> int:
         return len(self.pts_s)
 
-    def overlay_times(self) -> list[dt.datetime | None]:
-        """What the overlay's clock (and date) show on each frame, as naive local datetimes."""
+    def time_only(self) -> bool:
+        """Whether the overlay shows a time of day and no date (no date box, none in the text)."""
+        return not self.date_runs and any(
+            r.value is not None and r.value.date() == NO_DATE for r in self.clock_runs)
+
+    def first_time_of_day(self) -> dt.time | None:
+        return next((r.value.time() for r in self.clock_runs if r.value is not None), None)
+
+    def overlay_times(self, on_date: dt.date | None = None) -> list[dt.datetime | None]:
+        """What the overlay's clock (and date) show on each frame, as naive local datetimes.
+
+        A time-only overlay's times fall on `on_date` (the next day after midnight); without
+        it they are None.
+        """
         clocks = value_per_frame(self.clock_runs, self.n_frames)
         dates = value_per_frame(self.date_runs, self.n_frames) if self.date_runs else None
         out: list[dt.datetime | None] = []
+        last: dt.datetime | None = None
         for i, run in enumerate(clocks):
             value = run.value if run else None
             if value is not None and dates is not None:
                 date_run = dates[i]
                 value = (dt.datetime.combine(date_run.value, value.time())
                          if date_run and date_run.value else None)
+            elif value is not None and value.date() == NO_DATE:
+                value = None if on_date is None else dt.datetime.combine(on_date, value.time())
+                if value is not None and last is not None and value < last - _HALF_DAY:
+                    value += dt.timedelta(days=1)  # past midnight
+                    on_date = value.date()
             out.append(value)
+            last = value or last
         return out
 
 
@@ -87,7 +107,7 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object]):
 
 
 def _clock_reader(spec: OverlaySpec) -> Callable:
-    fallback = _NO_DATE if spec.date_box_px else None
+    fallback = NO_DATE  # the date from its own box, or from elsewhere (a time-only overlay)
     return lambda crop: _recognised(
         crop, lambda text: parse_clock(text, spec.date_order, fallback_date=fallback).value)
 

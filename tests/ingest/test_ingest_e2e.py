@@ -253,6 +253,29 @@ def _overlay_video(path: Path, n: int, blank: range) -> None:
     return lay
 
 
+def test_a_time_only_overlay_takes_its_date_from_start_utc(tmp_path):
+    """The clock box holds the time of day and no date (as on many action cameras); the date
+    comes from the drive folder's start_utc.txt, the seconds from the overlay's ticks."""
+    drive = tmp_path / "src" / "P01" / "d1"
+    drive.mkdir(parents=True)
+    lay = _overlay_video(drive / "scene.mp4", 90, range(0))
+    box = "[" + ", ".join(map(str, lay.clock_box_px)) + "]"
+    (tmp_path / "src" / "P01" / "profile.toml").write_text(f"""time_zone = "Europe/Paris"
+[scene]
+size_px = [480, 270]
+[scene.overlay]
+clock_box_px = {box}
+""")
+    (drive / "start_utc.txt").write_text("2026-05-04T06:59:58Z\n")  # 2 s early, 08:59:58 local
+    code, _, err = _run(tmp_path / "src", tmp_path / "lake")
+    assert code == 0, err
+    con = connect(tmp_path / "lake")
+    start, evidence = con.execute("SELECT start_utc, clock_evidence FROM drives").fetchone()
+    # the overlay shows 09:00:00 local from 0.4 s into its first second
+    assert start.isoformat().startswith("2026-05-04T07:00:00")
+    assert "no date: 2026-05-04 from start_utc" in evidence
+
+
 def test_unreadable_overlay_stretch_is_flagged_and_the_clock_bridges_it(tmp_path):
     drive = tmp_path / "src" / "P01" / "d1"
     drive.mkdir(parents=True)
