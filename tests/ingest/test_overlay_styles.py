@@ -19,11 +19,10 @@ from drivelake.sim.overlay import CAMERA_STYLES
 from drivelake.warehouse import Lake, connect
 
 SIZE = (960, 540)
-# found wanting, measured (benchmarks.overlay_styles): on seven-segment corner panels the text
-# detector does not read the small 'MPH' beside the digits (no speed box), and the time's box
-# takes in the date stacked above it; with the simulator's own boxes it reads 100%
-NOT_YET = {"segments_corners": "seven-segment corner panels: no speed box proposed, and the "
-                               "clock box takes in the stacked date"}
+# found wanting, measured (benchmarks.overlay_styles): on stacked seven-segment corner panels
+# the time reads ':::59:S' on the sample frames and its word box overlaps the date's, so no
+# clock box of its own is proposed; with the simulator's own boxes it reads 100%
+NOT_YET = {"segments_corners": "stacked seven-segment panel: no clock box of its own proposed"}
 
 
 @pytest.mark.parametrize("name", [
