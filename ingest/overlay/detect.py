@@ -163,13 +163,13 @@ def _beside(w: Word, words: list[Word], left: bool, pattern: re.Pattern[str]) ->
     """The nearest word on `w`'s line to its left (or right) whose text matches `pattern`,
     within RUN_GAP_HEIGHTS * 3 text heights."""
     reach = 3 * RUN_GAP_HEIGHTS * (w.y1_px - w.y0_px)
-    if left:
-        near = [o for o in words if o is not w and _same_line(o, w) and o.x1_px <= w.x0_px
-                and w.x0_px - o.x1_px <= reach and pattern.match(o.text.strip().upper())]
-        return max(near, key=lambda o: o.x1_px, default=None)
-    near = [o for o in words if o is not w and _same_line(o, w) and o.x0_px >= w.x1_px
-            and o.x0_px - w.x1_px <= reach and pattern.match(o.text.strip().upper())]
-    return min(near, key=lambda o: o.x0_px, default=None)
+
+    def gap(o: Word) -> float:
+        return w.x0_px - o.x1_px if left else o.x0_px - w.x1_px
+
+    near = [o for o in words if o is not w and _same_line(o, w) and 0 <= gap(o) <= reach
+            and pattern.match(o.text.strip().upper())]
+    return min(near, key=gap, default=None)
 
 
 def _below(label: Word, words: list[Word]) -> Word | None:

@@ -5,9 +5,9 @@ frame, over the most-changed character-sized square and only on pixels that were
 frames before, stays below a noise-adaptive threshold: one changed digit in a long field still
 counts, the scene moving behind the text does not); one settled frame per run is recognised and
 neighbouring runs that read the same are merged. Where the reading changes, the boundary is
-refined to the first frame whose crop has moved noticeably from the old text toward the new
-one: video encoders often show the new digits as a faint ghost over the old ones for a frame,
-and that frame already belongs to the new second.
+refined: a last frame of the old run that shows more of the new text than of the old, and
+jumped toward it from the frame before, goes to the new run (video encoders often show the new
+digits as a ghost over the old ones for a frame, and that frame belongs to the new second).
 
 Memory is bounded: only a few crops per open run are kept, never the video.
 """
@@ -66,15 +66,14 @@ def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None =
                  diff: np.ndarray | None = None) -> float:
     """Largest mean |difference| over a character-sized square (side half the crop's height).
 
-    With `steady` (pixels unchanged over the last frames: text, outline, band; uint8 0/255 or
-    bool), only those count, less STEADY_GRAY of noise: the scene moving behind outlined text
+    With `steady` (uint8 0/255: pixels unchanged over the last frames: text, outline, band),
+    only those count, less STEADY_GRAY of noise: the scene moving behind outlined text
     or through a translucent band is not a change of the field, a lit segment turning off is.
     `diff`: |crop - prev| where the caller has it already.
     """
     diff = cv2.absdiff(crop, prev) if diff is None else diff
     if steady is not None:
-        mask = steady if steady.dtype == np.uint8 else steady.astype(np.uint8) * 255
-        diff = cv2.bitwise_and(cv2.LUT(diff, _LESS_NOISE_LUT), mask)
+        diff = cv2.bitwise_and(cv2.LUT(diff, _LESS_NOISE_LUT), steady)
     side = max(2, min(crop.shape[0], crop.shape[1]) // 2)
     blurred = cv2.boxFilter(diff, cv2.CV_32F, (side, side), borderType=cv2.BORDER_CONSTANT)
     return float(cv2.minMaxLoc(blurred)[1])

@@ -91,3 +91,22 @@ def test_a_drive_without_a_log_gets_its_waypoints_from_the_overlay(tmp_path):
     shown = {(f["shown_lat_deg"], f["shown_lon_deg"]) for f in truth}
     assert len(rows) >= 3 and {r[2] for r in rows} == {"overlay"}
     assert {(r[0], r[1]) for r in rows} <= shown
+
+
+def test_a_time_only_overlay_is_dated_and_rolls_over_midnight():
+    import numpy as np
+
+    from drivelake.ingest.overlay.reader import NO_DATE, OverlayRead
+    from drivelake.ingest.overlay.track import Run
+
+    def at(h, m, s):
+        return dt.datetime.combine(NO_DATE, dt.time(h, m, s))
+
+    read = OverlayRead(np.arange(4) / 30.0, np.zeros(4, np.int16), 480, 270,
+                       [Run(0, 1, at(23, 59, 59)), Run(2, 3, at(0, 0, 0))], None, None,
+                       "km/h", 2)
+    assert read.time_only()
+    assert read.overlay_times() == [None] * 4  # no date to give it
+    day = dt.date(2026, 5, 4)
+    assert read.overlay_times(day) == [dt.datetime(2026, 5, 4, 23, 59, 59)] * 2 + [
+        dt.datetime(2026, 5, 5, 0, 0, 0)] * 2

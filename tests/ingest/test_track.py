@@ -89,3 +89,13 @@ def test_ghost_alpha_measures_progress_from_old_to_new():
     assert ghost_alpha(old, old, new) == 0.0
     assert abs(ghost_alpha(new, old, new) - 1.0) < 1e-6
     assert 0.4 < ghost_alpha(mid, old, new) < 0.6
+
+
+def test_only_steady_pixels_count_as_a_change():
+    prev = np.full((H, W), 40, np.uint8)
+    crop = prev.copy()
+    crop[:, 60:] = 200  # the scene behind the text changed
+    steady = np.full((H, W), 255, np.uint8)
+    steady[:, 60:] = 0  # ... where pixels had not been steady
+    assert block_change(crop, prev) > 100
+    assert block_change(crop, prev, steady) == 0.0
