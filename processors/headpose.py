@@ -144,7 +144,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 2
+    version: ClassVar[int] = 3
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -152,8 +152,8 @@ class Headpose(Processor):
         "pose_backend": "whenet", "pose_model_path": "", "face_backend": "centerface",
         "face_model_path": "", "face_class_id": 0,
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
-        "yaw_sign": 1.0, "every_n_frames": 1, "offset_min_speed_mps": 8.0,
-        "offset_min_frames": 30}
+        "smooth_frames": 5, "yaw_sign": 1.0, "every_n_frames": 1,
+        "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
 
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
@@ -177,12 +177,41 @@ class Headpose(Processor):
             offset = forward_offset_deg(raw, np.nan_to_num(speed, nan=0.0),
                                         float(self.params["offset_min_speed_mps"]),
                                         int(self.params["offset_min_frames"]))
-            for row in self.rows:
+            steady = median_track_deg(raw, int(self.params["smooth_frames"]))
+            for row, yaw_raw in zip(self.rows, steady, strict=True):
                 row["yaw_offset_deg"] = offset
                 row["yaw_deg"] = (None if row["yaw_raw_deg"] is None
-                                  else wrap_deg(row["yaw_raw_deg"] - offset))
+                                  else wrap_deg(float(yaw_raw) - offset))
         rows = interpolated(self.rows, int(self.params["every_n_frames"]))
         return {"headpose": self.rows_table("headpose", rows)}
+
+
+def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:
+    """Yaw per estimated frame with single-frame flips removed: the running median over
+    `window` frames (centred, odd; 1 = unchanged) within each run of frames that have an angle
+    (NaN breaks a run and stays NaN). Each window's angles are taken relative to their
+    circular mean, so a window across the +-180 seam is a median of neighbours, not of
+    opposites.
+
+    A head scan is smooth at 30 fps (a 90 deg turn takes ~0.5 s), so a median over 5 frames
+    keeps its shape and peak while a frame the model reads 180 deg off, or a momentary
+    glasses glare, is outvoted.
+    """
+    out = np.asarray(yaw_deg, np.float64).copy()
+    half = max(window, 1) // 2
+    if half == 0:
+        return out
+    finite = np.isfinite(out)
+    edges = np.flatnonzero(np.diff(np.r_[False, finite, False].astype(int)))
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        padded = np.radians(np.pad(out[start:stop], half, constant_values=np.nan))
+        windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+        centre = np.arctan2(np.nanmean(np.sin(windows), axis=1),
+                            np.nanmean(np.cos(windows), axis=1))[:, None]
+        relative = np.angle(np.exp(1j * (windows - centre)))
+        out[start:stop] = np.degrees(np.angle(np.exp(
+            1j * (np.nanmedian(relative, axis=1) + centre[:, 0]))))
+    return out
 
 
 def wrap_deg(angle_deg: float) -> float:

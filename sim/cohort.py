@@ -6,6 +6,7 @@ import csv
 import datetime as dt
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Final
@@ -15,6 +16,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from pyproj import Geod
 
+from drivelake.sim.cabin import MOUNTS, draw_driver
 from drivelake.sim.drive import DriveSpec, planned_drive, profile_toml, write_drive
 from drivelake.sim.osm_world import OsmWorld, add_drive, write_osm
 from drivelake.sim.overlay import CAMERA_STYLES
@@ -28,6 +30,7 @@ REGIONS: Final = (("America/New_York", (42.3601, -71.0589)),
                   ("America/Los_Angeles", (37.7749, -122.4194)),
                   ("Europe/London", (51.5072, -0.1276)))
 CAMERAS: Final = tuple(CAMERA_STYLES.values())
+CABIN_MOUNTS: Final = tuple(MOUNTS)
 MARK_ERROR_M: Final = 3.0
 GEOD: Final = Geod(ellps="WGS84")
 MAP_NAME: Final = "map.osm"  # the simulated world as OpenStreetMap (sim.osm_world)
@@ -56,6 +59,10 @@ def drive_specs(participants: int, drives: int, rng: np.random.Generator, size: 
         zone, (lat0, lon0) = REGIONS[p % len(REGIONS)]
         pid = f"P{p + 1:02d}"
         vehicle = draw_vehicle(np.random.default_rng([seed, 11, p]), chosen)  # its own stream
+        # P01-P03 keep the windscreen camera of earlier cohorts; later ones take mounts in turn
+        vehicle = replace(vehicle, cabin_mount=CABIN_MOUNTS[p % len(CABIN_MOUNTS)] if p >= 3
+                          else "windscreen")
+        driver = draw_driver(np.random.default_rng([seed, 14, p]), p)
         habit = GROUP_HABITS[groups[pid]][0] if pid in groups else ScanHabit()
         day = dt.datetime(2026, 5, 4, 7, 30) + dt.timedelta(days=int(rng.integers(0, 20)))
         for d in range(drives):
@@ -67,7 +74,7 @@ def drive_specs(participants: int, drives: int, rng: np.random.Generator, size: 
             specs.append(DriveSpec(pid, f"drive_{d + 1:02d}", start, zone, duration_s, fps, size,
                                    style, route,
                                    int(rng.integers(0, 2**31)), segment_s, chosen, vehicle,
-                                   habit))
+                                   habit, driver))
     return specs
 
 

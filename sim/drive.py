@@ -18,7 +18,7 @@ import numpy as np
 
 from drivelake.media.encode import H264Writer
 from drivelake.sim import overlay
-from drivelake.sim.cabin import CabinRenderer
+from drivelake.sim.cabin import MOUNTS, CabinRenderer, Driver, cabin_light_of, quantised_deg
 from drivelake.sim.lighting import lighting_for
 from drivelake.sim.optics import windscreen_for
 from drivelake.sim.presets import PRESETS, Preset
@@ -65,6 +65,7 @@ class DriveSpec:
     vehicle: Vehicle = field(
         default_factory=lambda: draw_vehicle(np.random.default_rng(0), PRESETS["easy"]))
     scan_habit: ScanHabit = ScanHabit()
+    driver: Driver = Driver()
 
     @property
     def cabin_size(self) -> tuple[int, int]:
@@ -189,11 +190,19 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     red_until = {x.mark_id: halt[1] + 1 for x in motion.intersections
                  if x.control == "traffic_light" and (halt := halt_at(motion, x))}
     cabin_rng = np.random.default_rng([spec.seed, 2])  # the cabin's own stream
-    motion = replace(motion, yaw_deg=head_yaw_track(cabin_rng, motion, spec.scan_habit))
-    pitch_deg = head_pitch_track(np.random.default_rng([spec.seed, 8]), motion.t_s)
-    camera_offset_deg = float(cabin_rng.uniform(*spec.preset.camera_offset_deg))
+    # the truth is the pose drawn: on the cabin renderer's grid
+    motion = replace(motion, yaw_deg=quantised_deg(
+        head_yaw_track(cabin_rng, motion, spec.scan_habit)))
+    pitch_deg = quantised_deg(head_pitch_track(np.random.default_rng([spec.seed, 8]), motion.t_s))
+    mount = MOUNTS[spec.vehicle.cabin_mount]
+    # a windscreen camera's bearing is the preset's (0 for `easy`); other mounts have their own
+    offset_range = (spec.preset.camera_offset_deg if mount.name == "windscreen"
+                    else mount.offset_deg)
+    camera_offset_deg = float(cabin_rng.uniform(*offset_range))
+    cabin_light = cabin_light_of(lighting.name)
     cabin_r = CabinRenderer(*spec.cabin_size, cabin_rng, camera_offset_deg,
-                            float(cabin_rng.uniform(*spec.preset.cabin_light)))
+                            float(cabin_rng.uniform(*spec.preset.cabin_light)), spec.driver.look,
+                            mount.tilt_deg, cabin_light, spec.driver.seat_shift)
     scene_lay = overlay.layout(*spec.scene_size, spec.style)
     cabin_lay = overlay.layout(*spec.cabin_size, spec.style)
     speeds = shown_speeds(motion, spec)
@@ -248,6 +257,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
              "n_frames": motion.n_frames, "time_zone": spec.time_zone,
              "dist_m": float(motion.odometer_m[-1]), "date_order": spec.style.date_order,
              "speed_unit": spec.style.speed_unit, "cabin_yaw_offset_deg": camera_offset_deg,
+             "cabin_mount": mount.name, "cabin_light": cabin_light,
+             "driver_face": spec.driver.look.face,
              "lighting": lighting.name, "camera_height_m": camera.height_m,
              "hfov_deg": camera.hfov_deg, "horizon_row_px": camera.horizon_px,
              "hood_row_px": camera.hood_row_px, "speed_lag_s": spec.vehicle.speed_lag_s,

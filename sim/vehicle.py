@@ -38,6 +38,7 @@ class Vehicle:
     hood_ground_m: float  # the nearest ground seen over the hood, ahead of the camera
     speed_lag_s: float
     crf: int  # H.264 quality of the recordings (higher: more compression)
+    cabin_mount: str = "windscreen"  # where the driver camera sits (sim.cabin.MOUNTS)
 
     def scene_camera(self, size: tuple[int, int]) -> SceneCamera:
         """The camera at this frame size; its hood edge is the row of the nearest ground seen."""

@@ -2,33 +2,48 @@
 
 -- A scan: |yaw| beyond scan_yaw_threshold_deg on >= scan_min_frames consecutive cabin frames
 -- on one side, until it returns inside the threshold. A compound scan (the head moves away
--- again before coming back) is one scan whose magnitude is its peak.
+-- again before coming back) is one scan whose magnitude is its peak. Cabin frames without a
+-- pose (no row, or a NULL yaw) do not end a scan: the scan runs on across them, and
+-- `unmeasured_frames` counts them with `peak_unmeasured` true, since its true peak may lie
+-- there (the peak given is the largest measured). Drives without head pose have no scans.
 CREATE OR REPLACE VIEW head_scans AS
-WITH f AS (
-    SELECT h.participant_id, h.drive_id, h.frame, c.ts_utc, h.yaw_deg,
+WITH c AS (
+    SELECT c.participant_id, c.drive_id, c.frame, c.ts_utc, h.yaw_deg,
            CASE WHEN h.yaw_deg > param('scan_yaw_threshold_deg') THEN 1
-                WHEN h.yaw_deg < -param('scan_yaw_threshold_deg') THEN -1 ELSE 0 END AS side
-    FROM headpose h
-    JOIN frames c ON c.participant_id = h.participant_id AND c.drive_id = h.drive_id
-     AND c.camera = 'cabin' AND c.frame = h.frame
-    WHERE h.yaw_deg IS NOT NULL
+                WHEN h.yaw_deg < -param('scan_yaw_threshold_deg') THEN -1
+                WHEN h.yaw_deg IS NOT NULL THEN 0 END AS side
+    FROM frames c
+    LEFT JOIN headpose h ON h.participant_id = c.participant_id AND h.drive_id = c.drive_id
+     AND h.frame = c.frame
+    WHERE c.camera = 'cabin'
+      AND EXISTS (SELECT 1 FROM headpose x
+                  WHERE x.participant_id = c.participant_id AND x.drive_id = c.drive_id)
+), sided AS (  -- each side's frames: beyond it, or unmeasured
+    SELECT c.*, s.scan_side
+    FROM c JOIN (VALUES (1), (-1)) s(scan_side) ON c.side = s.scan_side OR c.side IS NULL
 ), runs AS (
-    SELECT *, frame - row_number() OVER (PARTITION BY participant_id, drive_id, side
+    SELECT *, frame - row_number() OVER (PARTITION BY participant_id, drive_id, scan_side
                                          ORDER BY frame) AS island
-    FROM f WHERE side != 0
+    FROM sided
 ), scans AS (
-    SELECT participant_id, drive_id, side, min(frame) AS start_frame, max(frame) AS end_frame,
-           min(ts_utc) AS start_ts_utc, max(ts_utc) AS end_ts_utc,
+    SELECT participant_id, drive_id, scan_side AS side,
+           min(frame) FILTER (WHERE side IS NOT NULL) AS start_frame,
+           max(frame) FILTER (WHERE side IS NOT NULL) AS end_frame,
+           min(ts_utc) FILTER (WHERE side IS NOT NULL) AS start_ts_utc,
+           max(ts_utc) FILTER (WHERE side IS NOT NULL) AS end_ts_utc,
            arg_max(frame, abs(yaw_deg)) AS peak_frame, arg_max(ts_utc, abs(yaw_deg)) AS peak_ts_utc,
-           arg_max(yaw_deg, abs(yaw_deg)) AS peak_yaw_deg, count(*) AS n_frames
-    FROM runs GROUP BY participant_id, drive_id, side, island
-    HAVING count(*) >= param('scan_min_frames')
+           arg_max(yaw_deg, abs(yaw_deg)) AS peak_yaw_deg,
+           count(*) FILTER (WHERE side IS NOT NULL) AS n_frames,
+           count(*) FILTER (WHERE side IS NULL) AS unmeasured_frames
+    FROM runs GROUP BY participant_id, drive_id, scan_side, island
+    HAVING count(*) FILTER (WHERE side IS NOT NULL) >= param('scan_min_frames')
 )
 SELECT participant_id, drive_id,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY start_frame) AS scan_id,
        CASE WHEN side > 0 THEN 'left' ELSE 'right' END AS direction,
        start_frame, peak_frame, end_frame, start_ts_utc, peak_ts_utc, end_ts_utc,
-       peak_yaw_deg, epoch(end_ts_utc) - epoch(start_ts_utc) AS duration_s
+       peak_yaw_deg, epoch(end_ts_utc) - epoch(start_ts_utc) AS duration_s,
+       n_frames, unmeasured_frames, unmeasured_frames > 0 AS peak_unmeasured
 FROM scans;
 
 -- Scans around each visit's entry, by the scan's peak: in the approach zone (approach_zone_m
@@ -41,7 +56,7 @@ WITH probes AS (
     FROM odometer_at_or_before('probes', true) WHERE at_dist_m IS NOT NULL
 ), zoned AS (
     SELECT b.visit_id, p.scan_id, p.direction, p.peak_yaw_deg, p.duration_s, p.start_ts_utc,
-           p.peak_ts_utc,
+           p.peak_ts_utc, p.peak_unmeasured,
            p.peak_dist_m >= b.entry_dist_m - param('approach_zone_m')
                AND p.peak_dist_m < b.entry_dist_m AS in_approach,
            p.peak_ts_utc BETWEEN b.entry_ts_utc AND b.exit_ts_utc AS in_bounds,

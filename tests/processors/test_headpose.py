@@ -216,3 +216,21 @@ def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
     assert len(rows) == 6 and {r["pose_source"] for r in rows} == {"crop"}
     assert all(r["yaw_deg"] is None and r["pitch_deg"] is None and not r["face_found"]
                for r in rows)
+
+
+def test_the_median_track_outvotes_single_frame_flips_and_keeps_a_scan_and_its_gaps():
+    from drivelake.processors.headpose import median_track_deg
+
+    scan = np.r_[np.linspace(0, 90, 31), np.linspace(87, 0, 30)]  # 3 deg a frame: 90 deg/s
+    flipped = scan.copy()
+    flipped[[10, 40]] += 180.0  # the model read the back of the head as its front, twice
+    got = median_track_deg(flipped, 5)
+    np.testing.assert_allclose(got, scan, atol=3.0 + 1e-9)  # the peak loses <= one step
+    assert got.max() >= 87.0
+    seam = median_track_deg(np.array([170.0, 178.0, -176.0, 179.0, -170.0, -165.0]), 5)
+    assert (np.abs(seam) > 165).all()  # medians across the +-180 seam, not through 0
+    assert (np.abs((np.diff(seam) + 180) % 360 - 180) < 10).all()
+    gaps = np.array([10.0, np.nan, 20.0, 22.0, 24.0])
+    got = median_track_deg(gaps, 5)
+    assert np.isnan(got[1]) and got[0] == 10.0 and got[3] == 22.0  # runs apart, NaN stays
+    np.testing.assert_array_equal(median_track_deg(flipped, 1), flipped)

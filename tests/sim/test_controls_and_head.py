@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drivelake.sim.cabin import CabinRenderer
-from drivelake.sim.head import render_head
+from drivelake.sim.head import FACES, Look, head_mesh, projected, render_head, rotation
 from drivelake.sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
 from drivelake.sim.truth import entry_exit, signage_box_rows
 from drivelake.sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
@@ -82,23 +82,33 @@ def test_controls_follow_the_halts():
     assert {x.control for x in got if not x.halts} == {"traffic_light", "none"}
 
 
-def _face_centre_x(image: np.ndarray, mask: np.ndarray) -> float:
-    """Column centroid of the head's bright (skin) pixels."""
-    bright = mask & (image.mean(axis=2) > np.percentile(image[mask].mean(axis=1), 60))
-    return float(np.nonzero(bright)[1].mean())
+NOSE_TIP = 1  # MediaPipe's landmark
 
 
+def _nose_px(yaw_deg: float, pitch_deg: float = 0.0, look: Look = Look()) -> np.ndarray:
+    return projected(head_mesh(look).vertices[NOSE_TIP:NOSE_TIP + 1],
+                     rotation(yaw_deg, pitch_deg), 200)[0][0]
+
+
+@pytest.mark.parametrize("face", FACES)
 @pytest.mark.parametrize("yaw_deg", [30.0, 60.0])
-def test_a_head_turned_to_the_drivers_left_shows_its_face_to_image_right(yaw_deg):
-    front = _face_centre_x(*render_head(200, 0.0))
-    left = _face_centre_x(*render_head(200, yaw_deg))
-    right = _face_centre_x(*render_head(200, -yaw_deg))
-    assert left > front + 5 > right + 10
+def test_a_head_turned_to_the_drivers_left_shows_its_nose_to_image_right(face, yaw_deg):
+    look = Look(face)
+    front, left, right = (_nose_px(y, look=look) for y in (0.0, yaw_deg, -yaw_deg))
+    assert left[0] > front[0] + 20 > right[0] + 40
+    image, alpha = render_head(200, yaw_deg, look=look)
+    x, y = np.floor(left).astype(int)
+    assert alpha[y, x] > 0.5  # the nose is drawn where it projects (at 60 deg, on the outline)
+
+
+def test_a_raised_chin_shows_the_nose_higher():
+    assert _nose_px(0.0, 20.0)[1] < _nose_px(0.0, 0.0)[1] - 10 < _nose_px(0.0, -20.0)[1] - 20
 
 
 def test_a_turned_away_head_shows_hair_only():
-    image, mask = render_head(200, 180.0)
-    assert image[mask].mean() < 40
+    image, alpha = render_head(200, 180.0)
+    skull = (alpha > 0.5)[:100]  # above the ears: no neck
+    assert image[:100][skull].mean() < 40
 
 
 def test_the_cabin_camera_offset_turns_the_straight_ahead_head():
@@ -164,7 +174,8 @@ def test_a_head_pitched_down_shows_its_face_lower():
     level, mask_level = render_head(200, 0.0, 0.0)
     down, mask_down = render_head(200, 0.0, -20.0)
 
-    def rows(img, m):
+    def rows(img, alpha):
+        m = alpha > 0.5
         bright = img.mean(axis=2) > np.percentile(img[m].mean(axis=1), 60)
         return np.nonzero(m & bright)[0].mean()
 

@@ -12,13 +12,16 @@ from tests.sql.test_evidence import KEYS, _lake, _ran, _write
 from tests.sql.test_visits import DAY, DRIVE, T0
 
 
-def _cabin(lake: Lake, yaw_by_frame: dict[int, float], n: int = 401) -> None:
-    """Cabin frames on the same 10 Hz clock as the scene, and head pose rows."""
+def _cabin(lake: Lake, yaw_by_frame: dict[int, float | None], n: int = 401,
+           rowless: frozenset[int] = frozenset()) -> None:
+    """Cabin frames on the same 10 Hz clock as the scene, and head pose rows (none for the
+    frames in `rowless`; a None yaw is a row without an angle)."""
     scene = lake.read("frames").to_pylist()
     cabin = [{**KEYS, "camera": "cabin", "frame": k, "ts_utc": T0 + dt.timedelta(seconds=k / 10)}
              for k in range(n)]
     lake.write_drive("frames", pa.Table.from_pylist(scene + cabin), "P01", DAY, DRIVE)
-    _write(lake, "headpose", [{"frame": k, "yaw_deg": yaw_by_frame.get(k, 0.0)} for k in range(n)])
+    _write(lake, "headpose", [{"frame": k, "yaw_deg": yaw_by_frame.get(k, 0.0)} for k in range(n)
+                              if k not in rowless])
 
 
 def _yaw(*spans: tuple[int, list[float]]) -> dict[int, float]:
@@ -38,6 +41,17 @@ def test_scans_need_five_frames_past_threshold_and_compound_scans_keep_their_pea
                                            peak_yaw_deg FROM head_scans""").fetchall()
     assert rows == [(1, "left", 10, 10, 17, 30.0), (2, "left", 30, 33, 35, 45.0),
                     (3, "right", 60, 61, 64, -50.0)]
+
+
+def test_a_scan_runs_on_across_frames_without_a_pose_and_is_flagged(tmp_path):
+    lake = _lake(tmp_path)
+    _cabin(lake, _yaw((10, [30, 50, 80, None, None, 70, 40, 25]),  # lost at the peak: one scan
+                      (40, [-30, -40, -45, -40, -30])),  # fully measured
+           rowless=frozenset({90, 91}))  # no rows at all, among frames looking ahead
+    rows = connect(lake).execute("""SELECT direction, start_frame, end_frame, peak_yaw_deg,
+                                           n_frames, unmeasured_frames, peak_unmeasured
+                                    FROM head_scans ORDER BY scan_id""").fetchall()
+    assert rows == [("left", 10, 17, 80.0, 6, 2, True), ("right", 40, 44, -45.0, 5, 0, False)]
 
 
 def test_visit_scans_by_zone_and_the_visit_summary(tmp_path):
