@@ -361,8 +361,9 @@ def step_lines(report: dict[str, Any]) -> list[str]:
     if (sc := report.get("scans")) is not None:
         lines.append("head scans vs truth: " + "; ".join(
             f"{zone} recall {_pct(sc[zone]['recall'])} of {sc[zone]['n_truth']}, precision "
-            f"{_pct(sc[zone]['precision'])} of {sc[zone]['n_estimated']}, peak error "
-            f"{_num(sc[zone]['peak_error_deg_mean'])} deg"
+            f"{_pct(sc[zone]['precision'])} of {sc[zone]['n_estimated']}, peak error median "
+            f"|{_num(sc[zone]['peak_error_deg_median_abs'])}| deg (mean "
+            f"{_num(sc[zone]['peak_error_deg_mean'])})"
             for zone in ("processed", "approach", "inside", "near_entry")))
     return lines
 

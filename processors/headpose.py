@@ -32,6 +32,9 @@ TRACK_MIN_IOU: Final = 0.1
 OFFSET_BIN_DEG: Final = 1.0
 OFFSET_SMOOTH_DEG: Final = 5.0
 OFFSET_SEARCH_DEG: Final = 60.0  # the forward offset is looked for within this of the camera
+# a face seen within this of the camera's axis is centred on the head: its square is the anchor
+ANCHOR_FRONTAL_DEG: Final = 30.0
+ANCHOR_FRAMES: Final = 15  # the anchor is the median of the last this many frontal squares
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -123,6 +126,26 @@ class HeadposeEstimator:
                                                 str(params["pose_model_path"]) or None)
         self.box_scale = float(params["box_scale"])
         self.yaw_sign = float(params["yaw_sign"])
+        self._frontal: list[tuple[int, int, int, int]] = []
+        self._last_yaw_raw_deg: float | None = None
+
+    def _square(self, face: FaceBox, source: str, crop_w_px: int,
+                crop_h_px: int) -> tuple[int, int, int, int]:
+        """The pose model's square: around the face box while the face is seen; once it is
+        lost (`tracked`), the anchored head square instead of the last face box.
+
+        A face box slides toward the side the head turns to and narrows to a profile before
+        the detector loses it; the head itself stays where it was. The square taken while
+        the face was frontal to the camera (the median of the last few) keeps the whole head,
+        ears, hair and the back of the neck, in the pose model's view through a wide scan.
+        """
+        square = square_box(face, self.box_scale, crop_w_px, crop_h_px)
+        last = self._last_yaw_raw_deg
+        if source == "face" and last is not None and abs(last) <= ANCHOR_FRONTAL_DEG:
+            self._frontal = [*self._frontal[-(ANCHOR_FRAMES - 1):], square]
+        if source == "tracked" and self._frontal:
+            return tuple(int(v) for v in np.median(np.array(self._frontal), axis=0))
+        return square
 
     def estimate(self, bgr: np.ndarray) -> dict[str, Any]:
         """The pose, or no angle at all (`crop`: no face seen yet, e.g. an empty seat): a pose
@@ -130,7 +153,7 @@ class HeadposeEstimator:
         x0, y0, x1, y1 = self.crop
         crop = enhance(bgr[y0:y1, x0:x1], self.clahe)
         face, source = self.tracker.box(crop)
-        bx0, by0, bx1, by1 = square_box(face, self.box_scale, x1 - x0, y1 - y0)
+        bx0, by0, bx1, by1 = self._square(face, source, x1 - x0, y1 - y0)
         box = {"x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
                "x1_px": float(x0 + bx1), "y1_px": float(y0 + by1),
                "face_found": source == "face", "pose_source": source}
@@ -138,6 +161,7 @@ class HeadposeEstimator:
             return {"yaw_raw_deg": None, "pitch_deg": None, "roll_deg": None, "score": None,
                     **box}
         pose = self.pose.estimate(crop[by0:by1, bx0:bx1])
+        self._last_yaw_raw_deg = self.yaw_sign * pose.yaw_deg
         return {"yaw_raw_deg": self.yaw_sign * pose.yaw_deg, "pitch_deg": pose.pitch_deg,
                 "roll_deg": pose.roll_deg, "score": pose.score, **box}
 

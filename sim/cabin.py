@@ -4,9 +4,11 @@ Where the camera is mounted (`Mount`) decides how a driver looking straight ahea
 from the windscreen centre he is turned toward his left and seen a little from above, from the
 driver's A-pillar turned toward his right and from higher, from the dash almost frontal and
 from below. The head is rendered at its yaw/pitch seen through the mount; the truth stays
-relative to the driver's straight-ahead. Cabin light: daylight in colour, dusk dim and warm
-with more sensor noise, night in infrared grey with the camera's own illuminator lighting the
-face and a dark cabin behind it.
+relative to the driver's straight-ahead. Cabin light: daylight in colour; dusk warm and a
+little dim, the camera's auto-exposure having raised its gain, so with twice the sensor noise;
+night in infrared grey with the camera's own illuminator lighting the face and a dark cabin
+behind it. Skin reflects near infrared much alike whatever its visible tone, so an infrared
+face is drawn from the light-skinned texture.
 
 Poses are rendered on a 0.5 deg grid and the renders kept (`POSE_STEP_DEG`): a driver holds
 still most of the time, so most frames reuse a render. The drive quantises its truth track to
@@ -16,7 +18,7 @@ the same grid, so the truth is the pose drawn.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Final
 
 import cv2
@@ -27,6 +29,7 @@ from drivelake.sim.head import FACES, Look, render_head, rotation
 HEAD_CENTRE: Final = (0.42, 0.40)  # shares of the frame: where the profile's head crop is
 HEAD_SIZE_H: Final = 0.42  # render square side as a share of the frame height
 SENSOR_NOISE: Final = {"day": 3.0, "dusk": 6.0, "ir": 5.0}
+DUSK_GAIN: Final = 0.8  # what auto-exposure leaves of the daylight level
 NOISE_FRAMES: Final = 7  # sensor noise cycles through this many precomputed fields
 POSE_STEP_DEG: Final = 0.5
 CACHE_RENDERS: Final = 1500
@@ -130,7 +133,8 @@ class CabinRenderer:
             self._renders.move_to_end(key)
             return self._renders[key]
         light = IR_LIGHT if self.mode == "ir" else (0.3, -0.45, -0.85)
-        image, alpha = render_head(self._size, *key, look=self.look, view=self._view,
+        look = replace(self.look, dark_skin=False) if self.mode == "ir" else self.look
+        image, alpha = render_head(self._size, *key, look=look, view=self._view,
                                    light_dir=light, ambient=0.3 if self.mode == "ir" else 0.45)
         if self.mode == "ir":  # skin and hair reflect near infrared: a bright grey face
             image = np.repeat(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)[..., None] * 1.15, 3, -1)
@@ -150,7 +154,7 @@ class CabinRenderer:
         region = frame[y0:y0 + s, x0:x0 + s]
         region[:] = region * (1 - alpha) + head * alpha
         self._count += 1
-        gain = self.light * (0.55 if self.mode == "dusk" else 1.0)
+        gain = self.light * (DUSK_GAIN if self.mode == "dusk" else 1.0)
         noisy = frame * gain + self._noise[self._count % NOISE_FRAMES]
         if self.mode == "ir":
             noisy = np.repeat(noisy.mean(axis=2, keepdims=True), 3, axis=2)

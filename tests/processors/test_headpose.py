@@ -234,3 +234,19 @@ def test_the_median_track_outvotes_single_frame_flips_and_keeps_a_scan_and_its_g
     got = median_track_deg(gaps, 5)
     assert np.isnan(got[1]) and got[0] == 10.0 and got[3] == 22.0  # runs apart, NaN stays
     np.testing.assert_array_equal(median_track_deg(flipped, 1), flipped)
+
+
+def test_a_lost_face_hands_the_pose_model_the_head_square_anchored_while_frontal():
+    from drivelake.processors.headpose import HeadposeEstimator
+
+    estimator = HeadposeEstimator.__new__(HeadposeEstimator)
+    estimator.box_scale, estimator._frontal, estimator._last_yaw_raw_deg = 1.5, [], 0.0
+    frontal = FaceBox(40.0, 40.0, 80.0, 90.0, 0.9)
+    assert estimator._square(frontal, "face", 200, 200) == square_box(frontal, 1.5, 200, 200)
+    profile = FaceBox(90.0, 45.0, 110.0, 90.0, 0.9)  # slid toward the turn and narrowed
+    estimator._last_yaw_raw_deg = 80.0  # turned: the face box is the face's own, not an anchor
+    assert estimator._square(profile, "face", 200, 200) == square_box(profile, 1.5, 200, 200)
+    assert estimator._square(profile, "tracked", 200, 200) == square_box(frontal, 1.5, 200, 200)
+    fresh = HeadposeEstimator.__new__(HeadposeEstimator)
+    fresh.box_scale, fresh._frontal, fresh._last_yaw_raw_deg = 1.5, [], 80.0
+    assert fresh._square(profile, "tracked", 200, 200) == square_box(profile, 1.5, 200, 200)

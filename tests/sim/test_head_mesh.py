@@ -61,11 +61,17 @@ def test_drivers_take_every_face_in_both_skin_tones():
     assert all(abs(d.seat_shift) <= 0.04 for d in drivers)
 
 
-def test_an_infrared_cabin_is_grey_and_a_dusk_cabin_darker_than_day():
-    frames = {mode: CabinRenderer(320, 180, np.random.default_rng(0), 0.0, 1.0, Look(), 0.0,
-                                  mode).render(0.0).astype(float) for mode in ("day", "dusk", "ir")}
+def test_an_infrared_cabin_is_grey_and_a_dusk_cabin_darker_and_noisier_than_day():
+    renderers = {mode: CabinRenderer(320, 180, np.random.default_rng(0), 0.0, 1.0, Look(), 0.0,
+                                     mode) for mode in ("day", "dusk", "ir")}
+    frames = {mode: r.render(0.0).astype(float) for mode, r in renderers.items()}
     assert np.abs(frames["ir"][..., 0] - frames["ir"][..., 2]).max() == 0
-    assert frames["dusk"].mean() < 0.6 * frames["day"].mean()
+    assert frames["dusk"].mean() < 0.9 * frames["day"].mean()
+    noise = {m: float(np.std(r.render(0.0) - frames[m])) for m, r in renderers.items()}
+    assert noise["dusk"] > 1.5 * noise["day"]  # auto-exposure's gain: more sensor noise
+    dark = CabinRenderer(320, 180, np.random.default_rng(0), 0.0, 1.0, Look(dark_skin=True), 0.0,
+                         "ir").render(0.0).astype(float)
+    assert np.abs(dark - frames["ir"]).max() == 0  # skin tones alike in near infrared
     with pytest.raises(ValueError, match="cabin light 'night'"):
         CabinRenderer(320, 180, np.random.default_rng(0), mode="night")
 
