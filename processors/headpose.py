@@ -176,7 +176,7 @@ class Headpose(Processor):
         "pose_backend": "whenet", "pose_model_path": "", "face_backend": "centerface",
         "face_model_path": "", "face_class_id": 0,
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
-        "smooth_frames": 5, "yaw_sign": 1.0, "every_n_frames": 1,
+        "smooth_frames": 5, "max_yaw_deg": 150.0, "yaw_sign": 1.0, "every_n_frames": 1,
         "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
 
     @classmethod
@@ -202,10 +202,12 @@ class Headpose(Processor):
                                         float(self.params["offset_min_speed_mps"]),
                                         int(self.params["offset_min_frames"]))
             steady = median_track_deg(raw, int(self.params["smooth_frames"]))
+            limit = float(self.params["max_yaw_deg"])
             for row, yaw_raw in zip(self.rows, steady, strict=True):
                 row["yaw_offset_deg"] = offset
-                row["yaw_deg"] = (None if row["yaw_raw_deg"] is None
-                                  else wrap_deg(float(yaw_raw) - offset))
+                yaw = None if row["yaw_raw_deg"] is None else wrap_deg(float(yaw_raw) - offset)
+                # beyond what a driver's head turns, the model misread the back of the head
+                row["yaw_deg"] = yaw if yaw is not None and abs(yaw) <= limit else None
         rows = interpolated(self.rows, int(self.params["every_n_frames"]))
         return {"headpose": self.rows_table("headpose", rows)}
 
@@ -248,14 +250,16 @@ INTERPOLATED: Final = ("yaw_deg", "yaw_raw_deg", "pitch_deg", "roll_deg", "x0_px
 
 def interpolated(rows: list[dict[str, Any]], every_n: int) -> list[dict[str, Any]]:
     """The estimated rows with the frames skipped between them (`every_n_frames` > 1) filled in
-    where both neighbours saw the head (`face` or `tracked`, at most every_n frames apart):
+    where both neighbours saw the head (`face` or `tracked` with an angle, at most every_n
+    frames apart):
     angles along the shorter way round, the box linearly; `pose_source` 'interpolated', no
     score. Frames next to a `crop` estimate (no head seen) stay without a row."""
     out: list[dict[str, Any]] = []
     for a, b in zip(rows, rows[1:], strict=False):
         out.append(a)
         gap = int(b["frame"]) - int(a["frame"])
-        if gap > every_n or "crop" in (a["pose_source"], b["pose_source"]):
+        if (gap > every_n or "crop" in (a["pose_source"], b["pose_source"])
+                or a["yaw_deg"] is None or b["yaw_deg"] is None):
             continue
         for k in range(1, gap):
             t = k / gap
