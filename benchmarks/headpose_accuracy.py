@@ -9,7 +9,8 @@ straight ahead to 135 deg left, across to 135 deg right and back (yaw relative t
 driver's straight-ahead; a driver starts looking ahead, so the face is seen first). Every
 frame goes through the processor's own path: head crop, CLAHE, face box tracking, the pose
 model, then the median track over `smooth_frames` (3 deg steps are a 90 deg/s scan at 30
-fps). The estimate is referred to the driver's straight-ahead as the pipeline does it, by the
+fps); `max_yaw_deg` is not applied, so every frame's angle counts, a misread included.
+The estimate is referred to the driver's straight-ahead as the pipeline does it, by the
 camera's forward offset: here the median raw yaw over the frames within 3 deg of straight
 ahead. `--set KEY=VALUE` changes a processor parameter. Prints MAE and mean signed error per
 bin over all configurations, overall MAE +- SD and RMSE beside the paper's 6.75 +- 5.0 deg /
