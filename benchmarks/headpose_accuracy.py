@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from drivelake.processors.headpose import Headpose, HeadposeEstimator, median_track_deg, wrap_deg
-from drivelake.sim.cabin import MOUNTS, CabinRenderer
+from drivelake.sim.cabin import MOUNTS, CabinRenderer, head_crop_box
 from drivelake.sim.cli import parse_size
 from drivelake.sim.head import FACES, Look
 
@@ -36,12 +36,6 @@ BIN_DEG = 15.0
 AHEAD_DEG = 3.0
 PAPER = {"mae": 6.75, "sd": 5.0, "rmse": 8.4}
 MOUNT_OFFSET_DEG = {"windscreen": 15.0, "a_pillar": -30.0, "dash": 0.0}
-
-
-def head_crop(width_px: int, height_px: int) -> tuple[int, int, int, int]:
-    """The simulator's profile head crop (sim.drive.profile_toml)."""
-    return (int(width_px * 0.42 - height_px * 0.28), int(height_px * 0.42 - height_px * 0.21),
-            int(width_px * 0.42 + height_px * 0.28), int(height_px * 0.42 + height_px * 0.21))
 
 
 def sweep_deg(step_deg: float) -> np.ndarray:
@@ -61,7 +55,8 @@ def measure(width_px: int, height_px: int, face: str, mount: str, light: str,
                              MOUNT_OFFSET_DEG[mount], 1.0, Look(face), MOUNTS[mount].tilt_deg,
                              light)
     estimator_params = {**Headpose.defaults, **(params or {})}
-    estimator = HeadposeEstimator(estimator_params, head_crop(width_px, height_px))
+    crop = tuple(int(v) for v in head_crop_box(width_px, height_px))
+    estimator = HeadposeEstimator(estimator_params, crop)
     truth = sweep_deg(step_deg)
     rows = [estimator.estimate(renderer.render(float(y))) for y in truth]
     raw = np.array([np.nan if r["yaw_raw_deg"] is None else r["yaw_raw_deg"] for r in rows])

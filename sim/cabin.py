@@ -75,6 +75,14 @@ def draw_driver(rng: np.random.Generator, participant: int) -> Driver:
     return Driver(look, float(rng.uniform(-0.04, 0.04)))
 
 
+def head_crop_box(width_px: int, height_px: int) -> tuple[float, float, float, float]:
+    """The head crop a study team draws around the seated driver's head: 0.56 x 0.42 of the
+    frame height, centred a little below the head (room for a tall or short driver)."""
+    cx, cy = width_px * HEAD_CENTRE[0], height_px * 0.42
+    return (cx - height_px * 0.28, cy - height_px * 0.21, cx + height_px * 0.28,
+            cy + height_px * 0.21)
+
+
 def cabin_light_of(scene_lighting: str) -> str:
     """The cabin camera's mode for the drive's light: night is infrared."""
     return {"day": "day", "dusk": "dusk"}.get(scene_lighting, "ir")

@@ -18,7 +18,14 @@ import numpy as np
 
 from drivelake.media.encode import H264Writer
 from drivelake.sim import overlay
-from drivelake.sim.cabin import MOUNTS, CabinRenderer, Driver, cabin_light_of, quantised_deg
+from drivelake.sim.cabin import (
+    MOUNTS,
+    CabinRenderer,
+    Driver,
+    cabin_light_of,
+    head_crop_box,
+    quantised_deg,
+)
 from drivelake.sim.lighting import lighting_for
 from drivelake.sim.optics import windscreen_for
 from drivelake.sim.presets import PRESETS, Preset
@@ -305,8 +312,7 @@ def profile_toml(spec: DriveSpec) -> str:
     spec sheet's camera values with their errors, a stop-line box drawn by eye."""
     user = user_calibration(np.random.default_rng([spec.seed, 13]), spec.vehicle, spec.scene_size)
     cw, ch = spec.cabin_size
-    head = [cw * 0.42 - ch * 0.28, ch * 0.42 - ch * 0.21,
-            cw * 0.42 + ch * 0.28, ch * 0.42 + ch * 0.21]
+    head = head_crop_box(cw, ch)
     return f"""# drivelake vehicle profile (written by drivelake sim)
 vehicle = "sim {spec.participant_id}"
 time_zone = "{spec.time_zone}"

@@ -286,8 +286,9 @@ def render_head(size_px: int, yaw_deg: float, pitch_deg: float = 0.0, roll_deg: 
     """
     mesh = head_mesh(look)
     n_px = size_px * SUPERSAMPLE
-    r = rotation(yaw_deg, pitch_deg, roll_deg) if view is None else view @ rotation(
-        yaw_deg, pitch_deg, roll_deg)
+    r = rotation(yaw_deg, pitch_deg, roll_deg)
+    if view is not None:
+        r = view @ r
     xy, depth = projected(mesh.vertices, r, n_px)
     normal = mesh.normals @ r.T
     facing = (normal[mesh.triangles].sum(axis=1)[:, 2] < 0.6) | np.isnan(mesh.colour[:, 0])
