@@ -35,7 +35,7 @@ def judge(row: dict[str, str], record: dict[str, object] | None) -> tuple[bool, 
     """(date right, time right, speed right); a field not shown is right when none is read."""
     shown = str(record.get("time") or "") if record else ""
     date_ok = (shown[:10] == row["date"]) if row["date"] else True
-    time_ok = shown[11:19] == row["time"]
+    time_ok = shown.rpartition("T")[2][:8] == row["time"]  # a time-only overlay: no date part
     speed = record.get("speed_mps") if record else None
     if row["speed"]:
         truth_mps = float(row["speed"]) * SPEED_UNITS_MPS[row["unit"]]

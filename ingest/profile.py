@@ -44,6 +44,7 @@ class OverlaySpec:
     date_order: str = "YMD"
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
+    seven_segment: bool = False  # LED-style digits: read with the gaps between segments closed
 
     def boxes(self) -> dict[str, Box]:
         """The boxes the profile gives, by field (clock, date, speed, position)."""
@@ -183,7 +184,7 @@ def _box(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> Box:
 
 def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> OverlaySpec:
     table = _table(path, key, value, (*OVERLAY_BOXES, "date_order", "speed_unit",
-                                      "speed_lag_s"))
+                                      "speed_lag_s", "seven_segment"))
     date_order = str(table.get("date_order", "YMD")).upper()
     if date_order not in DATE_ORDERS:
         raise _fail(path, f"{key}.date_order", f"must be one of {DATE_ORDERS}, got {date_order!r}")
@@ -192,11 +193,15 @@ def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> O
         raise _fail(path, f"{key}.speed_unit",
                     f"must be one of {list(SPEED_UNITS_MPS)}, got {unit!r}")
     lag = _number(path, f"{key}.speed_lag_s", table.get("speed_lag_s", 0.0), 0, 5)
+    segments = table.get("seven_segment", False)
+    if not isinstance(segments, bool):
+        raise _fail(path, f"{key}.seven_segment", f"must be true or false, got {segments!r}")
     boxes = {name: _box(path, f"{key}.{name}", table[name], size)
              for name in OVERLAY_BOXES if name in table}
     if "clock_box_px" not in boxes:
         raise _fail(path, f"{key}.clock_box_px", "missing (the overlay must show the time)")
-    return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=lag)
+    return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=lag,
+                       seven_segment=segments)
 
 
 def _clock(path: Path | str, value: Any) -> ClockSpec:

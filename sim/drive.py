@@ -295,6 +295,7 @@ def _camera_toml(name: str, size: tuple[int, int], style: overlay.OverlayStyle) 
     lay = overlay.layout(*size, style)
     position = (f"position_box_px = {_box(lay.position_box_px)}\n" if lay.position_box_px
                 else "")
+    segments = "seven_segment = true\n" if style.font == "segments" else ""  # LED digits seen
     return f"""[{name}]
 size_px = [{size[0]}, {size[1]}]
 file_glob = "{name}*"
@@ -304,7 +305,7 @@ date_box_px = {_box(lay.date_box_px)}
 speed_box_px = {_box(lay.speed_box_px)}
 {position}date_order = "{style.date_order}"
 speed_unit = "{style.speed_unit}"
-"""
+{segments}"""
 
 
 def profile_toml(spec: DriveSpec) -> str:

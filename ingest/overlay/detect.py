@@ -19,7 +19,13 @@ import numpy as np
 
 from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.ocr import Word
-from drivelake.ingest.overlay.parse import UNIT_RE, overlay_text, parse_position, unit_of
+from drivelake.ingest.overlay.parse import (
+    UNIT_RE,
+    overlay_text,
+    parse_position,
+    seven_segment_ones,
+    unit_of,
+)
 from drivelake.ingest.profile import OVERLAY_BOXES, OverlaySpec
 from drivelake.media.video import is_image, iter_frames, probe
 
@@ -38,6 +44,7 @@ UPSCALED_WIDTH_PX: Final = 1280
 _TIME_TOKEN = re.compile(r"(?<!\d)\d{1,2}\s?[:.]\s?\d\s?\d\s?[:.]\s?\d\s?\d(?!\d)")
 _DATE_TOKEN = re.compile(r"\d{1,4}\s?[-/.]\s?\d{1,2}\s?[-/.]\s?\d{2,4}")
 _NUMBERISH = re.compile(r"^[\d.,\-]+$|^-{2,}$")
+_TIMEISH = re.compile(r"[\dOSIL|:]{2,}\s?[:.]\s?[\dOSIL|]{2}")  # a clock OCR may have garbled
 _NO_NUMBER = "speed without digits"
 _SUMMARY_LABEL = re.compile(r"\b(AVG|AVERAGE|MEAN|MAX|MAXIMUM|MIN|MOY|MOYENNE|MITTEL|MEDIA|"
                             r"PROMEDIO|TOP)\b|平均|最高|最大|Ø")
@@ -64,6 +71,8 @@ class Proposal:
                 lines.append(f"{name} = [{', '.join(str(int(v)) for v in box)}]")
         lines += [f'date_order = "{self.spec.date_order}"',
                   f'speed_unit = "{self.spec.speed_unit}"']
+        if self.spec.seven_segment:
+            lines.append("seven_segment = true")
         lines += [f"# {note}" for note in self.notes]
         return "\n".join(lines) + "\n"
 
@@ -109,6 +118,26 @@ def _band_words(image: np.ndarray, whole_frame: bool = False) -> list[Word]:
                                   int(w.y0_px / scale) + y0, int(np.ceil(w.x1_px / scale)),
                                   int(np.ceil(w.y1_px / scale)) + y0))
     return words
+
+
+def _reread_clocks(image: np.ndarray, words: list[Word]) -> list[Word]:
+    """Words that look like a garbled clock (`::S9:50`) recognised again on their own crop.
+
+    On a frame the detector's recogniser reads a line in context; on seven-segment digits it
+    drops a '1' or takes one for a colon, so no time parses and no clock box is proposed, though
+    the same text in a crop of its own (as the reader sees it) reads `: ::59:50`. Only words
+    that do not already hold a time are read again, so the cost is a few crops a frame."""
+    out = []
+    for w in words:
+        text = overlay_text(w.text)
+        if _TIMEISH.search(text) and not _TIME_TOKEN.search(text):
+            pad = round(0.2 * (w.y1_px - w.y0_px))
+            crop = image[max(0, w.y0_px - pad):w.y1_px + pad, max(0, w.x0_px - pad):w.x1_px + pad]
+            again, score = ocr.recognise(crop)
+            if _TIME_TOKEN.search(overlay_text(again)):
+                w = Word(again, score, w.x0_px, w.y0_px, w.x1_px, w.y1_px)
+        out.append(w)
+    return out
 
 
 def _same_line(a: Word, b: Word) -> bool:
@@ -270,7 +299,7 @@ def _field_boxes(frames: list[np.ndarray], whole_frame: bool = False
     texts: dict[str, list[str]] = {}
     all_words: list[str] = []
     for image in frames:
-        words = _band_words(image, whole_frame)
+        words = _reread_clocks(image, _band_words(image, whole_frame))
         all_words += [w.text for w in words]
         words = words + [r for r in text_runs(words) if " " in r.text or len(r.text) > 1]
         for name, members in _find_fields(words).items():
@@ -325,11 +354,16 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     date = boxes.get("date")
     if date is not None and date != clock:
         gap = max(date[0] - clock[2], clock[0] - date[2])
-        overlap = min(date[3], clock[3]) - max(date[1], clock[1])
-        one_line = overlap >= SAME_LINE_OVERLAP * min(date[3] - date[1], clock[3] - clock[1])
-        if one_line and gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]):  # stacked: two boxes
+        # centres, not overlap: on stacked seven-segment panels the word boxes are twice the
+        # text's height, so the date's and the time's overlap though they are two lines
+        centre_gap = abs(date[1] + date[3] - clock[1] - clock[3]) / 2
+        one_line = centre_gap <= (1 - SAME_LINE_OVERLAP) * min(date[3] - date[1],
+                                                               clock[3] - clock[1])
+        if one_line and gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]):  # one box for both
             clock, date = tuple(min(a, b) if i < 2 else max(a, b)
                                 for i, (a, b) in enumerate(zip(clock, date, strict=True))), None
+        elif not one_line:  # two lines: padded boxes that overlap part halfway between them
+            clock, date = _parted(clock, date)
     elif date == clock:
         date = None
     unit = "km/h"
@@ -344,11 +378,27 @@ def propose(frames: list[np.ndarray]) -> Proposal:
         proposal.notes.append(note)
     if "date" not in boxes:
         proposal.notes.append("no date found; times will carry no date")
+    segments = any(seven_segment_ones(t) for name in ("clock", "date", "speed")
+                   for t in texts.get(name, []))
+    if segments:
+        proposal.notes.append("seven-segment digits (a '1' read as ':'): read with the gaps "
+                              "between segments closed")
     proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
                                 speed_box_px=_int_box(boxes.get("speed")),
                                 position_box_px=_int_box(boxes.get("position")),
-                                date_order=order, speed_unit=unit)
+                                date_order=order, speed_unit=unit, seven_segment=segments)
     return proposal
+
+
+def _parted(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
+    """Two stacked boxes cut apart where they overlap, at the middle of their centres, so
+    that neither crop holds half of the other line's text."""
+    upper, lower = (a, b) if a[1] + a[3] <= b[1] + b[3] else (b, a)
+    if upper[3] <= lower[1]:
+        return a, b
+    cut = (upper[1] + upper[3] + lower[1] + lower[3]) / 4
+    upper, lower = (*upper[:3], cut), (lower[0], cut, *lower[2:])
+    return (upper, lower) if a[1] + a[3] <= b[1] + b[3] else (lower, upper)
 
 
 def _int_box(box) -> tuple[float, float, float, float] | None:

@@ -158,9 +158,21 @@ def seven_segment(text: str) -> str:
     return text
 
 
+def seven_segment_ones(text: str) -> bool:
+    """Whether `text` reads as a time, date or speed only once seven-segment '1's taken for
+    colons are put back: the mark of an LED-style display."""
+    norm = _digitise(_normalise(text))
+    return seven_segment(norm) != norm or _digitise_speed(norm).count(":") < norm.count(":")
+
+
 def _text_variants(text: str) -> tuple[str, ...]:
+    """The text as read, then with digit confusions fixed in mostly-digit runs, then with
+    seven-segment '1's restored, then with every confusion fixed in every digit-ish run (a
+    seven-segment ':::S9:SO' has too few digits left for the mostly-digit rule): each is
+    taken only if a whole time or date parses from it."""
     norm = _normalise(text)
-    return norm, _digitise(norm), seven_segment(_digitise(norm))
+    forced = _DIGITISH_RUN.sub(lambda m: m.group(0).translate(_CONFUSABLE), norm)
+    return norm, _digitise(norm), seven_segment(_digitise(norm)), seven_segment(forced)
 
 
 def parse_clock(text: str, date_order: str = "YMD",

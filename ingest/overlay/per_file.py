@@ -56,13 +56,14 @@ def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
         date = values.get("date")
         values["clock"] = dt.datetime.combine(date, values["clock"].time()) if date else None
     elif values["clock"] is not None and values["clock"].date() == NO_DATE:
-        values["clock"] = None  # a time of day and no date: not a time on its own
+        values["clock"] = values["clock"].time()  # a time of day and no date, as shown
     return [_record(0, values, spec)]
 
 
 def read_file(path: str | Path, camera: CameraSpec) -> list[dict[str, object]]:
-    """One record per frame: `frame`, `time` (ISO 8601, local as shown), `speed_mps`, and
-    `lat_deg`, `lon_deg` where the overlay shows a position."""
+    """One record per frame: `frame`, `time` (ISO 8601, local as shown: a date and time, or
+    only the time of day where the overlay shows no date), `speed_mps`, and `lat_deg`,
+    `lon_deg` where the overlay shows a position."""
     path = Path(path)
     if is_image(path):
         return _read_image(path, camera)
@@ -72,6 +73,10 @@ def read_file(path: str | Path, camera: CameraSpec) -> list[dict[str, object]]:
     per_field = {name: value_per_frame(runs, read.n_frames)
                  for name, runs in (("speed", read.speed_runs), ("position", read.position_runs))
                  if runs}
+    times: list[dt.datetime | dt.time | None] = list(read.overlay_times())
+    if read.time_only():  # no date shown: the time of day as shown
+        times = [run.value.time() if run and run.value else None
+                 for run in value_per_frame(read.clock_runs, read.n_frames)]
     return [_record(i, {"clock": t, **{name: (runs[i].value if runs[i] else None)
                                        for name, runs in per_field.items()}}, spec)
-            for i, t in enumerate(read.overlay_times())]
+            for i, t in enumerate(times)]

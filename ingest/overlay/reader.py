@@ -23,6 +23,7 @@ NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own b
 SEGMENT_GAP_SHARE: Final = 0.2
 _HALF_DAY: Final = dt.timedelta(hours=12)
 RETRY_MIN_SCORE: Final = 0.6  # a second read less sure than this is noise made into text
+SURE_SCORE: Final = 0.9  # a reading less sure than this is read again with the gaps closed
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
 MIN_RUN_FPS: Final = 10.0
 
@@ -81,10 +82,18 @@ class OverlayRead:
         return out
 
 
+TEXT_ROW_SHARE: Final = (0.02, 0.6)  # of a text row's pixels that are strokes
+BORDER_COLUMN_SHARE: Final = 0.9  # a column lit on more of the rows is a border
+
+
 def text_height_px(crop: np.ndarray) -> int:
-    """Height of the tallest band of rows holding bright strokes (Otsu on the crop)."""
+    """Height of the tallest band of rows holding bright strokes (Otsu on the crop); a row
+    bright nearly all across is background (the sky below a corner panel), not text, as is a
+    column bright nearly all down (a panel's border)."""
     _, bright = cv2.threshold(crop, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    rows = bright.sum(axis=1) > 0.02 * crop.shape[1]
+    bright = bright[:, bright.mean(axis=0) < BORDER_COLUMN_SHARE]
+    lit = bright.sum(axis=1) / max(1, bright.shape[1])
+    rows = (lit > TEXT_ROW_SHARE[0]) & (lit < TEXT_ROW_SHARE[1])
     best = run = 0
     for lit in rows:
         run = run + 1 if lit else 0
@@ -92,28 +101,45 @@ def text_height_px(crop: np.ndarray) -> int:
     return best
 
 
-def _recognised(crop: np.ndarray, parse: Callable[[str], object]):
-    """(value, text, score) of one crop; where its text does not parse, read once more with
-    the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':')."""
-    text, score = ocr.recognise(crop)
+def _gaps_closed(crop: np.ndarray) -> np.ndarray:
+    """The crop with the vertical gaps between seven-segment strokes closed (a gapped '1'
+    becomes one bar), not so far that a colon's dots join."""
+    size = max(3, int(text_height_px(crop) * SEGMENT_GAP_SHARE) | 1)  # odd, not past it
+    return cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
+
+
+def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False):
+    """(value, text, score) of one crop, read as it is and with the gaps between
+    seven-segment strokes closed (OCR takes a gapped '1' for ':' or drops it).
+
+    Read as it is first; where that does not parse, or parses with less than SURE_SCORE, the
+    closed crop too, and the surer reading kept. A camera whose profile says
+    `seven_segment` is read closed first, and a closed reading that parses is kept: there OCR
+    drops a thin '1' with full confidence ('2MPH' at 0.999 for '21 MPH', closed '21MPH' 0.87).
+    """
+    gray = crop.ndim == 2
+    first = _gaps_closed(crop) if segments and gray else crop
+    text, score = ocr.recognise(first)
     value = parse(text)
-    if value is None and text and crop.ndim == 2:  # something was read, but not a value
-        size = max(3, round(text_height_px(crop) * SEGMENT_GAP_SHARE) | 1)
-        closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
-        text2, score2 = ocr.recognise(closed)
-        if score2 >= RETRY_MIN_SCORE and (value2 := parse(text2)) is not None:
-            return value2, text2, score2
+    if not gray or not text or (value is not None and (segments or score >= SURE_SCORE)):
+        return value, text, score
+    text2, score2 = ocr.recognise(crop if segments else _gaps_closed(crop))
+    if (score2 >= RETRY_MIN_SCORE and (value is None or score2 > score)
+            and (value2 := parse(text2)) is not None):
+        return value2, text2, score2
     return value, text, score
 
 
 def _clock_reader(spec: OverlaySpec) -> Callable:
     fallback = NO_DATE  # the date from its own box, or from elsewhere (a time-only overlay)
     return lambda crop: _recognised(
-        crop, lambda text: parse_clock(text, spec.date_order, fallback_date=fallback).value)
+        crop, lambda text: parse_clock(text, spec.date_order, fallback_date=fallback).value,
+        spec.seven_segment)
 
 
 def _date_reader(spec: OverlaySpec) -> Callable:
-    return lambda crop: _recognised(crop, lambda text: parse_date(text, spec.date_order).value)
+    return lambda crop: _recognised(crop, lambda text: parse_date(text, spec.date_order).value,
+                                    spec.seven_segment)
 
 
 def _speed_value(text: str, unit: str) -> object:
@@ -124,11 +150,13 @@ def _speed_value(text: str, unit: str) -> object:
 
 
 def _speed_reader(spec: OverlaySpec) -> Callable:
-    return lambda crop: _recognised(crop, lambda text: _speed_value(text, spec.speed_unit))
+    return lambda crop: _recognised(crop, lambda text: _speed_value(text, spec.speed_unit),
+                                    spec.seven_segment)
 
 
 def _position_reader(spec: OverlaySpec) -> Callable:
-    return lambda crop: _recognised(crop, lambda text: parse_position(text).value)
+    return lambda crop: _recognised(crop, lambda text: parse_position(text).value,
+                                    spec.seven_segment)
 
 
 def field_readers(spec: OverlaySpec) -> dict[str, tuple[tuple[float, float, float, float],

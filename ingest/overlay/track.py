@@ -7,7 +7,8 @@ counts, the scene moving behind the text does not); one settled frame per run is
 neighbouring runs that read the same are merged. Where the reading changes, the boundary is
 refined: a last frame of the old run that shows more of the new text than of the old, and
 jumped toward it from the frame before, goes to the new run (video encoders often show the new
-digits as a ghost over the old ones for a frame, and that frame belongs to the new second).
+digits as a ghost over the old ones for a frame, and that frame belongs to the new second). A
+frame that got there by drifting over several frames is the scene changing behind the text.
 
 Memory is bounded: only a few crops per open run are kept, never the video.
 """
@@ -30,6 +31,7 @@ SETTLE_FRAMES: Final = 2  # recognise the frame this far into a run (past any gh
 PIPELINE_DEPTH: Final = 3  # closed runs whose recognition may still be running
 GHOST_ALPHA: Final = 0.5  # a frame more than half way from the old text to the new is new
 GHOST_JUMP: Final = 0.25  # ... if it moved at least this far toward it from the frame before
+GHOST_CLEAN: Final = 0.15  # ... and that frame showed the old text (no further toward the new)
 STEADY_GRAY: Final = 10  # a pixel within this of the frame before is unchanged
 STEADY_HISTORY: Final = 4  # a pixel unchanged on at least STEADY_FRAMES of its last
 STEADY_FRAMES: Final = 2  # STEADY_HISTORY frames is part of the overlay, not the scene
@@ -203,12 +205,15 @@ class FieldTracker:
         transient = self._runs.pop()
         before = self._runs[-1]
         overlay = _overlay_pixels(before, run)
+        to_new = []
         for index, crop in transient.tail:
             if ghost_alpha(crop, before.sample, run.sample, overlay) > GHOST_ALPHA:
                 run.start = min(run.start, index)
+                to_new.append((index, crop))
             else:
                 before.end = index
                 before.tail = (before.tail + [(index, crop)])[-TAIL_FRAMES:]
+        run.tail = (to_new + run.tail)[-TAIL_FRAMES:]  # a later split may hand them on again
         if before.value == run.value:
             return
         self._refine_boundary(before, run)
@@ -226,7 +231,8 @@ class FieldTracker:
         for i in range(len(tail) - 1, 0, -1):
             if tail[i][0] <= before.start or tail[i][0] != before.end:
                 break
-            if alphas[i] <= GHOST_ALPHA or alphas[i] - alphas[i - 1] <= GHOST_JUMP:
+            if (alphas[i] <= GHOST_ALPHA or alphas[i] - alphas[i - 1] <= GHOST_JUMP
+                    or alphas[i - 1] > GHOST_CLEAN):  # a drift over frames: the scene behind
                 break
             before.end, after.start = tail[i][0] - 1, tail[i][0]
 

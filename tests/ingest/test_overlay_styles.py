@@ -19,20 +19,31 @@ from drivelake.sim.overlay import CAMERA_STYLES
 from drivelake.warehouse import Lake, connect
 
 SIZE = (960, 540)
-# found wanting, measured (benchmarks.overlay_styles): on stacked seven-segment corner panels
-# the time reads ':::59:S' on the sample frames and its word box overlaps the date's, so no
-# clock box of its own is proposed; with the simulator's own boxes it reads 100%
-NOT_YET = {"segments_corners": "stacked seven-segment panel: no clock box of its own proposed"}
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(reason=NOT_YET[n], strict=True)) if n in NOT_YET
-    else n for n in CAMERA_STYLES])
+@pytest.mark.parametrize("name", list(CAMERA_STYLES))
 def test_each_camera_style_is_found_and_read_on_every_frame(tmp_path, name):
     video, _, truth = style_drive(tmp_path, CAMERA_STYLES[name], 3.0, 10.0, SIZE, seed=5)
     camera, _ = proposed_camera(video)
     shares = exact_shares(read_file(video, camera), truth)
     assert shares["all"] >= 0.99, shares
+    # LED digits are recognised as such from the proposal's own readings, and no other font is
+    assert camera.overlay.seven_segment == (CAMERA_STYLES[name].font == "segments")
+
+
+def test_a_still_that_shows_only_the_time_of_day_reads_as_that_time(tmp_path):
+    """No date shown: `overlay read` gives the time of day as shown, not nothing."""
+    import cv2
+    import numpy as np
+
+    from drivelake.ingest.profile import CameraSpec, OverlaySpec
+
+    image = np.full((360, 640, 3), 90, np.uint8)
+    cv2.putText(image, "17:26:17", (20, 340), cv2.FONT_HERSHEY_SIMPLEX, 1.2, (255, 255, 255), 3)
+    path = tmp_path / "kart.png"
+    cv2.imwrite(str(path), image)
+    camera = CameraSpec((640, 360), "*", OverlaySpec(clock_box_px=(10, 300, 240, 355)))
+    assert read_file(path, camera) == [{"frame": 0, "time": "17:26:17", "speed_mps": None}]
 
 
 @pytest.mark.parametrize(("text", "value", "unit"), [

@@ -69,6 +69,8 @@ def test_broken_profiles_name_file_and_key(edit, key):
      "must be a number"),
     (lambda t: t.replace('time_zone = "America/New_York"', "time_zone = -5"), "[time_zone]",
      "(a string), got -5"),
+    (lambda t: t.replace('speed_unit = "MPH"', 'speed_unit = "MPH"\nseven_segment = "yes"'),
+     "[scene.overlay.seven_segment]", "must be true or false, got 'yes'"),
 ])
 def test_unknown_keys_and_wrong_types_are_refused_with_the_key(edit, key, problem):
     with pytest.raises(ProfileError) as err:

@@ -70,3 +70,25 @@ def test_garmin_clip_ingests_end_to_end_with_the_proposed_profile(tmp_path):
         ORDER BY frame""").fetchall()
     assert [(f, s) for f, s, _ in seconds] == [(22, 55), (23, 56)]
     assert seconds[0][2] == pytest.approx(7 / 3.6, abs=1e-4)
+
+
+def _zoo_stills() -> list[dict[str, str]]:
+    import csv
+
+    from benchmarks.overlay_zoo import TRUTH
+
+    return [row for row in csv.DictReader(TRUTH.open())
+            if row["path"].lower().endswith((".jpg", ".png"))]
+
+
+@pytest.mark.parametrize("row", _zoo_stills(), ids=lambda row: row["path"].split("/")[0])
+def test_overlay_zoo_stills_read_exactly_with_the_proposed_profile(row):
+    """Frames of camera makes and tools the reader was not built on (overlay-zoo): date,
+    time of day and speed as transcribed, with the boxes `overlay detect` proposes. The zoo's
+    three videos are read by `python -m benchmarks.overlay_zoo` (minutes of decoding)."""
+    from benchmarks.overlay_zoo import ZOO, judge
+
+    path = need_real(ZOO / row["path"])
+    camera, _ = proposed_camera(path)
+    [record] = read_file(path, camera)
+    assert judge(row, record) == (True, True, True), record

@@ -99,3 +99,37 @@ def test_only_steady_pixels_count_as_a_change():
     steady[:, 60:] = 0  # ... where pixels had not been steady
     assert block_change(crop, prev) > 100
     assert block_change(crop, prev, steady) == 0.0
+
+
+def test_a_frame_that_drifted_toward_the_new_text_over_frames_is_no_ghost():
+    """Text over the moving scene: the last frames of the old value drift toward the new one
+    (a quarter, then 0.6 of the way) as the background changes; an encoder ghost jumps there
+    from the clean old text in one frame. The drift stays with the value it was read as."""
+    old, new = _glyph(3).astype(float), _glyph(4).astype(float)
+    drift = [((1 - k) * old + k * new).astype(np.uint8) for k in (0.25, 0.6)]
+
+    def read(crop):  # a recogniser that still sees the old stroke in both
+        return (int(np.argmax(crop[10] > 100)) - 10) // 12, "", 1.0
+
+    tracker = FieldTracker(read)
+    for i, crop in enumerate([_glyph(3)] * 8 + drift + [_glyph(4)] * 8):
+        tracker.push(i, crop)
+    assert [(r.start, r.end, r.value) for r in tracker.finish()] == [(0, 9, 3), (10, 17, 4)]
+
+
+def test_a_misread_frame_after_a_change_loses_no_frame():
+    """The new value's first frame, then one frame misread (a speck over it), then the new
+    value again: short runs are split between their neighbours and every frame keeps a run."""
+    speck = _glyph(4)
+    speck[0:4, 0:4] = 255
+
+    def read(crop):
+        if crop[0, 0] == 255:
+            return 99, "", 1.0  # '117 MPH' for '17 MPH'
+        return (int(np.argmax(crop[10] > 128)) - 10) // 12, "", 1.0
+
+    tracker = FieldTracker(read, min_run_frames=3)
+    for i, crop in enumerate([_glyph(3)] * 8 + [_glyph(4), speck] + [_glyph(4)] * 8):
+        tracker.push(i, crop)
+    runs = tracker.finish()
+    assert [(r.start, r.end, r.value) for r in runs] == [(0, 7, 3), (8, 17, 4)]
