@@ -19,8 +19,8 @@ from drivelake.media.video import Frame, VideoError, is_image, iter_frames, prob
 
 NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
 # of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
-# ~0.15 of it; a colon's dots ~0.35 apart stay apart)
-SEGMENT_GAP_SHARE: Final = 0.2
+# ~0.1 of it; a colon's dots ~0.35 apart stay apart; 0.2 merged an LED '8' into '0' at 24 px)
+SEGMENT_GAP_SHARE: Final = 0.15
 _HALF_DAY: Final = dt.timedelta(hours=12)
 RETRY_MIN_SCORE: Final = 0.6  # a second read less sure than this is noise made into text
 SURE_SCORE: Final = 0.9  # a reading less sure than this is read again with the gaps closed
@@ -108,26 +108,34 @@ def _gaps_closed(crop: np.ndarray) -> np.ndarray:
     return cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
 
 
+def _digits(text: str) -> int:
+    return sum(c.isdigit() for c in text)
+
+
 def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False):
-    """(value, text, score) of one crop, read as it is and with the gaps between
-    seven-segment strokes closed (OCR takes a gapped '1' for ':' or drops it).
+    """(value, text, score) of one crop, read as it is and, where that is not enough, with
+    the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':' or drops it).
 
     Read as it is first; where that does not parse, or parses with less than SURE_SCORE, the
-    closed crop too, and the surer reading kept. A camera whose profile says
-    `seven_segment` is read closed first, and a closed reading that parses is kept: there OCR
-    drops a thin '1' with full confidence ('2MPH' at 0.999 for '21 MPH', closed '21MPH' 0.87).
+    closed crop too, and the surer reading kept. A camera whose profile says `seven_segment`
+    is always read both ways, and of two readings that parse the one with more digits kept
+    (then the surer): there OCR drops a thin '1' even when sure ('2MPH' at 0.999 for
+    '21 MPH', closed '21MPH' at 0.87) but does not invent one, and closing, which joins a
+    '1', can also merge an '8' into a '0' at some sizes, which the score then decides.
     """
-    gray = crop.ndim == 2
-    first = _gaps_closed(crop) if segments and gray else crop
-    text, score = ocr.recognise(first)
+    text, score = ocr.recognise(crop)
     value = parse(text)
-    if not gray or not text or (value is not None and (segments or score >= SURE_SCORE)):
+    if crop.ndim != 2 or not text or (value is not None and score >= SURE_SCORE
+                                      and not segments):
         return value, text, score
-    text2, score2 = ocr.recognise(crop if segments else _gaps_closed(crop))
-    if (score2 >= RETRY_MIN_SCORE and (value is None or score2 > score)
-            and (value2 := parse(text2)) is not None):
+    text2, score2 = ocr.recognise(_gaps_closed(crop))
+    if score2 < RETRY_MIN_SCORE or (value2 := parse(text2)) is None:
+        return value, text, score
+    if value is None:
         return value2, text2, score2
-    return value, text, score
+    rank = (lambda t, sc: (_digits(t), sc)) if segments else (lambda _t, sc: (0, sc))
+    return (value2, text2, score2) if rank(text2, score2) > rank(text, score) else (
+        value, text, score)
 
 
 def _clock_reader(spec: OverlaySpec) -> Callable:
