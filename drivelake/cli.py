@@ -241,7 +241,10 @@ def cmd_overlay(args: argparse.Namespace) -> int:
                 where = ("" if "lat_deg" not in record else "  no position" if
                          record["lat_deg"] is None else
                          f"  {record['lat_deg']:.6f}, {record['lon_deg']:.6f}")
-                print(f"{record['frame']:>6}  {record['time'] or 'unreadable'}  {speed}{where}")
+                sure = {k: "" if record[k] is None else f" ({record[k]:.2f})"
+                        for k in ("time_conf", "speed_conf")}
+                print(f"{record['frame']:>6}  {record['time'] or 'unreadable'}"
+                      f"{sure['time_conf']}  {speed}{sure['speed_conf']}{where}")
     except (ValueError, ProfileError, VideoError) as exc:
         _err(str(exc))
         return EXIT_FAIL

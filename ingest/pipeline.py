@@ -198,7 +198,11 @@ def _read_camera(files: list[Path], profile: Profile, camera: str, bar: tqdm,
     if read.time_only() and date_hint is not None and (hint := date_hint()) is not None:
         times = read.overlay_times(on_date := _nearest_date(read, hint[0], profile.time_zone))
         dated_by = f"; the overlay shows no date: {on_date} from {hint[1]}"
-    clock = fit_clock(times, read.pts_s, read.segment, profile.time_zone)
+    unsure = read.unsure("clock")
+    clock = fit_clock([None if u else t for t, u in zip(times, unsure, strict=True)],
+                      read.pts_s, read.segment, profile.time_zone)
+    clock.time_flag[:] = ["low_confidence" if u and f == "unreadable" else f
+                          for f, u in zip(clock.time_flag, unsure, strict=True)]
     speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps,
                         profile.max_accel_mps2, spec.overlay.speed_lag_s)
     ok_share = float(np.mean([f == "ok" for f in clock.time_flag])) if clock.time_flag else 0.0
@@ -229,7 +233,16 @@ def _frames_table(camera: str, result: CameraResult, keys: dict[str, str],
                               type=pa.float32()),
         "speed_flag": result.speed.speed_flag,
         "dist_m": pa.array(dist_m, mask=np.isnan(dist_m), type=pa.float64()),
+        "time_conf": _confidence(result.read, "clock", n),
+        "speed_conf": _confidence(result.read, "speed", n),
     })
+
+
+def _confidence(read: OverlayRead | None, field: str, n: int) -> pa.Array:
+    """The recogniser's confidence in each frame's reading of `field`; NULL where nothing was
+    read (no overlay, no such box, or nothing legible)."""
+    score = read.confidence(field) if read is not None else np.full(n, np.nan)
+    return pa.array(score, mask=np.isnan(score), type=pa.float32())
 
 
 def _waypoints_table(log: DriveLog | None, keys: dict[str, str],

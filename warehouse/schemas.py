@@ -101,7 +101,7 @@ WAYPOINTS = TableSpec(
 
 FRAMES = TableSpec(
     name="frames",
-    version=1,
+    version=2,  # 2: time_conf, speed_conf
     sort_keys=DRIVE_KEYS + ("camera", "frame"),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -111,12 +111,15 @@ FRAMES = TableSpec(
         ("segment", pa.int16()),
         ("pts_s", pa.float64()),  # container time, continuous across segments
         ("overlay_time", LOCAL_TS),  # what the overlay shows, local wall time
-        ("time_flag", pa.string()),  # ok | unreadable | rejected | no_overlay
+        ("time_flag", pa.string()),  # ok | unreadable | low_confidence | rejected | no_overlay
         ("ts_utc", UTC_TS),  # fitted drive clock, frame-accurate
         ("overlay_speed", pa.float32()),  # as shown, in the profile's unit
         ("speed_mps", pa.float32()),  # accepted speed; null when unreadable, '---' or rejected
-        ("speed_flag", pa.string()),  # ok | dashes | unreadable | out_of_range | accel | no_overlay
+        ("speed_flag", pa.string()),  # ok | dashes | unreadable | low_confidence | out_of_range
+        #                               | accel | no_overlay
         ("dist_m", pa.float64()),  # integral of speed over ts_utc from the drive start
+        ("time_conf", pa.float32()),  # OCR confidence (0-1) of the clock reading; null: none
+        ("speed_conf", pa.float32()),  # OCR confidence (0-1) of the speed reading; null: none
         required=DRIVE_KEYS + ("camera", "frame"),
     ),
 )

@@ -13,7 +13,7 @@ import numpy as np
 
 from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
-from drivelake.ingest.overlay.track import FieldTracker, Run, value_per_frame
+from drivelake.ingest.overlay.track import FieldTracker, Run, score_per_frame, value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import Frame, VideoError, is_image, iter_frames, probe
 
@@ -22,7 +22,7 @@ NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own b
 # ~0.1 of it; a colon's dots ~0.35 apart stay apart; 0.2 merged an LED '8' into '0' at 24 px)
 SEGMENT_GAP_SHARE: Final = 0.15
 _HALF_DAY: Final = dt.timedelta(hours=12)
-RETRY_MIN_SCORE: Final = 0.6  # a second read less sure than this is noise made into text
+MIN_READ_SCORE: Final = 0.6  # a reading less sure than this is noise made into text: flagged
 SURE_SCORE: Final = 0.9  # a reading less sure than this is read again with the gaps closed
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
 MIN_RUN_FPS: Final = 10.0
@@ -52,6 +52,18 @@ class OverlayRead:
         """Whether the overlay shows a time of day and no date (no date box, none in the text)."""
         return not self.date_runs and any(
             r.value is not None and r.value.date() == NO_DATE for r in self.clock_runs)
+
+    def confidence(self, field: str) -> np.ndarray:
+        """Per frame, the recogniser's confidence (0-1, its least sure character) in the
+        reading of `field` (clock, date, speed, position) shown there; NaN where none."""
+        runs = {"clock": self.clock_runs, "date": self.date_runs, "speed": self.speed_runs,
+                "position": self.position_runs}[field]
+        return score_per_frame(runs or [], self.n_frames)
+
+    def unsure(self, field: str) -> np.ndarray:
+        """Frames whose reading of `field` is less sure than MIN_READ_SCORE: flagged
+        `low_confidence`, never used as a value."""
+        return self.confidence(field) < MIN_READ_SCORE
 
     def first_time_of_day(self) -> dt.time | None:
         return next((r.value.time() for r in self.clock_runs if r.value is not None), None)
@@ -129,7 +141,7 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
                                       and not segments):
         return value, text, score
     text2, score2 = ocr.recognise(_gaps_closed(crop))
-    if score2 < RETRY_MIN_SCORE or (value2 := parse(text2)) is None:
+    if score2 < MIN_READ_SCORE or (value2 := parse(text2)) is None:
         return value, text, score
     if value is None:
         return value2, text2, score2

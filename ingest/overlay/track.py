@@ -254,6 +254,15 @@ def _overlay_pixels(before: Run, after: Run) -> np.ndarray:
     return mask & window
 
 
+def score_per_frame(runs: list[Run], n_frames: int) -> np.ndarray:
+    """The OCR score of the reading each frame shows; NaN where its run read nothing."""
+    out = np.full(n_frames, np.nan)
+    for run in runs:
+        if run.value is not None:
+            out[max(run.start, 0):min(run.end, n_frames - 1) + 1] = run.score
+    return out
+
+
 def value_per_frame(runs: list[Run], n_frames: int) -> list[Run | None]:
     """The run that covers each frame index 0..n_frames-1."""
     out: list[Run | None] = [None] * n_frames

@@ -59,8 +59,10 @@ def test_overlay_read_json_on_a_simulated_video(cohort, capsys):
     profile = cohort / "P01" / "profile.toml"
     assert main(["overlay", "read", str(video), "--profile", str(profile), "--json"]) == 0
     records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
-    assert len(records) == 180 and set(records[0]) == {"frame", "time", "speed_mps"}
+    assert len(records) == 180 and set(records[0]) == {"frame", "time", "speed_mps",
+                                                       "time_conf", "speed_conf"}
     assert all(r["time"] and r["speed_mps"] is not None for r in records)
+    assert all(0.6 <= r["time_conf"] <= 1 and 0.6 <= r["speed_conf"] <= 1 for r in records)
 
 
 def test_overlay_detect_proposes_a_profile_section_that_reads(cohort, tmp_path, capsys):

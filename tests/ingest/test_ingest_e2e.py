@@ -55,6 +55,10 @@ def test_overlay_time_and_speed_read_back_exactly(ingested, cohort):
         FROM frames f JOIN {_truth(cohort, 'frames')} t USING (drive_id, camera, frame)
         """).fetchone()
     assert same_time == n and same_speed == n
+    # each reading carries the recogniser's confidence; these clean overlays are all sure
+    lowest = con.execute("SELECT min(time_conf), min(speed_conf), count(time_conf), "
+                         "count(speed_conf) FROM frames").fetchone()
+    assert lowest[0] >= 0.6 and lowest[1] >= 0.6 and lowest[2] == lowest[3] == n
 
 
 def test_distance_follows_the_true_odometer_delayed_by_the_overlays_lag(ingested, cohort):

@@ -43,7 +43,9 @@ def test_a_still_that_shows_only_the_time_of_day_reads_as_that_time(tmp_path):
     path = tmp_path / "kart.png"
     cv2.imwrite(str(path), image)
     camera = CameraSpec((640, 360), "*", OverlaySpec(clock_box_px=(10, 300, 240, 355)))
-    assert read_file(path, camera) == [{"frame": 0, "time": "17:26:17", "speed_mps": None}]
+    [record] = read_file(path, camera)
+    assert record["time"] == "17:26:17" and record["speed_mps"] is None
+    assert record["time_conf"] > 0.9 and record["speed_conf"] is None  # no speed box
 
 
 @pytest.mark.parametrize(("text", "value", "unit"), [

@@ -9,7 +9,7 @@ from drivelake.ingest.speed import speed_track
 
 def _runs(values_kmh, frames_each=30):
     return [Run(i * frames_each, (i + 1) * frames_each - 1, v if v is None or v == "dashes"
-                else (float(v), "km/h"))
+                else (float(v), "km/h"), score=1.0)
             for i, v in enumerate(values_kmh)]
 
 
@@ -87,8 +87,19 @@ def test_the_odometer_sets_off_from_rest_when_the_car_does(release_s, accel_mps2
     runs, start = [], 0
     for k in range(1, len(t) + 1):
         if k == len(t) or shown[k] != shown[start]:
-            runs.append(Run(start, k - 1, (float(shown[start]), "km/h")))
+            runs.append(Run(start, k - 1, (float(shown[start]), "km/h"), score=1.0))
             start = k
     err = speed_track(runs, t, 70, 8, lag_s=lag_s).dist_m - true_dist
     err -= err[int((release_s - 0.5) * fps)]  # from where the car stood
     assert np.abs(err[int(release_s * fps):int((release_s + 3) * fps)]).max() < 0.25
+
+
+def test_a_reading_the_recogniser_was_unsure_of_is_shown_but_not_used():
+    """A speed read at 0.4 confidence (noise made into text) is kept as shown, flagged
+    `low_confidence`, and neither accepted nor bridged over as if measured."""
+    runs = _runs([36, 36, 99, 36])
+    runs[2].score = 0.4
+    track = speed_track(runs, np.arange(120) / 30.0, 70, 8)
+    assert set(track.speed_flag[60:90]) == {"low_confidence"}
+    assert np.isnan(track.speed_mps[60:90]).all() and (track.overlay_speed[60:90] == 99).all()
+    assert set(track.speed_flag[:60] + track.speed_flag[90:]) == {"ok"}
