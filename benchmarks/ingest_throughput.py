@@ -4,9 +4,10 @@
 
 Renders a simulated drive once (cached under the temp dir), then times, on its scene video:
 decode-only (every frame decoded, luma plane touched) and the ingest overlay pass (decode,
-per-field change tracking, OCR on change). Ratio = ingest frames/s / decode frames/s. Then the
-whole `ingest` of the drive (both cameras, drive log, clock fit, Parquet writes) against
-decode-only of both videos.
+per-field change tracking, OCR on change). Ratio = ingest frames/s / decode frames/s, the
+median of REPEATS interleaved pairs (a shared machine's speed drifts). Then the whole `ingest`
+of the drive (both cameras, drive log, clock fit, Parquet writes) against decode-only of both
+videos.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from drivelake.ingest.overlay.reader import read_overlay
 from drivelake.ingest.pipeline import ingest
 from drivelake.ingest.profile import load_profile
@@ -24,6 +27,8 @@ from drivelake.media.video import iter_frames
 from drivelake.sim.cli import parse_size
 from drivelake.sim.cohort import simulate
 from drivelake.warehouse import Lake
+
+REPEATS = 5
 
 
 def clip(seconds: float, size: tuple[int, int]) -> Path:
@@ -63,14 +68,18 @@ def main() -> None:
     args, participant = clip_from_args(__doc__)
     video = [participant / "drive_01" / "scene.mp4"]
     overlay_pass(video, participant / "profile.toml")  # warm the OCR model and file cache
-    n_dec, t_dec = decode_only(video)
-    n_ing, t_ing, n_ocr = overlay_pass(video, participant / "profile.toml")
-    fps_dec, fps_ing = n_dec / t_dec, n_ing / t_ing
+    ratios = []
+    for _ in range(REPEATS):  # interleaved: a shared machine's speed drifts between runs
+        n_dec, t_dec = decode_only(video)
+        n_ing, t_ing, n_ocr = overlay_pass(video, participant / "profile.toml")
+        fps_dec, fps_ing = n_dec / t_dec, n_ing / t_ing
+        ratios.append(fps_ing / fps_dec)
+        print(f"decode-only {fps_dec:7.1f} frames/s, ingest overlay {fps_ing:7.1f} frames/s "
+              f"({n_ocr} OCR calls, {n_ocr / (n_ing / 30):.1f} per video second): "
+              f"ratio {ratios[-1]:.2f}")
     print(f"clip: {args.size} {n_dec} frames ({args.seconds:g} s at 30 fps)")
-    print(f"decode-only      {fps_dec:7.1f} frames/s")
-    print(f"ingest overlay   {fps_ing:7.1f} frames/s  ({n_ocr} OCR calls, "
-          f"{n_ocr / (n_ing / 30):.1f} per video second)")
-    print(f"ratio ingest/decode = {fps_ing / fps_dec:.2f}  (target >= 0.8)")
+    print(f"ratio ingest/decode, median of {REPEATS} = {float(np.median(ratios)):.2f} "
+          f"(range {min(ratios):.2f}-{max(ratios):.2f}; target >= 0.8)")
     both = [participant / "drive_01" / "scene.mp4"], [participant / "drive_01" / "cabin.mp4"]
     t_both = sum(decode_only(v)[1] for v in both)
     lake_root = Path(tempfile.mkdtemp(prefix="drivelake_bench_lake_"))
