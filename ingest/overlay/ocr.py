@@ -15,10 +15,6 @@ from typing import Final
 import numpy as np
 
 MIN_CROP_HEIGHT_PX: Final = 32  # PP-OCR recognises at 48 px line height; tiny crops are upscaled
-REC_HEIGHT_PX: Final = 48
-# recognition pads each line to at least this width; PP-OCR's default 320 costs a short field
-# (a clock, a speed) as much as a 6-field line: 30 ms a call where 96 gives 12-18 ms, same text
-MIN_REC_WIDTH_PX: Final = 96
 
 
 @dataclass(frozen=True)
@@ -36,8 +32,7 @@ def _engine():
     from rapidocr import RapidOCR
 
     engine = RapidOCR(params={"Global.log_level": "error", "Global.text_score": 0.0,
-                              "EngineConfig.onnxruntime.intra_op_num_threads": 1,
-                              "Rec.rec_img_shape": [3, REC_HEIGHT_PX, MIN_REC_WIDTH_PX]})
+                              "EngineConfig.onnxruntime.intra_op_num_threads": 1})
     logging.getLogger("RapidOCR").setLevel(logging.ERROR)
     return engine
 
