@@ -15,6 +15,14 @@ from typing import Final
 import numpy as np
 
 MIN_CROP_HEIGHT_PX: Final = 32  # PP-OCR recognises at 48 px line height; tiny crops are upscaled
+REC_HEIGHT_PX: Final = 48
+# recognition pads each line to at least this width: PP-OCR's default 320 costs a short field
+# (a clock, a speed) as much as a long line, 30 ms a call where 96 takes 12-18 ms and reads the
+# same text on every simulated style and real frame but one kind (benchmarks.overlay_styles,
+# overlay_zoo); the overlay pass 0.77 -> 0.83 of decode-only. Seven-segment digits read worse
+# so padded (stacked LED panels 100% -> 82.5% of frames), so those cameras keep the default.
+NARROW_REC_WIDTH_PX: Final = 96
+DEFAULT_REC_WIDTH_PX: Final = 320
 
 
 @dataclass(frozen=True)
@@ -27,12 +35,13 @@ class Word:
     y1_px: int
 
 
-@lru_cache(maxsize=1)
-def _engine():
+@lru_cache(maxsize=2)
+def _engine(min_width_px: int = NARROW_REC_WIDTH_PX):
     from rapidocr import RapidOCR
 
     engine = RapidOCR(params={"Global.log_level": "error", "Global.text_score": 0.0,
-                              "EngineConfig.onnxruntime.intra_op_num_threads": 1})
+                              "EngineConfig.onnxruntime.intra_op_num_threads": 1,
+                              "Rec.rec_img_shape": [3, REC_HEIGHT_PX, min_width_px]})
     logging.getLogger("RapidOCR").setLevel(logging.ERROR)
     return engine
 
@@ -55,9 +64,10 @@ def _as_bgr(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(image)
 
 
-def recognise(crop: np.ndarray) -> tuple[str, float]:
-    """Text and confidence of a one-line crop (gray or BGR); ('', 0.0) when nothing is read."""
-    result = _engine()(_as_bgr(crop), use_det=False, use_cls=False)
+def recognise(crop: np.ndarray, min_width_px: int = NARROW_REC_WIDTH_PX) -> tuple[str, float]:
+    """Text and confidence of a one-line crop (gray or BGR); ('', 0.0) when nothing is read.
+    `min_width_px`: the width recognition pads the line to (see NARROW_REC_WIDTH_PX)."""
+    result = _engine(min_width_px)(_as_bgr(crop), use_det=False, use_cls=False)
     if not result.txts:
         return "", 0.0
     return " ".join(result.txts).strip(), float(min(result.scores))

@@ -133,14 +133,16 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
     is always read both ways, and of two readings that parse the one with more digits kept
     (then the surer): there OCR drops a thin '1' even when sure ('2MPH' at 0.999 for
     '21 MPH', closed '21MPH' at 0.87) but does not invent one, and closing, which joins a
-    '1', can also merge an '8' into a '0' at some sizes, which the score then decides.
+    '1', can also merge an '8' into a '0' at some sizes, which the score then decides. Such a
+    camera is also recognised with PP-OCR's default line padding (`ocr.NARROW_REC_WIDTH_PX`).
     """
-    text, score = ocr.recognise(crop)
+    width = ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX
+    text, score = ocr.recognise(crop, width)
     value = parse(text)
     if crop.ndim != 2 or not text or (value is not None and score >= SURE_SCORE
                                       and not segments):
         return value, text, score
-    text2, score2 = ocr.recognise(_gaps_closed(crop))
+    text2, score2 = ocr.recognise(_gaps_closed(crop), width)
     if score2 < MIN_READ_SCORE or (value2 := parse(text2)) is None:
         return value, text, score
     if value is None:
