@@ -70,7 +70,7 @@ def test_undeclared_columns_and_missing_keys_are_refused(tmp_path):
 def test_files_carry_table_name_and_schema_version(tmp_path):
     path = Lake(tmp_path).write_drive("frames", _frames(1), "P01", DAY, "d")
     meta = pq.read_schema(path).metadata
-    assert meta[b"drivelake.table"] == b"frames" and meta[b"drivelake.schema_version"] == b"1"
+    assert meta[b"drivelake.table"] == b"frames" and meta[b"drivelake.schema_version"] == b"2"
 
 
 def test_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path):
