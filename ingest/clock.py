@@ -95,9 +95,13 @@ def _to_utc_s(local_s: np.ndarray, time_zone: str) -> np.ndarray:
 
 
 def fit_clock(shown: list[dt.datetime | None], pts_s: np.ndarray, segment: np.ndarray,
-              time_zone: str) -> ClockFit:
-    """Fit each segment's clock from the overlay times shown on its frames."""
+              time_zone: str, unsure: np.ndarray | None = None) -> ClockFit:
+    """Fit each segment's clock from the overlay times shown on its frames; frames `unsure`
+    marks (a reading the recogniser was not sure of) are left out and flagged
+    `low_confidence`."""
     shown_s = np.array([(t - EPOCH).total_seconds() if t is not None else np.nan for t in shown])
+    unsure = np.zeros(len(shown_s), bool) if unsure is None else np.asarray(unsure, bool)
+    shown_s[unsure] = np.nan
     local_s = np.full(len(shown_s), np.nan)
     accepted = np.zeros(len(shown_s), dtype=bool)
     n_ticks = 0
@@ -113,8 +117,8 @@ def fit_clock(shown: list[dt.datetime | None], pts_s: np.ndarray, segment: np.nd
         run = slice(start, end + 1)
         if accepted[start] and np.mean(fitted_second[run] != shown_s[run]) > 0.5:
             accepted[start:end + 1] = False
-    flags = ["ok" if accepted[i] else ("unreadable" if np.isnan(shown_s[i]) else "rejected")
-             for i in range(len(shown_s))]
+    flags = ["ok" if accepted[i] else "low_confidence" if unsure[i] else
+             "unreadable" if np.isnan(shown_s[i]) else "rejected" for i in range(len(shown_s))]
     mismatched = int(np.sum(accepted & (fitted_second != shown_s)))
     return ClockFit(local_s, _to_utc_s(local_s, time_zone), flags, n_ticks,
                     int(np.sum(~accepted & ~np.isnan(shown_s))), mismatched)

@@ -198,11 +198,7 @@ def _read_camera(files: list[Path], profile: Profile, camera: str, bar: tqdm,
     if read.time_only() and date_hint is not None and (hint := date_hint()) is not None:
         times = read.overlay_times(on_date := _nearest_date(read, hint[0], profile.time_zone))
         dated_by = f"; the overlay shows no date: {on_date} from {hint[1]}"
-    unsure = read.unsure("clock")
-    clock = fit_clock([None if u else t for t, u in zip(times, unsure, strict=True)],
-                      read.pts_s, read.segment, profile.time_zone)
-    clock.time_flag[:] = ["low_confidence" if u and f == "unreadable" else f
-                          for f, u in zip(clock.time_flag, unsure, strict=True)]
+    clock = fit_clock(times, read.pts_s, read.segment, profile.time_zone, read.unsure("clock"))
     speed = speed_track(read.speed_runs, clock.utc_s, profile.max_speed_mps,
                         profile.max_accel_mps2, spec.overlay.speed_lag_s)
     ok_share = float(np.mean([f == "ok" for f in clock.time_flag])) if clock.time_flag else 0.0

@@ -44,7 +44,7 @@ class OverlaySpec:
     date_order: str = "YMD"
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
-    seven_segment: bool = False  # LED-style digits: read with the gaps between segments closed
+    seven_segment: bool = False  # LED-style digits: read as shown and with segment gaps closed
 
     def boxes(self) -> dict[str, Box]:
         """The boxes the profile gives, by field (clock, date, speed, position)."""

@@ -3,8 +3,8 @@
 The overlay speed is a step signal that updates about once a second. A reading outside
 [0, max_speed] or implying more than `max_accel` from the last accepted reading is rejected,
 unless the next readings agree with it (then the earlier reading was the odd one out and the
-filter restarts). A reading the recogniser was less sure of than `MIN_READ_SCORE` is kept as
-shown but flagged `low_confidence` and never used.
+filter restarts). A reading the recogniser was unsure of (`Run.unsure`) is kept as shown but
+flagged `low_confidence` and never used.
 
 `dist_m` integrates a reconstruction of the true speed: each accepted reading is the speed
 `lag_s` before it appeared (the profile's `speed_lag_s`), held while the overlay holds it and
@@ -20,7 +20,6 @@ from typing import Final
 import numpy as np
 
 from drivelake.ingest.overlay.parse import to_mps
-from drivelake.ingest.overlay.reader import MIN_READ_SCORE
 from drivelake.ingest.overlay.track import Run, value_per_frame
 
 AGREE_TO_RESTART: Final = 3
@@ -150,9 +149,8 @@ def speed_track(runs: list[Run] | None, utc_s: np.ndarray, max_speed_mps: float,
     if runs is None:
         return SpeedTrack(shown, speed, ["no_overlay"] * n, np.full(n, np.nan))
     flags = ["unreadable"] * n
-    unsure = {id(r) for r in runs if r.value is not None and r.score < MIN_READ_SCORE}
     numeric = [r for r in runs if r.value is not None and r.value[0] != "dashes"
-               and id(r) not in unsure]
+               and not r.unsure]
     readings = [(utc_s[r.start] if not np.isnan(utc_s[r.start]) else float(r.start),
                  to_mps(r.value[0], r.value[1])) for r in numeric]
     verdict = dict(zip((id(r) for r in numeric), _accept(readings, max_speed_mps, max_accel_mps2),
@@ -160,7 +158,7 @@ def speed_track(runs: list[Run] | None, utc_s: np.ndarray, max_speed_mps: float,
     for i, run in enumerate(value_per_frame(runs, n)):
         if run is None or run.value is None:
             continue
-        if id(run) in unsure:  # shown, but not read surely enough to use
+        if run.unsure:  # shown, but not read surely enough to use
             flags[i] = "low_confidence"
             if run.value[0] != "dashes":
                 shown[i] = run.value[0]

@@ -381,8 +381,8 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     segments = any(seven_segment_ones(t) for name in ("clock", "date", "speed")
                    for t in texts.get(name, []))
     if segments:
-        proposal.notes.append("seven-segment digits (a '1' read as ':'): read with the gaps "
-                              "between segments closed")
+        proposal.notes.append("seven-segment digits (a '1' read as ':'): each field read as "
+                              "shown and with the gaps between segments closed")
     proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
                                 speed_box_px=_int_box(boxes.get("speed")),
                                 position_box_px=_int_box(boxes.get("position")),

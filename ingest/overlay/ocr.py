@@ -19,7 +19,8 @@ REC_HEIGHT_PX: Final = 48
 # recognition pads each line to at least this width: PP-OCR's default 320 costs a short field
 # (a clock, a speed) as much as a long line, 30 ms a call where 96 takes 12-18 ms and reads the
 # same text on every simulated style and real frame but one kind (benchmarks.overlay_styles,
-# overlay_zoo); the overlay pass 0.77 -> 0.83 of decode-only. Seven-segment digits read worse
+# overlay_zoo); the overlay pass 0.77 -> about 0.8 of decode-only (medians 0.83, 0.78 of two
+# runs of benchmarks.ingest_throughput). Seven-segment digits read worse
 # so padded (stacked LED panels 100% -> 82.5% of frames), so those cameras keep the default.
 NARROW_REC_WIDTH_PX: Final = 96
 DEFAULT_REC_WIDTH_PX: Final = 320

@@ -10,8 +10,8 @@ import numpy as np
 
 from drivelake.ingest.overlay.detect import Proposal, propose, sample_frames
 from drivelake.ingest.overlay.parse import to_mps
-from drivelake.ingest.overlay.reader import MIN_READ_SCORE, NO_DATE, field_readers, read_overlay
-from drivelake.ingest.overlay.track import value_per_frame
+from drivelake.ingest.overlay.reader import NO_DATE, field_readers, read_overlay
+from drivelake.ingest.overlay.track import MIN_READ_SCORE, value_per_frame
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import is_image
 

@@ -13,7 +13,13 @@ import numpy as np
 
 from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
-from drivelake.ingest.overlay.track import FieldTracker, Run, score_per_frame, value_per_frame
+from drivelake.ingest.overlay.track import (
+    MIN_READ_SCORE,
+    FieldTracker,
+    Run,
+    score_per_frame,
+    value_per_frame,
+)
 from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import Frame, VideoError, is_image, iter_frames, probe
 
@@ -22,7 +28,6 @@ NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own b
 # ~0.1 of it; a colon's dots ~0.35 apart stay apart; 0.2 merged an LED '8' into '0' at 24 px)
 SEGMENT_GAP_SHARE: Final = 0.15
 _HALF_DAY: Final = dt.timedelta(hours=12)
-MIN_READ_SCORE: Final = 0.6  # a reading less sure than this is noise made into text: flagged
 SURE_SCORE: Final = 0.9  # a reading less sure than this is read again with the gaps closed
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
 MIN_RUN_FPS: Final = 10.0
@@ -134,7 +139,7 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
     (then the surer): there OCR drops a thin '1' even when sure ('2MPH' at 0.999 for
     '21 MPH', closed '21MPH' at 0.87) but does not invent one, and closing, which joins a
     '1', can also merge an '8' into a '0' at some sizes, which the score then decides. Such a
-    camera is also recognised with PP-OCR's default line padding (`ocr.NARROW_REC_WIDTH_PX`).
+    camera is also recognised with PP-OCR's default line padding (`ocr.DEFAULT_REC_WIDTH_PX`).
     """
     width = ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX
     text, score = ocr.recognise(crop, width)

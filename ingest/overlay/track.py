@@ -42,6 +42,7 @@ _STEADY_LUT: Final = np.array([255 if bin(i & _HISTORY_BITS).count("1") >= STEAD
 TAIL_FRAMES: Final = 3  # a run's last frames kept: two ghost candidates and the one before
 CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this decide alpha
 
+MIN_READ_SCORE: Final = 0.6  # a reading less sure than this is noise made into text: flagged
 ReadFn = Callable[[np.ndarray], tuple[Hashable, str, float]]  # crop -> (value, text, score)
 
 
@@ -62,6 +63,11 @@ class Run:
     @property
     def n_frames(self) -> int:
         return self.end - self.start + 1
+
+    @property
+    def unsure(self) -> bool:
+        """Read as something, but less surely than MIN_READ_SCORE: flagged, never used."""
+        return self.value is not None and self.score < MIN_READ_SCORE
 
 
 def block_change(crop: np.ndarray, prev: np.ndarray, steady: np.ndarray | None = None,

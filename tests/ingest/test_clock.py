@@ -61,3 +61,18 @@ def test_segments_get_their_own_offset():
     pts = np.concatenate([pts_a, pts_a + 3.0])
     fit = fit_clock(a + b, pts, np.repeat(np.array([0, 1], np.int16), 90), "UTC")
     assert fit.n_mismatched_frames == 0
+
+
+def test_a_reading_the_recogniser_was_unsure_of_is_left_out_and_flagged():
+    """A second read 7 s off but unsure is flagged `low_confidence`, not fitted (nor even
+    weighed as a rejection), and the clock bridges it."""
+    shown, pts = _shown(150, 0.2)
+    for k in range(40, 70):
+        shown[k] = shown[k] + dt.timedelta(seconds=7)
+    unsure = np.zeros(150, bool)
+    unsure[40:70] = True
+    fit = fit_clock(shown, pts, np.zeros(150, np.int16), "UTC", unsure)
+    assert set(fit.time_flag[40:70]) == {"low_confidence"} and fit.n_rejected_frames == 0
+    assert set(fit.time_flag[:40] + fit.time_flag[70:]) == {"ok"}
+    good, _ = _shown(150, 0.2)
+    assert all(np.floor(fit.local_s[k]) == (good[k] - EPOCH).total_seconds() for k in range(150))
