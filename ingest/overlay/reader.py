@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import datetime as dt
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
-import cv2
 import numpy as np
 
 from drivelake.ingest.overlay import ocr
 from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
+from drivelake.ingest.overlay.segments import gaps_closed, read_segments
 from drivelake.ingest.overlay.track import (
     MIN_READ_SCORE,
     FieldTracker,
@@ -24,9 +25,6 @@ from drivelake.ingest.profile import CameraSpec, OverlaySpec
 from drivelake.media.video import Frame, VideoError, is_image, iter_frames, probe
 
 NO_DATE = dt.date(1900, 1, 1)  # stands in while the date is read from its own box
-# of the text's height: the vertical gaps closed on a second read (seven-segment gaps are
-# ~0.1 of it; a colon's dots ~0.35 apart stay apart; 0.2 merged an LED '8' into '0' at 24 px)
-SEGMENT_GAP_SHARE: Final = 0.15
 _HALF_DAY: Final = dt.timedelta(hours=12)
 SURE_SCORE: Final = 0.9  # a reading less sure than this is read again with the gaps closed
 MIN_RUN_FRAMES: Final = 3  # at MIN_RUN_FPS or more, a reading on fewer frames is a misreading
@@ -99,34 +97,27 @@ class OverlayRead:
         return out
 
 
-TEXT_ROW_SHARE: Final = (0.02, 0.6)  # of a text row's pixels that are strokes
-BORDER_COLUMN_SHARE: Final = 0.9  # a column lit on more of the rows is a border
-
-
-def text_height_px(crop: np.ndarray) -> int:
-    """Height of the tallest band of rows holding bright strokes (Otsu on the crop); a row
-    bright nearly all across is background (the sky below a corner panel), not text, as is a
-    column bright nearly all down (a panel's border)."""
-    _, bright = cv2.threshold(crop, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    bright = bright[:, bright.mean(axis=0) < BORDER_COLUMN_SHARE]
-    lit = bright.sum(axis=1) / max(1, bright.shape[1])
-    rows = (lit > TEXT_ROW_SHARE[0]) & (lit < TEXT_ROW_SHARE[1])
-    best = run = 0
-    for lit in rows:
-        run = run + 1 if lit else 0
-        best = max(best, run)
-    return best
-
-
-def _gaps_closed(crop: np.ndarray) -> np.ndarray:
-    """The crop with the vertical gaps between seven-segment strokes closed (a gapped '1'
-    becomes one bar), not so far that a colon's dots join."""
-    size = max(3, int(text_height_px(crop) * SEGMENT_GAP_SHARE) | 1)  # odd, not past it
-    return cv2.morphologyEx(crop, cv2.MORPH_CLOSE, np.ones((size, 1), np.uint8))
-
-
 def _digits(text: str) -> int:
     return sum(c.isdigit() for c in text)
+
+
+_LETTER_RUN: Final = re.compile(r"\?+(?:/\?+)*")
+
+
+def _segment_reading(crop: np.ndarray, parse: Callable[[str], object]):
+    """(value, text, score) of a seven-segment crop decoded segment by segment, its letters
+    ('MPH', 'AM') recognised by OCR; None where it does not decode or parse."""
+    reading = read_segments(crop)
+    if reading is None:
+        return None
+    words = [ocr.recognise(crop[:, x0:x1]) for x0, x1 in reading.letter_spans_px]
+    if len(words) != len(_LETTER_RUN.findall(reading.text)):
+        return None
+    texts = iter(word for word, _ in words)
+    text = _LETTER_RUN.sub(lambda _m: next(texts).replace(" ", ""), reading.text)
+    value = parse(text)
+    score = min([reading.confidence] + [score for _, score in words])
+    return None if value is None else (value, text, score)
 
 
 def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False):
@@ -141,13 +132,17 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
     '1', can also merge an '8' into a '0' at some sizes, which the score then decides. Such a
     camera is also recognised with PP-OCR's default line padding (`ocr.DEFAULT_REC_WIDTH_PX`).
     """
+    if segments and crop.ndim == 2:
+        decoded = _segment_reading(crop, parse)
+        if decoded is not None and decoded[2] >= SURE_SCORE:
+            return decoded
     width = ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX
     text, score = ocr.recognise(crop, width)
     value = parse(text)
     if crop.ndim != 2 or not text or (value is not None and score >= SURE_SCORE
                                       and not segments):
         return value, text, score
-    text2, score2 = ocr.recognise(_gaps_closed(crop), width)
+    text2, score2 = ocr.recognise(gaps_closed(crop), width)
     if score2 < MIN_READ_SCORE or (value2 := parse(text2)) is None:
         return value, text, score
     if value is None:

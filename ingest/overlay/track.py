@@ -37,8 +37,21 @@ STEADY_HISTORY: Final = 4  # a pixel unchanged on at least STEADY_FRAMES of its 
 STEADY_FRAMES: Final = 2  # STEADY_HISTORY frames is part of the overlay, not the scene
 _LESS_NOISE_LUT: Final = np.maximum(np.arange(256) - STEADY_GRAY, 0).astype(np.uint8)
 _HISTORY_BITS: Final = (1 << STEADY_HISTORY) - 1
-_STEADY_LUT: Final = np.array([255 if bin(i & _HISTORY_BITS).count("1") >= STEADY_FRAMES else 0
-                               for i in range(256)], np.uint8)  # history byte -> steady mask
+
+
+def _history_lut(min_unchanged: int) -> np.ndarray:
+    """History byte -> 255 where the pixel was unchanged on at least `min_unchanged` of its
+    last STEADY_HISTORY frames."""
+    return np.array([255 if bin(i & _HISTORY_BITS).count("1") >= min_unchanged else 0
+                     for i in range(256)], np.uint8)
+
+
+_STEADY_LUT: Final = _history_lut(STEADY_FRAMES)
+# unchanged on every one of the last frames: text over a moving scene, without the scene
+# between its letters that flickers in and out of the steady mask (whose noise can hide a
+# one-segment change, '5' -> '6'); right after a ghost frame the new text is not yet settled,
+# so both masks are tested
+_SETTLED_LUT: Final = _history_lut(STEADY_HISTORY)
 TAIL_FRAMES: Final = 3  # a run's last frames kept: two ghost candidates and the one before
 CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this decide alpha
 
@@ -102,6 +115,30 @@ def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray,
     return float(((crop.astype(np.float32)[mask] - old_f[mask]) * d).sum() / (d * d).sum())
 
 
+class _ChangeTest:
+    """Whether a frame changed the field: the block change on pixels steady by one history
+    mask exceeds MIN_CHANGE_GRAY and NOISE_FACTOR times the median change of recent frames
+    that did not change it."""
+
+    def __init__(self, lut: np.ndarray):
+        self._lut = lut
+        self._diffs: deque[float] = deque(maxlen=NOISE_WINDOW)
+        self._noise = 0.0  # median of self._diffs, refreshed every few frames
+
+    def diff(self, crop: np.ndarray, prev: np.ndarray, history: np.ndarray,
+             raw: np.ndarray) -> float:
+        return block_change(crop, prev, cv2.LUT(history, self._lut), raw)
+
+    def exceeds(self, diff: float) -> bool:
+        return diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise)
+
+    def record(self, diff: float, refresh: bool) -> None:
+        """Note the diff of a frame that changed nothing (and refresh the noise level)."""
+        self._diffs.append(diff)
+        if refresh:
+            self._noise = float(np.median(self._diffs))
+
+
 class FieldTracker:
     """Feed crops of one field frame by frame; `finish()` returns the merged runs.
 
@@ -121,8 +158,7 @@ class FieldTracker:
         self._open: Run | None = None
         self._prev: np.ndarray | None = None
         self._history: np.ndarray | None = None  # per pixel: bits of the last frames unchanged
-        self._diffs: deque[float] = deque(maxlen=NOISE_WINDOW)
-        self._noise = 0.0  # median of recent unchanged-frame diffs, refreshed every few frames
+        self._tests = (_ChangeTest(_STEADY_LUT), _ChangeTest(_SETTLED_LUT))
         self.n_recognised = 0
 
     def push(self, index: int, crop: np.ndarray) -> None:
@@ -132,20 +168,19 @@ class FieldTracker:
             self._prev = crop
             self._history = np.zeros(crop.shape, np.uint8)
             return
-        steady = cv2.LUT(self._history, _STEADY_LUT)
         raw = cv2.absdiff(crop, self._prev)
-        diff = block_change(crop, self._prev, steady, raw)
+        diffs = [test.diff(crop, self._prev, self._history, raw) for test in self._tests]
+        steady = cv2.LUT(self._history, _STEADY_LUT)
         unchanged = (raw < STEADY_GRAY).view(np.uint8)
         self._history = ((self._history << 1) | unchanged) & _HISTORY_BITS
         self._prev = crop
-        if index % 8 == 0 and self._diffs:
-            self._noise = float(np.median(self._diffs))
-        if diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise):
+        if any(test.exceeds(d) for test, d in zip(self._tests, diffs, strict=True)):
             self._close()
             self._open = Run(index, index, sample=crop, tail=[(index, crop)],
                              steady=steady > 0)
             return
-        self._diffs.append(diff)
+        for test, d in zip(self._tests, diffs, strict=True):
+            test.record(d, refresh=index % 8 == 0)
         run = self._open
         run.end = index
         if run.n_frames <= SETTLE_FRAMES + 1:

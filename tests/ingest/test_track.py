@@ -133,3 +133,29 @@ def test_a_misread_frame_after_a_change_loses_no_frame():
         tracker.push(i, crop)
     runs = tracker.finish()
     assert [(r.start, r.end, r.value) for r in runs] == [(0, 7, 3), (8, 17, 4)]
+
+
+def test_one_segment_changing_over_a_flickering_scene_counts_as_change():
+    """Text drawn over a moving scene: the scene between the letters flickers in and out of
+    the steady mask, and its noise is larger than one LED segment lighting up ('5' -> '6').
+    Pixels unchanged over all the last frames are text only, so the segment is seen."""
+    rng = np.random.default_rng(3)
+    text = np.zeros((H, W), bool)
+    text[4:16, 46:54] = True
+    segment = np.zeros((H, W), bool)
+    segment[12:16, 45] = True
+
+    def frame(lit: bool) -> np.ndarray:  # each scene pixel 40, or 60 on 15% of frames
+        crop = np.where(rng.random((H, W)) < 0.15, 60, 40).astype(np.uint8)
+        crop[text] = 220
+        crop[segment] = 220 if lit else 40
+        return crop
+
+    def read(crop):
+        return bool(crop[12, 45] > 128), "", 1.0
+
+    tracker = FieldTracker(read)
+    for i in range(40):  # the noise level settles over the first frames
+        tracker.push(i, frame(lit=i >= 30))
+    assert [(r.start, r.end, r.value) for r in tracker.finish()] == [(0, 29, False),
+                                                                     (30, 39, True)]
