@@ -116,18 +116,13 @@ def ghost_alpha(crop: np.ndarray, old: np.ndarray, new: np.ndarray,
 
 
 class _ChangeTest:
-    """Whether a frame changed the field: the block change on pixels steady by one history
-    mask exceeds MIN_CHANGE_GRAY and NOISE_FACTOR times the median change of recent frames
+    """Whether a frame changed the field: its block change (on the pixels of one history
+    mask) exceeds MIN_CHANGE_GRAY and NOISE_FACTOR times the median change of recent frames
     that did not change it."""
 
-    def __init__(self, lut: np.ndarray):
-        self._lut = lut
+    def __init__(self):
         self._diffs: deque[float] = deque(maxlen=NOISE_WINDOW)
         self._noise = 0.0  # median of self._diffs, refreshed every few frames
-
-    def diff(self, crop: np.ndarray, prev: np.ndarray, history: np.ndarray,
-             raw: np.ndarray) -> float:
-        return block_change(crop, prev, cv2.LUT(history, self._lut), raw)
 
     def exceeds(self, diff: float) -> bool:
         return diff > max(MIN_CHANGE_GRAY, NOISE_FACTOR * self._noise)
@@ -158,7 +153,7 @@ class FieldTracker:
         self._open: Run | None = None
         self._prev: np.ndarray | None = None
         self._history: np.ndarray | None = None  # per pixel: bits of the last frames unchanged
-        self._tests = (_ChangeTest(_STEADY_LUT), _ChangeTest(_SETTLED_LUT))
+        self._tests = (_ChangeTest(), _ChangeTest())  # on steady, on settled pixels
         self.n_recognised = 0
 
     def push(self, index: int, crop: np.ndarray) -> None:
@@ -169,8 +164,13 @@ class FieldTracker:
             self._history = np.zeros(crop.shape, np.uint8)
             return
         raw = cv2.absdiff(crop, self._prev)
-        diffs = [test.diff(crop, self._prev, self._history, raw) for test in self._tests]
         steady = cv2.LUT(self._history, _STEADY_LUT)
+        on_steady = block_change(crop, self._prev, steady, raw)
+        # settled pixels are steady ones, so their change is no larger: measured only where
+        # the steady change could be one (most frames of a field on a band change nothing)
+        on_settled = (block_change(crop, self._prev, cv2.LUT(self._history, _SETTLED_LUT), raw)
+                      if on_steady > MIN_CHANGE_GRAY else 0.0)
+        diffs = (on_steady, on_settled)
         unchanged = (raw < STEADY_GRAY).view(np.uint8)
         self._history = ((self._history << 1) | unchanged) & _HISTORY_BITS
         self._prev = crop
