@@ -81,14 +81,18 @@ _GLUED_DATE_TIME = re.compile(r"(\d{4}[-/.]\d{1,2}[-/.]\d{2}|\d{1,2}[-/.]\d{1,2}
                               r"(\d{1,2}[:.]\d{2}[:.]\d{2})")
 
 
+# dashes OCR reads for a minus sign or a date's hyphen: en and em dash, minus, hyphen, fullwidth
+_DASHES: Final = str.maketrans({c: "-" for c in "\u2010\u2011\u2012\u2013\u2014\u2212\uff0d"})
+
+
 def _normalise(text: str) -> str:
     text = text.upper().replace("\u2236", ":").replace("\uff1a", ":").replace(";", ":")
-    return _GLUED_DATE_TIME.sub(r"\1 \2", text)
+    return _GLUED_DATE_TIME.sub(r"\1 \2", text.translate(_DASHES))
 
 
 def overlay_text(text: str) -> str:
-    """OCR text as the field finders read it: upper case, one kind of colon, a glued date and
-    time apart, seven-segment '1's read as colons restored."""
+    """OCR text as the field finders read it: upper case, one kind of colon and of dash, a
+    glued date and time apart, seven-segment '1's read as colons restored."""
     return seven_segment(_normalise(text))
 
 

@@ -63,10 +63,13 @@ def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
     spec = camera.overlay
     assert spec is not None
     height, width = image.shape[:2]
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     values, scores = {}, {}
     for name, (box, reader) in field_readers(spec).items():
         x0, y0, x1, y1 = camera.scale_box(box, width, height)
         values[name], _, score = reader(image[y0:y1, x0:x1])
+        if values[name] is None:  # in grey too, as video frames are read (one frame: cheap)
+            values[name], _, score = reader(gray[y0:y1, x0:x1])
         scores[name] = score if values[name] is not None else np.nan
     if values["clock"] is not None and spec.date_box_px:
         date = values.get("date")

@@ -120,9 +120,14 @@ def _segment_reading(crop: np.ndarray, parse: Callable[[str], object]):
     return None if value is None else (value, text, score)
 
 
-def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False):
+def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False,
+                width_px: int | None = None):
     """(value, text, score) of one crop, read as it is and, where that is not enough, with
     the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':' or drops it).
+
+    A camera whose profile says `seven_segment` is decoded segment by segment first
+    (`segments.read_segments`, its letters by OCR); OCR reads the whole crop only where that
+    decoding fails or is less sure than SURE_SCORE.
 
     Read as it is first; where that does not parse, or parses with less than SURE_SCORE, the
     closed crop too, and the surer reading kept. A camera whose profile says `seven_segment`
@@ -130,13 +135,14 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
     (then the surer): there OCR drops a thin '1' even when sure ('2MPH' at 0.999 for
     '21 MPH', closed '21MPH' at 0.87) but does not invent one, and closing, which joins a
     '1', can also merge an '8' into a '0' at some sizes, which the score then decides. Such a
-    camera is also recognised with PP-OCR's default line padding (`ocr.DEFAULT_REC_WIDTH_PX`).
+    camera is also recognised with PP-OCR's default line padding (`ocr.DEFAULT_REC_WIDTH_PX`),
+    as is any field given `width_px`.
     """
     if segments and crop.ndim == 2:
         decoded = _segment_reading(crop, parse)
         if decoded is not None and decoded[2] >= SURE_SCORE:
             return decoded
-    width = ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX
+    width = width_px or (ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX)
     text, score = ocr.recognise(crop, width)
     value = parse(text)
     if crop.ndim != 2 or not text or (value is not None and score >= SURE_SCORE
@@ -177,8 +183,11 @@ def _speed_reader(spec: OverlaySpec) -> Callable:
 
 
 def _position_reader(spec: OverlaySpec) -> Callable:
+    """A position is a long line: padded as PP-OCR was trained it costs no more than the
+    narrow padding there (26 vs 25 ms on a 288 px line), and keeps a longitude's minus sign
+    (`Lon: -2.756414` read `Lon 2756414` with 96 px)."""
     return lambda crop: _recognised(crop, lambda text: parse_position(text).value,
-                                    spec.seven_segment)
+                                    spec.seven_segment, ocr.DEFAULT_REC_WIDTH_PX)
 
 
 def field_readers(spec: OverlaySpec) -> dict[str, tuple[tuple[float, float, float, float],

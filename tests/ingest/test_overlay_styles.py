@@ -123,3 +123,30 @@ def test_a_time_only_overlay_is_dated_and_rolls_over_midnight():
     day = dt.date(2026, 5, 4)
     assert read.overlay_times(day) == [dt.datetime(2026, 5, 4, 23, 59, 59)] * 2 + [
         dt.datetime(2026, 5, 5, 0, 0, 0)] * 2
+
+
+def test_a_position_widget_over_the_middle_of_the_picture_is_proposed():
+    """Clock and speed in the bottom band, `Lat: .. Lon: ..` as four words under a map in the
+    middle of the frame (as dashboard tools draw it): found by the whole-frame search."""
+    import cv2
+    import numpy as np
+
+    from drivelake.ingest.overlay.detect import propose
+    from drivelake.ingest.overlay.reader import field_readers
+
+    frame = np.full((540, 960, 3), 90, np.uint8)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    cv2.putText(frame, "2026-05-04 11:59:50", (20, 520), font, 0.9, (255, 255, 255), 2)
+    cv2.putText(frame, "48 km/h", (780, 520), font, 0.9, (255, 255, 255), 2)
+    cv2.putText(frame, "Lat: 38.10871   Lon: -90.21532", (520, 240), font, 0.7,
+                (255, 255, 255), 2)
+    spec = propose([frame]).spec
+    assert spec is not None and spec.position_box_px is not None
+    x0, y0, x1, y1 = (int(v) for v in spec.position_box_px)
+    _, read = field_readers(spec)["position"]
+    assert read(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)[y0:y1, x0:x1])[0] == (38.10871, -90.21532)
+
+
+def test_a_minus_sign_read_as_a_dash_is_a_minus_sign():
+    assert parse_position("Lat: 38.10871 Lon: \u201390.21532").value == (38.10871, -90.21532)
+    assert parse_date("2026\u201305\u221204", "YMD").value == dt.date(2026, 5, 4)

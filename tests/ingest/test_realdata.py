@@ -84,11 +84,13 @@ def _zoo_stills() -> list[dict[str, str]]:
 @pytest.mark.parametrize("row", _zoo_stills(), ids=lambda row: row["path"].split("/")[0])
 def test_overlay_zoo_stills_read_exactly_with_the_proposed_profile(row):
     """Frames of camera makes and tools the reader was not built on (overlay-zoo): date,
-    time of day and speed as transcribed, with the boxes `overlay detect` proposes. The zoo's
-    three videos are read by `python -m benchmarks.overlay_zoo` (minutes of decoding)."""
-    from benchmarks.overlay_zoo import ZOO, judge
+    time of day, speed and (where shown) position as transcribed, with the boxes `overlay
+    detect` proposes. The zoo's three videos are read by `python -m benchmarks.overlay_zoo`
+    (minutes of decoding)."""
+    from benchmarks.overlay_zoo import ZOO, judge, position_right
 
     path = need_real(ZOO / row["path"])
     camera, _ = proposed_camera(path)
     [record] = read_file(path, camera)
     assert judge(row, record) == (True, True, True), record
+    assert position_right(row, record) is not False, record
