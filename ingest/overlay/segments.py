@@ -2,8 +2,9 @@
 
 PP-OCR reads LED digits well except the '1': two short bars with a gap, which it drops or
 takes for an '8' ('11 KM/H' read as '88KM/H' with 0.98 confidence). Here the crop is
-binarised, straightened (LED digits lean), cut into glyphs, and each glyph as tall as the
-digits is decoded from seven windows, one per segment. Separators (':', '.', '/', '-') are
+binarised, straightened (LED digits lean: a few leans are tried, the surest reading kept),
+cut into glyphs, and each glyph as tall as the digits is decoded from seven windows, one per
+segment. Separators (':', '.', '/', '-') are
 told by their shape; anything else is a letter, whose span the caller reads with OCR.
 """
 
@@ -24,8 +25,8 @@ SLANTS: Final = (0.0, 0.05, 0.1, 0.15, 0.2, -0.05)  # leans tried (x per pixel o
 HEIGHT_TOLERANCE: Final = 0.06  # digits are within this share of their common height
 FULL_HEIGHT_DIGITS: Final = "0235689"  # light 'a' and 'd': as tall as the digit line
 SHORT_DIGITS: Final = "147"  # stop short of the top or bottom by half a segment
-SHORT_DIGIT_SHARE: Final = 0.7  # ... at least this share of the line's height
-SHORT_DIGIT_GAP_SHARE: Final = 0.15  # ... stopping no further than this share from its ends
+SHORT_DIGIT_GAP_SHARE: Final = 0.15  # ... by no more than this share of the line's height
+SHORT_DIGIT_SHARE: Final = 0.7  # of the line's height: a glyph this tall is decoded in its rows
 TALL_SHARE: Final = 0.8  # of the digit height: a shorter glyph is a separator or a letter
 MIN_GLYPH_PX: Final = 5  # a shorter blob is no digit (and has no room for seven windows)
 ONE_WIDTH_SHARE: Final = 0.45  # a glyph narrower than this share of its height: '1'
