@@ -179,6 +179,12 @@ def _text_variants(text: str) -> tuple[str, ...]:
     return norm, _digitise(norm), seven_segment(_digitise(norm)), seven_segment(forced)
 
 
+def digits_shown(text: str) -> str:
+    """The digits a text shows, once letters read for digits ('S' for '5') are put right and
+    seven-segment '1's read as colons restored: what two readings of one field compare."""
+    return "".join(c for c in _text_variants(text)[-1] if c.isdigit())
+
+
 def parse_clock(text: str, date_order: str = "YMD",
                 fallback_date: dt.date | None = None) -> Reading:
     """Wall-clock datetime shown in `text`; the date may come from a separate field."""

@@ -12,8 +12,14 @@ from typing import Final
 import numpy as np
 
 from drivelake.ingest.overlay import ocr
-from drivelake.ingest.overlay.parse import parse_clock, parse_date, parse_position, parse_speed
-from drivelake.ingest.overlay.segments import gaps_closed, read_segments
+from drivelake.ingest.overlay.parse import (
+    digits_shown,
+    parse_clock,
+    parse_date,
+    parse_position,
+    parse_speed,
+)
+from drivelake.ingest.overlay.segments import SegmentReading, gaps_closed, read_segments
 from drivelake.ingest.overlay.track import (
     MIN_READ_SCORE,
     FieldTracker,
@@ -104,12 +110,10 @@ def _digits(text: str) -> int:
 _LETTER_RUN: Final = re.compile(r"\?+(?:/\?+)*")
 
 
-def _segment_reading(crop: np.ndarray, parse: Callable[[str], object]):
+def _segment_reading(crop: np.ndarray, parse: Callable[[str], object],
+                     reading: SegmentReading):
     """(value, text, score) of a seven-segment crop decoded segment by segment, its letters
-    ('MPH', 'AM') recognised by OCR; None where it does not decode or parse."""
-    reading = read_segments(crop)
-    if reading is None:
-        return None
+    ('MPH', 'AM') recognised by OCR; None where it does not parse."""
     words = [ocr.recognise(crop[:, x0:x1]) for x0, x1 in reading.letter_spans_px]
     if len(words) != len(_LETTER_RUN.findall(reading.text)):
         return None
@@ -122,12 +126,37 @@ def _segment_reading(crop: np.ndarray, parse: Callable[[str], object]):
 
 def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool = False,
                 width_px: int | None = None):
-    """(value, text, score) of one crop, read as it is and, where that is not enough, with
-    the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':' or drops it).
+    """(value, text, score) of one crop: OCR's reading (`_ocr_reading`), and on a camera whose
+    profile says `seven_segment`, the segment-by-segment one where OCR dropped digits or read
+    a '1' as '8' (`_ones_restored`)."""
+    read = _ocr_reading(crop, parse, segments, width_px)
+    if segments and crop.ndim == 2:
+        return _ones_restored(crop, parse, read[1]) or read
+    return read
 
-    A camera whose profile says `seven_segment` is decoded segment by segment first
-    (`segments.read_segments`, its letters by OCR); OCR reads the whole crop only where that
-    decoding fails or is less sure than SURE_SCORE.
+
+def _ones_restored(crop: np.ndarray, parse: Callable[[str], object], ocr_text: str):
+    """The crop decoded segment by segment (`segments.read_segments`, letters by OCR) where
+    every segment is clear and OCR's digits are the decoded ones with some left out or a '1'
+    read as '8': OCR drops a lone LED '7' or '1' (`MPH` for `7 MPH`) and takes '11' for '88'
+    (`88KM/H` at 0.98), but does not otherwise invent digits; no other disagreement is decided
+    for the segments, as LED faces other than the simulator's (square segments, narrow cells)
+    decode wrongly as often as not. None where OCR's reading stands."""
+    reading = read_segments(crop)
+    if reading is None or reading.confidence < SURE_SCORE:
+        return None
+    decoded, shown = digits_shown(reading.text), digits_shown(ocr_text)
+    pattern = "".join("[18]?" if c == "1" else f"{c}?" for c in decoded)
+    if decoded == shown or not re.fullmatch(pattern, shown):
+        return None
+    return _segment_reading(crop, parse, reading)
+
+
+def _ocr_reading(crop: np.ndarray, parse: Callable[[str], object], segments: bool,
+                 width_px: int | None):
+    """(value, text, score) of one crop by OCR, read as it is and, where that is not enough,
+    with the gaps between seven-segment strokes closed (OCR takes a gapped '1' for ':' or
+    drops it).
 
     Read as it is first; where that does not parse, or parses with less than SURE_SCORE, the
     closed crop too, and the surer reading kept. A camera whose profile says `seven_segment`
@@ -138,10 +167,6 @@ def _recognised(crop: np.ndarray, parse: Callable[[str], object], segments: bool
     camera is also recognised with PP-OCR's default line padding (`ocr.DEFAULT_REC_WIDTH_PX`),
     as is any field given `width_px`.
     """
-    if segments and crop.ndim == 2:
-        decoded = _segment_reading(crop, parse)
-        if decoded is not None and decoded[2] >= SURE_SCORE:
-            return decoded
     width = width_px or (ocr.DEFAULT_REC_WIDTH_PX if segments else ocr.NARROW_REC_WIDTH_PX)
     text, score = ocr.recognise(crop, width)
     value = parse(text)

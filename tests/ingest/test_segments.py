@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from drivelake.ingest.overlay.reader import _segment_reading
+from drivelake.ingest.overlay.reader import _ones_restored, _segment_reading
 from drivelake.ingest.overlay.segments import read_segments
 from drivelake.sim.overlay import _SevenSegment
 
@@ -73,5 +73,59 @@ def test_a_blank_crop_reads_nothing():
 
 
 def test_a_lone_led_one_is_read_with_its_unit():
-    value, text, score = _segment_reading(_panel("1 MPH", 20), lambda t: t if "MPH" in t else None)
+    crop = _panel("1 MPH", 20)
+    value, text, score = _segment_reading(crop, lambda t: t if "MPH" in t else None,
+                                          read_segments(crop))
     assert text == "1 MPH" and score >= 0.9
+
+
+@pytest.mark.parametrize(("shown", "ocr_text", "restored"), [
+    ("11 MPH", "88MPH", "11 MPH"),  # '1's read as '8'
+    ("21 MPH", "2MPH", "21 MPH"),  # a '1' dropped
+    ("1 MPH", "MPH", "1 MPH"),
+    ("7 MPH", "MPH", "7 MPH"),  # a lone '7' dropped
+    ("28 MPH", "29 MPH", None),  # OCR's other digits are not overruled
+    ("11 MPH", "11 MPH", None),  # agreeing: OCR's reading stands
+])
+def test_segments_overrule_ocr_only_where_it_dropped_digits_or_read_1_as_8(shown, ocr_text,
+                                                                          restored):
+    reading = _ones_restored(_panel(shown, 24), lambda t: t if "MPH" in t else None, ocr_text)
+    assert (reading[1] if reading else None) == restored
+
+
+def _square_led(text: str, height_px: int) -> np.ndarray:
+    """`text` in another LED face than the simulator's: square, thick segments in narrow
+    cells, upright, colon dots a third apart."""
+    lit = {"0": "abcdef", "1": "bc", "2": "abdeg", "3": "abcdg", "4": "bcfg", "5": "acdfg",
+           "6": "acdefg", "7": "abc", "8": "abcdefg", "9": "abcdfg"}
+    h, w, t = height_px, int(height_px * 0.55), max(1, int(height_px * 0.2))
+    crop = np.full((2 * h, (w + 3 * t) * len(text) + h), 20, np.uint8)
+    x, top, mid = h // 2, h // 2, h // 2 + h // 2
+    for ch in text:
+        if ch == ":":
+            for cy in (top + h // 3, top + 2 * h // 3):
+                cv2.rectangle(crop, (x, cy - t // 2), (x + t, cy + t // 2), 230, -1)
+            x += 3 * t
+            continue
+        bottom, right = top + h, x + w
+        rects = {"a": (x + 1, top, right - 1, top + t), "d": (x + 1, bottom - t, right - 1, bottom),
+                 "g": (x + 1, mid - t // 2, right - 1, mid + t // 2),
+                 "f": (x, top + 1, x + t, mid - 1), "b": (right - t, top + 1, right, mid - 1),
+                 "e": (x, mid + 1, x + t, bottom - 1), "c": (right - t, mid + 1, right, bottom - 1)}
+        for segment in lit[ch]:
+            cv2.rectangle(crop, rects[segment][:2], rects[segment][2:], 230, -1)
+        x += w + 2 * t
+    return cv2.GaussianBlur(crop, (3, 3), 0)
+
+
+@pytest.mark.parametrize("height_px", [22, 30])
+@pytest.mark.parametrize("text", ["20", "105"])
+def test_another_led_face_keeps_ocr_reading(text, height_px):
+    """The decoder was built on the simulator's bevelled segments; on square thick ones it
+    decodes a '0' as '8' (`28` for `20`, all segments clear), so it must not overrule OCR."""
+    from drivelake.ingest.overlay.reader import _recognised
+
+    def parse(t):
+        return int(t) if t.strip().isdigit() else None
+
+    assert _recognised(_square_led(text, height_px), parse, segments=True)[0] == int(text)
