@@ -235,31 +235,6 @@ def _number_before_unit(members: list[Word]) -> bool:
     return not (unit and digit and digit.start() > unit.start())
 
 
-POSITION_WORDS: Final = 4  # `Lat:` `38.10871` `Lon:` `-90.21532`
-
-
-def _next_on_line(word: Word, words: list[Word]) -> Word | None:
-    """The nearest word right of `word` on its line, no further than a few text heights."""
-    gap = POSITION_GAP_HEIGHTS * (word.y1_px - word.y0_px)
-    after = [w for w in words if w is not word and _same_line(word, w)
-             and 0 <= w.x0_px - word.x1_px <= gap]
-    return min(after, key=lambda w: w.x0_px, default=None)
-
-
-def _position_words(words: list[Word]) -> list[Word]:
-    """The longest run of up to POSITION_WORDS neighbouring words on one line that reads as a
-    latitude and longitude (the first such run in reading order); [] where none does."""
-    for first in sorted(words, key=lambda w: (w.y0_px, w.x0_px)):
-        chain, best = [first], []
-        while len(chain) < POSITION_WORDS and (after := _next_on_line(chain[-1], words)):
-            chain.append(after)
-            if parse_position(" ".join(w.text for w in chain)).value is not None:
-                best = list(chain)
-        if best:
-            return best
-    return []
-
-
 def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
     """The words that make up each overlay field (clock, date, speed) on one frame: a clock
     takes the AM/PM beside it, a unit the number before it (or, on labelled panels such as
@@ -283,9 +258,13 @@ def _find_fields(words: list[Word]) -> dict[str, list[Word]]:
         if "position" not in found and parse_position(upper).value is not None:
             found["position"] = [w]
     if "position" not in found:  # latitude and longitude apart on one line (`Lat: ..  Lon: ..`)
-        chain = _position_words(words)
-        if chain:
-            found["position"] = chain
+        pairs = ((a, b) for a in words for b in words
+                 if a is not b and _same_line(a, b)
+                 and 0 <= b.x0_px - a.x1_px <= POSITION_GAP_HEIGHTS * (a.y1_px - a.y0_px))
+        found["position"] = next(([a, b] for a, b in pairs
+                                  if parse_position(f"{a.text} {b.text}").value is not None), [])
+        if not found["position"]:
+            del found["position"]
     return found
 
 
