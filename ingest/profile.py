@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
+from drivelake.ingest.overlay.colour import TEXT_COLOURS
 from drivelake.ingest.overlay.parse import DATE_ORDERS, SPEED_UNITS_MPS
 from drivelake.media.boxes import PROFILE_SIZES_PX, inside, scale_box
 
@@ -45,6 +46,7 @@ class OverlaySpec:
     speed_unit: str = "km/h"
     speed_lag_s: float = 0.0  # how long the shown speed trails the true speed
     seven_segment: bool = False  # LED-style digits: read as shown and with segment gaps closed
+    text_colour: str = "any"  # "yellow": read where the pixels are yellow (text over the scene)
 
     def boxes(self) -> dict[str, Box]:
         """The boxes the profile gives, by field (clock, date, speed, position)."""
@@ -184,7 +186,7 @@ def _box(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> Box:
 
 def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> OverlaySpec:
     table = _table(path, key, value, (*OVERLAY_BOXES, "date_order", "speed_unit",
-                                      "speed_lag_s", "seven_segment"))
+                                      "speed_lag_s", "seven_segment", "text_colour"))
     date_order = str(table.get("date_order", "YMD")).upper()
     if date_order not in DATE_ORDERS:
         raise _fail(path, f"{key}.date_order", f"must be one of {DATE_ORDERS}, got {date_order!r}")
@@ -196,12 +198,15 @@ def _overlay(path: Path | str, key: str, value: Any, size: tuple[int, int]) -> O
     segments = table.get("seven_segment", False)
     if not isinstance(segments, bool):
         raise _fail(path, f"{key}.seven_segment", f"must be true or false, got {segments!r}")
+    colour = str(table.get("text_colour", "any")).lower()
+    if colour not in TEXT_COLOURS:
+        raise _fail(path, f"{key}.text_colour", f"must be one of {TEXT_COLOURS}, got {colour!r}")
     boxes = {name: _box(path, f"{key}.{name}", table[name], size)
              for name in OVERLAY_BOXES if name in table}
     if "clock_box_px" not in boxes:
         raise _fail(path, f"{key}.clock_box_px", "missing (the overlay must show the time)")
     return OverlaySpec(**boxes, date_order=date_order, speed_unit=unit, speed_lag_s=lag,
-                       seven_segment=segments)
+                       seven_segment=segments, text_colour=colour)
 
 
 def _clock(path: Path | str, value: Any) -> ClockSpec:

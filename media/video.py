@@ -42,6 +42,11 @@ class VideoInfo:
     creation_time: str | None = None  # the container's `creation_time` tag, as written
 
 
+# planar YUV formats: (horizontal, vertical) luma pixels per chroma pixel
+_CHROMA_STEPS: Final = {"yuv420p": (2, 2), "yuvj420p": (2, 2), "yuv422p": (2, 1),
+                        "yuvj422p": (2, 1), "yuv444p": (1, 1), "yuvj444p": (1, 1)}
+
+
 @dataclass(frozen=True)
 class Frame:
     """One decoded frame: its index over all segments, its segment and container time."""
@@ -62,6 +67,24 @@ class Frame:
 
     def bgr(self) -> np.ndarray:
         return np.ascontiguousarray(self._frame.to_ndarray(format="bgr24"))
+
+    def cb(self, box_px: tuple[int, int, int, int]) -> np.ndarray:
+        """The blue-difference chroma (Cb) of a box `(x0, y0, x1, y1)`, at luma resolution:
+        read from the decoder's own plane (chroma pixels repeated), no colour conversion."""
+        x0, y0, x1, y1 = box_px
+        name = self._frame.format.name
+        steps = _CHROMA_STEPS.get(name)
+        if steps is None:
+            import cv2
+
+            bgr = self.bgr()[y0:y1, x0:x1]
+            return cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb)[..., 2]
+        sx, sy = steps
+        plane = self._frame.planes[1]
+        buf = np.frombuffer(plane, np.uint8).reshape(plane.height, plane.line_size)
+        part = buf[y0 // sy:(y1 + sy - 1) // sy, x0 // sx:(x1 + sx - 1) // sx]
+        full = np.repeat(np.repeat(part, sy, axis=0), sx, axis=1)
+        return full[y0 % sy:y0 % sy + (y1 - y0), x0 % sx:x0 % sx + (x1 - x0)]
 
 
 def fingerprint(path: os.PathLike | str) -> str:

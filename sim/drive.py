@@ -296,6 +296,7 @@ def _camera_toml(name: str, size: tuple[int, int], style: overlay.OverlayStyle) 
     position = (f"position_box_px = {_box(lay.position_box_px)}\n" if lay.position_box_px
                 else "")
     segments = "seven_segment = true\n" if style.font == "segments" else ""  # LED digits seen
+    colour = 'text_colour = "yellow"\n' if style.colour == "yellow" else ""
     return f"""[{name}]
 size_px = [{size[0]}, {size[1]}]
 file_glob = "{name}*"
@@ -305,7 +306,7 @@ date_box_px = {_box(lay.date_box_px)}
 speed_box_px = {_box(lay.speed_box_px)}
 {position}date_order = "{style.date_order}"
 speed_unit = "{style.speed_unit}"
-{segments}"""
+{segments}{colour}"""
 
 
 def profile_toml(spec: DriveSpec) -> str:

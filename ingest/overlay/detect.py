@@ -18,6 +18,7 @@ from typing import Final
 import numpy as np
 
 from drivelake.ingest.overlay import ocr
+from drivelake.ingest.overlay.colour import is_yellow_text
 from drivelake.ingest.overlay.ocr import Word
 from drivelake.ingest.overlay.parse import (
     UNIT_RE,
@@ -73,6 +74,8 @@ class Proposal:
                   f'speed_unit = "{self.spec.speed_unit}"']
         if self.spec.seven_segment:
             lines.append("seven_segment = true")
+        if self.spec.text_colour != "any":
+            lines.append(f'text_colour = "{self.spec.text_colour}"')
         lines += [f"# {note}" for note in self.notes]
         return "\n".join(lines) + "\n"
 
@@ -385,11 +388,28 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     if segments:
         proposal.notes.append("seven-segment digits (a '1' read as ':'): each field read as "
                               "shown and with the gaps between segments closed")
+    colour = _text_colour(frames, boxes)
+    if colour != "any":
+        proposal.notes.append(f"{colour} text: read where the pixels are {colour} (the scene "
+                              f"behind it is left out)")
     proposal.spec = OverlaySpec(clock_box_px=_int_box(clock), date_box_px=_int_box(date),
                                 speed_box_px=_int_box(boxes.get("speed")),
                                 position_box_px=_int_box(boxes.get("position")),
-                                date_order=order, speed_unit=unit, seven_segment=segments)
+                                date_order=order, speed_unit=unit, seven_segment=segments,
+                                text_colour=colour)
     return proposal
+
+
+def _text_colour(frames: list[np.ndarray], boxes: dict[str, tuple[float, ...]]) -> str:
+    """"yellow" where the time, date and speed boxes each show yellow text on most frames,
+    else "any" (one field in white, or a yellow taxi behind white text for a frame)."""
+    def yellow_share(box: tuple[float, ...]) -> float:
+        x0, y0, x1, y1 = (int(v) for v in box)
+        return float(np.mean([is_yellow_text(image[y0:y1, x0:x1]) for image in frames]))
+
+    fields = [box for name, box in boxes.items() if name in ("clock", "date", "speed")]
+    yellow = frames[0].ndim == 3 and all(yellow_share(box) > 0.5 for box in fields)
+    return "yellow" if yellow else "any"
 
 
 def _parted(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:

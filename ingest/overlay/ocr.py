@@ -24,6 +24,10 @@ REC_HEIGHT_PX: Final = 48
 # so padded (stacked LED panels 100% -> 82.5% of frames), so those cameras keep the default.
 NARROW_REC_WIDTH_PX: Final = 96
 DEFAULT_REC_WIDTH_PX: Final = 320
+# a column whose gray range is under this share of the crop's holds no text (a plain band);
+# such columns at either end are cut off before recognition, whose cost grows with the width
+BLANK_COLUMN_SHARE: Final = 0.2
+MIN_TEXT_RANGE_GRAY: Final = 8
 
 
 @dataclass(frozen=True)
@@ -65,10 +69,24 @@ def _as_bgr(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(image)
 
 
+def blank_ends_trimmed(crop: np.ndarray) -> np.ndarray:
+    """`crop` without the plain columns at its left and right ends, less a margin of half its
+    height (a field box drawn over a band's empty end: 415 -> 255 px for `30 KM/H`, 34 ->
+    24 ms a recognition). Text over the scene has no plain columns and is left whole."""
+    column_range = (crop.max(axis=0) - crop.min(axis=0)).reshape(crop.shape[1], -1).max(axis=1)
+    overall = int(column_range.max(initial=0))
+    busy = np.flatnonzero(column_range >= max(MIN_TEXT_RANGE_GRAY, BLANK_COLUMN_SHARE * overall))
+    if len(busy) == 0:
+        return crop
+    margin = crop.shape[0] // 2
+    return crop[:, max(0, busy[0] - margin):busy[-1] + 1 + margin]
+
+
 def recognise(crop: np.ndarray, min_width_px: int = NARROW_REC_WIDTH_PX) -> tuple[str, float]:
     """Text and confidence of a one-line crop (gray or BGR); ('', 0.0) when nothing is read.
     `min_width_px`: the width recognition pads the line to (see NARROW_REC_WIDTH_PX)."""
-    result = _engine(min_width_px)(_as_bgr(crop), use_det=False, use_cls=False)
+    result = _engine(min_width_px)(_as_bgr(blank_ends_trimmed(crop)), use_det=False,
+                                   use_cls=False)
     if not result.txts:
         return "", 0.0
     return " ".join(result.txts).strip(), float(min(result.scores))

@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from drivelake.ingest.overlay.colour import yellow_only_bgr
 from drivelake.ingest.overlay.detect import Proposal, propose, sample_frames
 from drivelake.ingest.overlay.parse import to_mps
 from drivelake.ingest.overlay.reader import NO_DATE, field_readers, read_overlay
@@ -67,9 +68,13 @@ def _read_image(path: Path, camera: CameraSpec) -> list[dict[str, object]]:
     values, scores = {}, {}
     for name, (box, reader) in field_readers(spec).items():
         x0, y0, x1, y1 = camera.scale_box(box, width, height)
-        values[name], _, score = reader(image[y0:y1, x0:x1])
-        if values[name] is None:  # in grey too, as video frames are read (one frame: cheap)
-            values[name], _, score = reader(gray[y0:y1, x0:x1])
+        crops = [image[y0:y1, x0:x1], gray[y0:y1, x0:x1]]  # grey too, as video frames are read
+        if spec.text_colour == "yellow":
+            crops.insert(0, yellow_only_bgr(crops[0]))
+        for crop in crops:  # the next where one reads nothing (one frame: cheap)
+            values[name], _, score = reader(crop)
+            if values[name] is not None:
+                break
         scores[name] = score if values[name] is not None else np.nan
     if values["clock"] is not None and spec.date_box_px:
         date = values.get("date")

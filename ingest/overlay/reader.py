@@ -12,6 +12,7 @@ from typing import Final
 import numpy as np
 
 from drivelake.ingest.overlay import ocr
+from drivelake.ingest.overlay.colour import yellow_only
 from drivelake.ingest.overlay.parse import (
     digits_shown,
     parse_clock,
@@ -24,6 +25,7 @@ from drivelake.ingest.overlay.track import (
     MIN_READ_SCORE,
     FieldTracker,
     Run,
+    Tick,
     score_per_frame,
     value_per_frame,
 )
@@ -228,6 +230,20 @@ def field_readers(spec: OverlaySpec) -> dict[str, tuple[tuple[float, float, floa
     return readers
 
 
+def _field_crop(frame: Frame, gray: np.ndarray, box: tuple[int, int, int, int],
+                spec: OverlaySpec) -> np.ndarray:
+    """What a field is tracked and read on: the luma in its box, or for a camera whose text
+    is yellow, the luma where the pixels are yellow (`colour.yellow_only`)."""
+    x0, y0, x1, y1 = box
+    if spec.text_colour == "yellow":
+        return yellow_only(gray[y0:y1, x0:x1], frame.cb(box))
+    return gray[y0:y1, x0:x1]
+
+
+def _one_second_on(value: object) -> dt.datetime | None:
+    return value + dt.timedelta(seconds=1) if isinstance(value, dt.datetime) else None
+
+
 def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
                  on_frame: Callable[[Frame], None] | None = None) -> OverlayRead:
     """Decode `paths` once, tracking every overlay field the camera's profile declares.
@@ -239,7 +255,8 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
     readers = field_readers(spec)
     fps = probe(paths[0]).fps if paths and not is_image(paths[0]) else 0.0
     min_run = MIN_RUN_FRAMES if fps >= MIN_RUN_FPS else 1
-    trackers = {name: FieldTracker(reader, ocr.executor(), min_run)
+    ticks = {"clock": Tick(fps, _one_second_on)} if fps >= MIN_RUN_FPS else {}
+    trackers = {name: FieldTracker(reader, ocr.executor(), min_run, ticks.get(name))
                 for name, (_, reader) in readers.items()}
     pts: list[float] = []
     segments: list[int] = []
@@ -252,8 +269,8 @@ def read_overlay(paths: Sequence[str | Path], camera: CameraSpec,
             if not boxes:
                 size = (gray.shape[1], gray.shape[0])
                 boxes = {n: camera.scale_box(b, *size) for n, (b, _) in readers.items()}
-            for name, (x0, y0, x1, y1) in boxes.items():
-                trackers[name].push(frame.index, gray[y0:y1, x0:x1])
+            for name, box in boxes.items():
+                trackers[name].push(frame.index, _field_crop(frame, gray, box, spec))
             pts.append(frame.pts_s)
             segments.append(frame.segment)
             if on_frame:

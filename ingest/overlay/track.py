@@ -57,6 +57,8 @@ CHANGED_PIXEL_GRAY: Final = 20  # pixels whose old/new difference exceeds this d
 
 MIN_READ_SCORE: Final = 0.6  # a reading less sure than this is noise made into text: flagged
 ReadFn = Callable[[np.ndarray], tuple[Hashable, str, float]]  # crop -> (value, text, score)
+TICK_SLACK_FRAMES: Final = 1.5  # a run this close to one tick long is one tick of the field
+MAX_PREDICTED: Final = 2  # runs in a row that may be predicted between two that are read
 
 
 @dataclass
@@ -71,7 +73,7 @@ class Run:
     sample: np.ndarray | None = field(default=None, repr=False)
     tail: list[tuple[int, np.ndarray]] = field(default_factory=list, repr=False)
     steady: np.ndarray | None = field(default=None, repr=False)  # overlay pixels at `sample`
-    reading: Future | None = field(default=None, repr=False)
+    reading: Future | None = field(default=None, repr=False)  # None: predicted, not read
 
     @property
     def n_frames(self) -> int:
@@ -134,20 +136,44 @@ class _ChangeTest:
             self._noise = float(np.median(self._diffs))
 
 
+class _Inline(Executor):
+    """Runs each call at once: a tracker without a thread goes the same way as one with."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        done: Future = Future()
+        done.set_result(fn(*args, **kwargs))
+        return done
+
+
+@dataclass(frozen=True)
+class Tick:
+    """A field that steps by a known amount at a known rate (a clock: one second a second):
+    a run that lasts one tick between two runs that were read is told, not read, where the
+    readings on both sides agree with it (see `FieldTracker._predicted`)."""
+
+    frames: float  # frames per tick
+    step: Callable[[Hashable], Hashable | None]  # value -> the value one tick later
+
+
 class FieldTracker:
     """Feed crops of one field frame by frame; `finish()` returns the merged runs.
 
     With an `executor`, recognition of a closed run runs beside decoding; runs are merged in
-    order once their reading is back, at most PIPELINE_DEPTH runs behind.
+    order once their reading is back, at most PIPELINE_DEPTH runs behind. With a `tick`, up to
+    MAX_PREDICTED runs in a row are not recognised at all where their values follow from the
+    runs read before and after them.
     """
 
     def __init__(self, read: ReadFn, executor: Executor | None = None,
-                 min_run_frames: int = 1):
+                 min_run_frames: int = 1, tick: Tick | None = None):
         """`min_run_frames`: a reading shown on fewer frames is a misreading (on video of
         10 fps or more, an overlay value lasts about a second)."""
         self._read = read
         self._min_run_frames = min_run_frames
-        self._executor = executor
+        self._executor = executor or _Inline()
+        self._tick = tick
+        self._last_start: int | None = None  # of the run closed last
+        self._predicted_in_row = 0
         self._pending: deque[Run] = deque()
         self._runs: list[Run] = []
         self._open: Run | None = None
@@ -194,25 +220,54 @@ class FieldTracker:
             run.sample, run.tail, run.steady = None, [], None
         return self._runs
 
+    def _one_tick_after(self, start: int, before_start: int | None) -> bool:
+        return (self._tick is not None and before_start is not None
+                and abs(start - before_start - self._tick.frames) <= TICK_SLACK_FRAMES)
+
     def _close(self) -> None:
         run, self._open = self._open, None
         if run is None:
             return
-        self.n_recognised += 1
-        if self._executor is None:
-            run.value, run.text, run.score = self._read(run.sample)
-            self._settle(run)
-            return
-        run.reading = self._executor.submit(self._read, run.sample)
+        predict = (self._predicted_in_row < MAX_PREDICTED
+                   and self._one_tick_after(run.start, self._last_start))
+        self._predicted_in_row = self._predicted_in_row + 1 if predict else 0
+        self._last_start = run.start
+        if not predict:
+            self.n_recognised += 1
+            run.reading = self._executor.submit(self._read, run.sample)
         self._pending.append(run)
         self._drain(keep=PIPELINE_DEPTH)
 
     def _drain(self, keep: int) -> None:
         while len(self._pending) > keep:
             run = self._pending.popleft()
-            run.value, run.text, run.score = run.reading.result()
-            run.reading = None
+            if run.reading is None:
+                run.value, run.text, run.score = self._predicted(run)
+            else:
+                run.value, run.text, run.score = run.reading.result()
             self._settle(run)
+
+    def _predicted(self, run: Run) -> tuple[Hashable, str, float]:
+        """The value of a run closed one tick after the one before it: one tick on from the
+        run settled last, where the next run that was read shows the same number of ticks
+        on again and every run between began one tick after the one before. Otherwise (a
+        split by the scene behind the text, a missed tick, the end of the video) it is read."""
+        assert self._tick is not None
+        last = self._runs[-1] if self._runs else None
+        value = self._tick.step(last.value) if last and last.value is not None else None
+        expected, before = value, run
+        for after in self._pending:
+            if expected is None or not self._one_tick_after(after.start, before.start):
+                break
+            expected = self._tick.step(expected)
+            if after.reading is not None:
+                shown = after.reading.result()
+                if shown[0] == expected and value is not None and last is not None:
+                    return value, "", min(last.score, shown[2])
+                break
+            before = after
+        self.n_recognised += 1
+        return self._read(run.sample)
 
     def _settle(self, run: Run) -> None:
         """Merge a recognised run into the run list (or refine the boundary before it)."""

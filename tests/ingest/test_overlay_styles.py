@@ -29,6 +29,44 @@ def test_each_camera_style_is_found_and_read_on_every_frame(tmp_path, name):
     assert shares["all"] >= 0.99, shares
     # LED digits are recognised as such from the proposal's own readings, and no other font is
     assert camera.overlay.seven_segment == (CAMERA_STYLES[name].font == "segments")
+    # yellow text is told from its colour on the frames, white text is not taken for it
+    assert camera.overlay.text_colour == (
+        "yellow" if CAMERA_STYLES[name].colour == "yellow" else "any")
+
+
+def _yellow_seven_beside_a_grey_stripe():
+    """`7 MPH` in yellow with a dark outline over a dark scene, a pale grey stripe of the
+    text's own brightness just left of the `7` (the stripe OCR reads as a `1`)."""
+    import cv2
+    import numpy as np
+
+    bgr = np.full((48, 170, 3), 60, np.uint8)
+    yellow = (40, 215, 250)
+    luma = round(0.114 * yellow[0] + 0.587 * yellow[1] + 0.299 * yellow[2])
+    bgr[:, 10:16] = luma  # the grey stripe, as bright as the text
+    for colour, thick in (((0, 0, 0), 5), (yellow, 2)):
+        cv2.putText(bgr, "7 MPH", (22, 36), cv2.FONT_HERSHEY_SIMPLEX, 1.0, colour, thick,
+                    cv2.LINE_AA)
+    return bgr
+
+
+def test_yellow_text_is_kept_and_a_grey_stripe_as_bright_beside_it_is_not():
+    import cv2
+
+    from drivelake.ingest.overlay.colour import is_yellow_text, yellow_only_bgr
+
+    bgr = _yellow_seven_beside_a_grey_stripe()
+    gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    kept = yellow_only_bgr(bgr)
+    assert gray[:, 10:16].min() > 180 and kept[:, 10:16].max() == 0
+    text = (cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb)[..., 2] < 60)  # the yellow strokes
+    assert kept[text].min() > 120
+    assert is_yellow_text(bgr)
+    white = bgr.copy()
+    white[text] = 235
+    sand = white.copy()
+    sand[~text] = (120, 170, 200)  # white text over a sunlit, sandy scene
+    assert not is_yellow_text(white) and not is_yellow_text(sand)
 
 
 def test_a_still_that_shows_only_the_time_of_day_reads_as_that_time(tmp_path):

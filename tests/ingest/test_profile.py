@@ -71,6 +71,8 @@ def test_broken_profiles_name_file_and_key(edit, key):
      "(a string), got -5"),
     (lambda t: t.replace('speed_unit = "MPH"', 'speed_unit = "MPH"\nseven_segment = "yes"'),
      "[scene.overlay.seven_segment]", "must be true or false, got 'yes'"),
+    (lambda t: t.replace('speed_unit = "MPH"', 'speed_unit = "MPH"\ntext_colour = "amber"'),
+     "[scene.overlay.text_colour]", "must be one of ('any', 'yellow'), got 'amber'"),
 ])
 def test_unknown_keys_and_wrong_types_are_refused_with_the_key(edit, key, problem):
     with pytest.raises(ProfileError) as err:

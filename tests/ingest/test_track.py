@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drivelake.ingest.overlay.track import FieldTracker, block_change, ghost_alpha
+from drivelake.ingest.overlay.track import FieldTracker, Tick, block_change, ghost_alpha
 
 H, W = 20, 120
 
@@ -159,3 +159,43 @@ def test_one_segment_changing_over_a_flickering_scene_counts_as_change():
         tracker.push(i, frame(lit=i >= 30))
     assert [(r.start, r.end, r.value) for r in tracker.finish()] == [(0, 29, False),
                                                                      (30, 39, True)]
+
+
+def _feed_ticking(values, frames_each=10):
+    calls = []
+    tracker = FieldTracker(_reader(calls), tick=Tick(frames_each, lambda v: v + 1))
+    crops = [_glyph(v) for v in values for _ in range(frames_each)]
+    for i, crop in enumerate(crops):
+        tracker.push(i, crop)
+    return [(r.start, r.end, r.value) for r in tracker.finish()], calls
+
+
+def test_a_ticking_field_is_read_only_around_the_runs_it_can_tell():
+    """Runs one tick long between runs read on both sides are told, two at most in a row;
+    the last run has nothing read after it and is read."""
+    runs, calls = _feed_ticking(range(8))
+    assert runs == [(10 * v, 10 * v + 9, v) for v in range(8)]
+    assert len(calls) == 4  # runs 0, 3, 6 and the last
+
+
+def test_a_tick_the_field_skipped_is_read_not_told():
+    """The shown value jumps two steps (frames dropped): the runs before the jump, told
+    from the reading after it, disagree with it and are read."""
+    values = [0, 1, 3, 4, 5, 6]
+    runs, _ = _feed_ticking(values)
+    assert runs == [(10 * i, 10 * i + 9, v) for i, v in enumerate(values)]
+
+
+def test_a_split_within_a_tick_is_read_not_told():
+    """Something passes behind the text one frame before it changes: the split it causes
+    lands one tick after the run before, but the value still shows the old reading."""
+    rng = np.random.default_rng(3)
+    crops = [_glyph(v) for v in range(4) for _ in range(10)]
+    crops[19] = crops[19].copy()
+    crops[19][:, 100:] = rng.integers(100, 255, (H, W - 100), dtype=np.uint8)
+    calls = []
+    tracker = FieldTracker(_reader(calls), tick=Tick(10, lambda v: v + 1))
+    for i, crop in enumerate(crops):
+        tracker.push(i, crop)
+    runs = [(r.start, r.end, r.value) for r in tracker.finish()]
+    assert runs == [(0, 9, 0), (10, 19, 1), (20, 29, 2), (30, 39, 3)]

@@ -48,3 +48,18 @@ def test_a_window_seeks_and_yields_exactly_its_frames(segments, first, last):
 def test_a_missing_segment_is_a_video_error_naming_it(segments, tmp_path):
     with pytest.raises(VideoError, match="file not found"):
         list(iter_frames([segments[0], tmp_path / "gone.mp4"]))
+
+
+def test_the_blue_chroma_of_a_box_is_read_from_the_decoders_plane(tmp_path):
+    """Left half yellow, right half blue: `Frame.cb` at odd box edges gives each half's Cb
+    (low for yellow, high for blue) at luma resolution, as a colour conversion would."""
+    path = tmp_path / "halves.mp4"
+    image = np.zeros((48, 64, 3), np.uint8)
+    image[:, :32] = (40, 215, 250)
+    image[:, 32:] = (220, 60, 30)
+    with H264Writer(path, 30, 64, 48, crf=0, gop=12) as writer:
+        writer.write(image)
+    frame = next(iter_frames([path]))
+    cb = frame.cb((27, 5, 39, 20))
+    assert cb.shape == (15, 12)
+    assert cb[:, :5].max() < 60 and cb[:, 5:].min() > 180
