@@ -4,15 +4,19 @@
 
 Three videos with a known speed profile: a synthetic scrolling road (exact), the real Udacity
 highway clip replayed with two stops (`sim.motion_clips.retimed_clip`), and a simulated city
-drive (its overlay ignored). Each video's image motion is computed once; then, per trial, a
-drive log of the same speed is drawn with a random lead (5-30 s before the video), a random
-sample phase and noise, in four kinds: 1 Hz with Doppler speed (0.3 m/s noise), 0.5 Hz with
+drive at 30 fps (its overlay ignored). Each video's image motion is computed once; then, per
+trial, a drive log of the same speed is drawn with a random lead (5-30 s before the video), a
+random sample phase and noise, in four kinds: 1 Hz with Doppler speed (0.3 m/s noise), 0.5 Hz with
 speed, 0.5 Hz positions only (2.5 m noise), and that last one cut to lie inside the video.
 
-Per video and log kind it prints the median and 90th percentile of |offset error|, how many
-trials were accepted (`ok`), how many accepted ones were within 0.2 s, and how many accepted
-ones were more than 1 s off (confidently wrong: must be 0). Baseline: the alignment's own cost
-against decoding the video once (the motion pass rides on the ingest decode).
+Each video's motion is measured both ways `ingest.motion_signal` knows: over the whole frame,
+and on the road ahead with the horizon and hood `calibrate` finds (where it finds a horizon);
+each is aligned, and `chosen` is the one ingest keeps (`drive_clock.best_alignment`). Per
+video, measure and log kind it prints the median and 90th percentile of |offset error|,
+how many trials were accepted (`ok`), how many accepted ones were within 0.2 s, and how
+many accepted ones were more than 1 s off (confidently wrong: must be 0). Baseline: the
+alignment's own cost against decoding the video once (the motion pass rides on the ingest
+decode).
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ import duckdb
 import numpy as np
 
 from drivelake.ingest.align import align_video_to_log
-from drivelake.ingest.drive_clock import log_arrays
+from drivelake.ingest.calibrate import calibrate
+from drivelake.ingest.drive_clock import best_alignment, log_arrays
 from drivelake.ingest.drivelog import read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.media.video import iter_frames
@@ -41,17 +46,21 @@ LOG_KINDS = {"1 Hz + speed": (1.0, True, False), "0.5 Hz + speed": (2.0, True, F
 T0 = dt.datetime(2026, 5, 4, 12, tzinfo=dt.UTC)
 
 
-def motion_of(path: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """(times, motion, seconds for decode + motion, seconds for decode only)."""
+def motion_of(path: Path) -> tuple[MotionSignal, float, float]:
+    """The video's image motion, with the ground measure where `calibrate` finds a horizon
+    (as ingest has it from the profile calibrate writes); seconds for decode + motion, and
+    for decode only."""
+    found, _ = calibrate(path)
+    ground = None if found.horizon_row_px is None else (found.horizon_row_px, found.hood_row_px)
     t0 = time.perf_counter()
-    signal = MotionSignal()
+    signal = MotionSignal(None, ground)
     for frame in iter_frames([path]):
         signal.push(frame.gray(), frame.pts_s)
     with_motion = time.perf_counter() - t0
     t0 = time.perf_counter()
     for frame in iter_frames([path]):
         frame.gray()
-    return signal.times_s(), signal.values(), with_motion, time.perf_counter() - t0
+    return signal, with_motion, time.perf_counter() - t0
 
 
 def udacity_rate(t: np.ndarray) -> np.ndarray:
@@ -69,7 +78,7 @@ def videos(root: Path, sim_seconds: float) -> dict[str, tuple[Path, object]]:
     if UDACITY.exists():
         retimed_clip(UDACITY, root / "udacity.mp4", udacity_rate)
         out["udacity"] = (root / "udacity.mp4", lambda t: 25.0 * udacity_rate(t))
-    simulate(root / "sim", participants=1, drives=1, seed=11, size=(480, 270), fps=10,
+    simulate(root / "sim", participants=1, drives=1, seed=11, size=(480, 270), fps=30,
              duration_s=sim_seconds)
     truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM "
                        f"'{root / 'sim' / 'truth' / 'frames.parquet'}' WHERE camera = 'scene' "
@@ -80,8 +89,9 @@ def videos(root: Path, sim_seconds: float) -> dict[str, tuple[Path, object]]:
 
 
 def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
-          motion: tuple[np.ndarray, np.ndarray], rng: np.random.Generator) -> tuple[float, bool]:
-    """(offset error in s, accepted) for one random log."""
+          motion: MotionSignal, rng: np.random.Generator) -> dict[str, tuple[float, bool]]:
+    """Per measure (and `chosen`: the one ingest takes), (offset error in s, accepted) for one
+    random log."""
     every_s, with_speed, inside = kind
     lead_s = float(rng.uniform(5.0, 30.0))
     phase_s = float(rng.uniform(0.0, every_s))
@@ -102,10 +112,11 @@ def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
         start_s = T0.timestamp() + lead_s
         keep = (t > start_s + 1.5) & (t < start_s + duration_s - 2.0)
         t, v = t[keep], v[keep]
-    found = align_video_to_log(*motion, t, v)
-    if found is None:
-        return np.nan, False
-    return found.offset_s - (T0.timestamp() + lead_s), found.ok
+    found = {m: align_video_to_log(motion.times_s(), motion.values(m), t, v)
+             for m in motion.measures}
+    found["chosen"] = best_alignment(motion, t, v)[0]
+    return {m: (np.nan, False) if a is None else (a.offset_s - (T0.timestamp() + lead_s), a.ok)
+            for m, a in found.items()}
 
 
 def main() -> None:
@@ -115,26 +126,27 @@ def main() -> None:
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="drivelake_align_"))
     rng = np.random.default_rng(0)
-    print(f"{'video':16s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} {'ok<0.2s':>8s} "
+    print(f"{'video':16s} {'motion':6s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} "
+          f"{'ok<0.2s':>8s} "
           f"{'ok>1s':>6s}")
     for name, (path, speed) in videos(root, args.sim_seconds).items():
-        times, motion, with_motion_s, decode_s = motion_of(path)
-        duration_s = float(times[-1])
+        motion, with_motion_s, decode_s = motion_of(path)
+        duration_s = float(motion.times_s()[-1])
         align_s = []
         for label, kind in LOG_KINDS.items():
-            errors, accepted = [], []
+            results = []
             for _ in range(args.trials):
                 t0 = time.perf_counter()
-                error, ok = trial(root, speed, duration_s, kind, (times, motion), rng)
+                results.append(trial(root, speed, duration_s, kind, motion, rng))
                 align_s.append(time.perf_counter() - t0)
-                errors.append(abs(error))
-                accepted.append(ok)
-            e, ok = np.array(errors), np.array(accepted)
-            print(f"{name:16s} {label:18s} {np.nanmedian(e):7.3f} {np.nanquantile(e, 0.9):6.3f} "
-                  f"{ok.sum():3d}/{len(ok):<2d} {np.sum(ok & (e < 0.2)):5d}/{ok.sum():<2d} "
-                  f"{np.sum(ok & (e > 1.0)):6d}")
-        print(f"{'':16s} decode {decode_s:.2f} s, decode + motion {with_motion_s:.2f} s "
-              f"(ratio {decode_s / with_motion_s:.2f}); one alignment {np.median(align_s):.2f} s")
+            for measure in [*motion.measures, "chosen"]:
+                e = np.array([abs(r[measure][0]) for r in results])
+                ok = np.array([r[measure][1] for r in results])
+                print(f"{name[:16]:16s} {measure[:6]:6s} {label:18s} {np.nanmedian(e):7.3f} "
+                      f"{np.nanquantile(e, 0.9):6.3f} {ok.sum():3d}/{len(ok):<2d} "
+                      f"{np.sum(ok & (e < 0.2)):5d}/{ok.sum():<2d} {np.sum(ok & (e > 1.0)):6d}")
+        print(f"{'':23s} decode {decode_s:.2f} s, decode + motion {with_motion_s:.2f} s "
+              f"(ratio {decode_s / with_motion_s:.2f}); one trial {np.median(align_s):.2f} s")
 
 
 if __name__ == "__main__":

@@ -171,6 +171,18 @@ def image_sequence_clock(files: list[Path], profile: Profile) -> tuple[ClockFit,
                                            f"their names ({pattern!r}, {profile.time_zone})", None)
 
 
+def best_alignment(motion: MotionSignal, log_t_s: np.ndarray, log_speed_mps: np.ndarray
+                    ) -> tuple[Alignment | None, str]:
+    """The video placed in the log by each image motion measure it has; the confident one
+    whose motion follows the logged speed best (highest peak r), else the best of the rest."""
+    found = [(a, measure) for measure in motion.measures
+             if (a := align_video_to_log(motion.times_s(), motion.values(measure), log_t_s,
+                                         log_speed_mps)) is not None]
+    if not found:
+        return None, ""
+    return max(found, key=lambda am: (am[0].ok, am[0].peak_r))
+
+
 def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog | None,
                           profile: Profile, files: list[Path], folder: Path,
                           creation_time: str | None) -> tuple[ClockFit, ClockChoice, list[str]]:
@@ -179,15 +191,17 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
     alignment: Alignment | None = None
     if log is not None and profile.clock.source in ("auto", "log"):
         t, v, _ = log_arrays(log)
-        alignment = align_video_to_log(motion.times_s(), motion.values(), t, v)
+        alignment, measure = best_alignment(motion, t, v)
+        evidence = (f"{alignment.evidence()} (image motion: {measure})" if alignment
+                    else "the log and the video cannot overlap")
         if alignment is not None and (alignment.ok or profile.clock.source == "log"):
             if not alignment.ok:
                 problems.append(f"{log.path}: low-confidence alignment to the video used, as "
-                                f"[clock] source = 'log' asks ({alignment.evidence()})")
+                                f"[clock] source = 'log' asks ({evidence})")
             utc_s = pts_s + alignment.offset_s
             return (_fit(utc_s, profile.time_zone, "log_aligned"),
-                    ClockChoice("log", alignment.evidence(), round(alignment.peak_r, 4)), problems)
-        reason = alignment.evidence() if alignment else "the log and the video cannot overlap"
+                    ClockChoice("log", evidence, round(alignment.peak_r, 4)), problems)
+        reason = evidence
         problems.append(f"{log.path}: the video could not be placed in the log by its speed "
                         f"({reason})")
     coarse = coarse_start(profile, files, folder, creation_time, problems)

@@ -121,11 +121,20 @@ def _decode_plain(files: list[Path], bar: tqdm,
     return np.asarray(pts), np.asarray(seg, np.int16), None
 
 
-def _motion_rows(spec: CameraSpec, info: VideoInfo) -> tuple[int, int] | None:
-    if spec.motion_rows_px is None or not info.height_px:
-        return None
+def _motion_signal(spec: CameraSpec, info: VideoInfo) -> MotionSignal:
+    """The image motion measure the profile allows: on the road ahead where it gives the
+    horizon (down to the hood: the ego mask's hood row, else the stop-line box's bottom, else
+    the frame's), else over the whole frame or its `[scene.motion]` rows."""
+    if not info.height_px:
+        return MotionSignal()
     scale = info.height_px / spec.size_px[1]
-    return int(spec.motion_rows_px[0] * scale), int(spec.motion_rows_px[1] * scale)
+    rows = spec.motion_rows_px
+    horizon = spec.geometry.horizon_row_px
+    hood = next((row for row in (spec.ego_mask.hood_row_px if spec.ego_mask else None,
+                                 spec.stopline_box_px[3] if spec.stopline_box_px else None)
+                 if row is not None), spec.size_px[1])
+    return MotionSignal(None if rows is None else (int(rows[0] * scale), int(rows[1] * scale)),
+                        None if horizon is None else (horizon * scale, int(hood * scale)))
 
 
 def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profile: Profile,
@@ -133,7 +142,7 @@ def _read_scene_without_overlay(files: list[Path], infos: list[VideoInfo], profi
                                 bar: tqdm) -> tuple[CameraResult, list[str]]:
     spec = profile.camera("scene")
     stills = is_image_sequence(files)
-    motion = None if stills else MotionSignal(_motion_rows(spec, infos[0]))
+    motion = None if stills else _motion_signal(spec, infos[0])
     pts, seg, decode_error = _decode_plain(files, bar, motion)
     try:
         if motion is None:

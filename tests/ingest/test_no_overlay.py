@@ -179,18 +179,28 @@ def _truth_frames(cohort: Path) -> dict[str, np.ndarray]:
                       f"WHERE camera = 'scene' ORDER BY frame").fetchnumpy()
 
 
+@pytest.mark.parametrize("horizon", [False, True])
 def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
-        sim_drive_without_overlay, tmp_path):
+        sim_drive_without_overlay, tmp_path, horizon):
     """The simulated GPS log rewritten as a 1 Hz log with Doppler speed (0.3 m/s noise).
 
     Measured, not hoped for: the simulator's procedural scenery gives an image motion that
-    follows speed only loosely (r ~ 0.5 per frame: near buildings stream past far faster than
-    the open road), so this drive is not pinned to 0.2 s; the alignment must then decline or
-    be right within the spread it states, never confidently wrong."""
+    follows speed only loosely (r ~ 0.5 per frame at 10 fps: near buildings stream past far
+    faster than the open road), so this drive is not pinned to 0.2 s; the alignment must then
+    decline or be right within the spread it states, never confidently wrong. With the
+    horizon `calibrate` finds in the profile, the road ahead is measured too; either way the
+    evidence names the measure that fit best."""
     import shutil
+
+    from drivelake.ingest.calibrate import calibrate
 
     src = tmp_path / "src"
     shutil.copytree(sim_drive_without_overlay, src)
+    if horizon:
+        found, _ = calibrate(next((src / "P01" / "drive_01").glob("scene*.mp4")))
+        profile = src / "P01" / "profile.toml"
+        profile.write_text(profile.read_text().replace(
+            "[scene.camera]\n", f"[scene.camera]\nhorizon_row_px = {found.horizon_row_px:.0f}\n"))
     truth = _truth_frames(src)
     rng = np.random.default_rng(5)
     log_t = np.arange(truth["t"][0] - 20.0, truth["t"][-1] + 20.0, 1.0)
@@ -207,11 +217,13 @@ def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
     if not ingested:
         [error] = [line for line in lines if line.startswith("error: ")]
         assert "could not be placed in the log by its speed" in error
+        assert "image motion: " in error  # the measure that fit best, named
         return
     source, start, evidence = connect(lake).execute(
         "SELECT clock_source, epoch(start_utc), clock_evidence FROM drives").fetchone()
     spread_s = float(evidence.split("within +-")[1].split(" s")[0])
     assert source == "log" and abs(start - truth["t"][0]) <= spread_s
+    assert "image motion: " in evidence
 
 
 def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay,
