@@ -359,11 +359,7 @@ def propose(frames: list[np.ndarray]) -> Proposal:
     date = boxes.get("date")
     if date is not None and date != clock:
         gap = max(date[0] - clock[2], clock[0] - date[2])
-        # centres, not overlap: on stacked seven-segment panels the word boxes are twice the
-        # text's height, so the date's and the time's overlap though they are two lines
-        centre_gap = abs(date[1] + date[3] - clock[1] - clock[3]) / 2
-        one_line = centre_gap <= (1 - SAME_LINE_OVERLAP) * min(date[3] - date[1],
-                                                               clock[3] - clock[1])
+        one_line = on_one_line(date, clock)
         if one_line and gap <= JOIN_GAP_HEIGHTS * (clock[3] - clock[1]):  # one box for both
             clock, date = tuple(min(a, b) if i < 2 else max(a, b)
                                 for i, (a, b) in enumerate(zip(clock, date, strict=True))), None
@@ -410,6 +406,19 @@ def _text_colour(frames: list[np.ndarray], boxes: dict[str, tuple[float, ...]]) 
     fields = [box for name, box in boxes.items() if name in ("clock", "date", "speed")]
     yellow = frames[0].ndim == 3 and all(yellow_share(box) > 0.5 for box in fields)
     return "yellow" if yellow else "any"
+
+
+def on_one_line(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Whether two field boxes (x0, y0, x1, y1) are on one line: side by side (overlapping
+    in x by at most SAME_LINE_OVERLAP of the narrower) with centres less than half the lower
+    box's height apart. Centres, not overlap in height: on stacked seven-segment panels the
+    word boxes are twice the text's height, so a date's and the time's below it overlap
+    (by exactly half, once padded, on one simulated panel), though one is under the other."""
+    x_overlap = min(a[2], b[2]) - max(a[0], b[0])
+    side_by_side = x_overlap <= SAME_LINE_OVERLAP * min(a[2] - a[0], b[2] - b[0])
+    centre_gap = abs(a[1] + a[3] - b[1] - b[3]) / 2
+    return side_by_side and centre_gap <= (1 - SAME_LINE_OVERLAP) * min(a[3] - a[1],
+                                                                          b[3] - b[1])
 
 
 def _parted(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:

@@ -188,3 +188,16 @@ def test_a_position_widget_over_the_middle_of_the_picture_is_proposed():
 def test_a_minus_sign_read_as_a_dash_is_a_minus_sign():
     assert parse_position("Lat: 38.10871 Lon: \u201390.21532").value == (38.10871, -90.21532)
     assert parse_date("2026\u201305\u221204", "YMD").value == dt.date(2026, 5, 4)
+
+
+@pytest.mark.parametrize(("date", "clock", "one_line"), [
+    ((10, 5, 230, 40), (240, 6, 400, 41), True),  # `2026/05/04 12:00:02` in one band
+    ((10, 5, 230, 40), (235, 30, 400, 66), False),  # the time a line lower, beside it
+    # a stacked LED panel: padded word boxes twice the text's height, half overlapping in
+    # height (proposed on one simulated seed), the time under the date's width
+    ((11, 0, 232, 67), (28, 26, 168, 108), False),
+])
+def test_a_date_and_a_time_share_a_line_only_side_by_side(date, clock, one_line):
+    from drivelake.ingest.overlay.detect import on_one_line
+
+    assert on_one_line(date, clock) is one_line
