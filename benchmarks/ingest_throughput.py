@@ -28,7 +28,7 @@ from drivelake.sim.cli import parse_size
 from drivelake.sim.cohort import simulate
 from drivelake.warehouse import Lake
 
-REPEATS = 5
+REPEATS = 7
 
 
 def clip(seconds: float, size: tuple[int, int]) -> Path:
