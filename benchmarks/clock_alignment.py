@@ -30,9 +30,8 @@ from pathlib import Path
 import duckdb
 import numpy as np
 
-from drivelake.ingest.align import align_video_to_log
 from drivelake.ingest.calibrate import calibrate
-from drivelake.ingest.drive_clock import best_alignment, log_arrays
+from drivelake.ingest.drive_clock import alignments, best_alignment, log_arrays
 from drivelake.ingest.drivelog import read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.media.video import iter_frames
@@ -112,9 +111,8 @@ def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
         start_s = T0.timestamp() + lead_s
         keep = (t > start_s + 1.5) & (t < start_s + duration_s - 2.0)
         t, v = t[keep], v[keep]
-    found = {m: align_video_to_log(motion.times_s(), motion.values(m), t, v)
-             for m in motion.measures}
-    found["chosen"] = best_alignment(motion, t, v)[0]
+    found = alignments(motion, t, v)
+    found["chosen"] = best_alignment(found)[0]
     return {m: (np.nan, False) if a is None else (a.offset_s - (T0.timestamp() + lead_s), a.ok)
             for m, a in found.items()}
 

@@ -171,16 +171,20 @@ def image_sequence_clock(files: list[Path], profile: Profile) -> tuple[ClockFit,
                                            f"their names ({pattern!r}, {profile.time_zone})", None)
 
 
-def best_alignment(motion: MotionSignal, log_t_s: np.ndarray, log_speed_mps: np.ndarray
-                    ) -> tuple[Alignment | None, str]:
-    """The video placed in the log by each image motion measure it has; the confident one
-    whose motion follows the logged speed best (highest peak r), else the best of the rest."""
-    found = [(a, measure) for measure in motion.measures
-             if (a := align_video_to_log(motion.times_s(), motion.values(measure), log_t_s,
-                                         log_speed_mps)) is not None]
-    if not found:
+def alignments(motion: MotionSignal, log_t_s: np.ndarray, log_speed_mps: np.ndarray
+               ) -> dict[str, Alignment | None]:
+    """The video placed in the log by each image motion measure it has."""
+    return {measure: align_video_to_log(motion.times_s(), motion.values(measure), log_t_s,
+                                        log_speed_mps) for measure in motion.measures}
+
+
+def best_alignment(found: dict[str, Alignment | None]) -> tuple[Alignment | None, str]:
+    """Of `alignments`, the confident one whose motion follows the logged speed best (highest
+    peak r), else the best of the rest; with the measure's name."""
+    placed = [(a, measure) for measure, a in found.items() if a is not None]
+    if not placed:
         return None, ""
-    return max(found, key=lambda am: (am[0].ok, am[0].peak_r))
+    return max(placed, key=lambda am: (am[0].ok, am[0].peak_r))
 
 
 def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog | None,
@@ -191,7 +195,7 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
     alignment: Alignment | None = None
     if log is not None and profile.clock.source in ("auto", "log"):
         t, v, _ = log_arrays(log)
-        alignment, measure = best_alignment(motion, t, v)
+        alignment, measure = best_alignment(alignments(motion, t, v))
         evidence = (f"{alignment.evidence()} (image motion: {measure})" if alignment
                     else "the log and the video cannot overlap")
         if alignment is not None and (alignment.ok or profile.clock.source == "log"):

@@ -45,6 +45,7 @@ class VideoInfo:
 # planar YUV formats: (horizontal, vertical) luma pixels per chroma pixel
 _CHROMA_STEPS: Final = {"yuv420p": (2, 2), "yuvj420p": (2, 2), "yuv422p": (2, 1),
                         "yuvj422p": (2, 1), "yuv444p": (1, 1), "yuvj444p": (1, 1)}
+_LUMA_FIRST: Final = frozenset({*_CHROMA_STEPS, "nv12", "gray"})  # plane 0 is the luma
 
 
 @dataclass(frozen=True)
@@ -59,8 +60,7 @@ class Frame:
     def gray(self) -> np.ndarray:
         """The luma plane as a (H, W) uint8 view (no colour conversion)."""
         plane = self._frame.planes[0]
-        if self._frame.format.name in ("yuv420p", "yuvj420p", "yuv422p", "yuvj422p",
-                                       "yuv444p", "yuvj444p", "nv12", "gray"):
+        if self._frame.format.name in _LUMA_FIRST:
             buf = np.frombuffer(plane, np.uint8).reshape(plane.height, plane.line_size)
             return buf[:, : plane.width]
         return self._frame.to_ndarray(format="gray")

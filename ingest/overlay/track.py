@@ -260,9 +260,9 @@ class FieldTracker:
             if expected is None or not self._one_tick_after(after.start, before.start):
                 break
             expected = self._tick.step(expected)
-            if after.reading is not None:
+            if after.reading is not None:  # the first run read after: it decides
                 shown = after.reading.result()
-                if shown[0] == expected and value is not None and last is not None:
+                if shown[0] == expected:
                     return value, "", min(last.score, shown[2])
                 break
             before = after
