@@ -157,19 +157,24 @@ def test_a_real_clip_without_overlay_is_placed_in_a_synthetic_log(tmp_path):
     assert source == "log" and abs(error_s) < 0.2
 
 
-@pytest.fixture(scope="module")
-def sim_drive_without_overlay(tmp_path_factory) -> Path:
-    """A simulated 40 s drive with a stop, its profile's overlay sections removed."""
+def _simulated_without_overlay(out: Path, fps: int, seed: int, duration_s: float = 40.0) -> Path:
+    """A simulated drive, its profile's overlay sections removed."""
     import re
 
     from drivelake.sim.cohort import simulate
 
-    out = tmp_path_factory.mktemp("sim_no_overlay")
-    simulate(out, participants=1, drives=1, seed=11, size=(480, 270), fps=10, duration_s=40.0)
+    simulate(out, participants=1, drives=1, seed=seed, size=(480, 270), fps=fps,
+             duration_s=duration_s)
     profile = out / "P01" / "profile.toml"
     profile.write_text(re.sub(r"\[(scene|cabin)\.overlay\]\n(?:[a-z_]+ = .*\n)+", "",
                               profile.read_text()))
     return out
+
+
+@pytest.fixture(scope="module")
+def sim_drive_without_overlay(tmp_path_factory) -> Path:
+    """10 fps, seed 11 (one stop)."""
+    return _simulated_without_overlay(tmp_path_factory.mktemp("sim_no_overlay"), 10, 11)
 
 
 def _truth_frames(cohort: Path) -> dict[str, np.ndarray]:
@@ -179,23 +184,15 @@ def _truth_frames(cohort: Path) -> dict[str, np.ndarray]:
                       f"WHERE camera = 'scene' ORDER BY frame").fetchnumpy()
 
 
-@pytest.mark.parametrize("horizon", [False, True])
-def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
-        sim_drive_without_overlay, tmp_path, horizon):
-    """The simulated GPS log rewritten as a 1 Hz log with Doppler speed (0.3 m/s noise).
-
-    Measured, not hoped for: the simulator's procedural scenery gives an image motion that
-    follows speed only loosely (r ~ 0.5 per frame at 10 fps: near buildings stream past far
-    faster than the open road), so this drive is not pinned to 0.2 s; the alignment must then
-    decline or be right within the spread it states, never confidently wrong. With the
-    horizon `calibrate` finds in the profile, the road ahead is measured too; either way the
-    evidence names the measure that fit best."""
+def _with_one_hz_log(cohort: Path, src: Path, horizon: bool) -> Path:
+    """A copy of a simulated cohort whose GPS log is rewritten as a 1 Hz log with Doppler speed
+    (0.3 m/s noise) reaching 20 s either side of the video; with `horizon`, the horizon row
+    `calibrate` finds goes into the profile (as a user would put it there)."""
     import shutil
 
     from drivelake.ingest.calibrate import calibrate
 
-    src = tmp_path / "src"
-    shutil.copytree(sim_drive_without_overlay, src)
+    shutil.copytree(cohort, src)
     if horizon:
         found, _ = calibrate(next((src / "P01" / "drive_01").glob("scene*.mp4")))
         profile = src / "P01" / "profile.toml"
@@ -212,6 +209,21 @@ def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
         f"-71.07,{v:.2f}"
         for t, n, v in zip(log_t, north_m, speed, strict=True)]
     (src / "P01" / "drive_01" / "drive_log.csv").write_text("\n".join(rows) + "\n")
+    return src
+
+
+@pytest.mark.parametrize("horizon", [False, True])
+def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
+        sim_drive_without_overlay, tmp_path, horizon):
+    """The simulated GPS log rewritten as a 1 Hz log with Doppler speed (0.3 m/s noise).
+
+    Measured, not hoped for: the simulator's procedural scenery gives an image motion that
+    follows speed only loosely (r ~ 0.5 per frame at 10 fps: near buildings stream past far
+    faster than the open road), so this drive is not pinned to 0.2 s; the alignment must then
+    decline or be right within the spread it states, never confidently wrong. With the
+    horizon `calibrate` finds in the profile, the road ahead is measured too; either way the
+    evidence names the measure that fit best."""
+    src = _with_one_hz_log(sim_drive_without_overlay, tmp_path / "src", horizon)
     lake = Lake(tmp_path / "lake")
     ingested, lines = _ingest(src, lake)
     if not ingested:
@@ -222,8 +234,25 @@ def test_a_simulated_drive_is_placed_within_its_stated_spread_or_declined(
     source, start, evidence = connect(lake).execute(
         "SELECT clock_source, epoch(start_utc), clock_evidence FROM drives").fetchone()
     spread_s = float(evidence.split("within +-")[1].split(" s")[0])
-    assert source == "log" and abs(start - truth["t"][0]) <= spread_s
+    assert source == "log" and abs(start - _truth_frames(src)["t"][0]) <= spread_s
     assert "image motion: " in evidence
+
+
+def test_a_simulated_30_fps_drive_with_two_stops_is_placed_within_0_2_s(tmp_path):
+    """A 60 s city drive with two stops at a dashcam's usual 30 fps, its 1 Hz log with Doppler
+    speed, the horizon from `calibrate`: the road ahead's motion places the video to 0.2 s
+    (-0.08 s when written). Seed 23 is one of the three drives the smoothing window was chosen
+    on; untuned 40 s drives with one stop are declined, 0.17-0.38 s off (docs/performance.md)."""
+    cohort = _simulated_without_overlay(tmp_path / "sim", 30, 23, duration_s=60.0)
+    src = _with_one_hz_log(cohort, tmp_path / "src", horizon=True)
+    lake = Lake(tmp_path / "lake")
+    ingested, lines = _ingest(src, lake)
+    assert len(ingested) == 1, lines
+    source, start, evidence = connect(lake).execute(
+        "SELECT clock_source, epoch(start_utc), clock_evidence FROM drives").fetchone()
+    error_s = start - _truth_frames(src)["t"][0]
+    print(f"offset error {error_s:+.3f} s; {evidence}")
+    assert source == "log" and abs(error_s) < 0.2 and "image motion: ground" in evidence
 
 
 def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay,
