@@ -1,13 +1,14 @@
 """How well a video without an overlay is placed in its drive log, over many logs.
 
-    python -m benchmarks.clock_alignment [--trials 15] [--sim-seconds 40]
+    python -m benchmarks.clock_alignment [--trials 15] [--sim-seconds 40] [--sim-seeds 11]
 
-Three videos with a known speed profile: a synthetic scrolling road (exact), the real Udacity
-highway clip replayed with two stops (`sim.motion_clips.retimed_clip`), and a simulated city
-drive at 30 fps (its overlay ignored). Each video's image motion is computed once; then, per
-trial, a drive log of the same speed is drawn with a random lead (5-30 s before the video), a
-random sample phase and noise, in four kinds: 1 Hz with Doppler speed (0.3 m/s noise), 0.5 Hz with
-speed, 0.5 Hz positions only (2.5 m noise), and that last one cut to lie inside the video.
+Videos with a known speed profile: a synthetic scrolling road (exact), the real Udacity
+highway clip replayed with two stops (`sim.motion_clips.retimed_clip`), and simulated city
+drives at 30 fps, one per seed (their overlay ignored). Each video's image motion is computed
+once; then, per trial, a drive log of the same speed is drawn with a random lead (5-30 s
+before the video), a random sample phase and noise, in four kinds: 1 Hz with Doppler speed
+(0.3 m/s noise), 0.5 Hz with speed, 0.5 Hz positions only (2.5 m noise), and that last one
+cut to lie inside the video.
 
 Each video's motion is measured both ways `ingest.motion_signal` knows: over the whole frame,
 and on the road ahead with the horizon and hood `calibrate` finds (where it finds a horizon);
@@ -69,7 +70,7 @@ def udacity_rate(t: np.ndarray) -> np.ndarray:
     return slow
 
 
-def videos(root: Path, sim_seconds: float) -> dict[str, tuple[Path, object]]:
+def videos(root: Path, sim_seconds: float, sim_seeds: list[int]) -> dict[str, tuple[Path, object]]:
     """name -> (video, speed over the video's own time)."""
     out = {}
     scrolling_road(root / "synthetic.mp4", stop_and_go_mps, 40.0, 30.0, 15)
@@ -77,13 +78,16 @@ def videos(root: Path, sim_seconds: float) -> dict[str, tuple[Path, object]]:
     if UDACITY.exists():
         retimed_clip(UDACITY, root / "udacity.mp4", udacity_rate)
         out["udacity"] = (root / "udacity.mp4", lambda t: 25.0 * udacity_rate(t))
-    simulate(root / "sim", participants=1, drives=1, seed=11, size=(480, 270), fps=30,
-             duration_s=sim_seconds)
-    truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM "
-                       f"'{root / 'sim' / 'truth' / 'frames.parquet'}' WHERE camera = 'scene' "
-                       f"ORDER BY frame").fetchnumpy()
-    out["simulated city"] = (root / "sim" / "P01" / "drive_01" / "scene.mp4",
-                             lambda t: np.interp(t, truth["t"] - truth["t"][0], truth["speed_mps"]))
+    for seed in sim_seeds:
+        cohort = root / f"sim{seed}"
+        simulate(cohort, participants=1, drives=1, seed=seed, size=(480, 270), fps=30,
+                 duration_s=sim_seconds)
+        truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM "
+                           f"'{cohort / 'truth' / 'frames.parquet'}' WHERE camera = 'scene' "
+                           f"ORDER BY frame").fetchnumpy()
+        out[f"sim city {seed}"] = (cohort / "P01" / "drive_01" / "scene.mp4",
+                                   lambda t, tr=truth: np.interp(t, tr["t"] - tr["t"][0],
+                                                                 tr["speed_mps"]))
     return out
 
 
@@ -121,13 +125,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=15)
     parser.add_argument("--sim-seconds", type=float, default=40.0)
+    parser.add_argument("--sim-seeds", default="11", help="comma-separated simulator seeds")
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="drivelake_align_"))
     rng = np.random.default_rng(0)
     print(f"{'video':16s} {'motion':6s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} "
           f"{'ok<0.2s':>8s} "
           f"{'ok>1s':>6s}")
-    for name, (path, speed) in videos(root, args.sim_seconds).items():
+    for name, (path, speed) in videos(root, args.sim_seconds,
+                                        [int(x) for x in args.sim_seeds.split(",")]).items():
         motion, with_motion_s, decode_s = motion_of(path)
         duration_s = float(motion.times_s()[-1])
         align_s = []
