@@ -5,7 +5,8 @@ Each is a function of time in world coordinates, planned once per drive from the
 timing so that nobody collides with it: a crossing car clears the junction before the ego
 reaches the stop line (or while it halts), a pedestrian crosses only while the ego stands, and
 a lead car waits at a red light's line (hiding it) and pulls away just before the ego moves.
-Cars are drawn as shaded boxes (body, cabin with dark glass, wheels) facing their heading.
+Cars are photographed sedans (`sim.car_sprites`) over the box their parts (wheels, body, cabin)
+project to; pedestrians are shaded boxes with a round head.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Final
 import cv2
 import numpy as np
 
+from drivelake.sim import car_sprites
 from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from drivelake.sim.path import Path
 from drivelake.sim.world import HALT_BEFORE_LINE_M, Intersection, Motion, crossing_frame, halt_at
@@ -249,13 +251,27 @@ def _pedestrian_parts(cx: float, cy: float, heading: float) -> list[Part]:
             (_corners(cx, cy, heading, 0.22, 0.22), 1.51, 1.73)]
 
 
+def _drawn_box(camera, pose, parts: list[Part]) -> tuple[float, float, float, float] | None:
+    """The pixel box (x0, y0, x1, y1, unclipped) of the parts wholly in front of the camera."""
+    us, vs = [], []
+    for footprint, bottom_m, top_m in parts:
+        projected = [camera.project(pose, (footprint[:, 0], footprint[:, 1]), z_m)
+                     for z_m in (bottom_m, top_m)]
+        if all(np.all(z > 0.5) for _u, _v, z in projected):
+            for u, v, _z in projected:
+                us += u.tolist()
+                vs += v.tolist()
+    return (min(us), min(vs), max(us), max(vs)) if us else None
+
+
 def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
              colour: tuple[int, int, int]) -> None:
-    wheels_a, wheels_b, body, glass = _car_parts(cx, cy, heading)
-    for part in (wheels_a, wheels_b):
-        draw_box(frame, camera, pose, *part, (25, 25, 25))
-    draw_box(frame, camera, pose, *body, colour)
-    draw_box(frame, camera, pose, *glass, tuple(int(c * 0.35) + 15 for c in colour))
+    """The car's photograph over its parts' box, mirrored when the camera is on its right."""
+    box = _drawn_box(camera, pose, _car_parts(cx, cy, heading))
+    if box is None:
+        return
+    right_of_car = ((pose[0] - cx) * math.sin(heading) - (pose[1] - cy) * math.cos(heading)) > 0
+    car_sprites.paste(frame, box, car_sprites.coloured(colour), mirrored=right_of_car)
 
 
 def draw_pedestrian(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
@@ -301,19 +317,12 @@ def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float
     frame above the hood. Users hidden behind others still count."""
     out = []
     for _d, uid, kind, x, y, h, _c in _ahead(pose, traffic, path, t_s):
-        us, vs = [], []
-        for footprint, bottom_m, top_m in (_car_parts if kind == "car" else _pedestrian_parts)(
-                x, y, h):
-            projected = [camera.project(pose, (footprint[:, 0], footprint[:, 1]), z_m)
-                         for z_m in (bottom_m, top_m)]
-            if all(np.all(z > 0.5) for _u, _v, z in projected):
-                for u, v, _z in projected:
-                    us += u.tolist()
-                    vs += v.tolist()
-        if not us:
+        box = _drawn_box(camera, pose, (_car_parts if kind == "car" else _pedestrian_parts)(
+            x, y, h))
+        if box is None:
             continue
-        x0, x1 = max(0.0, min(us)), min(float(camera.width_px), max(us))
-        y0, y1 = max(0.0, min(vs)), min(float(camera.hood_row_px), max(vs))
+        x0, x1 = max(0.0, box[0]), min(float(camera.width_px), box[2])
+        y0, y1 = max(0.0, box[1]), min(float(camera.hood_row_px), box[3])
         if x1 - x0 >= 1 and y1 - y0 >= 1:
             out.append((uid, kind, (x0, y0, x1, y1)))
     return out
