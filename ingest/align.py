@@ -8,7 +8,7 @@ read at the log's own sample times and the Pearson correlation with the logged s
 over `SMOOTH_LOG_INTERVALS` of the log's sample interval (at least `MIN_SMOOTH_S`): the log
 cannot see faster changes, the image motion's frame-to-frame noise is all above them, and a
 symmetric window does not move the correlation's peak. Measured on three simulated cities at
-1 Hz: accepted placements within 0.2 s went from 20 of 60 trials (0.4 s window) to 43 of 60.
+1 Hz: accepted placements within 0.2 s went from 20 of 60 trials (0.4 s window) to 42 of 60.
 Offsets are scanned every `COARSE_STEP_S`, then refined every `FINE_STEP_S` around the best.
 Offsets are ranked by the correlation's significance, Fisher z * sqrt(n - 3): where the video
 hangs off the log's end fewer samples are compared, and a near-perfect fit of a few of them is
