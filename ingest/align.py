@@ -5,7 +5,8 @@ The log is not resampled: a 0.5 Hz log interpolated between fixes smears each st
 by a second, which biases the offset. Instead, at each candidate offset the video's motion is
 read at the log's own sample times and the Pearson correlation with the logged speeds is taken
 (scale-free, so the mount's pixels-per-metre does not matter). The motion is first smoothed
-over `SMOOTH_LOG_INTERVALS` of the log's sample interval (at least `MIN_SMOOTH_S`): the log
+over `SMOOTH_LOG_INTERVALS` of the log's sample interval (at least `MIN_SMOOTH_S`, at most
+`MAX_SMOOTH_SHARE` of the video: a short clip has few stops and starts to smooth away): the log
 cannot see faster changes, the image motion's frame-to-frame noise is all above them, and a
 symmetric window does not move the correlation's peak. Measured on three simulated cities at
 1 Hz: accepted placements within 0.2 s went from 20 of 60 trials (0.4 s window) to 42 of 60.
@@ -32,6 +33,7 @@ COARSE_STEP_S: Final = 0.1
 FINE_STEP_S: Final = 0.01
 SMOOTH_LOG_INTERVALS: Final = 1.5
 MIN_SMOOTH_S: Final = 0.4
+MAX_SMOOTH_SHARE: Final = 0.1  # of the video's duration
 MIN_OVERLAP_SHARE: Final = 0.6  # of the video that must lie inside the log at an offset
 MIN_SAMPLES: Final = 6  # log samples inside the video at an offset
 MIN_PEAK_R: Final = 0.5
@@ -143,7 +145,9 @@ def align_video_to_log(motion_t_s: np.ndarray, motion: np.ndarray, log_t_s: np.n
     log_v = np.asarray(log_speed_mps, float)[keep]
     if len(log_t) < MIN_SAMPLES:
         return None
-    window_s = max(MIN_SMOOTH_S, SMOOTH_LOG_INTERVALS * float(np.median(np.diff(log_t))))
+    duration_s = float(np.nanmax(motion_t_s) - np.nanmin(motion_t_s)) if len(motion_t_s) else 0.0
+    window_s = max(MIN_SMOOTH_S, min(SMOOTH_LOG_INTERVALS * float(np.median(np.diff(log_t))),
+                                     MAX_SMOOTH_SHARE * duration_s))
     t, m = _smoothed(np.asarray(motion_t_s, float), np.asarray(motion, float), window_s)
     if len(t) < 2:
         return None
