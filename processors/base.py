@@ -68,6 +68,19 @@ class Processor(ABC):
         self.ctx = ctx
         self.params = self.merged_params(overrides)
 
+    @property
+    def step_frames(self) -> int:
+        """Every how many frames the processor looks at one: `every_n_frames` (else 1), or more
+        where the camera runs faster than the processor's `rate_hz` (0 or absent: no limit)."""
+        rate_hz = float(self.params.get("rate_hz", 0))
+        by_rate = round(self.ctx.fps / rate_hz) if rate_hz > 0 else 1
+        return max(1, int(self.params.get("every_n_frames", 1)), by_rate)
+
+    def wants_colour(self, index: int) -> bool:
+        """Whether frame `index` needs its BGR image: the engine converts a frame to colour
+        only when a processor will look at it (a 1080p conversion costs ~1 ms)."""
+        return self.needs_colour and index % self.step_frames == 0
+
     @classmethod
     def merged_params(cls, overrides: dict[str, Any] | None) -> dict[str, Any]:
         """The defaults with a profile's `[processors.<name>]` overrides; unknown keys refused."""

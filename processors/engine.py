@@ -194,10 +194,10 @@ def process_drive(job: DriveJob) -> tuple[str, list[ProcessorResult]]:
             job.windows, job.cameras["scene"].ts_s, frames.ts_s)
         for first, last in windows:
             try:
-                colour = any(p.needs_colour for p in live.values())
                 for frame in iter_window(frames.files, frames.pts_s, frames.segment, first, last):
                     gray = frame.gray()
-                    bgr = frame.bgr() if colour else None
+                    wanted = any(p.wants_colour(frame.index) for p in live.values())
+                    bgr = frame.bgr() if wanted else None
                     for proc in live.values():
                         proc.frame(frame.index, gray, bgr)
                     n_seen += 1

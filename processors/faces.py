@@ -129,9 +129,9 @@ class YoloHeads:
 
 
 def build_face_detector(backend: str, model_path: str | None, min_score: float,
-                        class_id: int = 0) -> FaceDetector:
+                        class_id: int = 0, max_side_px: int = 0) -> FaceDetector:
     if backend == "centerface":
-        return CenterFace(model_path, min_score)
+        return CenterFace(model_path, min_score, max_side_px)
     if backend == "yolo":
         return YoloHeads(model_path, min_score, class_id)
     raise ModelError(f"[processors.headpose] face_backend {backend!r} unknown: centerface | yolo")
@@ -140,16 +140,21 @@ def build_face_detector(backend: str, model_path: str | None, min_score: float,
 class CenterFace:
     name = "centerface"
 
-    def __init__(self, model_path: str | Path | None = None, min_score: float = 0.5):
+    def __init__(self, model_path: str | Path | None = None, min_score: float = 0.5,
+                 max_side_px: int = 0):
         path = Path(model_path) if model_path else centerface_onnx_path()
         self.session = _session(require(path, "face detector model"))
         self.input_name = self.session.get_inputs()[0].name
         self.min_score = min_score
+        self.max_side_px = max_side_px
 
     def detect(self, bgr: np.ndarray) -> list[FaceBox]:
-        """Faces in a BGR image, in its pixels, best first."""
+        """Faces in a BGR image, in its pixels, best first; an image longer than `max_side_px`
+        (0 = no limit) is shrunk to it first (a driver's face fills a good part of the head
+        crop, and the detector's cost grows with its input's area)."""
         h, w = bgr.shape[:2]
-        h_in, w_in = (int(np.ceil(s / ALIGN_PX) * ALIGN_PX) for s in (h, w))
+        shrink = min(1.0, self.max_side_px / max(h, w)) if self.max_side_px > 0 else 1.0
+        h_in, w_in = (int(np.ceil(s * shrink / ALIGN_PX) * ALIGN_PX) for s in (h, w))
         rgb = cv2.cvtColor(cv2.resize(bgr, (w_in, h_in)), cv2.COLOR_BGR2RGB)
         blob = rgb.transpose(2, 0, 1)[None].astype(np.float32)
         heat, scale, offset, _ = self.session.run(None, {self.input_name: blob})

@@ -35,6 +35,12 @@ OFFSET_SEARCH_DEG: Final = 60.0  # the forward offset is looked for within this 
 # a face seen within this of the camera's axis is centred on the head: its square is the anchor
 ANCHOR_FRONTAL_DEG: Final = 30.0
 ANCHOR_FRAMES: Final = 15  # the anchor is the median of the last this many frontal squares
+# head pose estimates per second at most: a head scan (a 90 deg turn in ~0.5 s) keeps its shape
+# and peak at 15 a second, and the frames between are interpolated; a 30 fps cabin costs half
+RATE_HZ: Final = 15.0
+# the face detector's input at most this long: a 400x300 head crop of a 720p cabin (faces of
+# ~100 px) is shrunk by 0.64, which cuts the detector's cost by ~2.5x
+FACE_MAX_SIDE_PX: Final = 256
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -120,7 +126,8 @@ class HeadposeEstimator:
         detector = build_face_detector(str(params["face_backend"]),
                                        str(params["face_model_path"]) or None,
                                        float(params["min_face_score"]),
-                                       int(params["face_class_id"]))
+                                       int(params["face_class_id"]),
+                                       int(params["face_max_side_px"]))
         self.tracker = HeadTracker(detector, crop[2] - crop[0], crop[3] - crop[1])
         self.pose: PoseModel = build_pose_model(str(params["pose_backend"]),
                                                 str(params["pose_model_path"]) or None)
@@ -168,16 +175,17 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 3
+    version: ClassVar[int] = 4
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
     defaults: ClassVar[dict[str, Any]] = {
         "pose_backend": "whenet", "pose_model_path": "", "face_backend": "centerface",
         "face_model_path": "", "face_class_id": 0,
+        "face_max_side_px": FACE_MAX_SIDE_PX,
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
         "smooth_frames": 5, "max_yaw_deg": 150.0, "yaw_sign": 1.0, "every_n_frames": 1,
-        "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
+        "rate_hz": RATE_HZ, "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
 
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
@@ -189,7 +197,7 @@ class Headpose(Processor):
         self.rows: list[dict[str, Any]] = []
 
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
-        if bgr is None or index % int(self.params["every_n_frames"]):
+        if bgr is None or not self.wants_colour(index):
             return
         self.rows.append({"frame": index, **self.estimator.estimate(bgr)})
 
@@ -201,14 +209,15 @@ class Headpose(Processor):
             offset = forward_offset_deg(raw, np.nan_to_num(speed, nan=0.0),
                                         float(self.params["offset_min_speed_mps"]),
                                         int(self.params["offset_min_frames"]))
-            steady = median_track_deg(raw, int(self.params["smooth_frames"]))
+            steady = median_track_deg(raw, estimates_in(int(self.params["smooth_frames"]),
+                                                        self.step_frames))
             limit = float(self.params["max_yaw_deg"])
             for row, yaw_raw in zip(self.rows, steady, strict=True):
                 row["yaw_offset_deg"] = offset
                 yaw = None if row["yaw_raw_deg"] is None else wrap_deg(float(yaw_raw) - offset)
                 # beyond what a driver's head turns, the model misread the back of the head
                 row["yaw_deg"] = yaw if yaw is not None and abs(yaw) <= limit else None
-        rows = interpolated(self.rows, int(self.params["every_n_frames"]))
+        rows = interpolated(self.rows, self.step_frames)
         return {"headpose": self.rows_table("headpose", rows)}
 
 
@@ -238,6 +247,12 @@ def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:
         out[start:stop] = np.degrees(np.angle(np.exp(
             1j * (np.nanmedian(relative, axis=1) + centre[:, 0]))))
     return out
+
+
+def estimates_in(window_frames: int, step_frames: int) -> int:
+    """The median track's window in estimates (odd) that spans about `window_frames` video
+    frames when every `step_frames`-th frame is estimated."""
+    return max(1, round(window_frames / step_frames)) | 1
 
 
 def wrap_deg(angle_deg: float) -> float:

@@ -3,11 +3,12 @@
 The default detector is YOLOX-Nano, shipped in the repository with its licence
 (`processors/models/SOURCE.md`); `backend = "ssd"` selects SSD-MobileNet-v2 from a registry
 package (OpenCV DNN), `backend = "yolo"` with `model_path` a user's Ultralytics ONNX export and
-`backend = "yolox"` with `model_path` another YOLOX export. `every_n_frames` thins the frames
-(stored on each row; the signage rule then counts each detection frame N times, and a sign
-leaves the view N frames after it was last seen), `upper_crop = 1` adds a pass on the
-upper-central part of the frame for small, distant traffic lights, `upper_tiles = N` instead
-adds N overlapping tiles across the upper 60% (small stop signs at the right edge too).
+`backend = "yolox"` with `model_path` another YOLOX export. `every_n_frames` thins the frames,
+and `rate_hz` thins them further on faster cameras (the step used is stored on each row; the
+signage rule then counts each detection frame N times, and a sign leaves the view N frames
+after it was last seen), `upper_crop = 1` adds a pass on the upper-central part of the frame
+for small, distant traffic lights, `upper_tiles = N` instead adds N overlapping tiles across
+the upper 60% (small stop signs at the right edge too).
 
 Every frame's detections are cleaned (`detection_filters.clean`): clipped, one box per vehicle,
 none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay boxes; where
@@ -20,7 +21,7 @@ Vehicles, people and cyclists are tracked across the drive's frames (`tracks`) i
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Final
 
 import numpy as np
 import pyarrow as pa
@@ -33,10 +34,15 @@ from drivelake.processors.hood import HoodRows
 from drivelake.processors.light_state import light_state
 from drivelake.processors.tracks import track_rows
 
+# detection passes per second at most (every 3rd frame up to 30 fps: `every_n_frames`): the near
+# signal head's last sighting times the pass of the stop line, and at 5 a second a 30 fps
+# cohort's straight visits through lights lost Dice 0.89 -> 0.76 (docs/performance.md)
+RATE_HZ: Final = 10.0
+
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 3
+    version: ClassVar[int] = 4
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
@@ -45,7 +51,7 @@ class Objects(Processor):
     # half its cost; tracks bridge the frames between
     defaults: ClassVar[dict[str, Any]] = {
         "backend": "yolox", "model_path": "", "min_score": MIN_SCORE, "every_n_frames": 3,
-        "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1}
+        "rate_hz": RATE_HZ, "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1}
 
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
@@ -64,14 +70,14 @@ class Objects(Processor):
     def frame(self, index: int, gray: np.ndarray, bgr: np.ndarray | None = None) -> None:
         if self.hood is not None:
             self.hood.add(index, gray)
-        if bgr is None or index % int(self.params["every_n_frames"]):
+        if bgr is None or not self.wants_colour(index):
             return
         for n, det in enumerate(self.detector.detect(bgr)):
             state = (light_state(bgr, (det.x0_px, det.y0_px, det.x1_px, det.y1_px))
                      if det.cls == "traffic light" else None)
             self.rows.append({"frame": index, "det_no": n, **det.as_row(), "light_state": state,
                               "detector": self.detector.name,
-                              "every_n_frames": int(self.params["every_n_frames"])})
+                              "every_n_frames": self.step_frames})
 
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         hood_row = self.hood.hood_row_px() if self.hood is not None else None

@@ -165,3 +165,18 @@ def test_a_box_cut_by_a_tile_edge_is_left_to_the_whole_frame_pass():
     assert tile_detections(_FixedSize(), image, 700, 1200, 240) == []  # cut: dropped
     [whole] = UpperTiles(_FixedSize(), 3).detect(image)  # the whole-frame pass finds it whole
     assert (whole.y0_px, whole.y1_px) == (100, 300)
+
+
+@pytest.mark.parametrize("fps, overrides, step", [
+    (30.0, {}, 3), (15.0, {}, 3), (60.0, {}, 6), (120.0, {}, 12), (30.0, {"every_n_frames": 1}, 3),
+    (30.0, {"every_n_frames": 1, "rate_hz": 0}, 1)])
+def test_objects_look_at_every_3rd_frame_and_at_most_10_frames_a_second(fps, overrides, step):
+    from drivelake.ingest.profile import CameraSpec
+    from drivelake.processors.base import DriveContext
+    from drivelake.processors.objects import Objects
+
+    ctx = DriveContext("p", "d", "scene", fps, 320, 180, np.arange(4) / fps, np.zeros(4),
+                       np.full(4, 10.0), CameraSpec((320, 180), "scene*"))
+    proc = Objects(ctx, overrides)
+    assert proc.step_frames == step
+    assert [k for k in range(13) if proc.wants_colour(k)] == list(range(0, 13, step))

@@ -88,6 +88,22 @@ def test_objects_processor_writes_detections_with_the_detector_named(lake):
                        ).fetchone() == (2,)
 
 
+def test_only_the_frames_a_processor_looks_at_are_converted_to_colour(lake, monkeypatch):
+    """Objects on every 3rd frame, with stoplines and motion on every frame in luma: the engine
+    converts a third of the scene frames to BGR, not all of them."""
+    from drivelake.media.video import Frame
+
+    converted: list[int] = []
+    original = Frame.bgr
+    monkeypatch.setattr(Frame, "bgr", lambda self: converted.append(self.index) or original(self))
+    assert run(lake, only=["objects", "stoplines", "motion"], force=True,
+               echo=lambda _l: None, progress=False) == 0
+    n_frames = connect(lake).execute("SELECT count(*) FROM frames WHERE camera = 'scene'"
+                                     ).fetchone()[0]
+    assert converted and all(index % 3 == 0 for index in converted)
+    assert len(converted) == pytest.approx(n_frames / 3, abs=2)
+
+
 def test_a_corrupt_scene_video_is_reported_and_the_other_drives_complete(lake, tmp_path):
     import pyarrow.parquet as pq
 

@@ -15,7 +15,9 @@ from drivelake.processors.faces import FaceBox
 from drivelake.processors.headpose import (
     Headpose,
     HeadTracker,
+    estimates_in,
     forward_offset_deg,
+    iou,
     pick_face,
     square_box,
 )
@@ -213,7 +215,8 @@ def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
     for k in range(6):
         proc.frame(k, cv2.cvtColor(seat, cv2.COLOR_BGR2GRAY), seat)
     rows = proc.finish([(0, 5)])["headpose"].to_pylist()
-    assert len(rows) == 6 and {r["pose_source"] for r in rows} == {"crop"}
+    # a 30 fps cabin is estimated on every 2nd frame; nothing is interpolated next to `crop`
+    assert [r["frame"] for r in rows] == [0, 2, 4] and {r["pose_source"] for r in rows} == {"crop"}
     assert all(r["yaw_deg"] is None and r["pitch_deg"] is None and not r["face_found"]
                for r in rows)
 
@@ -267,3 +270,45 @@ def test_a_yaw_past_what_a_head_turns_is_not_measured():
     rows = proc.finish([(0, n - 1)])["headpose"].to_pylist()
     assert [r["yaw_deg"] is None for r in rows] == [False] * 40 + [True] * 5 + [False] * 5
     assert rows[41]["yaw_raw_deg"] == 170.0 and rows[48]["yaw_deg"] == pytest.approx(120.0)
+
+
+def _cabin_ctx(fps: float) -> DriveContext:
+    return DriveContext("p", "d", "cabin", fps, 640, 360, np.arange(6) / fps, np.zeros(6),
+                        np.full(6, 10.0), CameraSpec((640, 360), "cabin*",
+                                                     head_crop_box_px=[0, 0, 640, 360]))
+
+
+@pytest.mark.parametrize("fps, overrides, step", [
+    (30.0, {}, 2), (25.0, {}, 2), (15.0, {}, 1), (10.0, {}, 1), (60.0, {}, 4),
+    (30.0, {"every_n_frames": 3}, 3), (30.0, {"rate_hz": 0}, 1),
+    (30.0, {"rate_hz": 30}, 1)])
+def test_head_pose_is_estimated_about_15_times_a_second_whatever_the_frame_rate(fps, overrides,
+                                                                                 step):
+    need_models()
+    proc = Headpose(_cabin_ctx(fps), overrides)
+    assert proc.step_frames == step
+    assert [k for k in range(8) if proc.wants_colour(k)] == list(range(0, 8, step))
+
+
+@pytest.mark.parametrize("window, step, estimates", [(5, 1, 5), (5, 2, 3), (5, 3, 3),
+                                                     (5, 5, 1), (9, 2, 5), (1, 2, 1)])
+def test_the_median_window_spans_the_same_video_frames_when_frames_are_skipped(window, step,
+                                                                                estimates):
+    assert estimates_in(window, step) == estimates
+
+
+def test_a_shrunk_head_crop_finds_the_same_faces_on_real_driver_frames():
+    """The face detector's input capped at 256 px (the default) against the whole 520x360 crop
+    of real 1280x720 cabin frames: the same face on every frame (IoU >= 0.7 with the box found
+    at full size; the turned faces' boxes differ most)."""
+    need_models()
+    need_real(DRIVER_FRAMES)
+    from drivelake.processors.faces import CenterFace
+
+    full, shrunk = CenterFace(None, 0.5, 0), CenterFace(None, 0.5, 256)
+    for name in PEER_YAW_DEG:
+        crop = np.ascontiguousarray(cv2.imread(str(DRIVER_FRAMES / f"{name}.png"))[40:400,
+                                                                                     600:1120])
+        a, b = full.detect(crop), shrunk.detect(crop)
+        assert a and b, name
+        assert iou(a[0], b[0]) >= 0.7, (name, a[0], b[0])
