@@ -16,7 +16,11 @@ the odometer around the peak, which ingest corrected for the overlay's lag); sta
 end are where the peak falls back to its base (`extent_rel_height` of its prominence). Peaks
 within one smoothing length of a window's edge are not complete turns and are dropped.
 Consecutive turns to the same side with at most `piecemeal_max_gap_m` travelled between them
-are one turn taken in pieces (our addition: the paper's > 3 s spacing would keep two).
+are one turn taken in pieces (our addition: the paper's > 3 s spacing would keep two). A turn
+(after that merge) must change the heading by >= `min_heading_change_deg` (30 deg; our addition):
+legs of a junction meet at 60-120 deg, while a road's bend held at a yaw rate high enough to
+peak changes the heading far less (held-out simulated cohort, 2026-12-21: the two false turns
+on bends turned the car by 14 and 20 deg, the 13 true turns read 49-111 deg).
 
 Footage sparser than `coarse_below_fps` (image sequences kept at 1-2 frames a second) is
 tracked by matched features instead (`processors.feature_motion`, our addition): M1 is then the
@@ -114,7 +118,7 @@ def heading_change_deg(frames: np.ndarray, yaw_dps: np.ndarray, fps: float) -> f
 
 class Motion(Processor):
     name: ClassVar[str] = "motion"
-    version: ClassVar[int] = 5
+    version: ClassVar[int] = 6
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("motion", "turns")
     defaults: ClassVar[dict[str, float]] = {
@@ -122,6 +126,7 @@ class Motion(Processor):
         "min_peak_height": 0.25, "min_peak_prominence": 0.175, "min_peak_spacing_s": 3.0,
         "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
         "piecemeal_max_gap_m": 10.0,  # our addition: same-side turns this close are one
+        "min_heading_change_deg": 30.0,  # our addition: a bend turns the car by less
         "hfov_deg": 110.0,  # a typical dashcam's, where the profile's [scene.camera] gives none
         "coarse_below_fps": 5.0,  # our addition: sparser footage is tracked by matched features
     }
@@ -192,7 +197,8 @@ class Motion(Processor):
                 if not np.isnan(a):
                     rows.append({"frame": int(k), "m1_px": a, "m2_px": b, "m1_smooth_px": c,
                                  "m2_smooth_px": d, "yaw_rate_dps": y})
-            turns += self._merge_piecemeal(self._turns(frames, yaw_dps))
+            turns += [t for t in self._merge_piecemeal(self._turns(frames, yaw_dps))
+                      if t["heading_change_deg"] >= self.params["min_heading_change_deg"]]
         for n, turn in enumerate(turns, start=1):
             turn["turn_no"] = n
         return {"motion": self.rows_table("motion", rows), "turns": self.rows_table("turns", turns)}

@@ -82,6 +82,19 @@ def test_right_turns_are_negative_and_gentle_curves_or_crawling_are_not_turns():
     assert _turn_motion(n, 25.0, speed_mps=1.0).finish([(0, n - 1)])["turns"].num_rows == 0
 
 
+def test_a_bend_that_peaks_like_a_turn_but_turns_the_car_by_24_deg_is_not_a_turn():
+    """8 deg/s at the peak (height 0.4, above the paper's 0.25) over a 1.2 s wide hump: 24 deg
+    of heading, a road's bend; the same hump at 25 deg/s turns the car by 75 deg."""
+    n = 300
+    assert _turn_motion(n, 8.0).finish([(0, n - 1)])["turns"].num_rows == 0
+    bend = _turn_motion(n, 8.0)
+    bend.params["min_heading_change_deg"] = 0.0  # the paper's criteria alone call it a turn
+    [turn] = bend.finish([(0, n - 1)])["turns"].to_pylist()
+    assert turn["heading_change_deg"] == pytest.approx(24.0, abs=2.0)
+    [turn] = _turn_motion(n, 25.0).finish([(0, n - 1)])["turns"].to_pylist()
+    assert turn["heading_change_deg"] == pytest.approx(75.0, abs=4.0)
+
+
 def test_unknown_parameter_in_profile_is_refused():
     with pytest.raises(ValueError, match=r"\[processors.motion\] unknown parameter"):
         Motion(_ctx(2), {"smooth_frame": 9})
