@@ -3,8 +3,9 @@
     python -m benchmarks.headpose_throughput [--seconds 10] [--size 1920x1080] [--every 1,3]
 
 Uses the cabin video of the simulated benchmark clip (the scene size given; the cabin is 2/3
-of it), then times decode-only against decode + head crop, CLAHE, face detection and WHENet on
-every Nth frame, for each N in --every.
+of it), then times decode-only against decode + head crop, CLAHE, face detection and WHENet
+with the processor's defaults (`rate_hz`: every 2nd frame at 30 fps) and on every Nth frame,
+for each N in --every.
 """
 
 from __future__ import annotations
@@ -23,17 +24,21 @@ from drivelake.processors.headpose import Headpose
 from drivelake.sim.cli import parse_size
 
 
-def timed_headpose(video: list[Path], profile: Profile, every_n: int) -> tuple[int, float]:
+def timed_headpose(video: list[Path], profile: Profile,
+                   overrides: dict[str, float]) -> tuple[int, float, int]:
+    """(frames, seconds, step) of decode + headpose as the engine runs it: a frame converted to
+    colour only where the processor looks at it."""
     info = probe(video[0])
     ctx = DriveContext("bench", "bench", "cabin", info.fps, info.width_px, info.height_px,
                        np.empty(0), np.empty(0), np.empty(0), profile.camera("cabin"))
-    proc = Headpose(ctx, {"every_n_frames": every_n})
+    proc = Headpose(ctx, overrides)
     t0 = time.perf_counter()
     n = 0
     for frame in iter_frames(video):
-        proc.frame(frame.index, frame.gray(), frame.bgr())
+        proc.frame(frame.index, frame.gray(),
+                   frame.bgr() if proc.wants_colour(frame.index) else None)
         n += 1
-    return n, time.perf_counter() - t0
+    return n, time.perf_counter() - t0, proc.step_frames
 
 
 def main() -> None:
@@ -50,9 +55,11 @@ def main() -> None:
     info = probe(video[0])
     print(f"cabin clip: {info.width_px}x{info.height_px}, {n_dec} frames")
     print(f"decode-only                 {n_dec / t_dec:7.1f} frames/s")
-    for every_n in (int(v) for v in args.every.split(",")):
-        n, t = timed_headpose(video, profile, every_n)
-        print(f"decode + headpose every {every_n:<3} {n / t:7.1f} frames/s   "
+    runs = [("defaults", {})] + [(f"every {n}", {"every_n_frames": n, "rate_hz": 0})
+                                 for n in (int(v) for v in args.every.split(","))]
+    for label, overrides in runs:
+        n, t, step = timed_headpose(video, profile, overrides)
+        print(f"decode + headpose, {label:<9} (every {step}) {n / t:7.1f} frames/s   "
               f"ratio {(n / t) / (n_dec / t_dec):.2f}")
 
 

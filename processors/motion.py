@@ -17,10 +17,12 @@ end are where the peak falls back to its base (`extent_rel_height` of its promin
 within one smoothing length of a window's edge are not complete turns and are dropped.
 Consecutive turns to the same side with at most `piecemeal_max_gap_m` travelled between them
 are one turn taken in pieces (our addition: the paper's > 3 s spacing would keep two). A turn
-(after that merge) must change the heading by >= `min_heading_change_deg` (30 deg; our addition):
-legs of a junction meet at 60-120 deg, while a road's bend held at a yaw rate high enough to
-peak changes the heading far less (held-out simulated cohort, 2026-12-21: the two false turns
-on bends turned the car by 14 and 20 deg, the 13 true turns read 49-111 deg).
+(after that merge) must be a junction's, not a road's bend (our addition): the heading changes
+by >= `min_heading_change_deg` (20 deg) on an arc whose effective radius, span / heading change
+in radians, is <= `max_turn_radius_m` (60 m). Junction turns are tight (kerb radii of 5-30 m),
+bends gentle; the measure is geometric, so the speed a bend is taken at does not matter. On
+held-out simulated cohorts (2026-12-21) true 90 deg turns read 34-111 deg at radii of 7-29 m,
+the two false turns on bends 14 and 20 deg at 217 and 246 m.
 
 Footage sparser than `coarse_below_fps` (image sequences kept at 1-2 frames a second) is
 tracked by matched features instead (`processors.feature_motion`, our addition): M1 is then the
@@ -126,7 +128,8 @@ class Motion(Processor):
         "min_peak_height": 0.25, "min_peak_prominence": 0.175, "min_peak_spacing_s": 3.0,
         "min_span_m": 4.5, "min_peak_speed_mps": 5 * MPH, "extent_rel_height": 0.9,
         "piecemeal_max_gap_m": 10.0,  # our addition: same-side turns this close are one
-        "min_heading_change_deg": 30.0,  # our addition: a bend turns the car by less
+        "min_heading_change_deg": 20.0,  # our addition: a turn changes the heading ...
+        "max_turn_radius_m": 60.0,  # ... on a tight arc; a road's bend is gentler
         "hfov_deg": 110.0,  # a typical dashcam's, where the profile's [scene.camera] gives none
         "coarse_below_fps": 5.0,  # our addition: sparser footage is tracked by matched features
     }
@@ -198,10 +201,19 @@ class Motion(Processor):
                     rows.append({"frame": int(k), "m1_px": a, "m2_px": b, "m1_smooth_px": c,
                                  "m2_smooth_px": d, "yaw_rate_dps": y})
             turns += [t for t in self._merge_piecemeal(self._turns(frames, yaw_dps))
-                      if t["heading_change_deg"] >= self.params["min_heading_change_deg"]]
+                      if self._tight_enough(t)]
         for n, turn in enumerate(turns, start=1):
             turn["turn_no"] = n
         return {"motion": self.rows_table("motion", rows), "turns": self.rows_table("turns", turns)}
+
+    def _tight_enough(self, turn: dict[str, object]) -> bool:
+        """A junction's turn, not a road's bend: the heading changes by at least
+        `min_heading_change_deg` over an arc whose effective radius (span / heading change in
+        radians) is at most `max_turn_radius_m`."""
+        heading_deg = float(turn["heading_change_deg"])
+        radius_m = float(turn["span_m"]) / max(math.radians(heading_deg), 1e-9)
+        return (heading_deg >= self.params["min_heading_change_deg"]
+                and radius_m <= self.params["max_turn_radius_m"])
 
     def _merge_piecemeal(self, turns: list[dict[str, object]]) -> list[dict[str, object]]:
         """One turn from consecutive same-direction turns with at most `piecemeal_max_gap_m`

@@ -42,7 +42,7 @@ RATE_HZ: Final = 10.0
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 4
+    version: ClassVar[int] = 5
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
@@ -82,7 +82,7 @@ class Objects(Processor):
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         hood_row = self.hood.hood_row_px() if self.hood is not None else None
         rows = self.rows if hood_row is None else off_the_hood(self.rows, hood_row)
-        tracks, track_of = track_rows(rows, self.ctx.fps, self.ctx.width_px)
+        tracks, track_of = track_rows(rows, self.ctx.fps, self.ctx.width_px, self.step_frames)
         rows = [{**row, "track_no": track_of.get(i)} for i, row in enumerate(rows)]
         return {"objects": self.rows_table("objects", rows),
                 "object_tracks": self.rows_table("object_tracks", tracks)}

@@ -8,9 +8,14 @@ truck, motorcycle; person; cyclist = bicycle), frame by frame:
    solver (scipy's `linear_sum_assignment` on 1 - IoU), a pair counting at IoU >= 0.2;
 3. the weaker detections are matched the same way to the tracks still unmatched, so a car
    fading into glare keeps its track instead of starting a new one;
-4. a confident detection left over opens a track; a track unseen for 1 s is closed.
-Tracks with fewer than 3 detections are dropped as noise. Gaps from `every_n_frames` or a
-wiper are bridged by the prediction.
+4. confident, then weak detections still left are matched to the tracks still unmatched by
+   containment (the share of the smaller box inside the larger >= 0.5; our addition): a near
+   car grows faster between two detection passes than its box's velocity foresees (a car
+   parked at the kerb doubles its height in 0.4 s as it is passed), so its new box holds the
+   old one but their IoU is under 0.2;
+5. a confident detection left over opens a track; a track unseen for 1 s is closed.
+Tracks seen on fewer than 0.3 s worth of detection passes (2 at 5 passes a second, 3 at 10)
+are dropped as noise. Gaps from `every_n_frames` or a wiper are bridged by the prediction.
 
 No maintained tracker fits beside our dependencies (supervision dropped its ByteTrack;
 `trackers` needs the non-headless OpenCV; norfair pins numpy 1.x), so the association is ours.
@@ -37,21 +42,35 @@ GROUPS: Final = {"car": "vehicle", "bus": "vehicle", "truck": "vehicle",
 HIGH_SCORE: Final = 0.5
 MIN_IOU: Final = 0.2
 MAX_LOST_S: Final = 1.0
-MIN_DETECTIONS: Final = 3
+MIN_CONTAINMENT: Final = 0.5
+MIN_TRACK_S: Final = 0.3  # of detection passes: a track needs at least 2 detections
 VELOCITY_KEEP: Final = 0.6  # smoothing of the per-frame corner change
 MIDDLE_SHARE: Final = 0.2  # the middle fifth of the frame is "ahead"
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """IoU of every box in a (n, 4) against every box in b (m, 4), (x0, y0, x1, y1)."""
+def _intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     x0 = np.maximum(a[:, None, 0], b[None, :, 0])
     y0 = np.maximum(a[:, None, 1], b[None, :, 1])
     x1 = np.minimum(a[:, None, 2], b[None, :, 2])
     y1 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    return np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of every box in a (n, 4) against every box in b (m, 4), (x0, y0, x1, y1)."""
+    inter = _intersection(a, b)
     area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
     area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
     return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-9)
+
+
+def containment_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The share of the smaller box inside the larger, for every box in a against every box in
+    b ((n, 4) and (m, 4))."""
+    inter = _intersection(a, b)
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    return inter / np.maximum(np.minimum(area_a[:, None], area_b[None, :]), 1e-9)
 
 
 @dataclass
@@ -72,23 +91,30 @@ class Track:
         self.rows.append(row)
 
 
-def _match(tracks: list[Track], frame: int, boxes: np.ndarray,
-           rows: list[int]) -> tuple[list[tuple[int, int]], list[int]]:
-    """(track index, row position) pairs at IoU >= MIN_IOU, and the row positions unmatched."""
+def _match(tracks: list[Track], frame: int, boxes: np.ndarray, rows: list[int],
+           similarity=iou_matrix, least: float = MIN_IOU) -> tuple[list[Track], list[int]]:
+    """Rows (indices into `boxes`) matched to tracks by the assignment solver on `similarity`,
+    a pair counting at >= `least`; each matched track takes its row. Returns the tracks and the
+    rows left unmatched."""
     if not tracks or not rows:
-        return [], list(range(len(rows)))
+        return tracks, rows
     predicted = np.stack([t.predicted(frame) for t in tracks])
-    overlap = iou_matrix(predicted, boxes[rows])
+    overlap = similarity(predicted, boxes[rows])
     ti, di = linear_sum_assignment(1.0 - overlap)
-    pairs = [(int(t), int(d)) for t, d in zip(ti, di, strict=True) if overlap[t, d] >= MIN_IOU]
-    matched = {d for _t, d in pairs}
-    return pairs, [d for d in range(len(rows)) if d not in matched]
+    pairs = [(int(t), int(d)) for t, d in zip(ti, di, strict=True) if overlap[t, d] >= least]
+    for t, d in pairs:
+        tracks[t].take(frame, boxes[rows[d]], rows[d])
+    taken, used = {t for t, _d in pairs}, {d for _t, d in pairs}
+    return ([t for k, t in enumerate(tracks) if k not in taken],
+            [row for k, row in enumerate(rows) if k not in used])
 
 
-def track(detections: list[dict[str, Any]], fps: float) -> list[list[int]]:
-    """Group detection rows (`frame`, `class`, `score`, `x0_px` .. `y1_px`, in frame order)
-    into tracks: per track, the indices of its rows (see the module note)."""
+def track(detections: list[dict[str, Any]], fps: float, step_frames: int = 1) -> list[list[int]]:
+    """Group detection rows (`frame`, `class`, `score`, `x0_px` .. `y1_px`, in frame order,
+    detected on every `step_frames`-th frame) into tracks: per track, the indices of its rows
+    (see the module note)."""
     max_lost = max(1, round(MAX_LOST_S * fps))
+    min_detections = max(2, round(MIN_TRACK_S * fps / step_frames))
     boxes = np.array([[d["x0_px"], d["y0_px"], d["x1_px"], d["y1_px"]] for d in detections],
                      dtype=float).reshape(-1, 4)
     by_frame: dict[int, list[int]] = defaultdict(list)
@@ -105,19 +131,17 @@ def track(detections: list[dict[str, Any]], fps: float) -> list[list[int]]:
             here = [i for i in by_frame[frame] if GROUPS[detections[i]["class"]] == group]
             strong = [i for i in here if detections[i]["score"] >= HIGH_SCORE]
             weak = [i for i in here if detections[i]["score"] < HIGH_SCORE]
-            mine = [t for t in open_tracks if t.group == group]
-            pairs, left = _match(mine, frame, boxes, strong)
-            for t, d in pairs:
-                mine[t].take(frame, boxes[strong[d]], strong[d])
-            taken = {t for t, _d in pairs}
-            rest = [t for k, t in enumerate(mine) if k not in taken]
-            for t, d in _match(rest, frame, boxes, weak)[0]:
-                rest[t].take(frame, boxes[weak[d]], weak[d])
-            for d in left:
-                new = Track(group, boxes[strong[d]], frame)
-                new.rows.append(strong[d])
+            rest = [t for t in open_tracks if t.group == group]
+            rest, strong_left = _match(rest, frame, boxes, strong)
+            rest, weak_left = _match(rest, frame, boxes, weak)
+            rest, opening = _match(rest, frame, boxes, strong_left, containment_matrix,
+                                   MIN_CONTAINMENT)
+            _match(rest, frame, boxes, weak_left, containment_matrix, MIN_CONTAINMENT)
+            for row in opening:
+                new = Track(group, boxes[row], frame)
+                new.rows.append(row)
                 open_tracks.append(new)
-    return [t.rows for t in done + open_tracks if len(t.rows) >= MIN_DETECTIONS]
+    return [t.rows for t in done + open_tracks if len(t.rows) >= min_detections]
 
 
 def side_of(centre_x_share: float) -> str:
@@ -126,12 +150,12 @@ def side_of(centre_x_share: float) -> str:
     return "right" if centre_x_share > 0.5 + MIDDLE_SHARE / 2 else "ahead"
 
 
-def track_rows(detections: list[dict[str, Any]], fps: float, width_px: int
-               ) -> tuple[list[dict[str, Any]], dict[int, int]]:
+def track_rows(detections: list[dict[str, Any]], fps: float, width_px: int,
+               step_frames: int = 1) -> tuple[list[dict[str, Any]], dict[int, int]]:
     """The `object_tracks` rows (without keys) and, per detection row index, its track_no."""
     out, track_of = [], {}
-    tracks = sorted(track(detections, fps), key=lambda rows: (detections[rows[0]]["frame"],
-                                                               rows[0]))
+    tracks = sorted(track(detections, fps, step_frames),
+                    key=lambda rows: (detections[rows[0]]["frame"], rows[0]))
     for no, rows in enumerate(tracks):
         dets = [detections[i] for i in rows]
         score_of: dict[str, float] = defaultdict(float)

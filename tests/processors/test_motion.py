@@ -82,17 +82,33 @@ def test_right_turns_are_negative_and_gentle_curves_or_crawling_are_not_turns():
     assert _turn_motion(n, 25.0, speed_mps=1.0).finish([(0, n - 1)])["turns"].num_rows == 0
 
 
-def test_a_bend_that_peaks_like_a_turn_but_turns_the_car_by_24_deg_is_not_a_turn():
-    """8 deg/s at the peak (height 0.4, above the paper's 0.25) over a 1.2 s wide hump: 24 deg
-    of heading, a road's bend; the same hump at 25 deg/s turns the car by 75 deg."""
+def test_a_bend_that_peaks_like_a_turn_but_turns_the_car_by_15_deg_is_not_a_turn():
+    """5 deg/s at the peak (height 0.25, the paper's least) over a 1.2 s wide hump at 3 m/s:
+    15 deg of heading on a tight arc, under the 20 deg a turn needs; the same hump at 25 deg/s
+    turns the car by 75 deg."""
     n = 300
-    assert _turn_motion(n, 8.0).finish([(0, n - 1)])["turns"].num_rows == 0
-    bend = _turn_motion(n, 8.0)
+    assert _turn_motion(n, 5.2, speed_mps=3.0).finish([(0, n - 1)])["turns"].num_rows == 0
+    bend = _turn_motion(n, 5.2, speed_mps=3.0)
     bend.params["min_heading_change_deg"] = 0.0  # the paper's criteria alone call it a turn
     [turn] = bend.finish([(0, n - 1)])["turns"].to_pylist()
-    assert turn["heading_change_deg"] == pytest.approx(24.0, abs=2.0)
+    assert turn["heading_change_deg"] == pytest.approx(15.0, abs=2.0)
     [turn] = _turn_motion(n, 25.0).finish([(0, n - 1)])["turns"].to_pylist()
     assert turn["heading_change_deg"] == pytest.approx(75.0, abs=4.0)
+
+
+def test_a_long_gentle_arc_is_a_bend_and_the_same_heading_change_on_a_tight_arc_a_turn():
+    """A 2.5 s wide hump of 8 deg/s turns the car by ~50 deg: at 15 m/s over ~110 m (an
+    effective radius over 60 m, a road's bend), at 3 m/s over ~32 m (38 m: a junction's turn)."""
+    n = 600
+    assert _turn_motion(n, 8.0, speed_mps=15.0, width_s=2.5).finish(
+        [(0, n - 1)])["turns"].num_rows == 0
+    unlimited = _turn_motion(n, 8.0, speed_mps=15.0, width_s=2.5)
+    unlimited.params["max_turn_radius_m"] = 1e9
+    [bend] = unlimited.finish([(0, n - 1)])["turns"].to_pylist()
+    assert bend["heading_change_deg"] == pytest.approx(49.0, abs=3.0) and bend["span_m"] > 80
+    [turn] = _turn_motion(n, 8.0, speed_mps=3.0, width_s=2.5).finish(
+        [(0, n - 1)])["turns"].to_pylist()
+    assert turn["heading_change_deg"] == pytest.approx(49.0, abs=3.0) and turn["span_m"] < 40
 
 
 def test_unknown_parameter_in_profile_is_refused():

@@ -74,3 +74,32 @@ def test_signage_is_not_tracked():
 
 def test_sides_of_the_frame():
     assert [side_of(x) for x in (0.1, 0.45, 0.55, 0.61)] == ["left", "ahead", "ahead", "right"]
+
+
+def _passed_parked_car(score=0.8):
+    """A parked car passed at the kerb, detected 5 times a second (every 3rd frame at 15 fps):
+    its box grows faster than its velocity foresees (IoU 0.16 from the first pass to the
+    second), the second holding the first (containment 0.75)."""
+    boxes = [(500, 220, 40, 30), (510, 215, 90, 60), (530, 205, 190, 115)]
+    return [_det(3 * k, "car", x, y, w, h, score) for k, (x, y, w, h) in enumerate(boxes)]
+
+
+def test_a_near_car_growing_faster_than_its_box_predicts_stays_one_track():
+    rows = _passed_parked_car()
+    first, second = (np.array([[r["x0_px"], r["y0_px"], r["x1_px"], r["y1_px"]]]) for r in rows[:2])
+    assert iou_matrix(first, second)[0, 0] < 0.2
+    assert track(rows, fps=15.0, step_frames=3) == [[0, 1, 2]]
+
+
+def test_a_track_needs_about_0_3_s_of_detection_passes():
+    """At 5 passes a second two detections make a track; at 10 a second two are noise."""
+    two = _passed_parked_car()[:2]
+    assert track(two, fps=15.0, step_frames=3) == [[0, 1]]
+    assert track(two, fps=30.0, step_frames=3) == []
+    assert track([*two, _det(6, "car", 512, 214, 100, 66)], fps=30.0, step_frames=3) == [[0, 1, 2]]
+
+
+def test_a_weak_detection_of_the_grown_car_extends_its_track_but_never_opens_one():
+    first, second = _passed_parked_car()[:2]
+    assert track([first, {**second, "score": 0.3}], fps=15.0, step_frames=3) == [[0, 1]]
+    assert track([{**first, "score": 0.3}, second], fps=15.0, step_frames=3) == []
