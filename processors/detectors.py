@@ -98,15 +98,18 @@ class SsdMobileNet:
         return found
 
 
-def letterbox_canvas(bgr: np.ndarray, size: int, centred: bool = True
+def letterbox_canvas(bgr: np.ndarray, size: int, centred: bool = True, multiple: int = 0
                      ) -> tuple[np.ndarray, float, tuple[int, int]]:
     """Resize keeping aspect into a size x size grey (114) canvas, centred or at the top-left:
-    (canvas, scale, (pad_x, pad_y))."""
+    (canvas, scale, (pad_x, pad_y)). With `multiple`, the canvas is only as large as the
+    resized image rounded up to multiples of it (a model taking any size)."""
     h, w = bgr.shape[:2]
     scale = min(size / w, size / h)
     nw, nh = round(w * scale), round(h * scale)
-    canvas = np.full((size, size, 3), 114, np.uint8)
-    px, py = (int((size - nw) / 2), int((size - nh) / 2)) if centred else (0, 0)
+    canvas_h, canvas_w = ((-(-nh // multiple) * multiple, -(-nw // multiple) * multiple)
+                          if multiple else (size, size))
+    canvas = np.full((canvas_h, canvas_w, 3), 114, np.uint8)
+    px, py = (int((canvas_w - nw) / 2), int((canvas_h - nh) / 2)) if centred else (0, 0)
     canvas[py:py + nh, px:px + nw] = cv2.resize(bgr, (nw, nh))
     return canvas, scale, (px, py)
 

@@ -19,7 +19,13 @@ from typing import Final, Protocol
 import cv2
 import numpy as np
 
-from drivelake.processors.model_cache import ModelError, centerface_onnx_path, cpu_session, require
+from drivelake.processors.model_cache import (
+    ModelError,
+    centerface_onnx_path,
+    cpu_session,
+    require,
+    symbolic_dims,
+)
 
 STRIDE_PX: Final = 4
 ALIGN_PX: Final = 32
@@ -44,17 +50,6 @@ class FaceBox:
         return self.y1_px - self.y0_px
 
 
-def _symbolic(value_info, dims: list[int | str]) -> None:
-    """Replace a graph input's/output's shape by `dims` (str = symbolic)."""
-    shape = value_info.type.tensor_type.shape
-    del shape.dim[:]
-    for d in dims:
-        if isinstance(d, str):
-            shape.dim.add().dim_param = d
-        else:
-            shape.dim.add().dim_value = d
-
-
 def _session(path: Path):
     import onnx
 
@@ -65,9 +60,9 @@ def _session(path: Path):
         del model.graph.input[:]  # weights listed as inputs block constant folding
         model.graph.input.extend(image_inputs)
         for value in model.graph.input:
-            _symbolic(value, ["B", 3, "H", "W"])
+            symbolic_dims(value, ["B", 3, "H", "W"])
         for value in model.graph.output:
-            _symbolic(value, ["B", OUTPUT_DIMS.get(value.name, 1), "h", "w"])
+            symbolic_dims(value, ["B", OUTPUT_DIMS.get(value.name, 1), "h", "w"])
         session = cpu_session(model.SerializeToString())
     except Exception as exc:  # a truncated or foreign file
         raise ModelError(f"{path}: not a usable CenterFace ONNX model ({exc})") from exc

@@ -16,7 +16,7 @@ from drivelake.processors.detectors import (
     letterbox,
     nms,
 )
-from tests.conftest import NEXTBASE_JPG, need_real
+from tests.conftest import NEXTBASE_JPG, REALDATA, need_real
 
 
 def _constant_model(path, output: np.ndarray, input_px: int = 64) -> None:
@@ -60,6 +60,32 @@ def test_v5_layout_multiplies_objectness():
 def test_letterbox_pads_the_short_side_evenly():
     blob, scale, pad = letterbox(np.zeros((100, 200, 3), np.uint8), 64)
     assert blob.shape == (1, 3, 64, 64) and scale == pytest.approx(0.32) and pad == (0, 16)
+
+
+def test_a_model_of_any_input_size_gets_a_16_9_frame_without_the_square_grey():
+    """A 1920x1080 frame at 416 px: 416x234, padded to 416x256 (multiples of 32), not 416x416;
+    the packaged YOLOX takes such inputs and finds the same cars on Udacity's 16:9 frames as on
+    the square canvas (the same classes, IoU >= 0.95, scores within 0.03)."""
+    from drivelake.media.video import iter_frames
+    from drivelake.processors.detectors import letterbox_canvas
+    from drivelake.processors.model_cache import cpu_session
+    from drivelake.processors.tracks import iou_matrix
+    from drivelake.processors.yolox import PACKAGED, YoloxOnnx
+
+    canvas, scale, pad = letterbox_canvas(np.zeros((1080, 1920, 3), np.uint8), 416,
+                                          centred=False, multiple=32)
+    assert canvas.shape == (256, 416, 3) and scale == pytest.approx(416 / 1920) and pad == (0, 0)
+    assert (canvas[234:] == 114).all() and (canvas[:234] == 0).all()
+    any_size, square = YoloxOnnx(PACKAGED), YoloxOnnx(PACKAGED)
+    square._session, square._multiple = cpu_session(PACKAGED), 0  # the export as shipped
+    clip = need_real(REALDATA / "udacity-vehicle-detection/test_video.mp4")  # 1280x720
+    for frame in (f.bgr() for f in iter_frames([clip]) if f.index in (0, 10, 20, 30)):
+        found = [sorted(y.detect(frame), key=lambda d: d.x0_px) for y in (any_size, square)]
+        assert len(found[0]) == len(found[1]) >= 2
+        boxes = [np.array([[d.x0_px, d.y0_px, d.x1_px, d.y1_px] for d in f]) for f in found]
+        assert (np.diag(iou_matrix(*boxes)) >= 0.95).all()
+        assert [d.cls for d in found[0]] == [d.cls for d in found[1]]
+        assert np.allclose([d.score for d in found[0]], [d.score for d in found[1]], atol=0.03)
 
 
 def test_nms_keeps_the_best_of_overlapping_boxes_per_class():
