@@ -59,7 +59,7 @@ def _any_size_session(path: Path, input_px: int):
         h_px = max(1, input_px // 2 // max(STRIDES)) * max(STRIDES)  # any size but the export's
         out = session.run(None, {session.get_inputs()[0].name:
                                  np.zeros((1, 3, h_px, input_px), np.float32)})[0]
-    except Exception:  # onnxruntime raises its own types for a graph it cannot run so
+    except Exception:  # onnx and onnxruntime raise their own types for a graph they refuse
         return None
     return session if out.shape == (1, len(anchor_grid(h_px, input_px)[0]), 5 + N_COCO) else None
 
