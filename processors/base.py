@@ -67,14 +67,24 @@ class Processor(ABC):
     def __init__(self, ctx: DriveContext, overrides: dict[str, Any] | None = None):
         self.ctx = ctx
         self.params = self.merged_params(overrides)
+        self.step_frames = self._step_frames()
 
-    @property
-    def step_frames(self) -> int:
+    def _step_frames(self) -> int:
         """Every how many frames the processor looks at one: `every_n_frames` (else 1), or more
-        where the camera runs faster than the processor's `rate_hz` (0 or absent: no limit)."""
-        rate_hz = float(self.params.get("rate_hz", 0))
+        where the camera runs faster than the processor's `rate_hz` (0 or absent: no limit);
+        a value that cannot be either is refused by name."""
+        try:
+            every_n = int(self.params.get("every_n_frames", 1))
+            rate_hz = float(self.params.get("rate_hz", 0))
+        except (TypeError, ValueError):
+            every_n, rate_hz = 0, -1.0
+        if every_n < 1 or not rate_hz >= 0:
+            raise ValueError(f"[processors.{self.name}] every_n_frames must be a whole number >= 1 "
+                             f"and rate_hz a number >= 0 (0 = no limit), got "
+                             f"{self.params.get('every_n_frames')!r} and "
+                             f"{self.params.get('rate_hz')!r}")
         by_rate = round(self.ctx.fps / rate_hz) if rate_hz > 0 else 1
-        return max(1, int(self.params.get("every_n_frames", 1)), by_rate)
+        return max(every_n, by_rate)
 
     def wants_colour(self, index: int) -> bool:
         """Whether frame `index` needs its BGR image: the engine converts a frame to colour

@@ -92,14 +92,14 @@ class YoloxOnnx:
         if len(shape) != 4 or not isinstance(shape[2], int) or shape[2] != shape[3]:
             raise ModelError(f"{path}: YOLOX needs a square fixed-size image input, got {shape}")
         self.input_px = int(shape[2])
-        self._cells, self._strides = anchor_grid(self.input_px)
-        if len(out) != 3 or out[1] != len(self._cells) or out[2] != 5 + N_COCO:
+        square = anchor_grid(self.input_px)
+        if len(out) != 3 or out[1] != len(square[0]) or out[2] != 5 + N_COCO:
             raise ModelError(f"{path}: output {out} is not the YOLOX layout "
-                             f"[1, {len(self._cells)}, {5 + N_COCO}] for {self.input_px} px input")
+                             f"[1, {len(square[0])}, {5 + N_COCO}] for {self.input_px} px input")
         any_size = _any_size_session(path, self.input_px)
         self._session = any_size or self._session
         self._multiple = max(STRIDES) if any_size is not None else 0
-        self._grids = {(self.input_px, self.input_px): (self._cells, self._strides)}
+        self._grids = {(self.input_px, self.input_px): square}  # per input (height, width)
         self._input = self._session.get_inputs()[0].name
         self.name = f"yolox-onnx:{path.name}"
         self.min_score = min_score

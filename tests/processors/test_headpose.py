@@ -312,3 +312,11 @@ def test_a_shrunk_head_crop_finds_the_same_faces_on_real_driver_frames():
         a, b = full.detect(crop), shrunk.detect(crop)
         assert a and b, name
         assert iou(a[0], b[0]) >= 0.7, (name, a[0], b[0])
+
+
+@pytest.mark.parametrize("overrides", [{"rate_hz": "fast"}, {"rate_hz": -1},
+                                       {"every_n_frames": 0}, {"every_n_frames": "2nd"}])
+def test_a_frame_step_that_is_no_number_is_refused_by_name(overrides):
+    need_models()
+    with pytest.raises(ValueError, match=r"\[processors.headpose\] every_n_frames must be"):
+        Headpose(_cabin_ctx(30.0), overrides)
