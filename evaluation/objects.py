@@ -100,29 +100,34 @@ def light_state_agreement(truth: Iterable[Mapping[str, Any]],
 
 
 COUNTABLE_HEIGHT_PX: Final = 20.0  # at 1080 rows: smaller road users are not counted either side
-COUNTABLE_MIN_FRAMES: Final = 10  # a truth vehicle must show this long to be countable
+COUNTABLE_SHARE: Final = 0.5  # of its box showing (not behind a building or a nearer car)
+COUNTABLE_MIN_S: Final = 1 / 3  # a truth vehicle must show this long in the window (10 frames at 30 fps)
 
 
 def unique_vehicle_counts(truth: Iterable[Mapping[str, Any]],
                           tracks: Iterable[Mapping[str, Any]],
                           windows: Iterable[Mapping[str, Any]],
-                          height_of: Mapping[str, int]) -> dict[str, Any]:
+                          height_of: Mapping[str, int],
+                          fps_of: Mapping[str, float]) -> dict[str, Any]:
     """Per usable visit window (`drive_id`, `visit_id`, `start_frame`, `end_frame`): the truth's
     distinct cars (`road_users` rows of kind car, at least COUNTABLE_HEIGHT_PX tall at 1080 rows
-    on COUNTABLE_MIN_FRAMES frames of the window) against the vehicle tracks overlapping it
+    with COUNTABLE_SHARE of the box showing, where the truth says (`visible_share`), on
+    COUNTABLE_MIN_S worth of frames of the window) against the vehicle tracks overlapping it
     that reach that height. Returns the share of visits within +-1, the mean absolute
     difference and the per-visit pairs."""
     frames_of: dict[tuple[str, str], list[int]] = {}
     for t in truth:
         scale = 1080.0 / height_of.get(t["drive_id"], 1080)
-        if t["kind"] == "car" and (t["y1_px"] - t["y0_px"]) * scale >= COUNTABLE_HEIGHT_PX:
+        if (t["kind"] == "car" and (t["y1_px"] - t["y0_px"]) * scale >= COUNTABLE_HEIGHT_PX
+                and t.get("visible_share", 1.0) >= COUNTABLE_SHARE):
             frames_of.setdefault((t["drive_id"], t["user_id"]), []).append(int(t["frame"]))
     tracks = list(tracks)
     pairs = []
     for w in windows:
         drive, a, b = w["drive_id"], int(w["start_frame"]), int(w["end_frame"])
+        least = max(1, round(COUNTABLE_MIN_S * fps_of.get(drive, 30.0)))
         n_truth = sum(1 for (d, _u), frames in frames_of.items() if d == drive
-                      and sum(a <= f <= b for f in frames) >= COUNTABLE_MIN_FRAMES)
+                      and sum(a <= f <= b for f in frames) >= least)
         scale = 1080.0 / height_of.get(drive, 1080)
         n_tracked = sum(1 for t in tracks if t["drive_id"] == drive and t["kind"] == "vehicle"
                         and t["last_frame"] >= a and t["first_frame"] <= b

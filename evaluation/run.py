@@ -279,7 +279,7 @@ def evaluate(lake: Lake, truth_path: str | Path,
             records(con, "SELECT drive_id, visit_id, start_frame, end_frame FROM int_ok_visits "
                          "WHERE drive_id IN (SELECT drive_id FROM runs WHERE step = 'objects' "
                          "AND status = 'ok')"),
-            dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()))
+            dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()), fps_of)
     if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
         report["headpose"] = _headpose(con, truth_headpose)
     if (truth_scans := load_beside(truth_path, "scans")) is not None:

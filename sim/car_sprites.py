@@ -2,10 +2,11 @@
 clip (`scripts/cut_car_sprites.py`, `assets/cars/SOURCE.md`), so that a COCO-trained detector
 sees the simulator's traffic as cars, as it would on the road.
 
-A car is drawn as its sprite stretched over the box its 3-D parts project to (the box the truth
-records), mirrored when the camera sees its right flank, its paint as light as the car's colour
-(the light sedan; a dark colour takes the dark sedan as it is). Seen end-on or from the side,
-it is the same rear view: what a detector is shown is a car's look and size, not its aspect.
+A car is drawn as its sprite stretched over the box its 3-D parts project to, mirrored when the
+camera sees its right flank, its paint as light as the car's colour (the light sedan; a dark
+colour takes the dark sedan as it is). Seen end-on or from the side, it is the same rear view,
+widened at most 1.3 times past the photograph's aspect (`sim.traffic._car_box`; the truth
+records the box drawn): what a detector is shown is a car's look and size, not its aspect.
 """
 
 from __future__ import annotations
@@ -62,9 +63,10 @@ def coloured(colour_bgr: tuple[int, int, int]) -> np.ndarray:
 
 
 def paste(frame: np.ndarray, box: tuple[float, float, float, float], car: np.ndarray,
-          mirrored: bool) -> None:
+          mirrored: bool, shown_columns: np.ndarray | None = None) -> None:
     """Blend `car` (BGRA float) over `frame` stretched to `box` (x0, y0, x1, y1 in pixels,
-    may reach past the frame)."""
+    may reach past the frame), only in the frame columns where `shown_columns` (bool per
+    column; None: all) is true."""
     x0, y0, x1, y1 = (int(round(v)) for v in box)
     if x1 - x0 < 2 or y1 - y0 < 2:
         return
@@ -77,5 +79,7 @@ def paste(frame: np.ndarray, box: tuple[float, float, float, float], car: np.nda
                         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
     part = scaled[cy0 - y0:cy1 - y0, cx0 - x0:cx1 - x0]
     alpha = part[..., 3:4]
+    if shown_columns is not None:
+        alpha = alpha * shown_columns[cx0:cx1, None]
     region = frame[cy0:cy1, cx0:cx1]
     region[:] = (part[..., :3] * alpha + region * (1.0 - alpha)).astype(np.uint8)

@@ -228,9 +228,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
             red = frozenset(m for m, until in red_until.items() if k < until)
             scene = scene_r.render(float(motion.odometer_m[k]), red, float(motion.t_s[k]))
             road_users += [{**keys, "frame": k, "user_id": uid, "kind": kind,
-                            **dict(zip(("x0_px", "y0_px", "x1_px", "y1_px"), box, strict=True))}
-                           for uid, kind, box in scene_r.road_users(float(motion.odometer_m[k]),
-                                                                    float(motion.t_s[k]))]
+                            **dict(zip(("x0_px", "y0_px", "x1_px", "y1_px"), box, strict=True)),
+                            "visible_share": share}
+                           for uid, kind, box, share in scene_r.road_users(
+                               float(motion.odometer_m[k]), float(motion.t_s[k]))]
             scene = windscreen.apply(scene, float(motion.t_s[k]))
             overlay.draw(scene, scene_lay, wall, speed, position)
             scene_w.write(scene)

@@ -241,7 +241,7 @@ class SceneRenderer:
         wall_depth = self._draw_facades(frame, pose)
         self._draw_poles(frame, pose, wall_depth)
         if self.traffic is not None:
-            draw_traffic(frame, cam, pose, self.traffic, self.path, t_s)
+            draw_traffic(frame, cam, pose, self.traffic, self.path, t_s, wall_depth)
         for x in near:
             if x.control == "stop_sign":
                 self._draw_stop_sign(frame, pose, x)
@@ -254,11 +254,15 @@ class SceneRenderer:
                     self._draw_signal(frame, pose, x, station_m, x.mark_id in red)
         return frame
 
-    def road_users(self, odometer_m: float, t_s: float) -> list[tuple[str, str, tuple]]:
-        """(user id, kind, box in pixels) of the other road users drawn in this frame."""
+    def road_users(self, odometer_m: float, t_s: float
+                   ) -> list[tuple[str, str, tuple, float]]:
+        """(user id, kind, box in pixels, visible share) of the other road users drawn in this
+        frame (`sim.traffic.road_user_boxes`)."""
         if self.traffic is None:
             return []
-        return road_user_boxes(self.camera, self.pose(odometer_m), self.traffic, self.path, t_s)
+        pose = self.pose(odometer_m)
+        return road_user_boxes(self.camera, pose, self.traffic, self.path, t_s,
+                               self._wall_hits(pose)[0])
 
     def _ground(self, odometer_m: float, pose: tuple[float, float, float],
                 near: list[Intersection]) -> np.ndarray:
@@ -317,20 +321,24 @@ class SceneRenderer:
         return bool(ahead.max() > 0
                     and np.hypot(x - px, y - py).min() < VIEW_RANGE_M + piece.length_m)
 
-    def _draw_facades(self, frame: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
-        """Paint building fronts; returns the depth of the nearest front per column (inf: none)."""
+    def _wall_hits(self, pose: tuple[float, float, float]
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per column: the depth of the nearest building front it sees (inf: none), which front
+        (index into the layout's walls; meaningless where the depth is inf) and where along it
+        (0-1)."""
         cam, walls = self.camera, self.layout.walls
         px, py, h = pose
         depth = np.full(cam.width_px, np.inf)
+        none = np.zeros(cam.width_px, np.int64), np.zeros(cam.width_px)
         if not len(walls.a_xy):
-            return depth
+            return depth, *none
         rel = walls.mid_xy - (px, py)
         ahead = rel @ np.array([math.cos(h), math.sin(h)])
         reach = np.hypot(*walls.e_xy.T) / 2
         sel = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < VIEW_RANGE_M * 1.5)
                              & (ahead > -reach))
         if not sel.size:
-            return depth
+            return depth, *none
         fwd, right = np.array([math.cos(h), math.sin(h)]), np.array([math.sin(h), -math.cos(h)])
         d = fwd[None, :] + self._column_dir[:, None] * right[None, :]  # (W, 2) rays, depth units
         q = walls.a_xy[sel] - (px, py)  # (n, 2)
@@ -342,13 +350,17 @@ class SceneRenderer:
         lam = np.where((lam > 1.0) & (mu >= 0) & (mu <= 1) & (np.abs(denom) > 1e-9), lam, np.inf)
         hit = np.argmin(lam, axis=1)
         cols = np.arange(cam.width_px)
-        depth = lam[cols, hit]
+        return lam[cols, hit], sel[hit], mu[cols, hit]
+
+    def _draw_facades(self, frame: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+        """Paint building fronts; returns the depth of the nearest front per column (inf: none)."""
+        cam, walls = self.camera, self.layout.walls
+        depth, wall, mu = self._wall_hits(pose)
         has = np.isfinite(depth)
         if not has.any():
             return depth
-        wall = sel[hit]  # per column: the front it sees (meaningless where ~has)
         z = np.where(has, depth, np.inf).astype(np.float32)
-        along = walls.u0_m[wall] + mu[cols, hit] * np.hypot(*walls.e_xy[wall].T)
+        along = walls.u0_m[wall] + mu * np.hypot(*walls.e_xy[wall].T)
         tall_m = np.where(has, walls.height_m[wall], -1.0).astype(np.float32)
         with np.errstate(divide="ignore", invalid="ignore"):
             bottom = cam.horizon_px + cam.focal_px * cam.height_m / z

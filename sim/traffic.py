@@ -6,7 +6,9 @@ timing so that nobody collides with it: a crossing car clears the junction befor
 reaches the stop line (or while it halts), a pedestrian crosses only while the ego stands, and
 a lead car waits at a red light's line (hiding it) and pulls away just before the ego moves.
 Cars are photographed sedans (`sim.car_sprites`) over the box their parts (wheels, body, cabin)
-project to; pedestrians are shaded boxes with a round head.
+project to; pedestrians are shaded boxes with a round head. Building fronts hide whoever is
+behind them, column by column (a car on a cross street shows only in the gap between the
+corner buildings); the truth says how much of each box shows.
 """
 
 from __future__ import annotations
@@ -264,14 +266,33 @@ def _drawn_box(camera, pose, parts: list[Part]) -> tuple[float, float, float, fl
     return (min(us), min(vs), max(us), max(vs)) if us else None
 
 
+MAX_STRETCH: Final = 1.3  # a photograph is widened at most this much past its own aspect
+
+
+def _car_box(parts_box: tuple[float, float, float, float], colour: tuple[int, int, int]
+             ) -> tuple[float, float, float, float]:
+    """Where a car's photograph goes: its parts' box, narrowed about its middle where that box
+    is more than MAX_STRETCH times wider than the photograph's aspect (a car seen from the
+    side is a rear view stretched 2-3 times, which the detector reads as two cars or none)."""
+    x0, y0, x1, y1 = parts_box
+    photo = car_sprites.coloured(colour)
+    widest = (y1 - y0) * photo.shape[1] / photo.shape[0] * MAX_STRETCH
+    if x1 - x0 <= widest:
+        return parts_box
+    middle = (x0 + x1) / 2
+    return middle - widest / 2, y0, middle + widest / 2, y1
+
+
 def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
-             colour: tuple[int, int, int]) -> None:
-    """The car's photograph over its parts' box, mirrored when the camera is on its right."""
+             colour: tuple[int, int, int], shown_columns: np.ndarray | None = None) -> None:
+    """The car's photograph over its parts' box (see `_car_box`), mirrored when the camera is
+    on its right, left out of the columns not in `shown_columns` (bool per frame column)."""
     box = _drawn_box(camera, pose, _car_parts(cx, cy, heading))
     if box is None:
         return
     right_of_car = ((pose[0] - cx) * math.sin(heading) - (pose[1] - cy) * math.cos(heading)) > 0
-    car_sprites.paste(frame, box, car_sprites.coloured(colour), mirrored=right_of_car)
+    car_sprites.paste(frame, _car_box(box, colour), car_sprites.coloured(colour),
+                      mirrored=right_of_car, shown_columns=shown_columns)
 
 
 def draw_pedestrian(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
@@ -304,25 +325,83 @@ def _ahead(pose, traffic: Traffic, path: Path, t_s: float) -> list[tuple]:
     return sorted(ahead, key=lambda a: -a[0])
 
 
-def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float) -> None:
-    """Everyone within range, far to near."""
-    for _d, _uid, kind, x, y, h, c in _ahead(pose, traffic, path, t_s):
-        (draw_car if kind == "car" else draw_pedestrian)(frame, camera, pose, x, y, h, c)
+@dataclass(frozen=True)
+class Seen:
+    """A road user in view: its drawn box (pixels, unclipped) and, per frame column, whether
+    no building front stands between it and the camera there."""
+
+    uid: str
+    kind: str
+    x_m: float
+    y_m: float
+    heading_rad: float
+    colour_bgr: tuple[int, int, int]
+    box: tuple[float, float, float, float]
+    shown: np.ndarray
 
 
-def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float
-                    ) -> list[tuple[str, str, tuple[float, float, float, float]]]:
-    """(user id, kind, box) of each road user drawn at `t_s`: the bounding box of its drawn
-    parts in pixels (a part is drawn only when wholly in front of the camera), clipped to the
-    frame above the hood. Users hidden behind others still count."""
+def _seen(camera, pose, traffic: Traffic, path: Path, t_s: float,
+          wall_depth: np.ndarray | None) -> list[Seen]:
+    """Everyone ahead whose box shows in some column not behind a building front (far to
+    near). `wall_depth`: the forward distance of the nearest front per column (None: none)."""
     out = []
-    for _d, uid, kind, x, y, h, _c in _ahead(pose, traffic, path, t_s):
+    forward = np.array([math.cos(pose[2]), math.sin(pose[2])])
+    for _d, uid, kind, x, y, h, c in _ahead(pose, traffic, path, t_s):
         box = _drawn_box(camera, pose, (_car_parts if kind == "car" else _pedestrian_parts)(
             x, y, h))
         if box is None:
             continue
-        x0, x1 = max(0.0, box[0]), min(float(camera.width_px), box[2])
-        y0, y1 = max(0.0, box[1]), min(float(camera.hood_row_px), box[3])
-        if x1 - x0 >= 1 and y1 - y0 >= 1:
-            out.append((uid, kind, (x0, y0, x1, y1)))
+        if kind == "car":
+            box = _car_box(box, c)
+        depth_m = float(np.dot((x - pose[0], y - pose[1]), forward))
+        shown = (np.ones(camera.width_px, bool) if wall_depth is None
+                 else wall_depth > depth_m)
+        c0, c1 = _columns(box, camera.width_px)
+        centre = int(np.clip((box[0] + box[2]) / 2, 0, camera.width_px - 1))
+        if c1 > c0 and (shown[c0:c1].any() if kind == "car" else shown[centre]):
+            out.append(Seen(uid, kind, x, y, h, c, box, shown))
+    return out
+
+
+def _columns(box: tuple[float, float, float, float], width_px: int) -> tuple[int, int]:
+    return max(0, int(math.floor(box[0]))), min(width_px, int(math.ceil(box[2])))
+
+
+def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float,
+                 wall_depth: np.ndarray | None = None) -> None:
+    """Everyone within range and not behind a building, far to near."""
+    for u in _seen(camera, pose, traffic, path, t_s, wall_depth):
+        if u.kind == "car":
+            draw_car(frame, camera, pose, u.x_m, u.y_m, u.heading_rad, u.colour_bgr, u.shown)
+        else:
+            draw_pedestrian(frame, camera, pose, u.x_m, u.y_m, u.heading_rad, u.colour_bgr)
+
+
+def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float,
+                    wall_depth: np.ndarray | None = None
+                    ) -> list[tuple[str, str, tuple[float, float, float, float], float]]:
+    """(user id, kind, box, visible share) of each road user drawn at `t_s`. The box bounds its
+    drawn pixels: the parts' box (a part is drawn only when wholly in front of the camera)
+    clipped to the frame above the hood and to the columns no building hides. The visible
+    share is the part of that clipped box (before the building cut) that neither a building
+    nor a nearer road user's box covers: a car behind a van counts as seen only as far as it
+    shows."""
+    covered = np.zeros((camera.hood_row_px, camera.width_px), bool)
+    out = []
+    for u in reversed(_seen(camera, pose, traffic, path, t_s, wall_depth)):  # near to far
+        c0, c1 = _columns(u.box, camera.width_px)
+        r0 = max(0, int(math.floor(u.box[1])))
+        r1 = min(camera.hood_row_px, int(math.ceil(u.box[3])))
+        shown = np.flatnonzero(u.shown[c0:c1]) + c0
+        if r1 <= r0 or not shown.size:
+            continue
+        x0, x1 = max(float(shown[0]), u.box[0]), min(float(shown[-1] + 1), u.box[2])
+        y0, y1 = max(0.0, u.box[1]), min(float(camera.hood_row_px), u.box[3])
+        if x1 - x0 < 1 or y1 - y0 < 1:
+            continue
+        mask = np.broadcast_to(u.shown[c0:c1][None, :], (r1 - r0, c1 - c0))
+        region = covered[r0:r1, c0:c1]
+        share = float((mask & ~region).mean())
+        region |= mask
+        out.append((u.uid, u.kind, (x0, y0, x1, y1), share))
     return out

@@ -64,14 +64,17 @@ def test_light_state_agreement_counts_detected_heads_of_20_px_and_more():
 
 
 def test_unique_vehicle_counts_per_visit_window():
+    """A truth car counts where it shows (half its box or more, 20 px at 1080 rows) for a third
+    of a second inside the window: 10 frames at 30 fps, 5 at 15."""
     from drivelake.evaluation.objects import unique_vehicle_counts
 
-    def user(frame, uid, h=30, kind="car"):
+    def user(frame, uid, h=30, kind="car", share=1.0):
         return {"drive_id": "d", "frame": frame, "user_id": uid, "kind": kind,
-                "x0_px": 0, "y0_px": 0, "x1_px": 40, "y1_px": h}
+                "x0_px": 0, "y0_px": 0, "x1_px": 40, "y1_px": h, "visible_share": share}
 
-    truth = ([user(f, "a") for f in range(0, 40)] + [user(f, "b") for f in range(30, 35)]
+    truth = ([user(f, "a") for f in range(0, 40)] + [user(f, "b") for f in range(30, 37)]
              + [user(f, "c", h=5) for f in range(0, 40)]  # too small at 540 rows (10 at 1080)
+             + [user(f, "hidden", share=0.4) for f in range(0, 40)]  # behind a nearer car
              + [user(f, "p", kind="pedestrian") for f in range(0, 40)])
     tracks = [{"drive_id": "d", "kind": "vehicle", "first_frame": 2, "last_frame": 38,
                "max_height_px": 30.0},
@@ -79,7 +82,9 @@ def test_unique_vehicle_counts_per_visit_window():
                "max_height_px": 30.0}]
     windows = [{"drive_id": "d", "visit_id": "v1", "start_frame": 0, "end_frame": 100},
                {"drive_id": "d", "visit_id": "v2", "start_frame": 400, "end_frame": 700}]
-    report = unique_vehicle_counts(truth, tracks, windows, {"d": 540})
+    report = unique_vehicle_counts(truth, tracks, windows, {"d": 540}, {"d": 30.0})
     assert report["visits"] == [{"visit_id": "v1", "truth": 1, "tracked": 1},
                                 {"visit_id": "v2", "truth": 0, "tracked": 1}]
+    at_15_fps = unique_vehicle_counts(truth, tracks, windows, {"d": 540}, {"d": 15.0})
+    assert at_15_fps["visits"][0] == {"visit_id": "v1", "truth": 2, "tracked": 1}  # b: 7 >= 5
     assert report["within_one"] == 1.0 and report["mean_abs_diff"] == 0.5

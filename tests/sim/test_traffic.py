@@ -72,7 +72,8 @@ def test_the_lead_car_pulls_away_before_the_ego_moves():
 def test_road_user_truth_boxes_bound_what_is_drawn(drive_with_traffic):
     """Rendered with and without the other road users, the pixels that differ lie inside the
     union of the truth boxes (give or take 2 px of antialiased edge), and each box holds drawn
-    pixels."""
+    pixels unless it is a sliver of a few rows (above the hood, a photograph's transparent top
+    corner may be all that is left in the frame)."""
     from drivelake.sim.scene import SceneCamera, SceneRenderer
 
     motion, traffic = drive_with_traffic
@@ -85,10 +86,69 @@ def test_road_user_truth_boxes_bound_what_is_drawn(drive_with_traffic):
         boxes = with_users.road_users(odo, t_s)
         changed = np.any(with_users.render(odo, t_s=t_s) != without.render(odo, t_s=t_s), axis=2)
         inside = np.zeros_like(changed)
-        for _uid, _kind, (x0, y0, x1, y1) in boxes:
+        for _uid, _kind, (x0, y0, x1, y1), _share in boxes:
             inside[max(0, int(y0) - 2):int(y1) + 3, max(0, int(x0) - 2):int(x1) + 3] = True
             drawn = changed[int(y0):int(np.ceil(y1)) + 1, int(x0):int(np.ceil(x1)) + 1]
-            assert drawn.any() or (x1 - x0) * (y1 - y0) < 4
+            assert drawn.any() or (x1 - x0) * (y1 - y0) < 4 or y1 - y0 < 6
         assert not (changed & ~inside).any(), k
         checked += len(boxes)
     assert checked > 0
+
+
+def _street_with(parked: list[tuple[float, float]], heading_rad: float = 0.0):
+    """A camera on the straight route and parked cars at (ahead m, left m) of it, with the
+    car's heading relative to the ego's."""
+    from drivelake.sim.scene import SceneCamera, SceneRenderer
+    from drivelake.sim.traffic import Traffic
+
+    camera = SceneCamera(640, 360, 1.3, 100.0)
+    renderer = SceneRenderer(camera, np.random.default_rng(0), [])
+    pose = renderer.pose(0.0)
+    fx, fy = math.cos(pose[2]), math.sin(pose[2])
+    cars = [(pose[0] + a * fx - left * fy, pose[1] + a * fy + left * fx, pose[2] + heading_rad,
+             (200, 200, 205)) for a, left in parked]
+    return camera, renderer, pose, Traffic(cars, [], [])
+
+
+def test_a_building_front_hides_the_car_behind_it_column_by_column():
+    """A front 5 m ahead across the left half of the view: a car 20 m ahead in the middle is
+    drawn and boxed right of it only; one wholly behind it is neither drawn nor in the truth."""
+    from drivelake.sim.traffic import draw_traffic, road_user_boxes
+
+    camera, renderer, pose, traffic = _street_with([(20.0, 0.0), (25.0, 4.0)])
+    wall = np.full(camera.width_px, np.inf)
+    wall[: camera.width_px // 2] = 5.0
+    boxes = road_user_boxes(camera, pose, traffic, renderer.path, 0.0, wall)
+    assert [uid for uid, *_ in boxes] == ["parked-0"]
+    (_uid, _kind, (x0, _y0, x1, _y1), share), = boxes
+    whole = road_user_boxes(camera, pose, traffic, renderer.path, 0.0)
+    wx0, _, wx1, _ = next(b for uid, _k, b, _s in whole if uid == "parked-0")
+    assert wx0 < camera.width_px // 2 and x0 == camera.width_px // 2 and x1 == wx1
+    assert share == pytest.approx((wx1 - x0) / (wx1 - wx0), abs=0.05)
+    frame = np.zeros((camera.height_px, camera.width_px, 3), np.uint8)
+    draw_traffic(frame, camera, pose, traffic, renderer.path, 0.0, wall)
+    drawn = np.argwhere(frame.any(axis=2))
+    assert len(drawn) > 100 and drawn[:, 1].min() >= camera.width_px // 2
+
+
+def test_a_car_behind_a_nearer_one_shows_only_its_uncovered_share():
+    from drivelake.sim.traffic import road_user_boxes
+
+    camera, renderer, pose, traffic = _street_with([(12.0, 0.0), (18.0, 0.3)])
+    share = {uid: s for uid, _k, _b, s in road_user_boxes(camera, pose, traffic,
+                                                           renderer.path, 0.0)}
+    assert share["parked-0"] == 1.0 and share["parked-1"] < 0.2
+
+
+def test_a_car_seen_from_the_side_keeps_near_its_photographs_aspect():
+    """Side-on, a car's parts span 3 times its height; the photograph (a rear view) is widened
+    at most 1.3 times past its own aspect, and the truth box is the one drawn."""
+    from drivelake.sim import car_sprites
+    from drivelake.sim.traffic import MAX_STRETCH, road_user_boxes
+
+    camera, renderer, pose, traffic = _street_with([(15.0, 0.0)], heading_rad=math.pi / 2)
+    (_uid, _kind, (x0, y0, x1, y1), _share), = road_user_boxes(camera, pose, traffic,
+                                                              renderer.path, 0.0)
+    photo = car_sprites.coloured((200, 200, 205))
+    assert (x1 - x0) / (y1 - y0) == pytest.approx(
+        MAX_STRETCH * photo.shape[1] / photo.shape[0], rel=0.02)
