@@ -101,7 +101,7 @@ def light_state_agreement(truth: Iterable[Mapping[str, Any]],
 
 COUNTABLE_HEIGHT_PX: Final = 20.0  # at 1080 rows: smaller road users are not counted either side
 COUNTABLE_SHARE: Final = 0.5  # of its box showing (not behind a building or a nearer car)
-COUNTABLE_MIN_S: Final = 1 / 3  # a truth vehicle must show this long in the window (10 frames at 30 fps)
+COUNTABLE_MIN_S: Final = 1 / 3  # shown this long in the window (10 frames at 30 fps)
 
 
 def unique_vehicle_counts(truth: Iterable[Mapping[str, Any]],

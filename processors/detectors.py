@@ -179,21 +179,63 @@ class YoloOnnx:
 
 
 CUT_EDGE_PX: Final = 2.0
+SEAM_ROWS_SHARE: Final = 0.6  # two halves across a seam share this much of their joint rows
+SEAM_COVERED: Final = 0.5  # a half another pass's box covers this much of was seen whole
 
 
 def tile_detections(inner: Detector, bgr: np.ndarray, x0: int, x1: int,
-                    y1: int) -> list[Detection]:
-    """`inner`'s detections on the part [x0:x1] x [0:y1] of the frame, in frame pixels. A box
-    touching an edge where the part was cut out of the frame is half an object (a car cut by
-    the tile's bottom edge) and is left to the whole-frame pass or the neighbouring tile."""
+                    y1: int) -> tuple[list[Detection], list[Detection]]:
+    """`inner`'s detections on the part [x0:x1] x [0:y1] of the frame, in frame pixels: those
+    wholly inside it, and those touching a side where it was cut out of the frame (half an
+    object, for `stitched`). A box touching the bottom cut is half an object too (a car cut by
+    the tile's bottom edge) and is left to the whole-frame pass."""
     h, w = bgr.shape[:2]
-    found = []
+    whole, halves = [], []
     for d in inner.detect(bgr[:y1, x0:x1]):
-        if ((x0 > 0 and d.x0_px <= CUT_EDGE_PX) or (x1 < w and d.x1_px >= x1 - x0 - CUT_EDGE_PX)
-                or (y1 < h and d.y1_px >= y1 - CUT_EDGE_PX)):
+        if y1 < h and d.y1_px >= y1 - CUT_EDGE_PX:
             continue
-        found.append(Detection(d.cls, d.score, d.x0_px + x0, d.y0_px, d.x1_px + x0, d.y1_px))
-    return found
+        box = Detection(d.cls, d.score, d.x0_px + x0, d.y0_px, d.x1_px + x0, d.y1_px)
+        cut = ((x0 > 0 and d.x0_px <= CUT_EDGE_PX)
+               or (x1 < w and d.x1_px >= x1 - x0 - CUT_EDGE_PX))
+        (halves if cut else whole).append(box)
+    return whole, halves
+
+
+def _shared_rows(a: Detection, b: Detection) -> float:
+    inter = min(a.y1_px, b.y1_px) - max(a.y0_px, b.y0_px)
+    return max(0.0, inter) / max(max(a.y1_px, b.y1_px) - min(a.y0_px, b.y0_px), 1e-9)
+
+
+def _covered(a: Detection, by: list[Detection]) -> bool:
+    area = (a.x1_px - a.x0_px) * (a.y1_px - a.y0_px)
+    return any(max(0.0, min(a.x1_px, b.x1_px) - max(a.x0_px, b.x0_px))
+               * max(0.0, min(a.y1_px, b.y1_px) - max(a.y0_px, b.y0_px))
+               >= SEAM_COVERED * area for b in by)
+
+
+def stitched(halves: list[Detection], whole: list[Detection]) -> list[Detection]:
+    """Objects cut by the seams between tiles: two halves that overlap across a seam in the
+    same rows become one box (the union, with the better half's class and score); a half
+    without a partner is kept as it is. A near car wider than the tiles' overlap is cut in
+    both tiles and shrinks to where the whole-frame pass misses it, so dropping the halves
+    lost it. Halves covered by a box of the other passes are dropped: that pass saw it."""
+    out, used = [], set()
+    for i, a in enumerate(halves):
+        if i in used:
+            continue
+        for j in range(i + 1, len(halves)):
+            b = halves[j]
+            if j in used or not (a.x0_px < b.x1_px and b.x0_px < a.x1_px
+                                 and _shared_rows(a, b) >= SEAM_ROWS_SHARE):
+                continue
+            top = max(a, b, key=lambda d: d.score)
+            a = Detection(top.cls, top.score, min(a.x0_px, b.x0_px), min(a.y0_px, b.y0_px),
+                          max(a.x1_px, b.x1_px), max(a.y1_px, b.y1_px))
+            used.add(j)
+            break
+        if not _covered(a, whole):
+            out.append(a)
+    return out
 
 
 class UpperCrop:
@@ -207,15 +249,15 @@ class UpperCrop:
     def detect(self, bgr: np.ndarray) -> list[Detection]:
         h, w = bgr.shape[:2]
         x0 = int(w * (1 - self.share_w) / 2)
-        extra = tile_detections(self.inner, bgr, x0, x0 + int(w * self.share_w),
-                                int(h * self.share_h))
+        extra, _halves = tile_detections(self.inner, bgr, x0, x0 + int(w * self.share_w),
+                                         int(h * self.share_h))
         return nms(self.inner.detect(bgr) + extra)
 
 
 class UpperTiles:
     """Run a detector on the whole frame and on `cols` overlapping tiles of its upper part:
     each tile reaches the detector at a higher scale, so small signs and lights survive its
-    fixed input size; merged by NMS."""
+    fixed input size; objects cut by the tiles' seams are stitched; merged by NMS."""
 
     def __init__(self, inner: Detector, cols: int, share_h: float = 0.6, overlap: float = 0.15):
         self.inner, self.cols, self.share_h, self.overlap = inner, cols, share_h, overlap
@@ -225,12 +267,14 @@ class UpperTiles:
         h, w = bgr.shape[:2]
         tile_w = w / (self.cols - (self.cols - 1) * self.overlap)
         step = tile_w * (1 - self.overlap)
-        found = self.inner.detect(bgr)
+        found, halves = self.inner.detect(bgr), []
         for k in range(self.cols):
             x0 = int(round(k * step))
-            found += tile_detections(self.inner, bgr, x0, min(w, int(round(x0 + tile_w))),
-                                     int(h * self.share_h))
-        return nms(found)
+            whole, cut = tile_detections(self.inner, bgr, x0, min(w, int(round(x0 + tile_w))),
+                                         int(h * self.share_h))
+            found += whole
+            halves += cut
+        return nms(found + stitched(halves, nms(found)))
 
 
 def build_detector(backend: str = "yolox", model_path: str | None = None,

@@ -188,9 +188,34 @@ def test_a_box_cut_by_a_tile_edge_is_left_to_the_whole_frame_pass():
     image = np.zeros((400, 1200, 3), np.uint8)
     image[100:300, 1000:1060, 2] = 255  # crosses the tiles' bottom edge at row 240
     assert _FixedSize().detect(image[:240, 700:])  # the tile alone sees its top 140 rows
-    assert tile_detections(_FixedSize(), image, 700, 1200, 240) == []  # cut: dropped
+    assert tile_detections(_FixedSize(), image, 700, 1200, 240) == ([], [])  # cut: dropped
     [whole] = UpperTiles(_FixedSize(), 3).detect(image)  # the whole-frame pass finds it whole
     assert (whole.y0_px, whole.y1_px) == (100, 300)
+
+
+def test_an_object_across_a_seam_between_tiles_is_stitched_into_one_box():
+    """3 tiles over 1200 columns: [0, 444], [378, 822], [756, 1200]. An object over columns
+    700-900 is cut in the middle and the right tile (each sees a part touching its cut side)
+    and too small for the whole-frame pass; the two halves become one box. Dropping the halves,
+    as before, lost it."""
+    from drivelake.processors.detectors import UpperTiles, tile_detections
+
+    image = np.zeros((400, 1200, 3), np.uint8)
+    image[50:150, 700:900, 2] = 255
+    assert _FixedSize().detect(image) == []
+    [det] = UpperTiles(_FixedSize(), 3).detect(image)
+    assert (det.x0_px, det.y0_px, det.x1_px, det.y1_px) == (700, 50, 900, 150)
+    whole, [half] = tile_detections(_FixedSize(), image, 378, 822, 240)
+    assert whole == [] and (half.x0_px, half.x1_px) == (700, 822)
+
+
+def test_a_half_the_whole_frame_pass_saw_whole_is_not_added_again():
+    from drivelake.processors.detectors import Detection, stitched
+
+    half = Detection("car", 0.8, 800, 50, 822, 150)
+    whole = Detection("car", 0.6, 700, 48, 900, 152)
+    assert stitched([half], [whole]) == []
+    assert stitched([half], []) == [half]  # a half with no partner and no whole: kept
 
 
 @pytest.mark.parametrize("fps, overrides, step", [
