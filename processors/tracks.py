@@ -13,7 +13,13 @@ truck, motorcycle; person; cyclist = bicycle), frame by frame:
    car grows faster between two detection passes than its box's velocity foresees (a car
    parked at the kerb doubles its height in 0.4 s as it is passed), so its new box holds the
    old one but their IoU is under 0.2;
-5. a confident detection left over opens a track; a track unseen for 1 s is closed.
+5. confident detections still left are matched to the tracks seen only once (no velocity yet)
+   by where a sideways mover would be (our addition): about the same height (within 1.5
+   times), in about the same rows (half the smaller box's height shared), at most 1.5 box
+   widths to either side, the nearer the better. A car crossing the view at 10 m/s moves
+   about its own width between two passes at 5 a second, so its second box does not overlap
+   its first and each detection opened a track of one that was dropped;
+6. a confident detection left over opens a track; a track unseen for 1 s is closed.
 Tracks seen on fewer than 0.3 s worth of detection passes (2 at 5 passes a second, 3 at 10)
 are dropped as noise. Gaps from `every_n_frames` or a wiper are bridged by the prediction.
 
@@ -46,6 +52,9 @@ MIN_CONTAINMENT: Final = 0.5
 MIN_TRACK_S: Final = 0.3  # of detection passes: a track needs at least 2 detections
 VELOCITY_KEEP: Final = 0.6  # smoothing of the per-frame corner change
 MIDDLE_SHARE: Final = 0.2  # the middle fifth of the frame is "ahead"
+SIDEWAYS_WIDTHS: Final = 1.5  # how far a once-seen road user may move between two passes
+SAME_HEIGHT: Final = 1.5  # ... keeping its height within this factor
+SAME_ROWS: Final = 0.5  # ... and sharing this much of the smaller box's rows
 
 
 def _intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -71,6 +80,22 @@ def containment_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b ((n, 4) and (m, 4))."""
     return _intersection(a, b) / np.maximum(np.minimum(_area(a)[:, None], _area(b)[None, :]),
                                             1e-9)
+
+
+def sideways_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """How well each box in b (m, 4) sits where the road user of each box in a (n, 4) would be
+    had it moved sideways (see the module note, stage 5): 1 at the same place, falling to 0 at
+    SIDEWAYS_WIDTHS of the wider box's width; 0 where the heights or rows differ."""
+    wa, ha = a[:, 2] - a[:, 0], a[:, 3] - a[:, 1]
+    wb, hb = b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]
+    ratio = hb[None, :] / np.maximum(ha[:, None], 1e-9)
+    shared = (np.clip(np.minimum(a[:, None, 3], b[None, :, 3])
+                      - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
+              / np.maximum(np.minimum(ha[:, None], hb[None, :]), 1e-9))
+    dx = np.abs((a[:, None, 0] + a[:, None, 2]) - (b[None, :, 0] + b[None, :, 2])) / 2
+    near = 1.0 - dx / (SIDEWAYS_WIDTHS * np.maximum(wa[:, None], wb[None, :]))
+    alike = (ratio >= 1 / SAME_HEIGHT) & (ratio <= SAME_HEIGHT) & (shared >= SAME_ROWS)
+    return np.where(alike, np.clip(near, 0.0, None), 0.0)
 
 
 @dataclass
@@ -136,7 +161,9 @@ def track(detections: list[dict[str, Any]], fps: float, step_frames: int = 1) ->
             rest, weak_left = _match(rest, frame, boxes, weak)
             rest, opening = _match(rest, frame, boxes, strong_left, containment_matrix,
                                    MIN_CONTAINMENT)
-            _match(rest, frame, boxes, weak_left, containment_matrix, MIN_CONTAINMENT)
+            rest, _ = _match(rest, frame, boxes, weak_left, containment_matrix, MIN_CONTAINMENT)
+            _, opening = _match([t for t in rest if len(t.rows) == 1], frame, boxes, opening,
+                                sideways_matrix, 1e-9)
             for row in opening:
                 new = Track(group, boxes[row], frame)
                 new.rows.append(row)

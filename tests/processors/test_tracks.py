@@ -103,3 +103,17 @@ def test_a_weak_detection_of_the_grown_car_extends_its_track_but_never_opens_one
     first, second = _passed_parked_car()[:2]
     assert track([first, {**second, "score": 0.3}], fps=15.0, step_frames=3) == [[0, 1]]
     assert track([{**first, "score": 0.3}, second], fps=15.0, step_frames=3) == []
+
+
+def test_a_car_crossing_a_width_per_pass_stays_one_track():
+    """A crossing car (60 x 25 px) detected every 3rd frame at 15 fps moves 55 px between
+    passes: its boxes never overlap, so only the sideways stage for tracks seen once joins
+    them. Seen from the stage's limits: a box twice as tall, or in other rows, or 2 widths
+    away is another road user."""
+    crossing = [_det(3 * k, "car", 480 - 55 * k, 228, 60, 25) for k in range(4)]
+    assert track(crossing, fps=15.0, step_frames=3) == [[0, 1, 2, 3]]
+    first = crossing[0]
+    for other in (_det(3, "car", 425, 215, 60, 50),   # twice as tall
+                  _det(3, "car", 425, 260, 60, 25),   # other rows
+                  _det(3, "car", 360, 228, 60, 25)):  # 2 widths away
+        assert track([first, other], fps=15.0, step_frames=3) == []
