@@ -1,6 +1,7 @@
 """Time of day on the scene camera: dusk and night, with headlight beams, street lamps, sensor
 noise and lens vignetting. Signal lamps emit light, so they are drawn after this, at full
-brightness, with a glow.
+brightness, with a glow; stop-sign faces are retroreflective, so they are drawn again after it
+as bright as the headlights they return (`Lighting.retroreflected`).
 
 Applied to the rendered frame as a gain per pixel: the ambient light, plus the headlights' pool
 on the road ahead of the hood, plus each street lamp's pool where it stands along the route.
@@ -22,6 +23,7 @@ LAMP_POOL_M: Final = 7.0  # radius of the lit ground around a lamp
 GAIN_STEP: Final = 4  # the light is computed on every 4th pixel and interpolated
 NOISE_BANK: Final = 8  # sensor noise fields drawn once per drive, picked per frame
 GAIN_ONE: Final = 128  # a gain of 1 in the uint8 gain image (gains up to ~2)
+RETRO_FULL_M: Final = 30.0  # a retroreflective sign this near shines as by day in the beams
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,14 @@ class Lighting:
         fade = (1.0 - self.vignette * np.clip(r2 / 2.0, 0, 1)).astype(np.float32)
         object.__setattr__(self, "_cache", (camera, (gain, fade, (yy, xx))))
         return gain, fade, (yy, xx)
+
+    def retroreflected(self, distance_m: float) -> float:
+        """The gain of a retroreflective sign face `distance_m` ahead: the ambient light plus
+        the headlights' light sent back toward the camera, falling with the square of the
+        distance (the beam's illuminance on the sign), at most the day's. A stop sign's
+        sheeting returns the beams, so at night it shows where the unlit walls beside it do
+        not."""
+        return min(1.0, self.ambient + self.beam * (RETRO_FULL_M / max(distance_m, 1.0)) ** 2)
 
     def gain(self, camera: SceneCamera, odometer_m: float) -> np.ndarray:
         """Per-pixel gain (H x W) at the camera's position `odometer_m` along the route."""

@@ -248,6 +248,10 @@ class SceneRenderer:
         frame[cam.hood_row_px:] = self._hood
         if self.lighting is not None:
             frame = self.lighting.apply(frame, cam, odometer_m, self._noise_rng)
+            if not self.lighting.is_day:  # the sign faces return the headlights' light
+                for x in near:
+                    if x.control == "stop_sign":
+                        self._draw_stop_sign(frame, pose, x, self.lighting)
         for x in near:  # signal lamps emit their own light: drawn after the scene's lighting
             if x.control == "traffic_light":
                 for station_m in signal_stations(x):
@@ -400,29 +404,38 @@ class SceneRenderer:
             frame[max(0, int(top)):bottom,
                   max(0, x0):min(cam.width_px, x1)] = (shade, shade, shade + 10)
 
-    def _draw_stop_sign(self, frame: np.ndarray, pose, x: Intersection) -> None:
+    def _draw_stop_sign(self, frame: np.ndarray, pose, x: Intersection,
+                        retroreflecting=None) -> None:
+        """The sign on its post; with `retroreflecting` (a `Lighting`), only its face again, as
+        bright as the headlights it returns make it (drawn after the scene's lighting)."""
         cam = self.camera
         xy = stop_sign_xy(x)
         if not stop_sign_in_view(cam, pose, x):
             return
         u, v, z = (float(a) for a in cam.project(pose, xy, STOP_SIGN_HEIGHT_M))
         r = cam.focal_px * STOP_SIGN_RADIUS_M / z
-        _, ground_v, _ = (float(a) for a in cam.project(pose, xy, 0.0))
-        post = max(1, int(r * 0.08))
-        cv2.rectangle(frame, (int(u) - post, int(v)), (int(u) + post, int(ground_v)),
-                      (110, 110, 115), -1)
+        gain = 1.0 if retroreflecting is None else retroreflecting.retroreflected(z)
+
+        def lit(bgr: tuple[int, int, int]) -> tuple[int, ...]:
+            return tuple(int(c * gain) for c in bgr)
+
+        if retroreflecting is None:
+            _, ground_v, _ = (float(a) for a in cam.project(pose, xy, 0.0))
+            post = max(1, int(r * 0.08))
+            cv2.rectangle(frame, (int(u) - post, int(v)), (int(u) + post, int(ground_v)),
+                          (110, 110, 115), -1)
         angles = np.radians(22.5 + 45 * np.arange(8))
         rim = np.stack([u + r * np.cos(angles), v + r * np.sin(angles)], 1)
-        cv2.fillPoly(frame, [np.round(rim * 16).astype(np.int32)], (235, 235, 235),
+        cv2.fillPoly(frame, [np.round(rim * 16).astype(np.int32)], lit((235, 235, 235)),
                      cv2.LINE_AA, shift=4)
         face = np.stack([u + 0.9 * r * np.cos(angles), v + 0.9 * r * np.sin(angles)], 1)
-        cv2.fillPoly(frame, [np.round(face * 16).astype(np.int32)], (35, 30, 190),
+        cv2.fillPoly(frame, [np.round(face * 16).astype(np.int32)], lit((35, 30, 190)),
                      cv2.LINE_AA, shift=4)
         if r >= 6:
             scale = r / 34.0
             (tw, th), _ = cv2.getTextSize("STOP", cv2.FONT_HERSHEY_DUPLEX, scale, 1)
             cv2.putText(frame, "STOP", (int(u - tw / 2), int(v + th / 2)),
-                        cv2.FONT_HERSHEY_DUPLEX, scale, (240, 240, 240),
+                        cv2.FONT_HERSHEY_DUPLEX, scale, lit((240, 240, 240)),
                         max(1, int(r / 14)), cv2.LINE_AA)
 
     def _draw_signal(self, frame: np.ndarray, pose, x: Intersection, station_m: float,

@@ -74,10 +74,11 @@ def test_the_apolloscape_hood_estimate_lies_on_the_hood(apollo_frames):
 
 
 def test_a_stop_sign_at_night_is_missed_by_the_full_frame_pass_and_found_by_the_tiles():
-    """The simulator's night approach (headlights, dark sky, sensor noise) to a stop sign 8-16 m
-    ahead at 1920x1080: YOLOX-Nano on the whole frame finds none; the default adds 3 tiles
-    across the upper frame (the right one at 2.7x the scale: the paper's right-half second
-    pass) and finds it on the right half every time."""
+    """The simulator's night approach (headlights, dark sky, sensor noise, the sign's face
+    returning the beams) to a stop sign 12-20 m ahead at 1920x1080: YOLOX-Nano on the whole
+    frame finds none; the default adds 3 tiles across the upper frame (the right one at 2.7x
+    the scale: the paper's right-half second pass) and finds it on the right half every time.
+    (At 8 m the whole-frame pass finds the retroreflecting face too.)"""
     from drivelake.processors.yolox import YoloxOnnx
     from drivelake.sim.lighting import Lighting
     from drivelake.sim.scene import SceneCamera, SceneRenderer
@@ -88,7 +89,7 @@ def test_a_stop_sign_at_night_is_missed_by_the_full_frame_pass_and_found_by_the_
     night = Lighting("night", 0.15, 0.85, 0.0, 4.0, 0.3, (1.0, 1.0, 1.05))
     renderer = SceneRenderer(camera, np.random.default_rng(0), [sign], lighting=night)
     default = detector_for(Objects.defaults)
-    for ahead_m in (8.0, 12.0, 16.0):
+    for ahead_m in (12.0, 16.0, 20.0):
         frame = renderer.render(80.0 - 0.3 - ahead_m)
         assert not [d for d in YoloxOnnx().detect(frame) if d.cls == "stop sign"], ahead_m
         signs = [d for d in default.detect(frame) if d.cls == "stop sign"]

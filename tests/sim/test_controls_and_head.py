@@ -7,7 +7,14 @@ import pytest
 
 from drivelake.sim.cabin import CabinRenderer
 from drivelake.sim.head import FACES, Look, head_mesh, projected, render_head, rotation
-from drivelake.sim.scene import SceneCamera, SceneRenderer, signal_in_view, stop_sign_in_view
+from drivelake.sim.layout import stop_sign_xy
+from drivelake.sim.scene import (
+    STOP_SIGN_HEIGHT_M,
+    SceneCamera,
+    SceneRenderer,
+    signal_in_view,
+    stop_sign_in_view,
+)
 from drivelake.sim.truth import entry_exit, signage_box_rows
 from drivelake.sim.world import STRAIGHT_ROUTE, Intersection, Motion, assign_controls
 
@@ -210,3 +217,27 @@ def test_signage_boxes_are_where_the_sign_is_drawn_and_grow_as_it_nears():
                     int(box["x0_px"]):int(box["x1_px"])]
     whole = (slice(None), slice(None))
     assert _red_share(inside, *whole) > 0.3 > _red_share(outside, *whole)
+
+
+def test_a_stop_sign_at_night_returns_the_headlights_and_the_sky_stays_dark():
+    """Night (ambient 0.15, beams 0.85): the sign's red face 20 m ahead keeps most of its day
+    colour, 80 m ahead it is dimmer (the beams' light falls with the square of the distance),
+    and a wall beside it stays dark."""
+    from drivelake.sim.lighting import Lighting
+
+    sign = Intersection("S", 120.0, 128.0, True, 1.0, "stop_sign")
+    night = Lighting("night", 0.15, 0.85, 0.0, 0.0, 0.0)
+    day_r = SceneRenderer(CAMERA, np.random.default_rng(0), [sign])
+    night_r = SceneRenderer(CAMERA, np.random.default_rng(0), [sign], lighting=night)
+
+    def face_red(renderer, ahead_m):
+        pose = renderer.pose(120.0 - 0.3 - ahead_m)
+        u, v, _z = (int(a) for a in CAMERA.project(pose, stop_sign_xy(sign), STOP_SIGN_HEIGHT_M))
+        return float(renderer.render(120.0 - 0.3 - ahead_m)[v, u + 1, 2])
+
+    sky = (night_r.render(90.0)[5, 5].astype(float), day_r.render(90.0)[5, 5].astype(float))
+    assert (sky[0] < 0.3 * sky[1]).all()
+    assert face_red(night_r, 20.0) > 0.8 * face_red(day_r, 20.0)
+    assert face_red(night_r, 80.0) < 0.6 * face_red(day_r, 80.0)
+    assert night.retroreflected(80.0) == pytest.approx(0.15 + 0.85 * (30 / 80) ** 2)
+    assert night.retroreflected(20.0) == 1.0 and Lighting().retroreflected(80.0) == 1.0
