@@ -273,7 +273,7 @@ def _car_box(parts_box: tuple[float, float, float, float], colour: tuple[int, in
              ) -> tuple[float, float, float, float]:
     """Where a car's photograph goes: its parts' box, narrowed about its middle where that box
     is more than MAX_STRETCH times wider than the photograph's aspect (a car seen from the
-    side is a rear view stretched 2-3 times, which the detector reads as two cars or none)."""
+    side is a rear view stretched 3-4 times, which the detector reads as two cars or none)."""
     x0, y0, x1, y1 = parts_box
     photo = car_sprites.coloured(colour)
     widest = (y1 - y0) * photo.shape[1] / photo.shape[0] * MAX_STRETCH
@@ -384,8 +384,8 @@ def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float,
     drawn pixels: the parts' box (a part is drawn only when wholly in front of the camera)
     clipped to the frame above the hood and to the columns no building hides. The visible
     share is the part of that clipped box (before the building cut) that neither a building
-    nor a nearer road user's box covers: a car behind a van counts as seen only as far as it
-    shows."""
+    nor a nearer road user's box covers: a car behind a nearer one counts as seen only as far
+    as it shows."""
     covered = np.zeros((camera.hood_row_px, camera.width_px), bool)
     out = []
     for u in reversed(_seen(camera, pose, traffic, path, t_s, wall_depth)):  # near to far
