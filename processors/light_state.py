@@ -8,6 +8,11 @@ cyan; a lamp washed out by glare keeps its hue at low saturation). A state holds
 votes; otherwise the lit pixels' centre along the head's long side decides (top or left third
 red, middle amber, bottom or right green: the lamp order of vertical and horizontal heads).
 Boxes under 8 px on their long side, or with fewer than 2 lit pixels, are `unknown`.
+
+Pixels that look like what surrounds the box (hue within 10, saturation within 20 and
+brightness within 15 % of the median of a ring around it) are the sky or the wall behind a
+thin head, not a lamp: a bluish sky under glare (saturation 40-48) was the brightest coloured
+part of 6-10 px wide heads on the simulator's `hard` day drives and read green or amber.
 """
 
 from __future__ import annotations
@@ -24,6 +29,32 @@ LIT_OF_BRIGHTEST: Final = 0.85
 MIN_LIT_VALUE: Final = 100
 MIN_LIT_SATURATION: Final = 40
 MAJORITY: Final = 0.6
+RING_PX: Final = 3  # the surroundings: this wide a ring outside the box
+LIKE_HUE: Final = 10
+LIKE_SATURATION: Final = 20
+LIKE_VALUE: Final = 0.15
+
+
+def _like_surroundings(hsv: np.ndarray, ring_hsv: np.ndarray) -> np.ndarray:
+    """Per pixel of `hsv` (the box): whether it looks like the median of `ring_hsv`."""
+    if not len(ring_hsv):
+        return np.zeros(hsv.shape[:2], bool)
+    hue_bg, sat_bg, val_bg = np.median(ring_hsv.astype(np.float32), axis=0)
+    hue, sat, val = (hsv[..., k].astype(np.float32) for k in range(3))
+    hue_gap = np.abs((hue - hue_bg + 90.0) % 180.0 - 90.0)
+    return ((hue_gap <= LIKE_HUE) & (np.abs(sat - sat_bg) <= LIKE_SATURATION)
+            & (np.abs(val - val_bg) <= LIKE_VALUE * max(val_bg, 1.0)))
+
+
+def _ring(bgr: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+    """The HSV pixels of a RING_PX-wide ring just outside the box (inside the frame)."""
+    h_px, w_px = bgr.shape[:2]
+    a0, b0 = max(0, x0 - RING_PX), max(0, y0 - RING_PX)
+    a1, b1 = min(w_px, x1 + RING_PX), min(h_px, y1 + RING_PX)
+    around = cv2.cvtColor(np.ascontiguousarray(bgr[b0:b1, a0:a1]), cv2.COLOR_BGR2HSV)
+    outside = np.ones(around.shape[:2], bool)
+    outside[y0 - b0:y1 - b0, x0 - a0:x1 - a0] = False
+    return around[outside]
 
 
 def _hue_state(hue: np.ndarray) -> np.ndarray:
@@ -44,7 +75,8 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
         return "unknown"
     hsv = cv2.cvtColor(np.ascontiguousarray(bgr[y0:y1, x0:x1]), cv2.COLOR_BGR2HSV)
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
-    coloured = (sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
+    coloured = ((sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
+                & ~_like_surroundings(hsv, _ring(bgr, x0, y0, x1, y1)))
     if int(coloured.sum()) < MIN_LIT_PX:
         return "unknown"
     lit = coloured & (val >= LIT_OF_BRIGHTEST * float(val[coloured].max()))

@@ -51,3 +51,17 @@ def test_a_dark_or_tiny_head_is_unknown():
 def test_a_box_reaching_past_the_frame_is_read_inside_it():
     frame, (x0, y0, x1, y1) = _head("red")
     assert light_state(frame, (x0, y0 - 80, x1, y1)) == "red"
+
+
+def test_a_thin_head_against_a_bright_bluish_sky_reads_its_lamp_not_the_sky():
+    """A 6 px wide head under glare: its box holds a margin of sky (hue 98, saturation 46,
+    brighter than the lamp), which was the brightest coloured part of the box and read green.
+    The sky around the box is the same, so those pixels are not a lamp."""
+    sky_bgr = tuple(int(c) for c in cv2.cvtColor(np.uint8([[[98, 46, 177]]]),
+                                                 cv2.COLOR_HSV2BGR)[0, 0])
+    frame = np.full((200, 300, 3), sky_bgr, np.uint8)
+    cv2.rectangle(frame, (101, 50), (106, 67), DARK_BGR, -1)
+    for k, state in enumerate(("red", "amber", "green")):
+        on = (60, 60, 150) if state == "red" else tuple(int(c * 0.25) for c in LAMPS_BGR[state])
+        cv2.circle(frame, (103, 53 + 6 * k), 2, on, -1)
+    assert light_state(frame, (100.0, 49.0, 108.0, 69.0)) == "red"
