@@ -46,15 +46,17 @@ def _like_surroundings(hsv: np.ndarray, ring_hsv: np.ndarray) -> np.ndarray:
             & (np.abs(val - val_bg) <= LIKE_VALUE * max(val_bg, 1.0)))
 
 
-def _ring(bgr: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
-    """The HSV pixels of a RING_PX-wide ring just outside the box (inside the frame)."""
+def _box_and_ring(bgr: np.ndarray, x0: int, y0: int, x1: int, y1: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The box's HSV pixels (h, w, 3) and those of a RING_PX-wide ring just outside it (inside
+    the frame; n, 3), from one conversion."""
     h_px, w_px = bgr.shape[:2]
     a0, b0 = max(0, x0 - RING_PX), max(0, y0 - RING_PX)
     a1, b1 = min(w_px, x1 + RING_PX), min(h_px, y1 + RING_PX)
     around = cv2.cvtColor(np.ascontiguousarray(bgr[b0:b1, a0:a1]), cv2.COLOR_BGR2HSV)
     outside = np.ones(around.shape[:2], bool)
     outside[y0 - b0:y1 - b0, x0 - a0:x1 - a0] = False
-    return around[outside]
+    return around[y0 - b0:y1 - b0, x0 - a0:x1 - a0], around[outside]
 
 
 def _hue_state(hue: np.ndarray) -> np.ndarray:
@@ -73,10 +75,10 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
     x1, y1 = min(w_px, int(np.ceil(box_px[2]))), min(h_px, int(np.ceil(box_px[3])))
     if max(x1 - x0, y1 - y0) < MIN_LONG_SIDE_PX or min(x1 - x0, y1 - y0) < 1:
         return "unknown"
-    hsv = cv2.cvtColor(np.ascontiguousarray(bgr[y0:y1, x0:x1]), cv2.COLOR_BGR2HSV)
+    hsv, ring = _box_and_ring(bgr, x0, y0, x1, y1)
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
     coloured = ((sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
-                & ~_like_surroundings(hsv, _ring(bgr, x0, y0, x1, y1)))
+                & ~_like_surroundings(hsv, ring))
     if int(coloured.sum()) < MIN_LIT_PX:
         return "unknown"
     lit = coloured & (val >= LIT_OF_BRIGHTEST * float(val[coloured].max()))
