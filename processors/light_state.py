@@ -2,7 +2,10 @@
 
 A lit lamp is the brightest coloured part of the signal head's box: among the pixels with some
 colour (saturation >= 40 of 255, brightness >= 100: not the grey or white sky around a thin
-head, not the dark unlit lenses), those within 85 % of the brightest of them. Their hues vote
+head, not the dark unlit lenses), those within 85 % of the highest saturation x brightness.
+Ranking by both, not brightness alone: under glare the pale fringe where the housing meets the
+sky (or a compression artefact's cyan edge) is as bright as the lamp but far less saturated,
+and on the `hard` preset it outvoted a red lamp of a few pixels. Their hues vote
 (OpenCV hue, 0-180): red below 12 or from 160, amber 12-34, green 35-100 (LED greens run to
 cyan; a lamp washed out by glare keeps its hue at low saturation). A state holds 60 % of the
 votes; otherwise the lit pixels' centre along the head's long side decides (top or left third
@@ -81,7 +84,8 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
                 & ~_like_surroundings(hsv, ring))
     if int(coloured.sum()) < MIN_LIT_PX:
         return "unknown"
-    lit = coloured & (val >= LIT_OF_BRIGHTEST * float(val[coloured].max()))
+    strength = sat.astype(np.float32) * val
+    lit = coloured & (strength >= LIT_OF_BRIGHTEST * float(strength[coloured].max()))
     if int(lit.sum()) < MIN_LIT_PX:
         return "unknown"
     votes = np.bincount(_hue_state(hue[lit].astype(np.int32)), minlength=4)[:3]

@@ -65,3 +65,20 @@ def test_a_thin_head_against_a_bright_bluish_sky_reads_its_lamp_not_the_sky():
         on = (60, 60, 150) if state == "red" else tuple(int(c * 0.25) for c in LAMPS_BGR[state])
         cv2.circle(frame, (103, 53 + 6 * k), 2, on, -1)
     assert light_state(frame, (100.0, 49.0, 108.0, 69.0)) == "red"
+
+
+def test_a_small_saturated_lamp_outranks_a_bright_pale_fringe():
+    """Under glare the box's edge holds pale pixels (hue 88, saturation 50) as bright as the
+    red lamp of a few pixels: ranked by brightness alone they outvoted it and read green. The
+    lamp is what is both bright and saturated."""
+    sky_bgr = tuple(int(c) for c in cv2.cvtColor(np.uint8([[[104, 38, 182]]]),
+                                                 cv2.COLOR_HSV2BGR)[0, 0])
+    fringe_bgr = tuple(int(c) for c in cv2.cvtColor(np.uint8([[[88, 50, 182]]]),
+                                                    cv2.COLOR_HSV2BGR)[0, 0])
+    frame = np.full((200, 300, 3), sky_bgr, np.uint8)
+    cv2.rectangle(frame, (100, 50), (109, 70), DARK_BGR, -1)
+    frame[52:62, 100] = fringe_bgr  # the left edge, half-way down
+    red_bgr = tuple(int(c) for c in cv2.cvtColor(np.uint8([[[172, 170, 175]]]),
+                                                 cv2.COLOR_HSV2BGR)[0, 0])
+    frame[53:55, 104:106] = red_bgr
+    assert light_state(frame, (100.0, 50.0, 110.0, 71.0)) == "red"
