@@ -31,7 +31,9 @@ SELECT participant_id, drive_id,
 FROM state GROUP BY ALL;
 
 -- Halts: runs of still scene frames lasting >= halt_min_s. Where motion ran, a frame is still
--- when M2 (scaled to reference_height_px) is at most halt_max_m2_px and the overlay speed,
+-- when M2 (scaled to reference_height_px, and to a frame interval at reference_fps: M2 is the
+-- image's motion from one frame to the next, twice as far at 15 fps as at 30 for one speed)
+-- is at most halt_max_m2_px and the overlay speed,
 -- which trails a stop by up to a second or two, is at most halt_speed_slack_mps; without
 -- motion, when the overlay speed is at most halt_max_speed_mps.
 CREATE OR REPLACE VIEW halts AS
@@ -39,6 +41,7 @@ WITH f AS (
     SELECT fr.participant_id, fr.drive_id, fr.frame, fr.ts_utc, fr.dist_m,
            CASE WHEN mo.m2_smooth_px IS NULL THEN fr.speed_mps <= param('halt_max_speed_mps')
                 ELSE mo.m2_smooth_px * param('reference_height_px') / d.scene_height_px
+                         * coalesce(d.scene_fps, param('reference_fps')) / param('reference_fps')
                          <= param('halt_max_m2_px')
                      AND coalesce(fr.speed_mps <= param('halt_speed_slack_mps'), true)
            END AS still
@@ -137,14 +140,15 @@ WHERE (o."class" = 'stop sign'
 -- Where a stop sign leaves the view [4.5]: the 150 px limit keeps false positives out of the
 -- signage count, but a real sign keeps growing past it as the car pulls up to it, so the sign is
 -- followed from its last qualifying detection through taller right-half detections (gaps of at
--- most stop_sign_track_gap_frames) to the last frame it is seen at all.
+-- most stop_sign_track_gap_frames, at reference_fps) to the last frame it is seen at all.
 CREATE OR REPLACE VIEW int_stop_sign_track AS
 WITH qualified AS (
     SELECT visit_id, max(frame) AS last_frame FROM int_sign_detections
     WHERE "class" = 'stop sign' GROUP BY visit_id
 ), seen AS (
     SELECT q.visit_id, q.last_frame, o.frame,
-           o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame) AS gap
+           (o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame))
+               * param('reference_fps') / coalesce(d.scene_fps, param('reference_fps')) AS gap
     FROM objects o
     JOIN (qualified q JOIN int_ok_visits v USING (visit_id)
           JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id)
@@ -163,7 +167,8 @@ FROM cut c JOIN seen s USING (visit_id)
 GROUP BY ALL;
 
 -- Signage by the > signage_min_frames rule; with both present, the one seen on more frames.
--- Where the detector ran on every Nth frame, each detection frame stands for N frames.
+-- Where the detector ran on every Nth frame, each detection frame stands for N frames. Frame
+-- counts are at reference_fps (the paper's 30): a 15 fps drive needs half as many frames.
 CREATE OR REPLACE VIEW visit_signage AS
 WITH counts AS (
     SELECT v.visit_id,
@@ -182,7 +187,8 @@ WITH counts AS (
 SELECT c.*,
        CASE
            WHEN ran.objects_missing IS NOT NULL THEN NULL
-           WHEN greatest(stop_sign_frames, traffic_light_frames) <= param('signage_min_frames')
+           WHEN greatest(stop_sign_frames, traffic_light_frames) * param('reference_fps')
+                    / coalesce(d.scene_fps, param('reference_fps')) <= param('signage_min_frames')
                THEN 'none'
            WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
            ELSE 'traffic_light'
@@ -192,6 +198,7 @@ SELECT c.*,
        ran.objects_missing AS missing
 FROM counts c
 JOIN int_ok_visits v USING (visit_id)
+JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
 LEFT JOIN int_stop_sign_track t USING (visit_id)
 LEFT JOIN ran ON ran.participant_id = v.participant_id AND ran.drive_id = v.drive_id;
 

@@ -20,23 +20,33 @@ GROUP BY visit_id;
 
 -- Traffic-light density [4.4]: the largest qualifying light box (area) on each processed frame
 -- from the first to the last light seen (0 where none), smoothed by a centred mean over
--- +-light_density_smooth_frames frames.
+-- +-light_density_smooth_frames frames, and at least the detection passes either side.
+-- `reference_frame` is the frame at reference_fps (the frame counts' rate), so the windows here
+-- and below span the same time at any frame rate.
 CREATE OR REPLACE VIEW int_light_density AS
 WITH span AS (
-    SELECT visit_id, min(frame) AS first_frame, max(frame) AS last_frame,
-           max(every_n_frames) AS step
-    FROM int_sign_detections WHERE "class" = 'traffic light' GROUP BY visit_id
+    SELECT s.visit_id, min(s.frame) AS first_frame, max(s.frame) AS last_frame,
+           max(s.every_n_frames) AS step,
+           param('reference_fps') / coalesce(any_value(d.scene_fps), param('reference_fps'))
+               AS frame_scale
+    FROM int_sign_detections s
+    JOIN int_ok_visits v USING (visit_id)
+    JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
+    WHERE s."class" = 'traffic light' GROUP BY s.visit_id
 ), grid AS (
-    SELECT visit_id, unnest(range(first_frame, last_frame + 1, step)) AS frame FROM span
+    SELECT visit_id, frame_scale,
+           greatest(param('light_density_smooth_frames'), step * frame_scale) AS smooth_frames,
+           unnest(range(first_frame, last_frame + 1, step)) AS frame
+    FROM span
 ), largest AS (
     SELECT visit_id, frame, max(area_px) AS area_px
     FROM int_sign_detections WHERE "class" = 'traffic light' GROUP BY ALL
 )
-SELECT g.visit_id, g.frame, coalesce(l.area_px, 0) AS area_px,
+SELECT g.visit_id, g.frame, g.frame * g.frame_scale AS reference_frame,
+       coalesce(l.area_px, 0) AS area_px,
        avg(coalesce(l.area_px, 0)) OVER (
-           PARTITION BY g.visit_id ORDER BY g.frame
-           RANGE BETWEEN param('light_density_smooth_frames') PRECEDING
-                     AND param('light_density_smooth_frames') FOLLOWING) AS density_px
+           PARTITION BY g.visit_id ORDER BY g.frame * g.frame_scale
+           RANGE BETWEEN g.smooth_frames PRECEDING AND g.smooth_frames FOLLOWING) AS density_px
 FROM grid g LEFT JOIN largest l USING (visit_id, frame);
 
 -- Arrays = peaks of the density: the highest point within +-light_peak_separation_frames and
@@ -48,7 +58,7 @@ FROM grid g LEFT JOIN largest l USING (visit_id, frame);
 CREATE OR REPLACE VIEW int_light_arrays AS
 WITH d AS (
     SELECT *,
-           max(density_px) OVER (PARTITION BY visit_id ORDER BY frame
+           max(density_px) OVER (PARTITION BY visit_id ORDER BY reference_frame
                RANGE BETWEEN param('light_peak_separation_frames') PRECEDING
                          AND param('light_peak_separation_frames') FOLLOWING) AS local_max_px,
            max(density_px) OVER (PARTITION BY visit_id) AS visit_max_px,

@@ -1,18 +1,19 @@
 -- head scans [4.6] and the scans of each visit by zone.
 
 -- A scan: |yaw| beyond scan_yaw_threshold_deg on >= scan_min_frames consecutive cabin frames
--- on one side, until it returns inside the threshold. A compound scan (the head moves away
+-- (at reference_fps: 5 at 30 fps are 3 at 15) on one side, until it returns inside the threshold. A compound scan (the head moves away
 -- again before coming back) is one scan whose magnitude is its peak. Cabin frames without a
 -- pose (no row, or a NULL yaw) do not end a scan: the scan runs on across them, and
 -- `unmeasured_frames` counts them with `peak_unmeasured` true, since its true peak may lie
 -- there (the peak given is the largest measured). Drives without head pose have no scans.
 CREATE OR REPLACE VIEW head_scans AS
 WITH c AS (
-    SELECT c.participant_id, c.drive_id, c.frame, c.ts_utc, h.yaw_deg,
+    SELECT c.participant_id, c.drive_id, c.frame, c.ts_utc, h.yaw_deg, d.cabin_fps,
            CASE WHEN h.yaw_deg > param('scan_yaw_threshold_deg') THEN 1
                 WHEN h.yaw_deg < -param('scan_yaw_threshold_deg') THEN -1
                 WHEN h.yaw_deg IS NOT NULL THEN 0 END AS side
     FROM frames c
+    JOIN drives d ON d.participant_id = c.participant_id AND d.drive_id = c.drive_id
     LEFT JOIN headpose h ON h.participant_id = c.participant_id AND h.drive_id = c.drive_id
      AND h.frame = c.frame
     WHERE c.camera = 'cabin'
@@ -36,7 +37,8 @@ WITH c AS (
            count(*) FILTER (WHERE side IS NOT NULL) AS n_frames,
            count(*) FILTER (WHERE side IS NULL) AS unmeasured_frames
     FROM runs GROUP BY participant_id, drive_id, scan_side, island
-    HAVING count(*) FILTER (WHERE side IS NOT NULL) >= param('scan_min_frames')
+    HAVING count(*) FILTER (WHERE side IS NOT NULL) * param('reference_fps')
+           / coalesce(any_value(cabin_fps), param('reference_fps')) >= param('scan_min_frames')
 )
 SELECT participant_id, drive_id,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY start_frame) AS scan_id,

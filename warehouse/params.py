@@ -37,6 +37,9 @@ DEFAULTS: Final[tuple[Param, ...]] = (
           "a GPS outlier", "drivelake"),
     Param("visit_max_gps_gap_s", 10.0, "s", "waypoints this far apart around the closest approach: "
           "GPS gap", "drivelake"),
+    # frame counts (the `frames` parameters below) are at this rate, the paper's cameras'; a
+    # drive recorded at another rate has them scaled by its own (20 frames = 10 at 15 fps)
+    Param("reference_fps", 30.0, "frames/s", "frame rate the frame counts below refer to"),
     # signage (4.4)
     Param("signage_min_frames", 20.0, "frames", "stop sign / traffic light present in more frames"),
     Param("signage_before_m", 70.0, "m", "signs and lights count from this far before the closest "

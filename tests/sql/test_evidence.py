@@ -27,6 +27,12 @@ def _lake(tmp_path, speed=lambda k: 10.0) -> Lake:
     return lake
 
 
+def _at_fps(lake: Lake, fps: float) -> None:
+    """The drives row says both cameras ran at `fps` (frame counts then scale by fps / 30)."""
+    row = {**lake.read("drives").to_pylist()[0], "scene_fps": fps, "cabin_fps": fps}
+    lake.write_drive("drives", pa.Table.from_pylist([row]), "P01", DAY, DRIVE)
+
+
 def _ran(lake: Lake, *steps: str) -> None:
     log = RunLog(lake)
     for step in steps:
@@ -46,6 +52,17 @@ def test_halts_from_speed_alone_and_with_motion(tmp_path):
                             for k in range(401)])
     rows = connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall()
     assert rows == [(115, 129)]
+
+
+@pytest.mark.parametrize("fps, halts", [(30.0, []), (15.0, [(100, 129)])])
+def test_m2_is_compared_per_30_fps_frame_interval(tmp_path, fps, halts):
+    """M2 is the image's motion between consecutive frames: 1.6 px at 15 fps is the motion of
+    0.8 px at 30, under the 1 px limit; at 30 fps it is over it."""
+    lake = _lake(tmp_path, speed=lambda k: 0.0 if 100 <= k < 130 else 5.0)
+    _at_fps(lake, fps)
+    _write(lake, "motion", [{"frame": k, "m2_smooth_px": 1.6 if 100 <= k < 130 else 8.0}
+                            for k in range(401)])
+    assert connect(lake).execute("SELECT start_frame, end_frame FROM halts").fetchall() == halts
 
 
 def test_lagging_overlay_speed_is_tolerated_when_m2_says_still(tmp_path):
@@ -106,6 +123,17 @@ def test_signage_by_the_twenty_frame_rule_with_the_spatial_filters(tmp_path, row
     for n, r in enumerate(rows):
         r["det_no"] = n
     _write(lake, "objects", rows)
+    assert connect(lake).execute("SELECT signage FROM visit_signage").fetchall() == [(signage,)]
+
+
+@pytest.mark.parametrize("fps, signage", [(30.0, "none"), (15.0, "stop_sign")])
+def test_the_twenty_frames_are_at_30_fps_so_a_15_fps_drive_needs_ten(tmp_path, fps, signage):
+    """12 detections are 0.4 s of a 30 fps drive, under the paper's 20 frames (0.67 s), and
+    0.8 s of a 15 fps one, over it."""
+    lake = _lake(tmp_path)
+    _at_fps(lake, fps)
+    _ran(lake, "objects")
+    _write(lake, "objects", _detections("stop sign", range(100, 112), 1500, 400, 1560, 460))
     assert connect(lake).execute("SELECT signage FROM visit_signage").fetchall() == [(signage,)]
 
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import datetime as dt
 
 import pyarrow as pa
+import pytest
 
 from drivelake.warehouse import Lake, connect
 from tests.sql.test_bounds import STOP_SIGN
-from tests.sql.test_evidence import KEYS, _lake, _ran, _write
+from tests.sql.test_evidence import KEYS, _at_fps, _lake, _ran, _write
 from tests.sql.test_visits import DAY, DRIVE, T0
 
 
@@ -41,6 +42,16 @@ def test_scans_need_five_frames_past_threshold_and_compound_scans_keep_their_pea
                                            peak_yaw_deg FROM head_scans""").fetchall()
     assert rows == [(1, "left", 10, 10, 17, 30.0), (2, "left", 30, 33, 35, 45.0),
                     (3, "right", 60, 61, 64, -50.0)]
+
+
+@pytest.mark.parametrize("fps, n_scans", [(30.0, 0), (15.0, 1)])
+def test_the_five_scan_frames_are_at_30_fps(tmp_path, fps, n_scans):
+    """Three frames past the threshold are 0.1 s at 30 fps (under the paper's 5 frames) and
+    0.2 s at 15 fps (over the same 0.17 s)."""
+    lake = _lake(tmp_path)
+    _at_fps(lake, fps)
+    _cabin(lake, _yaw((10, [35.0] * 3)))
+    assert connect(lake).execute("SELECT count(*) FROM head_scans").fetchone() == (n_scans,)
 
 
 def test_a_scan_runs_on_across_frames_without_a_pose_and_is_flagged(tmp_path):
