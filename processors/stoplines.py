@@ -5,7 +5,9 @@ from -4 to +8 deg in 1 deg steps (a shear per column: the angles are small), and
 along each row; the tilt whose profile peaks highest is kept. That profile is normalised to
 its own range (0 = darkest row, 1 = brightest), so the limits hold under any exposure: a worn
 line on a dark road is 0.1 of white above the asphalt, a fresh one in sun 0.5. Peaks of height
->= 0.5, prominence >= 0.17 and width 2.5-12 px (at 1080p) are line candidates, if they also
+>= 0.5, prominence >= 0.17 and width 2.5-12 px (at 1080p; with the camera's geometry, see
+below, up to the rows a `max_line_m` deep line spans at the peak's row where that is more)
+are line candidates, if they also
 stand `min_contrast` (0.04 of white) above their base (on a blank road the range is noise) and
 across `min_coverage` (40 %) of the ROI's width (an arrow's stem or a letter is narrower). A
 real stop line appears in >= 5 consecutive frames, first in the top half of the ROI, moving
@@ -95,13 +97,14 @@ class TiltedProfiles:
 
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
-    version: ClassVar[int] = 6
+    version: ClassVar[int] = 7
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("stopline_peaks", "stopline_crossings")
     defaults: ClassVar[dict[str, float]] = {
         "angle_min_deg": -4.0, "angle_max_deg": 8.0, "angle_step_deg": 1.0,
         "min_height": 0.5, "min_prominence": 0.17,
         "min_width_px": 2.5, "max_width_px": 12.0,  # at 1080p, scaled with the frame
+        "max_line_m": 0.6,  # the widest stop line painted (24 in); with the camera's geometry
         "min_frames": 5, "min_travel_m": 1.0, "crossing_buffer_m": 1.0,
         "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
         "max_gap_frames": 2,  # frames a chain may skip without a peak
@@ -157,10 +160,10 @@ class StopLines(Processor):
         profile = (raw - raw.min()) / span
         from scipy.signal import find_peaks  # ~2 s to import, so not at module import
 
+        # no upper width limit yet: it depends on the row once the horizon is known (finish)
         rows, props = find_peaks(profile, height=p["min_height"],
                                  prominence=max(p["min_prominence"], p["min_contrast"] / span),
-                                 width=(p["min_width_px"] * self.scale,
-                                        p["max_width_px"] * self.scale))
+                                 width=(p["min_width_px"] * self.scale, None))
         for i, row in enumerate(rows):
             # the share of the ROI's width brighter than halfway up from the peak's base: a line
             # across the lane covers it, an arrow's stem or a letter a small part
@@ -175,11 +178,24 @@ class StopLines(Processor):
                                "prominence": float(props["prominences"][i]),
                                "width_px": float(props["widths"][i])})
 
-    def _sequences(self) -> list[list[dict[str, float]]]:
+    def _max_width_px(self, ground) -> np.ndarray:
+        """Per ROI row, the widest peak a stop line can make there: the paper's `max_width_px`
+        (at 1080p), or where the camera's geometry gives the ground under each row, the rows a
+        `max_line_m` wide line covers there, if more (near the hood a line spans more rows than
+        the paper's camera saw: 9 px at 540 rows on a 1.1 m high wide-angle mount)."""
+        y0, y1 = self.box[1], self.box[3]
+        paper = np.full(y1 - y0, self.params["max_width_px"] * self.scale)
+        if ground is None:
+            return paper
+        rows = np.arange(y0, y1, dtype=float)
+        metres_per_row = np.abs(np.array([ground(r) - ground(r + 1.0) for r in rows]))
+        return np.maximum(paper, self.params["max_line_m"] / np.maximum(metres_per_row, 1e-6))
+
+    def _sequences(self, peaks: list[dict[str, float]]) -> list[list[dict[str, float]]]:
         """Chains of peaks in consecutive frames (or across gaps of up to max_gap_frames) whose
         row does not move up."""
         by_frame: dict[int, list[dict[str, float]]] = {}
-        for peak in self.peaks:
+        for peak in peaks:
             by_frame.setdefault(int(peak["frame"]), []).append(peak)
         rise = self.params["max_rise_px"] * self.scale
         reach = 1 + int(self.params["max_gap_frames"])
@@ -210,8 +226,11 @@ class StopLines(Processor):
         dist = ctx.frame_dist_m
         half = (self.box[3] - self.box[1]) / 2
         ground = ground_distance(ctx, self._horizon.row_px() if self._horizon else None)
+        widest = self._max_width_px(ground)
+        peaks = [q for q in self.peaks
+                 if q["width_px"] <= widest[min(int(q["row_px"]), len(widest) - 1)]]
         crossings = []
-        for chain in sorted(self._sequences(), key=lambda c: c[0]["frame"]):
+        for chain in sorted(self._sequences(peaks), key=lambda c: c[0]["frame"]):
             first, last = int(chain[0]["frame"]), int(chain[-1]["frame"])
             travel = float(dist[last] - dist[first]) if last < len(dist) else math.nan
             angles_deg = [q["angle_deg"] for q in chain]
@@ -227,6 +246,6 @@ class StopLines(Processor):
                               "crossing_ts_utc": utc(ctx.frame_ts_s[crossing]),
                               "crossing_dist_m": float(dist[crossing]), "n_frames": len(chain),
                               "travel_m": travel})
-        return {"stopline_peaks": self.rows_table("stopline_peaks", self.peaks),
+        return {"stopline_peaks": self.rows_table("stopline_peaks", peaks),
                 "stopline_crossings": self.rows_table("stopline_crossings", crossings)}
 

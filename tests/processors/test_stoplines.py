@@ -180,3 +180,29 @@ def test_without_a_horizon_in_the_profile_the_crossing_uses_the_estimated_one():
         proc.frame(k, gray)
     got = proc.finish([(0, len(frames) - 1)])["stopline_crossings"].to_pylist()
     assert [c["crossing_frame"] for c in got] == [14 + 4]
+
+
+def _ground_line_frames(width_m: float, geometry: dict) -> list[np.ndarray]:
+    """A painted band `width_m` deep on the ground moving down the ROI, drawn as thick as the
+    camera's geometry makes it at each row (a near line spans more rows than a far one)."""
+    focal_px = (W / 2) / np.tan(np.radians(geometry["hfov_deg"] / 2))
+    below = lambda row: ROI[1] + row - geometry["horizon_row_px"]  # noqa: E731
+    frames = [_frame()] * 5
+    for row in range(4, 44, 4):
+        thickness = width_m * below(row) ** 2 / (focal_px * geometry["height_m"])
+        frames.append(_frame([row], thickness=max(1, int(round(thickness)))))
+    return frames + [_frame()] * 20
+
+
+def test_with_camera_geometry_a_near_line_may_be_as_thick_as_its_ground_width_makes_it():
+    """A 0.3 m line seen from 1.3 m up at 120 deg spans 5 rows at the ROI's top and 11 near its
+    bottom (at 540 rows), past the paper's 12 px at 1080p: without the geometry the chain stops
+    in the top half and there is no crossing; with it the line is followed to the bottom. A
+    1.2 m band (wider than any stop line) is not a line either way."""
+    geometry = {"height_m": 1.3, "hfov_deg": 120.0, "horizon_row_px": 226.8}
+    line = _ground_line_frames(0.3, geometry)
+    assert _run(line)[1]["stopline_crossings"].num_rows == 0
+    [got] = _run(line, _ctx(len(line), geometry=geometry))[1]["stopline_crossings"].to_pylist()
+    assert got["last_frame"] == 14
+    band = _ground_line_frames(1.2, geometry)
+    assert _run(band, _ctx(len(band), geometry=geometry))[1]["stopline_crossings"].num_rows == 0
