@@ -95,6 +95,9 @@ class TiltedProfiles:
         return picked.mean(axis=2, dtype=np.float32) / 255.0
 
 
+MIN_PEAK_PX: Final = 1.0  # a peak narrower than a pixel is noise at any geometry
+
+
 class StopLines(Processor):
     name: ClassVar[str] = "stoplines"
     version: ClassVar[int] = 7
@@ -104,7 +107,8 @@ class StopLines(Processor):
         "angle_min_deg": -4.0, "angle_max_deg": 8.0, "angle_step_deg": 1.0,
         "min_height": 0.5, "min_prominence": 0.17,
         "min_width_px": 2.5, "max_width_px": 12.0,  # at 1080p, scaled with the frame
-        "max_line_m": 0.6,  # the widest stop line painted (24 in); with the camera's geometry
+        "min_line_m": 0.2, "max_line_m": 0.6,  # stop lines painted 8-24 in deep: with the
+        # camera's geometry, the width limits at each row (`_width_limits_px`)
         "min_frames": 5, "min_travel_m": 1.0, "crossing_buffer_m": 1.0,
         "max_rise_px": 3.0,  # a tracked line may jitter up this much (at 1080p) between frames
         "max_gap_frames": 2,  # frames a chain may skip without a peak
@@ -160,10 +164,11 @@ class StopLines(Processor):
         profile = (raw - raw.min()) / span
         from scipy.signal import find_peaks  # ~2 s to import, so not at module import
 
-        # no upper width limit yet: it depends on the row once the horizon is known (finish)
+        # the width limits depend on the row once the horizon is known (finish): any peak a
+        # pixel wide or more is a candidate here
         rows, props = find_peaks(profile, height=p["min_height"],
                                  prominence=max(p["min_prominence"], p["min_contrast"] / span),
-                                 width=(p["min_width_px"] * self.scale, None))
+                                 width=(min(MIN_PEAK_PX, p["min_width_px"] * self.scale), None))
         for i, row in enumerate(rows):
             # the share of the ROI's width brighter than halfway up from the peak's base: a line
             # across the lane covers it, an arrow's stem or a letter a small part
@@ -178,18 +183,24 @@ class StopLines(Processor):
                                "prominence": float(props["prominences"][i]),
                                "width_px": float(props["widths"][i])})
 
-    def _max_width_px(self, ground) -> np.ndarray:
-        """Per ROI row, the widest peak a stop line can make there: the paper's `max_width_px`
-        (at 1080p), or where the camera's geometry gives the ground under each row, the rows a
-        `max_line_m` wide line covers there, if more (near the hood a line spans more rows than
-        the paper's camera saw: 9 px at 540 rows on a 1.1 m high wide-angle mount)."""
+    def _width_limits_px(self, ground) -> tuple[np.ndarray, np.ndarray]:
+        """Per ROI row, the narrowest and widest peak a stop line can make there: the paper's
+        `min_width_px` and `max_width_px` (at 1080p), widened where the camera's geometry gives
+        the ground under each row to the rows a `min_line_m` and a `max_line_m` deep line
+        cover there (at least a pixel): near the hood a line spans more rows than the paper's
+        camera saw (9 px at 540 rows on a 1.1 m high wide-angle mount), far up a ROI close
+        under the horizon less (a 0.3 m line 15 m ahead: under a pixel)."""
         y0, y1 = self.box[1], self.box[3]
-        paper = np.full(y1 - y0, self.params["max_width_px"] * self.scale)
+        p = self.params
+        low = np.full(y1 - y0, p["min_width_px"] * self.scale)
+        high = np.full(y1 - y0, p["max_width_px"] * self.scale)
         if ground is None:
-            return paper
+            return low, high
         rows = np.arange(y0, y1, dtype=float)
-        metres_per_row = np.abs(np.array([ground(r) - ground(r + 1.0) for r in rows]))
-        return np.maximum(paper, self.params["max_line_m"] / np.maximum(metres_per_row, 1e-6))
+        metres_per_row = np.maximum(np.abs(np.array([ground(r) - ground(r + 1.0) for r in rows])),
+                                    1e-6)
+        return (np.minimum(low, np.maximum(MIN_PEAK_PX, p["min_line_m"] / metres_per_row)),
+                np.maximum(high, p["max_line_m"] / metres_per_row))
 
     def _sequences(self, peaks: list[dict[str, float]]) -> list[list[dict[str, float]]]:
         """Chains of peaks in consecutive frames (or across gaps of up to max_gap_frames) whose
@@ -226,9 +237,10 @@ class StopLines(Processor):
         dist = ctx.frame_dist_m
         half = (self.box[3] - self.box[1]) / 2
         ground = ground_distance(ctx, self._horizon.row_px() if self._horizon else None)
-        widest = self._max_width_px(ground)
-        peaks = [q for q in self.peaks
-                 if q["width_px"] <= widest[min(int(q["row_px"]), len(widest) - 1)]]
+        low, high = self._width_limits_px(ground)
+        at = [min(int(q["row_px"]), len(low) - 1) for q in self.peaks]
+        peaks = [q for q, k in zip(self.peaks, at, strict=True)
+                 if low[k] <= q["width_px"] <= high[k]]
         crossings = []
         for chain in sorted(self._sequences(peaks), key=lambda c: c[0]["frame"]):
             first, last = int(chain[0]["frame"]), int(chain[-1]["frame"])
