@@ -66,20 +66,27 @@ HAVING epoch(max(ts_utc)) - epoch(min(ts_utc)) >= param('halt_min_s');
 CREATE OR REPLACE VIEW int_ok_visits AS
 SELECT * FROM visits WHERE reason IS NULL;
 
--- The stop-line crossing of each visit: inside the window, nearest the closest approach,
--- no further from it than association_max_m.
+-- The stop-line crossing of each visit: inside the window, no further from the closest
+-- approach than association_max_m; of those, the nearest crossed before the closest approach
+-- (a stop line guards the junction from its near side: a line crossed after the mark is the
+-- far side's crosswalk or the cross street's edge), else the nearest after it.
 CREATE OR REPLACE VIEW visit_stopline AS
-SELECT v.visit_id,
-       arg_min(c.crossing_frame, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_frame,
-       arg_min(c.crossing_ts_utc, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_ts_utc,
-       arg_min(c.crossing_dist_m, abs(c.crossing_dist_m - v.closest_dist_m)) AS crossing_dist_m,
+WITH c AS (
+    SELECT v.visit_id, c.crossing_frame, c.crossing_ts_utc, c.crossing_dist_m,
+           (c.crossing_dist_m > v.closest_dist_m,
+            abs(c.crossing_dist_m - v.closest_dist_m)) AS preference
+    FROM int_ok_visits v
+    JOIN stopline_crossings c
+      ON c.participant_id = v.participant_id AND c.drive_id = v.drive_id
+     AND c.crossing_frame BETWEEN v.start_frame AND v.end_frame
+     AND abs(c.crossing_dist_m - v.closest_dist_m) <= param('association_max_m')
+)
+SELECT visit_id,
+       arg_min(crossing_frame, preference) AS crossing_frame,
+       arg_min(crossing_ts_utc, preference) AS crossing_ts_utc,
+       arg_min(crossing_dist_m, preference) AS crossing_dist_m,
        count(*) AS n_crossings_in_window
-FROM int_ok_visits v
-JOIN stopline_crossings c
-  ON c.participant_id = v.participant_id AND c.drive_id = v.drive_id
- AND c.crossing_frame BETWEEN v.start_frame AND v.end_frame
- AND abs(c.crossing_dist_m - v.closest_dist_m) <= param('association_max_m')
-GROUP BY v.visit_id;
+FROM c GROUP BY visit_id;
 
 -- The turn of each visit: the turn whose peak is nearest the closest approach (by odometer),
 -- within association_max_m; none means straight.

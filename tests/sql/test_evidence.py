@@ -84,6 +84,23 @@ def test_the_stop_line_crossing_nearest_the_approach_is_the_visits(tmp_path):
     assert rows == [(140, 1)]
 
 
+def test_a_line_crossed_before_the_closest_approach_beats_a_nearer_one_after_it(tmp_path):
+    """The mark is at 150 m: the stop line 12 m before it is the visit's, not the far side's
+    crosswalk edge 4 m after it; with only lines after it, the nearest of those."""
+    lake = _lake(tmp_path)
+    _write(lake, "stopline_crossings", [
+        {"crossing_no": 1, "crossing_frame": 138, "crossing_dist_m": 138.0},
+        {"crossing_no": 2, "crossing_frame": 154, "crossing_dist_m": 154.0},
+        {"crossing_no": 3, "crossing_frame": 170, "crossing_dist_m": 170.0}])
+    query = "SELECT crossing_frame, n_crossings_in_window FROM visit_stopline"
+    assert connect(lake).execute(query).fetchall() == [(138, 3)]
+    lake = _lake(tmp_path / "after")
+    _write(lake, "stopline_crossings", [
+        {"crossing_no": 1, "crossing_frame": 170, "crossing_dist_m": 170.0},
+        {"crossing_no": 2, "crossing_frame": 154, "crossing_dist_m": 154.0}])
+    assert connect(lake).execute(query).fetchall() == [(154, 2)]
+
+
 def test_maneuver_is_the_nearby_turn_else_straight_and_unknown_before_motion_ran(tmp_path):
     lake = _lake(tmp_path)
     con = connect(lake)
