@@ -34,23 +34,25 @@ from drivelake.processors.hood import HoodRows
 from drivelake.processors.light_state import light_state
 from drivelake.processors.tracks import track_rows
 
-# detection passes per second at most (every 3rd frame up to 30 fps: `every_n_frames`): the near
-# signal head's last sighting times the pass of the stop line, and at 5 a second a 30 fps
-# cohort's straight visits through lights lost Dice 0.89 -> 0.76 (docs/performance.md)
+# detection passes per second (every 3rd frame at 30 fps, every 2nd at 15, every frame at 10
+# and slower): the near signal head's last sighting times the pass of the stop line, and at
+# 5 a second a 30 fps cohort's straight visits through lights lost Dice 0.89 -> 0.76; at 15
+# fps every 3rd frame (5 a second) counted unique vehicles within +-1 on 74% of 47 visits of
+# four cohorts, every 2nd on 79% (docs/performance.md)
 RATE_HZ: Final = 10.0
 
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 7
+    version: ClassVar[int] = 8
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
-    # chosen on measures (docs/performance.md): YOLOX-Nano with 3 upper tiles on every 3rd
-    # frame finds more signal heads than the SSD with its upper crop on every 3rd, at under
-    # half its cost; tracks bridge the frames between
+    # chosen on measures (docs/performance.md): YOLOX-Nano with 3 upper tiles about 10 times a
+    # second finds more signal heads than the SSD with its upper crop on every 3rd frame, at
+    # under half its cost; tracks bridge the frames between
     defaults: ClassVar[dict[str, Any]] = {
-        "backend": "yolox", "model_path": "", "min_score": MIN_SCORE, "every_n_frames": 3,
+        "backend": "yolox", "model_path": "", "min_score": MIN_SCORE, "every_n_frames": 1,
         "rate_hz": RATE_HZ, "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1}
 
     @classmethod

@@ -219,9 +219,11 @@ def test_a_half_the_whole_frame_pass_saw_whole_is_not_added_again():
 
 
 @pytest.mark.parametrize("fps, overrides, step", [
-    (30.0, {}, 3), (15.0, {}, 3), (60.0, {}, 6), (120.0, {}, 12), (30.0, {"every_n_frames": 1}, 3),
-    (30.0, {"every_n_frames": 1, "rate_hz": 0}, 1)])
-def test_objects_look_at_every_3rd_frame_and_at_most_10_frames_a_second(fps, overrides, step):
+    (30.0, {}, 3), (15.0, {}, 2), (10.0, {}, 1), (2.0, {}, 1), (60.0, {}, 6), (120.0, {}, 12),
+    (15.0, {"every_n_frames": 3}, 3), (30.0, {"rate_hz": 0}, 1)])
+def test_objects_look_at_about_10_frames_a_second(fps, overrides, step):
+    """Every 3rd frame at 30 fps, every 2nd at 15 (5 passes a second lost oncoming cars), every
+    frame of a 2 fps image sequence; `every_n_frames` skips more where set."""
     from drivelake.ingest.profile import CameraSpec
     from drivelake.processors.base import DriveContext
     from drivelake.processors.objects import Objects
