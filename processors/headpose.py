@@ -175,7 +175,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 4
+    version: ClassVar[int] = 5
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -184,7 +184,7 @@ class Headpose(Processor):
         "face_model_path": "", "face_class_id": 0,
         "face_max_side_px": FACE_MAX_SIDE_PX,
         "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
-        "smooth_frames": 5, "max_yaw_deg": 150.0, "yaw_sign": 1.0, "every_n_frames": 1,
+        "smooth_frames": 5, "max_yaw_deg": 135.0, "yaw_sign": 1.0, "every_n_frames": 1,
         "rate_hz": RATE_HZ, "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
 
     @classmethod

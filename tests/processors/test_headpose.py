@@ -256,20 +256,22 @@ def test_a_lost_face_hands_the_pose_model_the_head_square_anchored_while_frontal
 
 
 def test_a_yaw_past_what_a_head_turns_is_not_measured():
-    """The model reading the back of the head as a face turned 170 deg: NULL, not an angle."""
+    """The model reading the back of the head as a face turned 170 deg, or 145 deg (past the
+    paper's +-135: a simulated driver's right scan to -102 deg read as +141..+150 made a false
+    left scan of 150 deg): NULL, not an angle."""
     need_models()
-    n = 50
+    n = 55
     proc = Headpose(DriveContext("p", "d", "cabin", 30.0, 640, 360, np.arange(n) / 30.0,
                                  np.zeros(n), np.full(n, 10.0),
                                  CameraSpec((640, 360), "cabin*", head_crop_box_px=[0, 0, 640,
                                                                                     360])))
-    raw = [0.0] * 40 + [170.0] * 5 + [120.0] * 5
+    raw = [0.0] * 40 + [170.0] * 5 + [145.0] * 5 + [120.0] * 5
     proc.rows = [{"frame": k, "yaw_raw_deg": y, "pitch_deg": 0.0, "roll_deg": 0.0, "score": 0.9,
                   "x0_px": 0.0, "y0_px": 0.0, "x1_px": 10.0, "y1_px": 10.0, "face_found": False,
                   "pose_source": "tracked"} for k, y in enumerate(raw)]
     rows = proc.finish([(0, n - 1)])["headpose"].to_pylist()
-    assert [r["yaw_deg"] is None for r in rows] == [False] * 40 + [True] * 5 + [False] * 5
-    assert rows[41]["yaw_raw_deg"] == 170.0 and rows[48]["yaw_deg"] == pytest.approx(120.0)
+    assert [r["yaw_deg"] is None for r in rows] == [False] * 40 + [True] * 10 + [False] * 5
+    assert rows[41]["yaw_raw_deg"] == 170.0 and rows[53]["yaw_deg"] == pytest.approx(120.0)
 
 
 def _cabin_ctx(fps: float) -> DriveContext:
