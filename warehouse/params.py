@@ -133,5 +133,8 @@ def load_params(path: Path | None) -> list[Param]:
             raise ParamsError(f"{path}: [{key}] unknown parameter; known: {', '.join(known)}")
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParamsError(f"{path}: [{key}] must be a number, got {value!r}")
+        if key.startswith("reference_") and not value > 0:
+            raise ParamsError(f"{path}: [{key}] must be above 0 (the rules divide by it), "
+                              f"got {value!r}")
     return [Param(p.name, float(overrides[p.name]), p.unit, p.description, str(path))
             if p.name in overrides else p for p in DEFAULTS]

@@ -157,6 +157,7 @@ def test_a_parameter_file_changes_the_window_without_sql_edits(tmp_path):
     ("[params]\nvisit_half_windw_m = 50\n", "[visit_half_windw_m] unknown parameter"),
     ("visit_half_window_m = 'far'\n", "[visit_half_window_m] must be a number"),
     ("visit_half_window_m = \n", "not valid TOML"),
+    ("reference_fps = 0\n", "[reference_fps] must be above 0"),
 ])
 def test_broken_parameter_files_name_the_key(tmp_path, body, message):
     path = tmp_path / "p.toml"
