@@ -30,6 +30,11 @@ SELECT participant_id, drive_id,
        max(missing) FILTER (WHERE step = 'headpose') AS headpose_missing
 FROM state GROUP BY ALL;
 
+-- A count of frames of a drive recorded at `fps`, as frames at reference_fps (the rate the
+-- `_frames` parameters are given at); a drive without a known rate is taken at that rate.
+CREATE OR REPLACE MACRO reference_frames(n_frames, fps) AS
+    n_frames * param('reference_fps') / coalesce(fps, param('reference_fps'));
+
 -- Halts: runs of still scene frames lasting >= halt_min_s. Where motion ran, a frame is still
 -- when M2 (scaled to reference_height_px, and to a frame interval at reference_fps: M2 is the
 -- image's motion from one frame to the next, twice as far at 15 fps as at 30 for one speed)
@@ -40,8 +45,8 @@ CREATE OR REPLACE VIEW halts AS
 WITH f AS (
     SELECT fr.participant_id, fr.drive_id, fr.frame, fr.ts_utc, fr.dist_m,
            CASE WHEN mo.m2_smooth_px IS NULL THEN fr.speed_mps <= param('halt_max_speed_mps')
-                ELSE mo.m2_smooth_px * param('reference_height_px') / d.scene_height_px
-                         * coalesce(d.scene_fps, param('reference_fps')) / param('reference_fps')
+                ELSE mo.m2_smooth_px / reference_frames(1.0, d.scene_fps)
+                         * param('reference_height_px') / d.scene_height_px
                          <= param('halt_max_m2_px')
                      AND coalesce(fr.speed_mps <= param('halt_speed_slack_mps'), true)
            END AS still
@@ -154,8 +159,8 @@ WITH qualified AS (
     WHERE "class" = 'stop sign' GROUP BY visit_id
 ), seen AS (
     SELECT q.visit_id, q.last_frame, o.frame,
-           (o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id ORDER BY o.frame))
-               * param('reference_fps') / coalesce(d.scene_fps, param('reference_fps')) AS gap
+           reference_frames(o.frame - lag(o.frame) OVER (PARTITION BY q.visit_id
+                                                         ORDER BY o.frame), d.scene_fps) AS gap
     FROM objects o
     JOIN (qualified q JOIN int_ok_visits v USING (visit_id)
           JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id)
@@ -194,8 +199,8 @@ WITH counts AS (
 SELECT c.*,
        CASE
            WHEN ran.objects_missing IS NOT NULL THEN NULL
-           WHEN greatest(stop_sign_frames, traffic_light_frames) * param('reference_fps')
-                    / coalesce(d.scene_fps, param('reference_fps')) <= param('signage_min_frames')
+           WHEN reference_frames(greatest(stop_sign_frames, traffic_light_frames), d.scene_fps)
+                    <= param('signage_min_frames')
                THEN 'none'
            WHEN stop_sign_frames > traffic_light_frames THEN 'stop_sign'
            ELSE 'traffic_light'

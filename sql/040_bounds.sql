@@ -27,8 +27,7 @@ CREATE OR REPLACE VIEW int_light_density AS
 WITH span AS (
     SELECT s.visit_id, min(s.frame) AS first_frame, max(s.frame) AS last_frame,
            max(s.every_n_frames) AS step,
-           param('reference_fps') / coalesce(any_value(d.scene_fps), param('reference_fps'))
-               AS frame_scale
+           reference_frames(1.0, any_value(d.scene_fps)) AS frame_scale
     FROM int_sign_detections s
     JOIN int_ok_visits v USING (visit_id)
     JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id

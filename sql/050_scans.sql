@@ -37,8 +37,8 @@ WITH c AS (
            count(*) FILTER (WHERE side IS NOT NULL) AS n_frames,
            count(*) FILTER (WHERE side IS NULL) AS unmeasured_frames
     FROM runs GROUP BY participant_id, drive_id, scan_side, island
-    HAVING count(*) FILTER (WHERE side IS NOT NULL) * param('reference_fps')
-           / coalesce(any_value(cabin_fps), param('reference_fps')) >= param('scan_min_frames')
+    HAVING reference_frames(count(*) FILTER (WHERE side IS NOT NULL), any_value(cabin_fps))
+           >= param('scan_min_frames')
 )
 SELECT participant_id, drive_id,
        row_number() OVER (PARTITION BY participant_id, drive_id ORDER BY start_frame) AS scan_id,
