@@ -18,6 +18,10 @@ how many trials were accepted (`ok`), how many accepted ones were within 0.2 s, 
 many accepted ones were more than 1 s off (confidently wrong: must be 0). Baseline: the
 alignment's own cost against decoding the video once (the motion pass rides on the ingest
 decode).
+
+Before the logs, each measure's floor: the lag at which its motion, smoothed over 1.5 s,
+correlates best with the video's true speed itself (no log, no noise). A log cannot place the
+video closer than that lag, whatever its rate.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import datetime as dt
 import tempfile
 import time
 from pathlib import Path
+from typing import Final
 
 import duckdb
 import numpy as np
@@ -61,6 +66,23 @@ def motion_of(path: Path) -> tuple[MotionSignal, float, float]:
     for frame in iter_frames([path]):
         frame.gray()
     return signal, with_motion, time.perf_counter() - t0
+
+
+FLOOR_SMOOTH_S: Final = 1.5
+FLOOR_LAGS_S: Final = np.arange(-1.0, 1.0 + 1e-9, 0.02)
+
+
+def floor_lag(motion: MotionSignal, measure: str, speed) -> tuple[float, float]:
+    """(lag in s, Pearson r) at which the measure best follows the true speed: motion at video
+    time t against speed at t + lag."""
+    t_s, values = motion.times_s(), motion.values(measure)
+    ok = np.isfinite(values)
+    t_s, values = t_s[ok], values[ok]
+    window = max(1, round(FLOOR_SMOOTH_S / float(np.median(np.diff(t_s)))))
+    smoothed = np.convolve(values, np.ones(window) / window, "same")
+    r = [np.corrcoef(smoothed, speed(t_s + lag))[0, 1] for lag in FLOOR_LAGS_S]
+    best = int(np.nanargmax(r))
+    return float(FLOOR_LAGS_S[best]), float(r[best])
 
 
 def udacity_rate(t: np.ndarray) -> np.ndarray:
@@ -136,6 +158,9 @@ def main() -> None:
                                         [int(x) for x in args.sim_seeds.split(",")]).items():
         motion, with_motion_s, decode_s = motion_of(path)
         duration_s = float(motion.times_s()[-1])
+        floors = (f"{m} {lag:+.2f} s (r {r:.3f})" for m in motion.measures
+                  for lag, r in [floor_lag(motion, m, speed)])
+        print(f"{name[:16]:16s} floor: best lag against the true speed: {', '.join(floors)}")
         align_s = []
         for label, kind in LOG_KINDS.items():
             results = []
