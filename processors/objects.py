@@ -10,8 +10,12 @@ after it was last seen), `upper_crop = 1` adds a pass on the upper-central part 
 for small, distant traffic lights, `upper_tiles = N` instead adds N overlapping tiles across
 the upper 60% (small stop signs at the right edge too).
 
-Every frame's detections are cleaned (`detection_filters.clean`): clipped, one box per vehicle,
-none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay boxes; where
+With `dehaze = 1` (the default) each frame the detector looks at first has its veil lifted
+where one lies over the whole frame (`dehaze`: sun glare on the windscreen washes signal heads
+out against the sky), and the light state is read from that frame too.
+
+Every frame's detections are cleaned (`detection_filters.clean`): clipped, one box per
+vehicle, none on the ego mask. The mask is the profile's `[scene.ego_mask]` and overlay boxes; where
 the profile gives no hood row, the hood is estimated from the drive's own frames
 (`hood.HoodRows`) and detections on it are dropped when the drive's windows are done. Each
 traffic light's state (red, amber, green, unknown) is read from its lit lamp (`light_state`).
@@ -28,6 +32,7 @@ import pyarrow as pa
 
 from drivelake.ingest.profile import CameraSpec
 from drivelake.processors.base import DriveContext, Processor
+from drivelake.processors.dehaze import dehazed
 from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMask
 from drivelake.processors.detectors import MIN_SCORE, Detection, Detector, build_detector
 from drivelake.processors.hood import HoodRows
@@ -44,7 +49,7 @@ RATE_HZ: Final = 10.0
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 8
+    version: ClassVar[int] = 9
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
@@ -53,7 +58,7 @@ class Objects(Processor):
     # under half its cost; tracks bridge the frames between
     defaults: ClassVar[dict[str, Any]] = {
         "backend": "yolox", "model_path": "", "min_score": MIN_SCORE, "every_n_frames": 1,
-        "rate_hz": RATE_HZ, "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1}
+        "rate_hz": RATE_HZ, "upper_crop": 0, "upper_tiles": 3, "estimate_hood": 1, "dehaze": 1}
 
     @classmethod
     def profile_inputs(cls, camera_spec: CameraSpec) -> dict[str, Any]:
@@ -74,6 +79,8 @@ class Objects(Processor):
             self.hood.add(index, gray)
         if bgr is None or not self.wants_colour(index):
             return
+        if self.params["dehaze"]:
+            bgr = dehazed(bgr)
         for n, det in enumerate(self.detector.detect(bgr)):
             state = (light_state(bgr, (det.x0_px, det.y0_px, det.x1_px, det.y1_px))
                      if det.cls == "traffic light" else None)
