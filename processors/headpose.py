@@ -175,7 +175,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 5
+    version: ClassVar[int] = 6
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -217,7 +217,7 @@ class Headpose(Processor):
                 yaw = None if row["yaw_raw_deg"] is None else wrap_deg(float(yaw_raw) - offset)
                 # beyond what a driver's head turns, the model misread the back of the head
                 row["yaw_deg"] = yaw if yaw is not None and abs(yaw) <= limit else None
-        rows = interpolated(self.rows, self.step_frames)
+        rows = interpolated(self.rows, self.step_frames, self.ctx.fps)
         return {"headpose": self.rows_table("headpose", rows)}
 
 
@@ -261,20 +261,26 @@ def wrap_deg(angle_deg: float) -> float:
 
 INTERPOLATED: Final = ("yaw_deg", "yaw_raw_deg", "pitch_deg", "roll_deg", "x0_px", "y0_px",
                        "x1_px", "y1_px")
+# a head turns at a few hundred degrees a second at most: two estimates further apart than this
+# allows hold a misreading (often the back of the head read as the other side), not a turn
+MAX_HEAD_YAW_RATE_DPS: Final = 600.0
 
 
-def interpolated(rows: list[dict[str, Any]], every_n: int) -> list[dict[str, Any]]:
+def interpolated(rows: list[dict[str, Any]], every_n: int, fps: float) -> list[dict[str, Any]]:
     """The estimated rows with the frames skipped between them (`every_n_frames` > 1) filled in
     where both neighbours saw the head (`face` or `tracked` with an angle, at most every_n
-    frames apart):
-    angles along the shorter way round, the box linearly; `pose_source` 'interpolated', no
-    score. Frames next to a `crop` estimate (no head seen) stay without a row."""
+    frames apart) and the head could have turned from one yaw to the other in between
+    (MAX_HEAD_YAW_RATE_DPS): the driver's yaw, pitch and roll linearly (a head does not turn
+    through its back: +130 to -130 deg is no turn at all), the model's raw yaw along the
+    shorter way round, the box linearly; `pose_source` 'interpolated', no score. Frames next to
+    a `crop` estimate (no head seen) stay without a row."""
     out: list[dict[str, Any]] = []
     for a, b in zip(rows, rows[1:], strict=False):
         out.append(a)
         gap = int(b["frame"]) - int(a["frame"])
         if (gap > every_n or "crop" in (a["pose_source"], b["pose_source"])
-                or a["yaw_deg"] is None or b["yaw_deg"] is None):
+                or a["yaw_deg"] is None or b["yaw_deg"] is None
+                or abs(b["yaw_deg"] - a["yaw_deg"]) > MAX_HEAD_YAW_RATE_DPS * gap / fps):
             continue
         for k in range(1, gap):
             t = k / gap
@@ -282,10 +288,10 @@ def interpolated(rows: list[dict[str, Any]], every_n: int) -> list[dict[str, Any
                    "pose_source": "interpolated"}
             for key in INTERPOLATED:
                 step = b[key] - a[key]
-                if key.endswith("_deg"):
+                if key == "yaw_raw_deg":
                     step = wrap_deg(step)
-                row[key] = a[key] + t * step
-                if key.endswith("_deg"):
-                    row[key] = wrap_deg(row[key])
+                    row[key] = wrap_deg(a[key] + t * step)
+                else:
+                    row[key] = a[key] + t * step
             out.append(row)
     return out + rows[-1:]

@@ -193,13 +193,31 @@ def test_skipped_frames_are_interpolated_inside_seen_stretches_only():
                 "roll_deg": 0.0, "x0_px": 0.0, "y0_px": 0.0, "x1_px": 10.0, "y1_px": 10.0,
                 "score": 0.9, "face_found": source == "face", "pose_source": source}
 
-    rows = [row(0, 170.0), row(3, -170.0, "tracked"), row(6, 0.0, "crop"), row(9, 10.0),
+    rows = [row(0, 100.0), row(3, 130.0, "tracked"), row(6, 0.0, "crop"), row(9, 10.0),
             row(30, 20.0)]
-    out = interpolated(rows, every_n=3)
+    out = interpolated(rows, every_n=3, fps=30.0)
     assert [r["frame"] for r in out] == [0, 1, 2, 3, 6, 9, 30]  # not next to 'crop', nor a gap
-    assert [round(r["yaw_deg"], 3) for r in out[:4]] == [170.0, 176.667, -176.667, -170.0]
+    assert [round(r["yaw_deg"], 3) for r in out[:4]] == [100.0, 110.0, 120.0, 130.0]
     assert out[1]["pose_source"] == "interpolated" and out[1]["score"] is None
-    assert interpolated(rows, every_n=1) == rows
+    assert interpolated(rows, every_n=1, fps=30.0) == rows
+
+
+def test_a_flip_through_the_back_of_the_head_is_not_interpolated_as_a_turn():
+    """+130 then -130 deg two frames apart is the model reading the back of the head as the
+    other side: the shorter way round would put the frame between at 180 deg, a false scan
+    peak past any real one (a -172 deg 'scan' on held-out seed 9090); the raw yaw, whose
+    seam is real, still goes the shorter way where a head could have turned."""
+    from drivelake.processors.headpose import interpolated
+
+    def row(frame, yaw, raw):
+        return {"frame": frame, "yaw_deg": yaw, "yaw_raw_deg": raw, "pitch_deg": 0.0,
+                "roll_deg": 0.0, "x0_px": 0.0, "y0_px": 0.0, "x1_px": 10.0, "y1_px": 10.0,
+                "score": 0.9, "face_found": True, "pose_source": "face"}
+
+    flip = [row(0, 130.0, 130.0), row(2, -130.0, -130.0)]
+    assert [r["frame"] for r in interpolated(flip, every_n=2, fps=30.0)] == [0, 2]
+    seam = interpolated([row(0, 20.0, 175.0), row(2, 30.0, -175.0)], every_n=2, fps=30.0)
+    assert round(seam[1]["yaw_deg"], 3) == 25.0 and abs(round(seam[1]["yaw_raw_deg"], 3)) == 180.0
 
 
 def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
