@@ -41,6 +41,11 @@ RATE_HZ: Final = 15.0
 # the face detector's input at most this long: a 400x300 head crop of a 720p cabin (faces of
 # ~100 px) is shrunk by 0.64, which cuts the detector's cost by ~2.5x
 FACE_MAX_SIDE_PX: Final = 256
+# fast voluntary head turns peak at several hundred degrees a second: two estimates further
+# apart than this allows hold a misreading (often the back of the head read as the other
+# side, a jump of 200+ deg in a fifteenth of a second), not a turn
+MAX_HEAD_YAW_RATE_DPS: Final = 1000.0
+MAX_FLIP_ESTIMATES: Final = 3  # a misread stretch this long at most is dropped (0.2 s at 15 Hz)
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -211,12 +216,14 @@ class Headpose(Processor):
                                         int(self.params["offset_min_frames"]))
             steady = median_track_deg(raw, estimates_in(int(self.params["smooth_frames"]),
                                                         self.step_frames))
+            driver = np.array([np.nan if r["yaw_raw_deg"] is None else wrap_deg(float(y) - offset)
+                               for r, y in zip(self.rows, steady, strict=True)])
+            driver = flips_removed(frames / self.ctx.fps, driver)
             limit = float(self.params["max_yaw_deg"])
-            for row, yaw_raw in zip(self.rows, steady, strict=True):
+            for row, yaw in zip(self.rows, driver, strict=True):
                 row["yaw_offset_deg"] = offset
-                yaw = None if row["yaw_raw_deg"] is None else wrap_deg(float(yaw_raw) - offset)
                 # beyond what a driver's head turns, the model misread the back of the head
-                row["yaw_deg"] = yaw if yaw is not None and abs(yaw) <= limit else None
+                row["yaw_deg"] = float(yaw) if np.isfinite(yaw) and abs(yaw) <= limit else None
         rows = interpolated(self.rows, self.step_frames, self.ctx.fps)
         return {"headpose": self.rows_table("headpose", rows)}
 
@@ -249,6 +256,26 @@ def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
+def flips_removed(t_s: np.ndarray, yaw_deg: np.ndarray) -> np.ndarray:
+    """Yaw per estimate with short misread stretches removed (NaN): up to MAX_FLIP_ESTIMATES
+    estimates that the head could neither have turned to from the estimate before them nor
+    away from to the one after (MAX_HEAD_YAW_RATE_DPS, the front way round: a head does not
+    turn through its back), across gaps without a pose. Past 90 deg the model reads the back
+    of the head now and then as the other side: -119 deg, then +118 for two estimates, then
+    -103 a fifteenth of a second later split one right scan into two (seed 9090)."""
+    out = np.asarray(yaw_deg, np.float64).copy()
+    seen = np.flatnonzero(np.isfinite(out))
+    if len(seen) < 3:
+        return out
+    jump = (np.abs(np.diff(out[seen]))
+            > MAX_HEAD_YAW_RATE_DPS * np.maximum(np.diff(t_s[seen]), 1e-9))
+    breaks = np.flatnonzero(jump)  # a break between seen[k] and seen[k + 1]
+    for before, after in zip(breaks, breaks[1:], strict=False):
+        if after - before <= MAX_FLIP_ESTIMATES:
+            out[seen[before + 1:after + 1]] = np.nan
+    return out
+
+
 def estimates_in(window_frames: int, step_frames: int) -> int:
     """The median track's window in estimates (odd) that spans about `window_frames` video
     frames when every `step_frames`-th frame is estimated."""
@@ -261,9 +288,6 @@ def wrap_deg(angle_deg: float) -> float:
 
 INTERPOLATED: Final = ("yaw_deg", "yaw_raw_deg", "pitch_deg", "roll_deg", "x0_px", "y0_px",
                        "x1_px", "y1_px")
-# a head turns at a few hundred degrees a second at most: two estimates further apart than this
-# allows hold a misreading (often the back of the head read as the other side), not a turn
-MAX_HEAD_YAW_RATE_DPS: Final = 600.0
 
 
 def interpolated(rows: list[dict[str, Any]], every_n: int, fps: float) -> list[dict[str, Any]]:

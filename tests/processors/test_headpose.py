@@ -205,7 +205,7 @@ def test_skipped_frames_are_interpolated_inside_seen_stretches_only():
 def test_a_flip_through_the_back_of_the_head_is_not_interpolated_as_a_turn():
     """+130 then -130 deg two frames apart is the model reading the back of the head as the
     other side: the shorter way round would put the frame between at 180 deg, a false scan
-    peak past any real one (a -172 deg 'scan' on held-out seed 9090); the raw yaw, whose
+    peak past any real one (a -172 deg 'scan' on seed 9090); the raw yaw, whose
     seam is real, still goes the shorter way where a head could have turned."""
     from drivelake.processors.headpose import interpolated
 
@@ -340,3 +340,20 @@ def test_a_frame_step_that_is_no_number_is_refused_by_name(overrides):
     need_models()
     with pytest.raises(ValueError, match=r"\[processors.headpose\] every_n_frames must be"):
         Headpose(_cabin_ctx(30.0), overrides)
+
+
+def test_a_short_misread_stretch_bounded_by_impossible_turns_is_dropped():
+    """Seed 9090's right scan as estimated at 15 Hz (driver yaw before the +-135 limit): the
+    model read the back of the head as +118 for two estimates between -146 and -103. No head
+    turns 264 deg in a fifteenth of a second, either way round: those two are dropped, the
+    real turn to -146 and back is kept, and a later genuine swing of 40 deg over 0.2 s stays."""
+    from drivelake.processors.headpose import flips_removed
+
+    yaw = np.array([-31.5, -55.1, -87.4, -108.9, -135.1, -146.0, -145.9, 118.3, 118.3, -102.8,
+                    -58.6, -20.4, np.nan, -27.4, -21.6, 18.4])
+    t_s = np.arange(len(yaw)) / 15.0
+    out = flips_removed(t_s, yaw)
+    assert np.isnan(out[7]) and np.isnan(out[8])
+    keep = np.r_[0:7, 9:12, 13:16]
+    assert np.array_equal(out[keep], yaw[keep])
+    assert np.array_equal(flips_removed(t_s[:7], yaw[:7]), yaw[:7])  # a fast real turn stays
