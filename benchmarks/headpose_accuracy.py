@@ -8,8 +8,10 @@ For each face, cabin camera mount and cabin light, the mesh head (`sim.head`) tu
 straight ahead to 135 deg left, across to 135 deg right and back (yaw relative to the
 driver's straight-ahead; a driver starts looking ahead, so the face is seen first). Every
 frame goes through the processor's own path: head crop, CLAHE, face box tracking, the pose
-model, then the median track over `smooth_frames` (3 deg steps are a 90 deg/s scan at 30
-fps); `max_yaw_deg` is not applied, so every frame's angle counts, a misread included.
+model, the median track over `smooth_frames` (3 deg steps are a 90 deg/s scan at 30 fps),
+and the dropping of short stretches no head could have turned to (`flips_removed`: those
+frames have no angle, and the share of frames with one is printed); `max_yaw_deg` is not
+applied, so every other frame's angle counts, a misread included.
 The estimate is referred to the driver's straight-ahead as the pipeline does it, by the
 camera's forward offset: here the median raw yaw over the frames within 3 deg of straight
 ahead. `--set KEY=VALUE` changes a processor parameter. Prints MAE and mean signed error per
@@ -26,12 +28,19 @@ import time
 
 import numpy as np
 
-from drivelake.processors.headpose import Headpose, HeadposeEstimator, median_track_deg, wrap_deg
+from drivelake.processors.headpose import (
+    Headpose,
+    HeadposeEstimator,
+    flips_removed,
+    median_track_deg,
+    wrap_deg,
+)
 from drivelake.sim.cabin import MOUNTS, CabinRenderer, head_crop_box
 from drivelake.sim.cli import parse_size
 from drivelake.sim.head import FACES, Look
 
 LIMIT_DEG = 135.0
+SWEEP_FPS = 30.0  # the sweep's frame rate: 3 deg steps are 90 deg/s
 BIN_DEG = 15.0
 AHEAD_DEG = 3.0
 PAPER = {"mae": 6.75, "sd": 5.0, "rmse": 8.4}
@@ -62,7 +71,8 @@ def measure(width_px: int, height_px: int, face: str, mount: str, light: str,
     raw = np.array([np.nan if r["yaw_raw_deg"] is None else r["yaw_raw_deg"] for r in rows])
     raw = median_track_deg(raw, int(estimator_params["smooth_frames"]))
     offset = float(np.nanmedian(raw[np.abs(truth) <= AHEAD_DEG]))
-    return truth, wrap_deg(raw - offset - truth), np.array([r["face_found"] for r in rows])
+    driver = flips_removed(np.arange(len(truth)) / SWEEP_FPS, wrap_deg(raw - offset))
+    return truth, wrap_deg(driver - truth), np.array([r["face_found"] for r in rows])
 
 
 def bin_table(truth: np.ndarray, err: np.ndarray) -> list[tuple[float, int, float, float]]:
