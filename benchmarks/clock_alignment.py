@@ -36,6 +36,7 @@ from typing import Final
 import duckdb
 import numpy as np
 
+from drivelake.ingest.align import box_smoothed
 from drivelake.ingest.calibrate import calibrate
 from drivelake.ingest.drive_clock import alignments, best_alignment, log_arrays
 from drivelake.ingest.drivelog import read_drive_log
@@ -75,11 +76,7 @@ FLOOR_LAGS_S: Final = np.arange(-1.0, 1.0 + 1e-9, 0.02)
 def floor_lag(motion: MotionSignal, measure: str, speed) -> tuple[float, float]:
     """(lag in s, Pearson r) at which the measure best follows the true speed: motion at video
     time t against speed at t + lag."""
-    t_s, values = motion.times_s(), motion.values(measure)
-    ok = np.isfinite(values)
-    t_s, values = t_s[ok], values[ok]
-    window = max(1, round(FLOOR_SMOOTH_S / float(np.median(np.diff(t_s)))))
-    smoothed = np.convolve(values, np.ones(window) / window, "same")
+    t_s, smoothed = box_smoothed(motion.times_s(), motion.values(measure), FLOOR_SMOOTH_S)
     r = [np.corrcoef(smoothed, speed(t_s + lag))[0, 1] for lag in FLOOR_LAGS_S]
     best = int(np.nanargmax(r))
     return float(FLOOR_LAGS_S[best]), float(r[best])

@@ -64,7 +64,7 @@ class Alignment:
                 f"{self.overlap_share:.0%} of the video inside the log")
 
 
-def _smoothed(t_s: np.ndarray, values: np.ndarray,
+def box_smoothed(t_s: np.ndarray, values: np.ndarray,
               window_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Finite samples of a per-frame signal, box-smoothed over `window_s` of time."""
     ok = np.isfinite(t_s) & np.isfinite(values)
@@ -148,7 +148,7 @@ def align_video_to_log(motion_t_s: np.ndarray, motion: np.ndarray, log_t_s: np.n
     duration_s = float(np.nanmax(motion_t_s) - np.nanmin(motion_t_s)) if len(motion_t_s) else 0.0
     window_s = max(MIN_SMOOTH_S, min(SMOOTH_LOG_INTERVALS * float(np.median(np.diff(log_t))),
                                      MAX_SMOOTH_SHARE * duration_s))
-    t, m = _smoothed(np.asarray(motion_t_s, float), np.asarray(motion, float), window_s)
+    t, m = box_smoothed(np.asarray(motion_t_s, float), np.asarray(motion, float), window_s)
     if len(t) < 2:
         return None
     scorer = _Scorer(t, m, log_t, log_v)
