@@ -94,3 +94,33 @@ def test_a_stop_sign_at_night_is_missed_by_the_full_frame_pass_and_found_by_the_
         assert not [d for d in YoloxOnnx().detect(frame) if d.cls == "stop sign"], ahead_m
         signs = [d for d in default.detect(frame) if d.cls == "stop sign"]
         assert len(signs) == 1 and signs[0].x0_px > 960, ahead_m
+
+
+@pytest.mark.parametrize("glare", [0.5, 0.6, 0.7])
+def test_a_signal_head_washed_out_by_glare_is_found_once_the_veil_is_lifted(glare):
+    """The simulator's sun glare over an approach to a signal head 15-20 m ahead at 960x540:
+    with `dehaze = 0` the objects processor finds it on none of the frames (one at glare 0.5); with
+    the default it finds every one (scores 0.49-0.75 when written)."""
+    from drivelake.ingest.profile import CameraSpec
+    from drivelake.processors.base import DriveContext
+    from drivelake.sim.optics import Windscreen
+    from drivelake.sim.scene import SceneCamera, SceneRenderer
+    from drivelake.sim.world import Intersection
+
+    camera = SceneCamera(960, 540)
+    light = Intersection("L", 80.0, 88.0, True, 1.0, "traffic_light")
+    renderer = SceneRenderer(camera, np.random.default_rng(0), [light])
+    windscreen = Windscreen(glare, (0.5, 0.3))
+    frames = [windscreen.apply(renderer.render(80.0 - 0.3 - ahead_m), 0.0)
+              for ahead_m in (15.0, 20.0)]
+
+    def lights_found(dehaze: int) -> int:
+        ctx = DriveContext("p", "d", "scene", 1.0, 960, 540, np.arange(2.0), np.zeros(2),
+                           np.full(2, 5.0), CameraSpec((960, 540), "scene*"))
+        proc = Objects(ctx, {"dehaze": dehaze, "estimate_hood": 0})
+        for k, bgr in enumerate(frames):
+            proc.frame(k, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), bgr)
+        return len({r["frame"] for r in proc.rows if r["class"] == "traffic light"})
+
+    assert lights_found(0) <= (1 if glare == 0.5 else 0)
+    assert lights_found(1) == 2
