@@ -12,6 +12,14 @@ votes; otherwise the lit pixels' centre along the head's long side decides (top 
 red, middle amber, bottom or right green: the lamp order of vertical and horizontal heads).
 Boxes under 8 px on their long side, or with fewer than 2 lit pixels, are `unknown`.
 
+A vertical head cut by the frame's top edge (a car halted under a near-side signal) shows its
+lower lamps only. Where nothing in view is lit and the part in view is 1.2-2.4 times as tall as
+it is wide (its amber and green lamps, dark, with the top lamp out of the frame), the lit lamp
+is the one above the frame: red (heads put red on top). Shorter than that, only the green lamp
+may be in view and the red or the amber may be lit: `unknown`. On the simulator's `hard`
+cohorts these cut heads were 8-10 % of the light boxes of 20 px or more, all read `unknown`
+or read from the sky beside the housing.
+
 Pixels that look like what surrounds the box (hue within 10, saturation within 20 and
 brightness within 15 % of the median of a ring around it) are the sky or the wall behind a
 thin head, not a lamp: a bluish sky under glare (saturation 40-48) was the brightest coloured
@@ -32,6 +40,7 @@ LIT_OF_BRIGHTEST: Final = 0.85
 MIN_LIT_VALUE: Final = 100
 MIN_LIT_SATURATION: Final = 40
 MAJORITY: Final = 0.6
+CUT_HEAD_ASPECT: Final = (1.2, 2.4)  # height over width of a head cut by the top: 2 lamps showing
 RING_PX: Final = 3  # the surroundings: this wide a ring outside the box
 LIKE_HUE: Final = 10
 LIKE_SATURATION: Final = 20
@@ -71,6 +80,16 @@ def _hue_state(hue: np.ndarray) -> np.ndarray:
     return out
 
 
+def _above_the_frame(box_px: tuple[float, float, float, float], width_px: int,
+                     height_px: int) -> str:
+    """The state of a head none of whose lamps in view is lit: red where the box is a vertical
+    head cut by the frame's top edge with its two lower lamps in view, otherwise unknown."""
+    low, high = CUT_HEAD_ASPECT
+    if box_px[1] <= 1.0 and low * width_px <= height_px <= high * width_px:
+        return "red"
+    return "unknown"
+
+
 def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> str:
     """The state of the signal head inside `box_px` (x0, y0, x1, y1) of a BGR frame."""
     h_px, w_px = bgr.shape[:2]
@@ -82,12 +101,10 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
     coloured = ((sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
                 & ~_like_surroundings(hsv, ring))
-    if int(coloured.sum()) < MIN_LIT_PX:
-        return "unknown"
     strength = sat.astype(np.float32) * val
-    lit = coloured & (strength >= LIT_OF_BRIGHTEST * float(strength[coloured].max()))
+    lit = coloured & (strength >= LIT_OF_BRIGHTEST * float(strength.max(initial=0, where=coloured)))
     if int(lit.sum()) < MIN_LIT_PX:
-        return "unknown"
+        return _above_the_frame(box_px, x1 - x0, y1 - y0)
     votes = np.bincount(_hue_state(hue[lit].astype(np.int32)), minlength=4)[:3]
     if votes.sum() and votes.max() >= MAJORITY * lit.sum():
         return STATES[int(votes.argmax())]

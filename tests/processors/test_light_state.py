@@ -82,3 +82,24 @@ def test_a_small_saturated_lamp_outranks_a_bright_pale_fringe():
                                                  cv2.COLOR_HSV2BGR)[0, 0])
     frame[53:55, 104:106] = red_bgr
     assert light_state(frame, (100.0, 50.0, 110.0, 71.0)) == "red"
+
+
+@pytest.mark.parametrize("lit, shown_lamps, expected", [
+    (None, 2, "red"),  # amber and green in view, dark: the lamp above the frame is lit
+    ("green", 2, "green"),  # a lamp in view that is lit is read as ever
+    ("amber", 2, "amber"),
+    (None, 1, "unknown"),  # only the green lamp in view: red or amber may be lit
+])
+def test_a_head_cut_by_the_frames_top_edge(lit, shown_lamps, expected):
+    """A car halted under a near-side signal sees the head cut by the top of the frame."""
+    frame, (x0, y0, x1, y1) = _head(lit)
+    lamp_px = (y1 - y0) / 3
+    cut_row = int(y1 - shown_lamps * lamp_px)
+    shown = np.ascontiguousarray(frame[cut_row:])
+    assert light_state(shown, (x0, 0.0, x1, y1 - cut_row)) == expected
+
+
+def test_a_dark_head_clear_of_the_frames_edge_stays_unknown():
+    frame, (x0, y0, x1, y1) = _head(None)
+    lamp_px = (y1 - y0) / 3
+    assert light_state(frame, (x0, y0 + lamp_px, x1, y1)) == "unknown"  # 2 lamps tall, not cut
