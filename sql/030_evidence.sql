@@ -111,32 +111,35 @@ SELECT visit_id, arg_min(direction, off_m) AS direction,
        arg_min(end_frame, off_m) AS turn_end_frame
 FROM t GROUP BY visit_id;
 
--- Signage detections inside each visit window with the paper's spatial filters [4.4]:
--- stop signs right of stop_sign_min_x_share of the width and at most stop_sign_max_height_px
--- tall; traffic lights centred in the central traffic_light_central_share and at most
--- traffic_light_max_height_px tall (pixel limits refer to reference_height_px rows).
--- Only detections made between signage_before_m before and signage_after_m after the closest
--- approach count: a back-to-back neighbour's sign or light, seen on its own approach, does not.
-CREATE OR REPLACE VIEW int_sign_detections AS
+-- The stretch of each visit whose signage detections count: from signage_before_m before the
+-- closest approach to signage_after_m after it, inside the visit window. A back-to-back
+-- neighbour's sign or light, seen on its own approach, does not count.
+CREATE OR REPLACE VIEW int_sign_window AS
 WITH first_probes AS (
     SELECT participant_id, drive_id, visit_id, closest_dist_m - param('signage_before_m') AS target_m
     FROM int_ok_visits
 ), last_probes AS (
     SELECT visit_id, participant_id, drive_id, closest_dist_m + param('signage_after_m') AS target
     FROM int_ok_visits
-), counted AS (  -- the frames of the counted stretch, inside the visit window
-    SELECT v.visit_id, v.participant_id, v.drive_id,
-           greatest(v.start_frame, f.at_frame) AS first_frame,
-           least(v.end_frame, l.at_frame) AS last_frame
-    FROM int_ok_visits v
-    JOIN odometer_at_or_past('first_probes') f USING (visit_id)
-    JOIN odometer_at_or_before('last_probes', false) l USING (visit_id)
 )
+SELECT v.visit_id, v.participant_id, v.drive_id,
+       greatest(v.start_frame, f.at_frame) AS first_frame,
+       least(v.end_frame, l.at_frame) AS last_frame
+FROM int_ok_visits v
+JOIN odometer_at_or_past('first_probes') f USING (visit_id)
+JOIN odometer_at_or_before('last_probes', false) l USING (visit_id);
+
+-- Signage detections inside each visit's int_sign_window with the paper's spatial filters
+-- [4.4]: stop signs right of stop_sign_min_x_share of the width and at most
+-- stop_sign_max_height_px tall; traffic lights centred in the central
+-- traffic_light_central_share and at most traffic_light_max_height_px tall (pixel limits refer
+-- to reference_height_px rows).
+CREATE OR REPLACE VIEW int_sign_detections AS
 SELECT v.visit_id, o.frame, o."class", o.score, o.x0_px, o.y0_px, o.x1_px, o.y1_px,
        (o.x1_px - o.x0_px) * (o.y1_px - o.y0_px) AS area_px,
        coalesce(o.every_n_frames, 1) AS every_n_frames
 FROM objects o
-JOIN counted v ON v.participant_id = o.participant_id AND v.drive_id = o.drive_id
+JOIN int_sign_window v ON v.participant_id = o.participant_id AND v.drive_id = o.drive_id
  AND o.frame BETWEEN v.first_frame AND v.last_frame
 JOIN drives d ON d.participant_id = v.participant_id AND d.drive_id = v.drive_id
 WHERE (o."class" = 'stop sign'
@@ -178,16 +181,52 @@ SELECT c.visit_id, c.last_frame AS qualified_last_frame,
 FROM cut c JOIN seen s USING (visit_id)
 GROUP BY ALL;
 
+-- A traffic light that qualified is followed through the boxes it shows outside the height
+-- limit while it stays in the central share: growing past traffic_light_max_height_px as the car
+-- pulls up under a near array, or seen small before it qualified. Runs of central light
+-- detections in the window (gaps of at most traffic_light_track_gap_frames, at reference_fps)
+-- that hold a qualifying one count on every frame. On the simulator's `hard` seed 9696 a day
+-- array in the sun's glare qualified on 5 frames (15 at every 3rd) and was then seen 40-72 px
+-- tall on 15 more: a signalised junction read `none`.
+CREATE OR REPLACE VIEW int_light_followed AS
+WITH central AS (
+    SELECT w.visit_id, o.frame, any_value(d.scene_fps) AS fps,
+           bool_or((o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
+                   <= param('traffic_light_max_height_px')) AS qualifies
+    FROM objects o
+    JOIN int_sign_window w ON w.participant_id = o.participant_id AND w.drive_id = o.drive_id
+     AND o.frame BETWEEN w.first_frame AND w.last_frame
+    JOIN drives d ON d.participant_id = w.participant_id AND d.drive_id = w.drive_id
+    WHERE o."class" = 'traffic light'
+      AND abs((o.x0_px + o.x1_px) / 2 - d.scene_width_px / 2)
+          <= param('traffic_light_central_share') * d.scene_width_px / 2
+    GROUP BY ALL
+), gaps AS (
+    SELECT *, coalesce(reference_frames(frame - lag(frame) OVER (PARTITION BY visit_id
+                                                                 ORDER BY frame), fps)
+                       > param('traffic_light_track_gap_frames'), true) AS starts_run
+    FROM central
+), runs AS (
+    SELECT *, sum(starts_run::INT) OVER (PARTITION BY visit_id ORDER BY frame
+                                         ROWS UNBOUNDED PRECEDING) AS run
+    FROM gaps
+)
+SELECT visit_id, frame FROM runs
+WHERE (visit_id, run) IN (SELECT (visit_id, run) FROM runs GROUP BY ALL HAVING bool_or(qualifies));
+
 -- Signage by the > signage_min_frames rule; with both present, the one seen on more frames.
--- Where the detector ran on every Nth frame, each detection frame stands for N frames. Frame
--- counts are at reference_fps (the paper's 30): a 15 fps drive needs half as many frames.
+-- Stop signs count their qualifying frames, traffic lights the frames they were followed
+-- through (int_light_followed). Where the detector ran on every Nth frame, each detection frame
+-- stands for N frames. Frame counts are at reference_fps (the paper's 30): a 15 fps drive
+-- needs half as many frames.
 CREATE OR REPLACE VIEW visit_signage AS
 WITH counts AS (
     SELECT v.visit_id,
            count(DISTINCT s.frame) FILTER (WHERE s."class" = 'stop sign')
                * coalesce(max(s.every_n_frames), 1) AS stop_sign_frames,
-           count(DISTINCT s.frame) FILTER (WHERE s."class" = 'traffic light')
-               * coalesce(max(s.every_n_frames), 1) AS traffic_light_frames,
+           (SELECT count(DISTINCT f.frame) FROM int_light_followed f
+            WHERE f.visit_id = v.visit_id) * coalesce(max(s.every_n_frames), 1)
+               AS traffic_light_frames,
            coalesce(max(s.every_n_frames), 1) AS every_n_frames,
            min(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_first_frame,
            max(s.frame) FILTER (WHERE s."class" = 'stop sign') AS stop_sign_last_frame

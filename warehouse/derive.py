@@ -55,7 +55,8 @@ SCHEMA_PARTITION: Final = ("participant_id=_schema", "drive_date=1970-01-01")
 DERIVED_VIEWS: Final = (
     "stg_fixes", "int_track", "int_mark_segments", "int_passes", "visits",
     "int_processor_missing", "int_ok_visits", "halts", "visit_stopline", "int_visit_turn",
-    "int_sign_detections", "int_stop_sign_track", "visit_signage", "visit_maneuver",
+    "int_sign_window", "int_sign_detections", "int_light_followed", "int_stop_sign_track",
+    "visit_signage", "visit_maneuver",
     "int_light_pass", "int_light_density", "int_light_arrays", "int_halt_release",
     "int_evidence_missing", "bounds", "head_scans", "visit_scans", "int_visit_zones",
     "int_zone_pose", "visit_scan_metrics", "int_visit_tracks",

@@ -55,6 +55,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
           "taller traffic-light boxes are false positives"),
     Param("traffic_light_central_share", 0.7, "share", "traffic lights count only in this central "
           "share of the width"),
+    Param("traffic_light_track_gap_frames", 10.0, "frames", "a qualifying traffic light is "
+          "followed through taller boxes across gaps of at most this", "drivelake"),
     Param("traffic_window_s", 1.0, "s", "traffic density is a moving average over this window"),
     Param("cross_traffic_min_aspect", 1.6, "ratio", "a vehicle box this many times wider than "
           "tall is seen side-on: cross traffic", "drivelake"),

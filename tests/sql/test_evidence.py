@@ -154,6 +154,24 @@ def test_the_twenty_frames_are_at_30_fps_so_a_15_fps_drive_needs_ten(tmp_path, f
     assert connect(lake).execute("SELECT signage FROM visit_signage").fetchall() == [(signage,)]
 
 
+def test_a_light_that_qualified_counts_on_the_frames_it_is_followed_through(tmp_path):
+    """8 frames of an 70 px head (under the 85 px limit), then 20 more as it grows to 100-140 px
+    over the car pulling up under it: 28 frames of one light, a signalised junction. The same
+    tall boxes with no qualifying frame, or cut off by a gap of 12 frames, do not count."""
+    small = _detections("traffic light", range(100, 108), 900, 100, 930, 170)
+    tall = [dict(r, y1_px=200.0 + 2 * k) for k, r in enumerate(
+        _detections("traffic light", range(108, 128), 900, 100, 930, 200))]
+    after_gap = [dict(r, frame=r["frame"] + 12) for r in tall]
+    query = "SELECT signage, traffic_light_frames FROM visit_signage"
+    for name, rows, expected in (("followed", small + tall, [("traffic_light", 28)]),
+                                 ("tall only", tall, [("none", 0)]),
+                                 ("after a gap", small + after_gap, [("none", 8)])):
+        lake = _lake(tmp_path / name.replace(" ", "_"))
+        _ran(lake, "objects")
+        _write(lake, "objects", [dict(r, det_no=n) for n, r in enumerate(rows)])
+        assert connect(lake).execute(query).fetchall() == expected, name
+
+
 def test_signage_is_unknown_with_a_reason_before_objects_ran(tmp_path):
     lake = _lake(tmp_path)
     assert connect(lake).execute("SELECT signage, missing FROM visit_signage").fetchall() == \
