@@ -8,9 +8,10 @@ For each face, cabin camera mount and cabin light, the mesh head (`sim.head`) tu
 straight ahead to 135 deg left, across to 135 deg right and back (yaw relative to the
 driver's straight-ahead; a driver starts looking ahead, so the face is seen first). Every
 frame goes through the processor's own path: head crop, CLAHE, face box tracking, the pose
-model, the median track over `smooth_frames` (3 deg steps are a 90 deg/s scan at 30 fps),
-and the dropping of short stretches no head could have turned to (`flips_removed`: those
-frames have no angle, and the share of frames with one is printed); `max_yaw_deg` is not
+model, unsure head-square readings left out, the median track over `smooth_frames` (3 deg
+steps are a 90 deg/s scan at 30 fps) and the dropping of stretches no head could have turned
+to (`driver_yaw_deg`: those frames have no angle, and the share of frames with one is
+printed); `max_yaw_deg` is not
 applied, so every other frame's angle counts, a misread included.
 The estimate is referred to the driver's straight-ahead as the pipeline does it, by the
 camera's forward offset: here the median raw yaw over the frames within 3 deg of straight
@@ -31,7 +32,7 @@ import numpy as np
 from drivelake.processors.headpose import (
     Headpose,
     HeadposeEstimator,
-    flips_removed,
+    driver_yaw_deg,
     median_track_deg,
     wrap_deg,
 )
@@ -68,10 +69,10 @@ def measure(width_px: int, height_px: int, face: str, mount: str, light: str,
     estimator = HeadposeEstimator(estimator_params, crop)
     truth = sweep_deg(step_deg)
     rows = [estimator.estimate(renderer.render(float(y))) for y in truth]
+    window = int(estimator_params["smooth_frames"])
     raw = np.array([np.nan if r["yaw_raw_deg"] is None else r["yaw_raw_deg"] for r in rows])
-    raw = median_track_deg(raw, int(estimator_params["smooth_frames"]))
-    offset = float(np.nanmedian(raw[np.abs(truth) <= AHEAD_DEG]))
-    driver = flips_removed(np.arange(len(truth)) / SWEEP_FPS, wrap_deg(raw - offset))
+    offset = float(np.nanmedian(median_track_deg(raw, window)[np.abs(truth) <= AHEAD_DEG]))
+    driver = driver_yaw_deg(rows, np.arange(len(truth)) / SWEEP_FPS, offset, window)
     return truth, wrap_deg(driver - truth), np.array([r["face_found"] for r in rows])
 
 

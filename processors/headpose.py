@@ -45,7 +45,11 @@ FACE_MAX_SIDE_PX: Final = 256
 # apart than this allows hold a misreading (often the back of the head read as the other
 # side, a jump of 200+ deg in a fifteenth of a second), not a turn
 MAX_HEAD_YAW_RATE_DPS: Final = 1000.0
-MAX_FLIP_ESTIMATES: Final = 3  # a misread stretch this long at most is dropped (0.2 s at 15 Hz)
+MAX_FLIP_S: Final = 1.0  # a misread stretch lasting this long at most is dropped
+# a head square read (the face lost) with the yaw this spread out is no reading: WHENet's score
+# is its yaw probability within +-6 deg of the peak; on four `hard` cohorts all 12 `tracked`
+# estimates under 0.1 were 20-90 deg off (median 48-58), `face` ones under 0.15 within 6
+MIN_TRACKED_SCORE: Final = 0.1
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -180,7 +184,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 6
+    version: ClassVar[int] = 7
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -214,11 +218,9 @@ class Headpose(Processor):
             offset = forward_offset_deg(raw, np.nan_to_num(speed, nan=0.0),
                                         float(self.params["offset_min_speed_mps"]),
                                         int(self.params["offset_min_frames"]))
-            steady = median_track_deg(raw, estimates_in(int(self.params["smooth_frames"]),
-                                                        self.step_frames))
-            driver = np.array([np.nan if r["yaw_raw_deg"] is None else wrap_deg(float(y) - offset)
-                               for r, y in zip(self.rows, steady, strict=True)])
-            driver = flips_removed(frames / self.ctx.fps, driver)
+            driver = driver_yaw_deg(self.rows, frames / self.ctx.fps, offset,
+                                    estimates_in(int(self.params["smooth_frames"]),
+                                                 self.step_frames))
             limit = float(self.params["max_yaw_deg"])
             for row, yaw in zip(self.rows, driver, strict=True):
                 row["yaw_offset_deg"] = offset
@@ -226,6 +228,19 @@ class Headpose(Processor):
                 row["yaw_deg"] = float(yaw) if np.isfinite(yaw) and abs(yaw) <= limit else None
         rows = interpolated(self.rows, self.step_frames, self.ctx.fps)
         return {"headpose": self.rows_table("headpose", rows)}
+
+
+def driver_yaw_deg(rows: list[dict[str, Any]], t_s: np.ndarray, offset_deg: float,
+                   window: int) -> np.ndarray:
+    """The driver's yaw per estimate (NaN: none), before the +-max_yaw_deg limit: the model's
+    raw yaw with unsure head-square readings left out (`tracked`, score < MIN_TRACKED_SCORE),
+    median-tracked over `window` estimates, less the forward offset, misread stretches removed
+    (`flips_removed`)."""
+    raw = np.array([np.nan if r["yaw_raw_deg"] is None
+                    or (r["pose_source"] == "tracked" and r["score"] is not None
+                        and r["score"] < MIN_TRACKED_SCORE) else r["yaw_raw_deg"]
+                    for r in rows], dtype=np.float64)
+    return flips_removed(t_s, wrap_deg(median_track_deg(raw, window) - offset_deg))
 
 
 def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:
@@ -257,22 +272,42 @@ def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:
 
 
 def flips_removed(t_s: np.ndarray, yaw_deg: np.ndarray) -> np.ndarray:
-    """Yaw per estimate with short misread stretches removed (NaN): up to MAX_FLIP_ESTIMATES
-    estimates that the head could neither have turned to from the estimate before them nor
-    away from to the one after (MAX_HEAD_YAW_RATE_DPS, the front way round: a head does not
-    turn through its back), across gaps without a pose. Past 90 deg the model reads the back
-    of the head now and then as the other side: -119 deg, then +118 for two estimates, then
-    -103 a fifteenth of a second later split one right scan into two (seed 9090)."""
+    """Yaw per estimate with misread stretches removed (NaN). A stretch is a run of estimates
+    between jumps no head could make (MAX_HEAD_YAW_RATE_DPS, the front way round: a head does
+    not turn through its back). One lasting MAX_FLIP_S at most goes where the estimates kept
+    just before and after it could be joined by a turn and it could not be joined to one of
+    them; the shortest go first, so a misread of two parts goes part by part. Past 90 deg the
+    model reads the back of the head now and then as the other side: -119 deg, then +118 for
+    two estimates, then -103 a fifteenth of a second later split one right scan into two (seed
+    9090); with the face lost at dusk a right scan read -19, then +101 falling to +34 and rising
+    past +135 for 0.6 s, then +53 once, then -17 (seed 9696)."""
     out = np.asarray(yaw_deg, np.float64).copy()
     seen = np.flatnonzero(np.isfinite(out))
-    if len(seen) < 3:
-        return out
-    jump = (np.abs(np.diff(out[seen]))
-            > MAX_HEAD_YAW_RATE_DPS * np.maximum(np.diff(t_s[seen]), 1e-9))
-    breaks = np.flatnonzero(jump)  # a break between seen[k] and seen[k + 1]
-    for before, after in zip(breaks, breaks[1:], strict=False):
-        if after - before <= MAX_FLIP_ESTIMATES:
-            out[seen[before + 1:after + 1]] = np.nan
+    yaw, t = out[seen], t_s[seen]
+
+    def turnable(i: int, j: int) -> bool:
+        return abs(yaw[j] - yaw[i]) <= MAX_HEAD_YAW_RATE_DPS * max(t[j] - t[i], 1e-9)
+
+    cuts = [0, *(k + 1 for k in range(len(seen) - 1) if not turnable(k, k + 1)), len(seen)]
+    stretches = sorted(zip(cuts[1:-2], cuts[2:-1], strict=True),
+                       key=lambda span: t[span[1] - 1] - t[span[0]])
+    kept = np.ones(len(seen), bool)
+    removed = True
+    while removed:
+        removed = False
+        for first, end in stretches:
+            if not kept[first] or t[end - 1] - t[first] > MAX_FLIP_S:
+                continue
+            before = np.flatnonzero(kept[:first])
+            after = first + np.flatnonzero(kept[first:])
+            after = after[after >= end]
+            if not len(before) or not len(after):
+                continue
+            b, a = before[-1], after[0]
+            if turnable(b, a) and not (turnable(b, first) and turnable(end - 1, a)):
+                kept[first:end] = False
+                removed = True
+    out[seen[~kept]] = np.nan
     return out
 
 

@@ -357,3 +357,32 @@ def test_a_short_misread_stretch_bounded_by_impossible_turns_is_dropped():
     keep = np.r_[0:7, 9:12, 13:16]
     assert np.array_equal(out[keep], yaw[keep])
     assert np.array_equal(flips_removed(t_s[:7], yaw[:7]), yaw[:7])  # a fast real turn stays
+
+
+def test_a_longer_misread_stretch_is_dropped_only_where_the_estimates_around_it_agree():
+    """Seed 9696, a dusk cabin with the face lost during a right scan (driver yaw every 2nd
+    frame at 30 fps): -19, then +101 falling to +34 and rising to +89 for 0.4 s, then -17.
+    Neither jump is a turn and -19 -> -17 is: the stretch goes. Where the estimates around a
+    stretch could not be joined by a turn either, no side can be told wrong and all stay."""
+    from drivelake.processors.headpose import flips_removed
+
+    yaw = np.array([-23.0, -24.0, -25.0, -27.0, -31.0, -31.0, 64.0, 64.0, 53.0, 27.0, 23.0,
+                    23.0, 89.0, -26.0, -29.0, -29.0])
+    t_s = np.arange(len(yaw)) / 15.0
+    out = flips_removed(t_s, yaw)
+    assert np.all(np.isnan(out[6:13]))
+    keep = np.r_[0:6, 13:16]
+    assert np.array_equal(out[keep], yaw[keep])
+    apart = np.array([-100.0, -101.0, 60.0, 150.0, 151.0])  # -101 -> 150 in 0.13 s: no turn
+    assert np.array_equal(flips_removed(t_s[:5], apart), apart)
+
+
+def test_a_misread_in_two_parts_goes_part_by_part():
+    """Seed 9696 as the processor saw it: after +101..+147 came +53 once, then -26: with the
+    long part gone, the lone +53 sits between -31 and -26 and goes too."""
+    from drivelake.processors.headpose import flips_removed
+
+    yaw = np.array([-27.0, -31.0, -31.0, 64.0, 75.0, 53.0, 27.0, 23.0, 89.0, 142.0, 147.0,
+                    53.0, -26.0, -29.0, -29.0])
+    out = flips_removed(np.arange(len(yaw)) / 15.0, yaw)
+    assert np.all(np.isnan(out[3:12])) and np.all(np.isfinite(out[[0, 1, 2, 12, 13, 14]]))
