@@ -20,6 +20,12 @@ may be in view and the red or the amber may be lit: `unknown`. On the simulator'
 cohorts these cut heads were 8-10 % of the light boxes of 20 px or more, all read `unknown`
 or read from the sky beside the housing.
 
+Cut further, the head shows its green lamp only, and a frame alone cannot tell red from amber.
+A light does not go from red to amber, though (red gives way to green, in view at the bottom):
+so a head read red keeps reading red on the next detection frames while it stays cut at the
+top, shows at least half its width of height (half the green lamp) and nothing in view is lit
+(`red_carried`, over the rows of a drive in frame order).
+
 Pixels that look like what surrounds the box (hue within 10, saturation within 20 and
 brightness within 15 % of the median of a ring around it) are the sky or the wall behind a
 thin head, not a lamp: a bluish sky under glare (saturation 40-48) was the brightest coloured
@@ -28,7 +34,7 @@ part of 6-10 px wide heads on the simulator's `hard` day drives and read green o
 
 from __future__ import annotations
 
-from typing import Final
+from typing import Any, Final
 
 import cv2
 import numpy as np
@@ -41,6 +47,9 @@ MIN_LIT_VALUE: Final = 100
 MIN_LIT_SATURATION: Final = 40
 MAJORITY: Final = 0.6
 CUT_HEAD_ASPECT: Final = (1.2, 2.4)  # height over width of a head cut by the top: 2 lamps showing
+CARRY_MIN_ASPECT: Final = 0.5  # a red carried while this much of the head's height shows
+CARRY_STEPS: Final = 2  # from a detection this many detection frames back at most
+CARRY_OVERLAP: Final = 0.5  # sharing this share of the narrower box's columns: the same head
 RING_PX: Final = 3  # the surroundings: this wide a ring outside the box
 LIKE_HUE: Final = 10
 LIKE_SATURATION: Final = 20
@@ -112,3 +121,30 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
     vertical = (y1 - y0) >= (x1 - x0)
     along = ys.mean() / (y1 - y0) if vertical else xs.mean() / (x1 - x0)
     return STATES[min(2, int(along * 3))]
+
+
+def red_carried(rows: list[dict[str, Any]], step_frames: int) -> list[dict[str, Any]]:
+    """The detection rows (frame order) with `unknown` traffic lights cut by the frame's top
+    read `red` where the same head (columns overlapping by CARRY_OVERLAP) read red on one of
+    the last CARRY_STEPS detection frames and at least CARRY_MIN_ASPECT of its width in height
+    is in view (see the module docstring)."""
+    out: list[dict[str, Any]] = []
+    red_boxes: dict[int, list[tuple[float, float]]] = {}  # frame -> red heads' columns
+    for row in rows:
+        if row["class"] == "traffic light":
+            x0, y0, x1, y1 = (float(row[k]) for k in ("x0_px", "y0_px", "x1_px", "y1_px"))
+            if (row["light_state"] == "unknown" and y0 <= 1.0
+                    and y1 - y0 >= CARRY_MIN_ASPECT * (x1 - x0)
+                    and any(_same_columns((x0, x1), seen)
+                            for k in range(1, CARRY_STEPS + 1)
+                            for seen in red_boxes.get(int(row["frame"]) - k * step_frames, []))):
+                row = {**row, "light_state": "red"}
+            if row["light_state"] == "red":
+                red_boxes.setdefault(int(row["frame"]), []).append((x0, x1))
+        out.append(row)
+    return out
+
+
+def _same_columns(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    shared = min(a[1], b[1]) - max(a[0], b[0])
+    return shared >= CARRY_OVERLAP * min(a[1] - a[0], b[1] - b[0])

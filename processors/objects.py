@@ -36,7 +36,7 @@ from drivelake.processors.dehaze import dehazed
 from drivelake.processors.detection_filters import MASKED_SHARE, Cleaned, EgoMask
 from drivelake.processors.detectors import MIN_SCORE, Detection, Detector, build_detector
 from drivelake.processors.hood import HoodRows
-from drivelake.processors.light_state import light_state
+from drivelake.processors.light_state import light_state, red_carried
 from drivelake.processors.tracks import track_rows
 
 # detection passes per second (every 3rd frame at 30 fps, every 2nd at 15, every frame at 10
@@ -49,7 +49,7 @@ RATE_HZ: Final = 10.0
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 10
+    version: ClassVar[int] = 11
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
@@ -91,6 +91,7 @@ class Objects(Processor):
     def finish(self, windows: list[tuple[int, int]]) -> dict[str, pa.Table]:
         hood_row = self.hood.hood_row_px() if self.hood is not None else None
         rows = self.rows if hood_row is None else off_the_hood(self.rows, hood_row)
+        rows = red_carried(rows, self.step_frames)
         tracks, track_of = track_rows(rows, self.ctx.fps, self.ctx.width_px, self.step_frames)
         rows = [{**row, "track_no": track_of.get(i)} for i, row in enumerate(rows)]
         return {"objects": self.rows_table("objects", rows),

@@ -103,3 +103,25 @@ def test_a_dark_head_clear_of_the_frames_edge_stays_unknown():
     frame, (x0, y0, x1, y1) = _head(None)
     lamp_px = (y1 - y0) / 3
     assert light_state(frame, (x0, y0 + lamp_px, x1, y1)) == "unknown"  # 2 lamps tall, not cut
+
+
+def _light(frame: int, y0: float, y1: float, state: str, x0: float = 100.0) -> dict:
+    return {"frame": frame, "class": "traffic light", "x0_px": x0, "y0_px": y0,
+            "x1_px": x0 + 30.0, "y1_px": y1, "light_state": state}
+
+
+def test_a_red_head_leaving_the_frame_top_stays_red_while_its_green_lamp_shows():
+    """Seed 9898: a red head read red, then cut by the top until only its green lamp showed
+    (height 0.66 of its width), `unknown` on 13 frames. Red gives way to green, which is in
+    view: the head stays red while half its green lamp shows, and only the same head does."""
+    from drivelake.processors.light_state import red_carried
+
+    rows = [_light(0, 40.0, 130.0, "red"),
+            _light(3, 0.0, 45.0, "unknown"),  # cut: 1.5 widths of height show
+            _light(6, 0.0, 20.0, "unknown"),  # 0.67 widths: the green lamp
+            _light(6, 0.0, 20.0, "unknown", x0=400.0),  # another head, never read red
+            _light(9, 0.0, 12.0, "unknown"),  # 0.4 widths: the green lamp half gone
+            _light(12, 0.0, 20.0, "unknown"),  # two steps after a red: across the miss
+            _light(21, 0.0, 20.0, "unknown")]  # three steps after the last red: not
+    states = [r["light_state"] for r in red_carried(rows, step_frames=3)]
+    assert states == ["red", "red", "red", "unknown", "unknown", "red", "unknown"]
