@@ -46,6 +46,7 @@ LIT_OF_BRIGHTEST: Final = 0.85
 MIN_LIT_VALUE: Final = 100
 MIN_LIT_SATURATION: Final = 40
 MAJORITY: Final = 0.6
+TOP_EDGE_PX: Final = 1.0  # a box starting this near the frame's top is cut by it
 CUT_HEAD_ASPECT: Final = (1.2, 2.4)  # height over width of a head cut by the top: 2 lamps showing
 CARRY_MIN_ASPECT: Final = 0.5  # a red carried while this much of the head's height shows
 CARRY_STEPS: Final = 2  # from a detection this many detection frames back at most
@@ -94,7 +95,7 @@ def _above_the_frame(box_px: tuple[float, float, float, float], width_px: int,
     """The state of a head none of whose lamps in view is lit: red where the box is a vertical
     head cut by the frame's top edge with its two lower lamps in view, otherwise unknown."""
     low, high = CUT_HEAD_ASPECT
-    if box_px[1] <= 1.0 and low * width_px <= height_px <= high * width_px:
+    if box_px[1] <= TOP_EDGE_PX and low * width_px <= height_px <= high * width_px:
         return "red"
     return "unknown"
 
@@ -133,7 +134,7 @@ def red_carried(rows: list[dict[str, Any]], step_frames: int) -> list[dict[str, 
     for row in rows:
         if row["class"] == "traffic light":
             x0, y0, x1, y1 = (float(row[k]) for k in ("x0_px", "y0_px", "x1_px", "y1_px"))
-            if (row["light_state"] == "unknown" and y0 <= 1.0
+            if (row["light_state"] == "unknown" and y0 <= TOP_EDGE_PX
                     and y1 - y0 >= CARRY_MIN_ASPECT * (x1 - x0)
                     and any(_same_columns((x0, x1), seen)
                             for k in range(1, CARRY_STEPS + 1)

@@ -155,7 +155,7 @@ def test_the_twenty_frames_are_at_30_fps_so_a_15_fps_drive_needs_ten(tmp_path, f
 
 
 def test_a_light_that_qualified_counts_on_the_frames_it_is_followed_through(tmp_path):
-    """8 frames of an 70 px head (under the 85 px limit), then 20 more as it grows to 100-140 px
+    """8 frames of a 70 px head (under the 85 px limit), then 20 more as it grows to 100-140 px
     over the car pulling up under it: 28 frames of one light, a signalised junction. The same
     tall boxes with no qualifying frame, or cut off by a gap of 12 frames, do not count."""
     small = _detections("traffic light", range(100, 108), 900, 100, 930, 170)
