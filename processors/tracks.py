@@ -110,8 +110,13 @@ class Track:
         return self.box + self.velocity * (frame - self.last_frame)
 
     def take(self, frame: int, box: np.ndarray, row: int) -> None:
+        """Add a detection; the velocity smooths the per-frame change of the corners, except
+        that a track seen once takes its first change whole (it had no velocity to smooth,
+        and a share of the change would foresee an oncoming car sweeping past at a third of
+        its pace, and lose it on the next pass)."""
         step = (box - self.box) / max(frame - self.last_frame, 1)
-        self.velocity = VELOCITY_KEEP * self.velocity + (1 - VELOCITY_KEEP) * step
+        keep = VELOCITY_KEEP if len(self.rows) > 1 else 0.0
+        self.velocity = keep * self.velocity + (1 - keep) * step
         self.box, self.last_frame = box, frame
         self.rows.append(row)
 

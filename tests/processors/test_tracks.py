@@ -117,3 +117,14 @@ def test_a_car_crossing_a_width_per_pass_stays_one_track():
                   _det(3, "car", 425, 260, 60, 25),   # other rows
                   _det(3, "car", 360, 228, 60, 25)):  # 2 widths away
         assert track([first, other], fps=15.0, step_frames=3) == []
+
+
+def test_an_oncoming_car_sweeping_past_stays_one_track():
+    """An oncoming car passed at night on a `hard` drive (960x540, 10 passes a second): its box
+    grows and sweeps left ~100 px, then ~200 px a pass. The second box holds half the first
+    (containment); the third overlaps only where the first change, taken whole, foresees it
+    (IoU 0.26 against 0.0 with the last box and 0.10 with a 0.4 share of the change)."""
+    boxes = [(321, 248, 407, 290), (221, 239, 367, 315), (2, 247, 221, 334)]
+    rows = [{**_det(162 + 3 * k, "car", x0, y0, x1 - x0, y1 - y0, 0.85)}
+            for k, (x0, y0, x1, y1) in enumerate(boxes)]
+    assert track(rows, fps=30.0, step_frames=3) == [[0, 1, 2]]
