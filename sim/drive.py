@@ -189,10 +189,10 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     folder.mkdir(parents=True, exist_ok=True)
     camera = spec.vehicle.scene_camera(spec.scene_size)
     traffic = plan_traffic(np.random.default_rng([spec.seed, 5]), motion)
-    windscreen = windscreen_for(np.random.default_rng([spec.seed, 6]), spec.preset.glare_share,
-                                spec.preset.wiper_share)
     lighting = lighting_for(np.random.default_rng([spec.seed, 12]), spec.preset.dusk_share,
                             spec.preset.night_share, spec.preset.vignette)
+    windscreen = windscreen_for(np.random.default_rng([spec.seed, 6]), spec.preset.glare_share,
+                                spec.preset.wiper_share, sun_up=lighting.name != "night")
     scene_r = SceneRenderer(camera, rng, motion.intersections, motion.path, traffic, lighting)
     red_until = {x.mark_id: halt[1] + 1 for x in motion.intersections
                  if x.control == "traffic_light" and (halt := halt_at(motion, x))}

@@ -52,9 +52,14 @@ class Windscreen:
         return self._cache[1]  # type: ignore[attr-defined]
 
 
-def windscreen_for(rng: np.random.Generator, glare_share: float, wiper_share: float) -> Windscreen:
-    """A drive's windscreen: sun glare and wipers each on for their share of drives."""
+def windscreen_for(rng: np.random.Generator, glare_share: float, wiper_share: float,
+                   sun_up: bool = True) -> Windscreen:
+    """A drive's windscreen: sun glare and wipers each on for their share of drives.
+
+    Glare is the sun's veil, so a night drive (`sun_up` False) has none; its draws are made all
+    the same, so a drive's wipers do not depend on its light."""
     glare = float(rng.uniform(0.35, 0.7)) if rng.random() < glare_share else 0.0
+    glare = glare if sun_up else 0.0
     sun = (float(rng.uniform(0.2, 0.8)), float(rng.uniform(0.2, 0.45)))
     wipers = float(rng.uniform(1.2, 2.5)) if rng.random() < wiper_share else 0.0
     return Windscreen(glare, sun, wipers)

@@ -8,6 +8,7 @@ import pytest
 from drivelake.sim.cabin import CabinRenderer
 from drivelake.sim.head import FACES, Look, head_mesh, projected, render_head, rotation
 from drivelake.sim.layout import stop_sign_xy
+from drivelake.sim.optics import windscreen_for
 from drivelake.sim.scene import (
     STOP_SIGN_HEIGHT_M,
     SceneCamera,
@@ -241,3 +242,14 @@ def test_a_stop_sign_at_night_returns_the_headlights_and_the_sky_stays_dark():
     assert face_red(night_r, 80.0) < 0.6 * face_red(day_r, 80.0)
     assert night.retroreflected(80.0) == pytest.approx(0.15 + 0.85 * (30 / 80) ** 2)
     assert night.retroreflected(20.0) == 1.0 and Lighting().retroreflected(80.0) == 1.0
+
+
+def test_the_suns_glare_is_drawn_by_day_and_at_dusk_never_at_night():
+    """A windscreen's veil is the sun's: over 200 drives with glare on every one, a night drive
+    has none, and its wipers are drawn as they would be by day."""
+    for seed in range(200):
+        day = windscreen_for(np.random.default_rng(seed), 1.0, 0.5, sun_up=True)
+        night = windscreen_for(np.random.default_rng(seed), 1.0, 0.5, sun_up=False)
+        assert 0.35 <= day.glare <= 0.7
+        assert night.glare == 0.0
+        assert night.wiper_period_s == day.wiper_period_s
