@@ -49,7 +49,7 @@ RATE_HZ: Final = 10.0
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 11
+    version: ClassVar[int] = 12
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True
