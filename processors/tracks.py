@@ -13,13 +13,18 @@ truck, motorcycle; person; cyclist = bicycle), frame by frame:
    car grows faster between two detection passes than its box's velocity foresees (a car
    parked at the kerb doubles its height in 0.4 s as it is passed), so its new box holds the
    old one but their IoU is under 0.2;
-5. confident detections still left are matched to the tracks seen only once (no velocity yet)
-   by where a sideways mover would be (our addition): about the same height (within 1.5
-   times), in about the same rows (half the smaller box's height shared), at most 1.5 box
-   widths to either side, the nearer the better. A car crossing the view at 10 m/s moves
-   about its own width between two passes at 5 a second, so its second box does not overlap
-   its first and each detection opened a track of one that was dropped;
-6. a confident detection left over opens a track; a track unseen for 1 s is closed.
+5. confident detections still left are matched to the tracks with no velocity yet (seen on
+   one pass since they opened) by where a sideways mover would be (our addition): about the
+   same height (within 1.5 times), in about the same rows (half the smaller box's height
+   shared), at most 1.5 box widths to either side, the nearer the better. A car crossing the
+   view at 10 m/s moves about its own width between two passes at 5 a second, so its second
+   box does not overlap its first and each detection opened a track of one that was dropped;
+6. a confident detection left over opens a track, and takes the weak detections that no track
+   took on the passes just before it, back along its path (each overlapping the earliest box
+   held so far by IoU >= 0.2 or half inside it, gaps up to 1 s; our addition, offline since the
+   whole drive is at hand): a car seen weakly as it nears at night and confidently only as it
+   passes is one track from its first sight, not two confident detections dropped as noise;
+7. a track unseen for 1 s is closed.
 Tracks seen on fewer than 0.3 s worth of detection passes (2 at 5 passes a second, 3 at 10)
 are dropped as noise. Gaps from `every_n_frames` or a wiper are bridged by the prediction.
 
@@ -105,18 +110,20 @@ class Track:
     last_frame: int
     rows: list[int] = field(default_factory=list)  # indices of the detection rows it holds
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    moving: bool = False  # a change of box seen since it opened, so `velocity` holds one
 
     def predicted(self, frame: int) -> np.ndarray:
         return self.box + self.velocity * (frame - self.last_frame)
 
     def take(self, frame: int, box: np.ndarray, row: int) -> None:
         """Add a detection; the velocity smooths the per-frame change of the corners, except
-        that a track seen once takes its first change whole (it had no velocity to smooth,
-        and a share of the change would foresee an oncoming car sweeping past at a third of
-        its pace, and lose it on the next pass)."""
+        that the first change is taken whole (there was no velocity to smooth, and a share of
+        the change would foresee an oncoming car sweeping past at a third of its pace, and
+        lose it on the next pass)."""
         step = (box - self.box) / max(frame - self.last_frame, 1)
-        keep = VELOCITY_KEEP if len(self.rows) > 1 else 0.0
+        keep = VELOCITY_KEEP if self.moving else 0.0
         self.velocity = keep * self.velocity + (1 - keep) * step
+        self.moving = True
         self.box, self.last_frame = box, frame
         self.rows.append(row)
 
@@ -153,6 +160,7 @@ def track(detections: list[dict[str, Any]], fps: float, step_frames: int = 1) ->
             by_frame[int(d["frame"])].append(i)
     open_tracks: list[Track] = []
     done: list[Track] = []
+    spare: dict[str, list[tuple[int, int]]] = defaultdict(list)  # weak (frame, row) no track took
     for frame in sorted(by_frame):
         still = [t for t in open_tracks if frame - t.last_frame <= max_lost]
         done += [t for t in open_tracks if frame - t.last_frame > max_lost]
@@ -166,14 +174,40 @@ def track(detections: list[dict[str, Any]], fps: float, step_frames: int = 1) ->
             rest, weak_left = _match(rest, frame, boxes, weak)
             rest, opening = _match(rest, frame, boxes, strong_left, containment_matrix,
                                    MIN_CONTAINMENT)
-            rest, _ = _match(rest, frame, boxes, weak_left, containment_matrix, MIN_CONTAINMENT)
-            _, opening = _match([t for t in rest if len(t.rows) == 1], frame, boxes, opening,
+            rest, weak_left = _match(rest, frame, boxes, weak_left, containment_matrix,
+                                     MIN_CONTAINMENT)
+            _, opening = _match([t for t in rest if not t.moving], frame, boxes, opening,
                                 sideways_matrix, 1e-9)
+            spare[group] = [(f, r) for f, r in spare[group] if frame - f <= max_lost]
             for row in opening:
                 new = Track(group, boxes[row], frame)
-                new.rows.append(row)
+                new.rows = _reached_back(spare[group], boxes, row, frame, max_lost)
                 open_tracks.append(new)
+            spare[group] += [(frame, row) for row in weak_left]
     return [t.rows for t in done + open_tracks if len(t.rows) >= min_detections]
+
+
+def _reached_back(spare: list[tuple[int, int]], boxes: np.ndarray, row: int, frame: int,
+                  max_lost: int) -> list[int]:
+    """A new track's rows: `row` and, before it, the spare weak detections ((frame, row),
+    taken out of `spare`) that lead back to it, each overlapping the earliest box held so far
+    (IoU >= MIN_IOU or MIN_CONTAINMENT inside) within `max_lost` frames before it; of several,
+    the latest pass and there the best overlap."""
+    rows, first, first_frame = [row], boxes[row][None], frame
+    while True:
+        near = [(f, r) for f, r in spare if first_frame - max_lost <= f < first_frame]
+        if not near:
+            return rows
+        candidates = boxes[[r for _f, r in near]]
+        overlap = iou_matrix(first, candidates)[0]
+        fits = (overlap >= MIN_IOU) | (containment_matrix(first, candidates)[0] >= MIN_CONTAINMENT)
+        if not fits.any():
+            return rows
+        k = max(np.flatnonzero(fits), key=lambda i: (near[i][0], overlap[i]))
+        spare.remove(near[k])
+        first_frame, taken = near[k]
+        first = boxes[taken][None]
+        rows.insert(0, taken)
 
 
 def side_of(centre_x_share: float) -> str:

@@ -100,9 +100,29 @@ def test_a_track_needs_about_0_3_s_of_detection_passes():
 
 
 def test_a_weak_detection_of_the_grown_car_extends_its_track_but_never_opens_one():
-    first, second = _passed_parked_car()[:2]
+    """Weak detections join a track, after its confident one or just before it, but alone
+    they are never one."""
+    first, second, third = _passed_parked_car()
     assert track([first, {**second, "score": 0.3}], fps=15.0, step_frames=3) == [[0, 1]]
-    assert track([{**first, "score": 0.3}, second], fps=15.0, step_frames=3) == []
+    assert track([{**first, "score": 0.3}, second], fps=15.0, step_frames=3) == [[0, 1]]
+    weak = [{**r, "score": 0.3} for r in (first, second, third)]
+    assert track(weak, fps=15.0, step_frames=3) == []
+
+
+def test_an_oncoming_car_seen_weakly_before_it_is_seen_surely_is_one_track():
+    """A `hard` 1080p dusk drive, 10 passes a second: an oncoming car scores 0.26-0.32 on three
+    passes as it nears and 0.83 and 0.82 on the two as it passes. Two confident detections are
+    noise at this rate; with the weak ones before them, reached back along its path, it is one
+    track of five from its first sight. With the third pass lost, the chain reaches over the gap
+    (the second box is half inside the fourth), and a weak box elsewhere is not taken."""
+    passes = [(699, 0.28, (830, 489, 893, 533)), (702, 0.32, (808, 487, 880, 541)),
+              (705, 0.26, (713, 483, 871, 556)), (708, 0.83, (608, 483, 846, 585)),
+              (711, 0.82, (328, 478, 639, 603))]
+    rows = [_det(f, "car", x0, y0, x1 - x0, y1 - y0, score)
+            for f, score, (x0, y0, x1, y1) in passes]
+    assert track(rows, fps=30.0, step_frames=3) == [[0, 1, 2, 3, 4]]
+    elsewhere = _det(705, "car", 100, 480, 60, 40, 0.3)
+    assert track([*rows[:2], elsewhere, *rows[3:]], fps=30.0, step_frames=3) == [[0, 1, 3, 4]]
 
 
 def test_a_car_crossing_a_width_per_pass_stays_one_track():
