@@ -52,8 +52,8 @@ class Windscreen:
         return self._cache[1]  # type: ignore[attr-defined]
 
 
-def windscreen_for(rng: np.random.Generator, glare_share: float, wiper_share: float,
-                   sun_up: bool = True) -> Windscreen:
+def windscreen_for(rng: np.random.Generator, glare_share: float, wiper_share: float, *,
+                   sun_up: bool) -> Windscreen:
     """A drive's windscreen: sun glare and wipers each on for their share of drives.
 
     Glare is the sun's veil, so a night drive (`sun_up` False) has none; its draws are made all
