@@ -145,6 +145,6 @@ def test_an_oncoming_car_sweeping_past_stays_one_track():
     (containment); the third overlaps only where the first change, taken whole, foresees it
     (IoU 0.26 against 0.0 with the last box and 0.10 with a 0.4 share of the change)."""
     boxes = [(321, 248, 407, 290), (221, 239, 367, 315), (2, 247, 221, 334)]
-    rows = [{**_det(162 + 3 * k, "car", x0, y0, x1 - x0, y1 - y0, 0.85)}
+    rows = [_det(162 + 3 * k, "car", x0, y0, x1 - x0, y1 - y0, 0.85)
             for k, (x0, y0, x1, y1) in enumerate(boxes)]
     assert track(rows, fps=30.0, step_frames=3) == [[0, 1, 2]]
