@@ -50,6 +50,11 @@ MAX_FLIP_S: Final = 1.0  # a misread stretch lasting this long at most is droppe
 # is its yaw probability within +-6 deg of the peak; on four `hard` cohorts all 12 `tracked`
 # estimates under 0.1 were 20-90 deg off (median 48-58), `face` ones under 0.15 within 6
 MIN_TRACKED_SCORE: Final = 0.1
+# a head-square reading across the front from the face readings around it is a misread
+# (`same_side_as_faces`) where they lie this far from the front and this close in time: a scan
+# to 112 deg lost the face for 1.2 s
+SIDE_DEG: Final = 20.0
+SIDE_RUN_MAX_S: Final = 2.0
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -184,7 +189,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 7
+    version: ClassVar[int] = 8
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -240,7 +245,28 @@ def driver_yaw_deg(rows: list[dict[str, Any]], t_s: np.ndarray, offset_deg: floa
                     or (r["pose_source"] == "tracked" and r["score"] is not None
                         and r["score"] < MIN_TRACKED_SCORE) else r["yaw_raw_deg"]
                     for r in rows], dtype=np.float64)
-    return flips_removed(t_s, wrap_deg(median_track_deg(raw, window) - offset_deg))
+    driver = wrap_deg(raw - offset_deg)
+    face = np.array([r["pose_source"] == "face" for r in rows])
+    driver[~same_side_as_faces(t_s, driver, face)] = np.nan
+    return flips_removed(t_s, wrap_deg(median_track_deg(driver + offset_deg, window) - offset_deg))
+
+
+def same_side_as_faces(t_s: np.ndarray, yaw_deg: np.ndarray, face: np.ndarray) -> np.ndarray:
+    """False for the head-square readings (the face lost) that lie beyond SIDE_DEG on the other
+    side of the front from the face readings just before and after them, both beyond SIDE_DEG
+    on one side and at most SIDE_RUN_MAX_S apart: a head that turned across would have shown
+    its face at the front. With the face lost at -67 deg, a right scan to -86 was read +61, +6,
+    +86 and back at -56 a quarter of a second later, which split it in two (seed 10404)."""
+    keep = np.ones(len(yaw_deg), bool)
+    faces = np.flatnonzero(face & np.isfinite(yaw_deg))
+    for a, b in zip(faces[:-1], faces[1:], strict=True):
+        side = np.sign(yaw_deg[a])
+        if (b - a < 2 or t_s[b] - t_s[a] > SIDE_RUN_MAX_S or side != np.sign(yaw_deg[b])
+                or min(abs(yaw_deg[a]), abs(yaw_deg[b])) < SIDE_DEG):
+            continue
+        run = yaw_deg[a + 1:b]
+        keep[a + 1:b] = (np.sign(run) != -side) | (np.abs(run) <= SIDE_DEG)
+    return keep
 
 
 def median_track_deg(yaw_deg: np.ndarray, window: int) -> np.ndarray:

@@ -1,11 +1,15 @@
 -- head scans [4.6] and the scans of each visit by zone.
 
 -- A scan: |yaw| beyond scan_yaw_threshold_deg on >= scan_min_frames consecutive cabin frames
--- (at reference_fps: 5 at 30 fps are 3 at 15) on one side, until it returns inside the threshold. A compound scan (the head moves away
--- again before coming back) is one scan whose magnitude is its peak. Cabin frames without a
--- pose (no row, or a NULL yaw) do not end a scan: the scan runs on across them, and
--- `unmeasured_frames` counts them with `peak_unmeasured` true, since its true peak may lie
--- there (the peak given is the largest measured). Drives without head pose have no scans.
+-- (at reference_fps: 5 at 30 fps are 3 at 15) on one side, until it returns inside the
+-- threshold. A compound scan (the head moves away again before coming back) is one scan whose
+-- magnitude is its peak. A return must last as a scan must: fewer than
+-- scan_min_return_frames measured back inside the threshold, between two stretches beyond it
+-- on the same side, do not end the scan (a misread of a head turned 50 deg away as 11 deg on
+-- three frames split one scan in two). Cabin frames without a pose (no row, or a NULL yaw) do
+-- not end a scan: the scan runs on across them, and `unmeasured_frames` counts them with
+-- `peak_unmeasured` true, since its true peak may lie there (the peak given is the largest
+-- measured). Drives without head pose have no scans.
 CREATE OR REPLACE VIEW head_scans AS
 WITH c AS (
     SELECT c.participant_id, c.drive_id, c.frame, c.ts_utc, h.yaw_deg, d.cabin_fps,
@@ -19,9 +23,28 @@ WITH c AS (
     WHERE c.camera = 'cabin'
       AND EXISTS (SELECT 1 FROM headpose x
                   WHERE x.participant_id = c.participant_id AND x.drive_id = c.drive_id)
+), beside AS (  -- the side beyond the threshold just before and after each frame, and the
+                --  stretch since the last frame beyond it (`apart`)
+    SELECT *,
+           last_value(CASE WHEN side <> 0 THEN side END IGNORE NULLS) OVER before AS side_before,
+           first_value(CASE WHEN side <> 0 THEN side END IGNORE NULLS) OVER after AS side_after,
+           sum((side <> 0)::INT) OVER (PARTITION BY participant_id, drive_id ORDER BY frame
+                                       ROWS UNBOUNDED PRECEDING) AS apart
+    FROM c
+    WINDOW before AS (PARTITION BY participant_id, drive_id ORDER BY frame
+                      ROWS BETWEEN UNBOUNDED PRECEDING AND 1 PRECEDING),
+           after AS (PARTITION BY participant_id, drive_id ORDER BY frame
+                     ROWS BETWEEN 1 FOLLOWING AND UNBOUNDED FOLLOWING)
+), bridged AS (  -- a return measured inside on too few frames stays in the scan
+    SELECT * REPLACE (CASE WHEN side = 0 AND side_before = side_after
+                            AND reference_frames(count(*) FILTER (WHERE side = 0) OVER (
+                                    PARTITION BY participant_id, drive_id, apart), cabin_fps)
+                                < param('scan_min_return_frames')
+                           THEN side_before ELSE side END AS side)
+    FROM beside
 ), sided AS (  -- each side's frames: beyond it, or unmeasured
-    SELECT c.*, s.scan_side
-    FROM c JOIN (VALUES (1), (-1)) s(scan_side) ON c.side = s.scan_side OR c.side IS NULL
+    SELECT b.*, s.scan_side
+    FROM bridged b JOIN (VALUES (1), (-1)) s(scan_side) ON b.side = s.scan_side OR b.side IS NULL
 ), runs AS (
     SELECT *, frame - row_number() OVER (PARTITION BY participant_id, drive_id, scan_side
                                          ORDER BY frame) AS island

@@ -98,6 +98,8 @@ DEFAULTS: Final[tuple[Param, ...]] = (
     # scans (4.6)
     Param("scan_yaw_threshold_deg", 20.0, "deg", "a scan is |yaw| beyond this"),
     Param("scan_min_frames", 5.0, "frames", "... for at least this many frames"),
+    Param("scan_min_return_frames", 5.0, "frames", "a return inside the threshold this short, "
+          "between stretches beyond it on one side, does not end the scan", "drivelake"),
     Param("approach_zone_m", 20.0, "m", "scans this far before entry are in the approach zone"),
     Param("entry_window_s", 5.0, "s", "scans within this of entry"),
     Param("scan_min_pose_coverage", 0.5, "share", "a zone's scan metrics are NULL (not measured) "

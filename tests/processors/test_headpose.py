@@ -386,3 +386,26 @@ def test_a_misread_in_two_parts_goes_part_by_part():
                     53.0, -26.0, -29.0, -29.0])
     out = flips_removed(np.arange(len(yaw)) / 15.0, yaw)
     assert np.all(np.isnan(out[3:12])) and np.all(np.isfinite(out[[0, 1, 2, 12, 13, 14]]))
+
+
+def test_a_head_square_read_across_the_front_between_two_face_readings_on_one_side_is_dropped():
+    """Seed 10404, a right scan to -86 deg at 15 Hz with the face lost after -67: the head square
+    was read +61, +6 and +86, then -56 and -52, before the face came back at -42. A head that
+    crossed the front would have shown its face there: the two readings beyond +20 go, +6
+    (inside +-20) and the right-side ones stay. Where the face readings lie on two sides, or
+    more than SIDE_RUN_MAX_S apart, or one of them near the front, nothing goes."""
+    from drivelake.processors.headpose import SIDE_RUN_MAX_S, same_side_as_faces
+
+    yaw = np.array([-58.0, -62.7, -67.5, 60.8, 6.5, 86.0, -56.2, -51.9, -41.6, -39.2])
+    face = np.array([1, 1, 1, 0, 0, 0, 0, 0, 1, 0], bool)
+    t_s = np.arange(len(yaw)) / 15.0
+    kept = [True] * 3 + [False, True, False] + [True] * 4
+    assert same_side_as_faces(t_s, yaw, face).tolist() == kept
+    other_side = yaw.copy()
+    other_side[8] = 41.6
+    assert same_side_as_faces(t_s, other_side, face).all()
+    near_front = yaw.copy()
+    near_front[8] = -12.0
+    assert same_side_as_faces(t_s, near_front, face).all()
+    slow = np.r_[t_s[:8], t_s[8:] + SIDE_RUN_MAX_S]
+    assert same_side_as_faces(slow, yaw, face).all()

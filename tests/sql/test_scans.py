@@ -44,6 +44,26 @@ def test_scans_need_five_frames_past_threshold_and_compound_scans_keep_their_pea
                     (3, "right", 60, 61, 64, -50.0)]
 
 
+def test_a_return_inside_the_threshold_ends_a_scan_only_if_it_lasts_as_a_scan_must(tmp_path):
+    """Fewer than scan_min_return_frames (5 at 30 fps) measured back inside +-20 deg between two
+    stretches on one side do not end the scan; five do, as does crossing to the other side;
+    frames without a pose in the return do not count toward it. 0 gives the paper's rule."""
+    lake = _lake(tmp_path)
+    _cabin(lake, _yaw((10, [40, 50, 55, 10, 5, 12, 52, 45, 30]),  # 3 inside: one scan
+                      (40, [-40, -41, -42, -43, -44, 0, 0, 0, 0, 0, -45, -46, -47, -48, -49]),
+                      (70, [40, 41, 42, 43, 44, 0, 0, -45, -46, -47, -48, -49]),  # across
+                      (100, [40, 45, 50, 5, None, None, None, 48, 42, 30])))  # 1 measured inside
+    rows = connect(lake).execute("""SELECT direction, start_frame, peak_frame, end_frame,
+                                           peak_yaw_deg FROM head_scans ORDER BY scan_id""")
+    assert rows.fetchall() == [("left", 10, 12, 18, 55.0), ("right", 40, 44, 44, -44.0),
+                               ("right", 50, 54, 54, -49.0), ("left", 70, 74, 74, 44.0),
+                               ("right", 77, 81, 81, -49.0), ("left", 100, 102, 109, 50.0)]
+    paper = tmp_path / "paper.toml"
+    paper.write_text("scan_min_return_frames = 0\n")
+    n = connect(lake, params=paper).execute("SELECT count(*) FROM head_scans").fetchone()[0]
+    assert n == 4  # the first and the last fall apart into parts of 3 frames: too short
+
+
 @pytest.mark.parametrize("fps, n_scans", [(30.0, 0), (15.0, 1)])
 def test_the_five_scan_frames_are_at_30_fps(tmp_path, fps, n_scans):
     """Three frames past the threshold are 0.1 s at 30 fps (under the paper's 5 frames) and
