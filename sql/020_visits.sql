@@ -23,7 +23,22 @@ CREATE OR REPLACE MACRO haversine_m(lat1, lon1, lat2, lon2) AS
         sin(radians(lat2 - lat1) / 2) ^ 2
         + cos(radians(lat1)) * cos(radians(lat2)) * sin(radians(lon2 - lon1) / 2) ^ 2));
 
--- Usable fixes with their distance from the neighbours' interpolation (NaN at the ends).
+-- Where a fix lies from the line between an earlier and a later one, interpolated by the
+-- scene odometer where the video covers all three, else by time: a car braking to a halt
+-- covers most of the way between two fixes in the first half of the time.
+CREATE OR REPLACE MACRO off_line_m(f, p, n) AS
+    haversine_m(f.lat, f.lon,
+                p.lat + coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0),
+                                 (f.t - p.t) / nullif(n.t - p.t, 0)) * (n.lat - p.lat),
+                p.lon + coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0),
+                                 (f.t - p.t) / nullif(n.t - p.t, 0)) * (n.lon - p.lon));
+
+-- Usable fixes with their distance from the line through their neighbours (NULL at the ends):
+-- the least of the lines from the 1st, 2nd and 3rd fix before to the same after, so that up to
+-- two outliers in a row do not throw out the good fixes beside them (on a `hard` cohort two
+-- outliers in a row at a red light took four good fixes with them, and the visit read
+-- `gps_gap`), while two outliers thrown alike do not vouch for each other (a line from a good
+-- fix to one of them runs near the other).
 -- `track_part` counts the home-zone fixes before each (ingest/privacy.py: kept without a
 -- position): no line, neighbour or interpolation joins fixes either side of a zone.
 CREATE OR REPLACE VIEW stg_fixes AS
@@ -31,21 +46,25 @@ WITH parts AS (
     SELECT *, count(*) FILTER (WHERE flag = 'private')
                   OVER (PARTITION BY participant_id, drive_id ORDER BY ts_utc, seq) AS track_part
     FROM waypoints
-), nb AS (
+), usable AS (
     SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
-           lag(ts_utc) OVER w AS p_ts, lag(lat_deg) OVER w AS p_lat, lag(lon_deg) OVER w AS p_lon,
-           lead(ts_utc) OVER w AS n_ts, lead(lat_deg) OVER w AS n_lat, lead(lon_deg) OVER w AS n_lon
-    FROM parts
-    WHERE usable
+           epoch(ts_utc) AS target
+    FROM parts WHERE usable
+), odo AS (  -- each fix as a point in time, place and travel (odo NULL outside the video)
+    SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
+           {'t': target, 'lat': lat_deg, 'lon': lon_deg,
+            'odo': CASE WHEN target <= epoch(at_ts_utc) + 1.0 THEN at_dist_m END} AS fix
+    FROM odometer_at_or_before('usable', true)
+), nb AS (
+    SELECT *, lag(fix, 1) OVER w AS p1, lag(fix, 2) OVER w AS p2, lag(fix, 3) OVER w AS p3,
+           lead(fix, 1) OVER w AS n1, lead(fix, 2) OVER w AS n2, lead(fix, 3) OVER w AS n3
+    FROM odo
     WINDOW w AS (PARTITION BY participant_id, drive_id, track_part ORDER BY ts_utc, seq)
-), frac AS (
-    SELECT *, (epoch(ts_utc) - epoch(p_ts)) / nullif(epoch(n_ts) - epoch(p_ts), 0) AS f
-    FROM nb
 )
 SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
-       haversine_m(lat_deg, lon_deg, p_lat + f * (n_lat - p_lat), p_lon + f * (n_lon - p_lon))
+       least(off_line_m(fix, p1, n1), off_line_m(fix, p2, n2), off_line_m(fix, p3, n3))
            AS off_track_m
-FROM frac;
+FROM nb;
 
 CREATE OR REPLACE VIEW int_track AS
 SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg, track_part,

@@ -189,6 +189,50 @@ def test_a_gps_outlier_near_the_mark_does_not_move_the_visit(tmp_path):
     assert off == (20.0,)
 
 
+def _thrown_east(lake: Lake, seqs: dict[int, float]) -> None:
+    """The drive's fixes numbered in `seqs` moved that many metres east (GPS outliers)."""
+    import pyarrow.parquet as pq
+
+    path = lake.files("waypoints")[0]
+    rows = pq.read_table(path, partitioning=None).to_pylist()
+    for row in rows:
+        row["lon_deg"] += seqs.get(row["seq"], 0.0) / (M_PER_DEG * math.cos(math.radians(LAT0)))
+    lake.write_drive("waypoints", pa.Table.from_pylist(rows), "P01", DAY, DRIVE)
+
+
+def _outliers(lake: Lake) -> list[int]:
+    return [seq for (seq,) in connect(lake).execute(
+        "SELECT seq FROM stg_fixes WHERE off_track_m > param('visit_outlier_m') ORDER BY seq"
+    ).fetchall()]
+
+
+def test_two_outliers_in_a_row_do_not_take_the_good_fixes_beside_them(tmp_path):
+    """Fixes 8 and 9 thrown 30 m east: each is off every line through the fixes around it, but
+    the good fixes 7 and 10 lie on the lines that skip the two (by the neighbours alone they
+    were 15 m off and went too, leaving a gap of 10 s)."""
+    lake = Lake(tmp_path)
+    _drive(lake, lambda t: 10.0 * t)
+    _thrown_east(lake, {8: 30.0, 9: 30.0})
+    _marks(lake, ("A", 170.05, 0.0))
+    assert _outliers(lake) == [8, 9]
+    assert _visits(lake) == [("A", 1, 171, 71, 270, None)]
+
+
+def test_a_fix_braking_to_a_halt_is_on_the_line_by_the_odometer(tmp_path):
+    """20 m/s, braking at 5 m/s2 from 10 s to a halt at 14 s, fixes every 4 s: the fix at 12 s
+    lies 30 m further on than the middle of its neighbours in time, exactly where the odometer
+    puts it between them."""
+    def odometer(t: float) -> float:
+        braking = min(max(t - 10.0, 0.0), 4.0)
+        return 20.0 * min(t, 10.0) + 20.0 * braking - 2.5 * braking ** 2
+
+    lake = Lake(tmp_path)
+    _drive(lake, odometer, fixes_every_s=4.0)
+    off = dict(connect(lake).execute("SELECT seq, off_track_m FROM stg_fixes").fetchall())
+    assert off[3] == pytest.approx(0.0, abs=0.5)
+    assert _outliers(lake) == []
+
+
 def test_frame_positions_interpolate_the_track_between_fixes(tmp_path):
     lake = Lake(tmp_path)
     _drive(lake, lambda t: 10.0 * t, fixes_every_s=2.0, duration_s=10.0)
