@@ -238,17 +238,17 @@ class Headpose(Processor):
 def driver_yaw_deg(rows: list[dict[str, Any]], t_s: np.ndarray, offset_deg: float,
                    window: int) -> np.ndarray:
     """The driver's yaw per estimate (NaN: none), before the +-max_yaw_deg limit: the model's
-    raw yaw with unsure head-square readings left out (`tracked`, score < MIN_TRACKED_SCORE),
+    raw yaw with unsure head-square readings left out (`tracked`, score < MIN_TRACKED_SCORE,
+    or across the front from the face readings around them: `same_side_as_faces`),
     median-tracked over `window` estimates, less the forward offset, misread stretches removed
     (`flips_removed`)."""
     raw = np.array([np.nan if r["yaw_raw_deg"] is None
                     or (r["pose_source"] == "tracked" and r["score"] is not None
                         and r["score"] < MIN_TRACKED_SCORE) else r["yaw_raw_deg"]
                     for r in rows], dtype=np.float64)
-    driver = wrap_deg(raw - offset_deg)
     face = np.array([r["pose_source"] == "face" for r in rows])
-    driver[~same_side_as_faces(t_s, driver, face)] = np.nan
-    return flips_removed(t_s, wrap_deg(median_track_deg(driver + offset_deg, window) - offset_deg))
+    raw[~same_side_as_faces(t_s, wrap_deg(raw - offset_deg), face)] = np.nan
+    return flips_removed(t_s, wrap_deg(median_track_deg(raw, window) - offset_deg))
 
 
 def same_side_as_faces(t_s: np.ndarray, yaw_deg: np.ndarray, face: np.ndarray) -> np.ndarray:

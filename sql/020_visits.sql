@@ -23,15 +23,16 @@ CREATE OR REPLACE MACRO haversine_m(lat1, lon1, lat2, lon2) AS
         sin(radians(lat2 - lat1) / 2) ^ 2
         + cos(radians(lat1)) * cos(radians(lat2)) * sin(radians(lon2 - lon1) / 2) ^ 2));
 
--- Where a fix lies from the line between an earlier and a later one, interpolated by the
--- scene odometer where the video covers all three, else by time: a car braking to a halt
--- covers most of the way between two fixes in the first half of the time.
+-- How far along the line from an earlier fix p to a later one n the fix f should lie: by the
+-- scene odometer where the video covers all three, else by time (a car braking to a halt
+-- covers most of the way between two fixes in the first half of the time).
+CREATE OR REPLACE MACRO line_share(f, p, n) AS
+    coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0), (f.t - p.t) / nullif(n.t - p.t, 0));
+
+-- How far the fix f lies from where the line from p to n puts it.
 CREATE OR REPLACE MACRO off_line_m(f, p, n) AS
-    haversine_m(f.lat, f.lon,
-                p.lat + coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0),
-                                 (f.t - p.t) / nullif(n.t - p.t, 0)) * (n.lat - p.lat),
-                p.lon + coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0),
-                                 (f.t - p.t) / nullif(n.t - p.t, 0)) * (n.lon - p.lon));
+    haversine_m(f.lat, f.lon, p.lat + line_share(f, p, n) * (n.lat - p.lat),
+                p.lon + line_share(f, p, n) * (n.lon - p.lon));
 
 -- Usable fixes with their distance from the line through their neighbours (NULL at the ends):
 -- the least of the lines from the 1st, 2nd and 3rd fix before to the same after, so that up to
