@@ -29,10 +29,9 @@ CREATE OR REPLACE MACRO haversine_m(lat1, lon1, lat2, lon2) AS
 CREATE OR REPLACE MACRO line_share(f, p, n) AS
     coalesce((f.odo - p.odo) / nullif(n.odo - p.odo, 0), (f.t - p.t) / nullif(n.t - p.t, 0));
 
--- How far the fix f lies from where the line from p to n puts it.
-CREATE OR REPLACE MACRO off_line_m(f, p, n) AS
-    haversine_m(f.lat, f.lon, p.lat + line_share(f, p, n) * (n.lat - p.lat),
-                p.lon + line_share(f, p, n) * (n.lon - p.lon));
+-- How far the fix f lies from the point `share` of the way from p to n.
+CREATE OR REPLACE MACRO off_line_m(f, p, n, share) AS
+    haversine_m(f.lat, f.lon, p.lat + share * (n.lat - p.lat), p.lon + share * (n.lon - p.lon));
 
 -- Usable fixes with their distance from the line through their neighbours (NULL at the ends):
 -- the least of the lines from the 1st, 2nd and 3rd fix before to the same after, so that up to
@@ -52,20 +51,27 @@ WITH parts AS (
            epoch(ts_utc) AS target
     FROM parts WHERE usable
 ), odo AS (  -- each fix as a point in time, place and travel (odo NULL outside the video)
-    SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
-           {'t': target, 'lat': lat_deg, 'lon': lon_deg,
-            'odo': CASE WHEN target <= epoch(at_ts_utc) + 1.0 THEN at_dist_m END} AS fix
-    FROM odometer_at_or_before('usable', true)
+    SELECT u.participant_id, u.drive_id, u.seq, u.ts_utc, u.lat_deg, u.lon_deg, u.track_part,
+           {'t': u.target, 'lat': u.lat_deg, 'lon': u.lon_deg,
+            'odo': CASE WHEN u.target <= f.time_s + 1.0 THEN f.dist_m END} AS fix
+    FROM usable u
+    ASOF LEFT JOIN (SELECT participant_id, drive_id, epoch(ts_utc) AS time_s, dist_m FROM frames
+                    WHERE camera = 'scene' AND ts_utc IS NOT NULL AND dist_m IS NOT NULL) f
+      ON f.participant_id = u.participant_id AND f.drive_id = u.drive_id AND u.target >= f.time_s
 ), nb AS (
     SELECT *, lag(fix, 1) OVER w AS p1, lag(fix, 2) OVER w AS p2, lag(fix, 3) OVER w AS p3,
            lead(fix, 1) OVER w AS n1, lead(fix, 2) OVER w AS n2, lead(fix, 3) OVER w AS n3
     FROM odo
     WINDOW w AS (PARTITION BY participant_id, drive_id, track_part ORDER BY ts_utc, seq)
+), shares AS (
+    SELECT *, line_share(fix, p1, n1) AS s1, line_share(fix, p2, n2) AS s2,
+           line_share(fix, p3, n3) AS s3
+    FROM nb
 )
 SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
-       least(off_line_m(fix, p1, n1), off_line_m(fix, p2, n2), off_line_m(fix, p3, n3))
-           AS off_track_m
-FROM nb;
+       least(off_line_m(fix, p1, n1, s1), off_line_m(fix, p2, n2, s2),
+             off_line_m(fix, p3, n3, s3)) AS off_track_m
+FROM shares;
 
 CREATE OR REPLACE VIEW int_track AS
 SELECT participant_id, drive_id, ts_utc, lat_deg, lon_deg, track_part,
