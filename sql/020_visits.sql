@@ -50,7 +50,9 @@ WITH parts AS (
     SELECT participant_id, drive_id, seq, ts_utc, lat_deg, lon_deg, track_part,
            epoch(ts_utc) AS target
     FROM parts WHERE usable
-), odo AS (  -- each fix as a point in time, place and travel (odo NULL outside the video)
+), odo AS (  -- each fix as a point in time, place and travel (odo NULL outside the video);
+             -- a plain as-of join, not odometer_at_or_before: per drive it is as cheap, and
+             -- the macro's CTEs doubled the time to bind every view live (51 -> 142 s)
     SELECT u.participant_id, u.drive_id, u.seq, u.ts_utc, u.lat_deg, u.lon_deg, u.track_part,
            {'t': u.target, 'lat': u.lat_deg, 'lon': u.lon_deg,
             'odo': CASE WHEN u.target <= f.time_s + 1.0 THEN f.dist_m END} AS fix
