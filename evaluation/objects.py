@@ -70,14 +70,16 @@ def object_recall(truth: Iterable[Mapping[str, Any]], detected: Iterable[Mapping
 
 def light_state_agreement(truth: Iterable[Mapping[str, Any]],
                           detected: Iterable[Mapping[str, Any]], height_of: Mapping[str, int],
-                          min_height_px: float = 20.0, min_iou: float = 0.3) -> dict[str, Any]:
+                          min_height_px: float = 20.0, min_iou: float = 0.3,
+                          at_rows: int | None = 1080) -> dict[str, Any]:
     """Detected traffic-light boxes that match a truth head (IoU >= min_iou) at least
-    `min_height_px` tall (at 1080 rows): how many, the share whose `light_state` is the truth's
-    (`unknown` counts as wrong), the share read `unknown`, and truth -> read counts."""
+    `min_height_px` tall (scaled to `at_rows` rows, so cohorts of any size compare; None: in the
+    video's own pixels): how many, the share whose `light_state` is the truth's (`unknown`
+    counts as wrong), the share read `unknown`, and truth -> read counts."""
     heads: dict[tuple[str, int], list[tuple[Box, str]]] = {}
     for t in truth:
         if t["class"] == "traffic light" and t.get("light_state"):
-            scale = 1080.0 / height_of.get(t["drive_id"], 1080)
+            scale = 1.0 if at_rows is None else at_rows / height_of.get(t["drive_id"], at_rows)
             if (t["y1_px"] - t["y0_px"]) * scale >= min_height_px:
                 heads.setdefault((t["drive_id"], int(t["frame"])), []).append(
                     (_box(t), t["light_state"]))

@@ -273,6 +273,8 @@ def evaluate(lake: Lake, truth_path: str | Path,
         report["objects"] = object_recall(boxes.to_pylist(), found, _looked_at(con), heights)
         if "light_state" in boxes.column_names:
             report["light_state"] = light_state_agreement(boxes.to_pylist(), found, heights)
+            report["light_state_native"] = light_state_agreement(boxes.to_pylist(), found,
+                                                                 heights, at_rows=None)
     if (users := load_beside(truth_path, "road_users")) is not None:
         report["vehicle_counts"] = unique_vehicle_counts(
             users.to_pylist(), records(con, "SELECT * FROM object_tracks"),
@@ -348,8 +350,11 @@ def step_lines(report: dict[str, Any]) -> list[str]:
                      f"{_pct(vc['within_one'])} of {vc['n_visits']} visits, mean abs difference "
                      f"{_num(vc['mean_abs_diff'])}")
     if (ls := report.get("light_state")) is not None and ls["n_boxes"]:
+        native = report.get("light_state_native") or {"n_boxes": 0}
         lines.append(f"traffic-light state: {_pct(ls['agreement'])} of {ls['n_boxes']} detected "
-                     f"heads >= 20 px read as the truth, {_pct(ls['unknown'])} unknown; "
+                     f"heads >= 20 px at 1080 rows read as the truth, {_pct(ls['unknown'])} "
+                     f"unknown ({_pct(native.get('agreement'))} of {native['n_boxes']} >= 20 px "
+                     "in the video's own pixels); "
                      + ", ".join(f"{t} read {r}" for t, r in sorted(ls["confusion"].items())))
     if (h := report.get("headpose")) is not None:
         a = h["all"]

@@ -19,8 +19,9 @@ vehicle, none on the ego mask. The mask is the profile's `[scene.ego_mask]` and 
 the profile gives no hood row, the hood is estimated from the drive's own frames
 (`hood.HoodRows`) and detections on it are dropped when the drive's windows are done. Each
 traffic light's state (red, amber, green, unknown) is read from its lit lamp (`light_state`).
-Vehicles, people and cyclists are tracked across the drive's frames (`tracks`) into
-`object_tracks`; each detection row carries its `track_no`.
+Vehicles, people, cyclists and traffic-light heads are tracked across the drive's frames
+(`tracks`) into `object_tracks`; each detection row carries its `track_no`. From version 13 the
+signage rule counts only the light boxes on a track.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ RATE_HZ: Final = 10.0
 
 class Objects(Processor):
     name: ClassVar[str] = "objects"
-    version: ClassVar[int] = 12
+    version: ClassVar[int] = 13
     camera: ClassVar[str] = "scene"
     tables: ClassVar[tuple[str, ...]] = ("objects", "object_tracks")
     needs_colour: ClassVar[bool] = True

@@ -1,7 +1,8 @@
-"""Road users tracked across frames: one track per vehicle, person or cyclist seen in a drive.
+"""Road users tracked across frames: one track per vehicle, person or cyclist seen in a drive,
+and one per traffic-light head (`signal`).
 
 Association in the manner of ByteTrack (Zhang et al., 2022), per group (vehicle = car, bus,
-truck, motorcycle; person; cyclist = bicycle), frame by frame:
+truck, motorcycle; person; cyclist = bicycle; signal = traffic light), frame by frame:
 1. each open track's box is carried forward by its velocity (a smoothed per-frame change of
    its corners) to the frame at hand;
 2. confident detections (score >= 0.5) are matched to those boxes by IoU with the assignment
@@ -28,6 +29,14 @@ truck, motorcycle; person; cyclist = bicycle), frame by frame:
 Tracks seen on fewer than 0.3 s worth of detection passes (2 at 5 passes a second, 3 at 10)
 are dropped as noise. Gaps from `every_n_frames` or a wiper are bridged by the prediction.
 
+Signal heads are tracked so that the signage rule counts a light box only where it was
+followed across passes (`sql/030_evidence.sql`, `on_signal_track`): a signal head stands still in
+the world and is detected pass after pass, while the window grid of a near building front gives
+light boxes that jump from window to window. On the simulator's `hard` seed 10707 such a facade
+gave 11 detection frames of light boxes (33 frames, over the 20-frame rule) at an uncontrolled
+junction; 1 of them lay on a track. Stop signs are not tracked: their rule follows the sign
+itself (`int_stop_sign_track`).
+
 No maintained tracker fits beside our dependencies (supervision dropped its ByteTrack;
 `trackers` needs the non-headless OpenCV; norfair pins numpy 1.x), so the association is ours.
 
@@ -49,7 +58,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 GROUPS: Final = {"car": "vehicle", "bus": "vehicle", "truck": "vehicle",
-                 "motorcycle": "vehicle", "person": "person", "bicycle": "cyclist"}
+                 "motorcycle": "vehicle", "person": "person", "bicycle": "cyclist",
+                 "traffic light": "signal"}
 HIGH_SCORE: Final = 0.5
 MIN_IOU: Final = 0.2
 MAX_LOST_S: Final = 1.0

@@ -35,6 +35,15 @@ FROM state GROUP BY ALL;
 CREATE OR REPLACE MACRO reference_frames(n_frames, fps) AS
     n_frames * param('reference_fps') / coalesce(fps, param('reference_fps'));
 
+-- Whether a traffic-light box is a signal head's: on a track the tracker followed across
+-- detection passes (objects from version 13 track lights, `object_tracks` kind 'signal'). A
+-- near building's window grid gives light boxes that jump from window to window and hold no
+-- track. Rows of earlier versions (or written by hand) carry no light tracks: every box counts,
+-- the paper's rule.
+CREATE OR REPLACE MACRO on_signal_track(track_no, processor) AS
+    track_no IS NOT NULL
+    OR coalesce(try_cast(split_part(processor, ':', 2) AS INTEGER), 0) < 13;
+
 -- Halts: runs of still scene frames lasting >= halt_min_s. Where motion ran, a frame is still
 -- when M2 (scaled to reference_height_px, and to a frame interval at reference_fps: M2 is the
 -- image's motion from one frame to the next, twice as far at 15 fps as at 30 for one speed)
@@ -146,7 +155,7 @@ WHERE (o."class" = 'stop sign'
        AND (o.x0_px + o.x1_px) / 2 >= param('stop_sign_min_x_share') * d.scene_width_px
        AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
            <= param('stop_sign_max_height_px'))
-   OR (o."class" = 'traffic light'
+   OR (o."class" = 'traffic light' AND on_signal_track(o.track_no, o.processor)
        AND abs((o.x0_px + o.x1_px) / 2 - d.scene_width_px / 2)
            <= param('traffic_light_central_share') * d.scene_width_px / 2
        AND (o.y1_px - o.y0_px) * param('reference_height_px') / d.scene_height_px
@@ -197,7 +206,7 @@ WITH central AS (
     JOIN int_sign_window w ON w.participant_id = o.participant_id AND w.drive_id = o.drive_id
      AND o.frame BETWEEN w.first_frame AND w.last_frame
     JOIN drives d ON d.participant_id = w.participant_id AND d.drive_id = w.drive_id
-    WHERE o."class" = 'traffic light'
+    WHERE o."class" = 'traffic light' AND on_signal_track(o.track_no, o.processor)
       AND abs((o.x0_px + o.x1_px) / 2 - d.scene_width_px / 2)
           <= param('traffic_light_central_share') * d.scene_width_px / 2
     GROUP BY ALL

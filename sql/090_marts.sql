@@ -64,13 +64,15 @@ WITH e AS (
 ), lamps AS (
     SELECT e.visit_id, o.light_state, count(*) AS n
     FROM e JOIN objects o ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id
-     AND o."class" = 'traffic light' AND o.light_state IN ('red', 'amber', 'green')
+     AND o."class" = 'traffic light' AND on_signal_track(o.track_no, o.processor)
+     AND o.light_state IN ('red', 'amber', 'green')
      AND o.frame BETWEEN e.entry_frame - param('light_state_window_s') * e.fps AND e.entry_frame
     GROUP BY ALL
 ), red_frames AS (
     SELECT e.visit_id, min(o.frame) AS first_red, max(o.frame) AS last_red
     FROM e JOIN objects o ON o.participant_id = e.participant_id AND o.drive_id = e.drive_id
-     AND o."class" = 'traffic light' AND o.light_state = 'red'
+     AND o."class" = 'traffic light' AND on_signal_track(o.track_no, o.processor)
+     AND o.light_state = 'red'
      AND o.frame <= e.entry_frame
     GROUP BY ALL
 )

@@ -302,7 +302,7 @@ OBJECTS = TableSpec(
         ("y1_px", pa.float32()),
         # traffic lights: red | amber | green | unknown (lamp not readable); NULL otherwise
         ("light_state", pa.string()),
-        ("track_no", pa.int32()),  # its object_tracks row; NULL: signage, or too short to track
+        ("track_no", pa.int32()),  # its object_tracks row; NULL: a stop sign, or too short to track
         ("detector", pa.string()),
         ("every_n_frames", pa.int16()),  # the detector ran on every Nth frame (1 = all)
         *PROVENANCE,
@@ -345,7 +345,7 @@ OBJECT_TRACKS = TableSpec(
         ("participant_id", pa.string()),
         ("drive_id", pa.string()),
         ("track_no", pa.int32()),
-        ("kind", pa.string()),  # vehicle | person | cyclist
+        ("kind", pa.string()),  # vehicle | person | cyclist | signal (a traffic-light head)
         ("class", pa.string()),  # the group's class with the largest summed score
         ("first_frame", pa.int64()),  # scene frames of its first and last detection
         ("last_frame", pa.int64()),

@@ -61,6 +61,12 @@ def test_light_state_agreement_counts_detected_heads_of_20_px_and_more():
     assert report["n_boxes"] == 3 and report["agreement"] == pytest.approx(2 / 3)
     assert report["unknown"] == pytest.approx(1 / 3)
     assert report["confusion"] == {"red": {"red": 1, "unknown": 1}, "green": {"green": 1}}
+    # in the video's own pixels a 15 px head is under 20 px, a 30 px one over
+    truth += [head(6, "red", y1=65)]
+    detected += [head(6, "green", y1=65)]
+    assert light_state_agreement(truth, detected, {"d": 540})["n_boxes"] == 4
+    native = light_state_agreement(truth, detected, {"d": 540}, at_rows=None)
+    assert native["n_boxes"] == 3 and native["agreement"] == pytest.approx(2 / 3)
 
 
 def test_unique_vehicle_counts_per_visit_window():

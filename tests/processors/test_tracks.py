@@ -68,8 +68,38 @@ def test_two_detections_are_noise_not_a_track():
     assert track([_det(f, "car", 400, 300, 60, 40) for f in range(2)], fps=30.0) == []
 
 
-def test_signage_is_not_tracked():
+def test_stop_signs_are_not_tracked():
     assert track([_det(f, "stop sign", 400, 300, 60, 60) for f in range(10)], fps=30.0) == []
+
+
+def test_a_signal_head_seen_pass_after_pass_is_one_signal_track():
+    """A head 12 x 30 px growing and drifting up and out as the ego nears it, every 3rd frame."""
+    rows = [_det(f, "traffic light", 600 + f / 3, 120 - f / 6, 12 + f / 30, 30 + f / 12, 0.6)
+            for f in range(0, 60, 3)]
+    tracks, _ = track_rows(rows, fps=30.0, width_px=W, step_frames=3)
+    assert [(t["kind"], t["n_detections"]) for t in tracks] == [("signal", 20)]
+
+
+# light boxes YOLOX-Nano put on the window grid of a near building front at an uncontrolled
+# junction (simulator, `hard` seed 10707, 960 x 540, every 3rd frame): frame, score, box
+FACADE_LIGHTS = [
+    (960, .68, 172, 134, 200, 188), (963, .45, 121, 112, 158, 178), (966, .75, 52, 84, 102, 161),
+    (969, .30, 0, 62, 25, 139), (975, .31, 241, 111, 256, 137), (978, .39, 214, 96, 235, 117),
+    (978, .28, 81, 95, 126, 165), (981, .33, 181, 73, 207, 101), (984, .66, 50, 82, 100, 160),
+    (999, .65, 63, 0, 85, 45), (1116, .27, 39, 1, 76, 72), (1146, .64, 188, 143, 214, 192),
+    (1170, .51, 297, 145, 308, 170), (1173, .61, 286, 138, 297, 163),
+    (1173, .48, 224, 101, 244, 132), (1173, .34, 103, 28, 142, 78), (1176, .78, 48, 0, 98, 54),
+    (1176, .43, 46, 81, 91, 155), (1179, .29, 230, 102, 243, 130), (1185, .30, 304, 149, 314, 164),
+    (1185, .25, 168, 69, 192, 105), (1185, .25, 217, 96, 236, 128), (1188, .54, 186, 75, 212, 114),
+    (1188, .31, 292, 140, 301, 155), (1188, .30, 268, 135, 281, 153), (1191, .73, 67, 3, 116, 62),
+    (1191, .28, 162, 80, 179, 98), (1194, .43, 226, 179, 238, 197), (1197, .56, 40, 0, 91, 48),
+    (1200, .36, 166, 150, 183, 184)]
+
+
+def test_light_boxes_jumping_between_the_windows_of_a_facade_hold_no_track():
+    rows = [_det(f, "traffic light", x0, y0, x1 - x0, y1 - y0, score)
+            for f, score, x0, y0, x1, y1 in FACADE_LIGHTS]
+    assert track(rows, fps=30.0, step_frames=3) == []
 
 
 def test_sides_of_the_frame():

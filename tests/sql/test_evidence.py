@@ -172,6 +172,19 @@ def test_a_light_that_qualified_counts_on_the_frames_it_is_followed_through(tmp_
         assert connect(lake).execute(query).fetchall() == expected, name
 
 
+@pytest.mark.parametrize("processor, track_no, signage", [
+    ("objects:13", 4, "traffic_light"),
+    ("objects:13", None, "none"),  # boxes the tracker did not follow: a facade's windows
+    ("objects:12", None, "traffic_light"),  # before lights were tracked: the paper's rule
+])
+def test_a_light_box_counts_only_on_a_signal_track(tmp_path, processor, track_no, signage):
+    lake = _lake(tmp_path)
+    _ran(lake, "objects")
+    _write(lake, "objects", [dict(r, processor=processor, track_no=track_no) for r in
+                             _detections("traffic light", range(100, 130), 900, 100, 930, 170)])
+    assert connect(lake).execute("SELECT signage FROM visit_signage").fetchall() == [(signage,)]
+
+
 def test_signage_is_unknown_with_a_reason_before_objects_ran(tmp_path):
     lake = _lake(tmp_path)
     assert connect(lake).execute("SELECT signage, missing FROM visit_signage").fetchall() == \
