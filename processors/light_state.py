@@ -2,7 +2,10 @@
 
 A lit lamp is the brightest coloured part of the signal head's box: among the pixels with some
 colour (saturation >= 40 of 255, brightness >= 100: not the grey or white sky around a thin
-head, not the dark unlit lenses), those within 85 % of the highest saturation x brightness.
+head, not the dark unlit lenses), those within 85 % of the highest saturation x brightness, and
+never fewer than the two strongest: the video's halved colour resolution can leave a lamp of a
+few pixels with one pixel far stronger than the rest, alone within 85 % (on a glare drive of the
+simulator's `hard` seed 10101, green heads 10-13 px wide read `unknown` for it).
 Ranking by both, not brightness alone: under glare the pale fringe where the housing meets the
 sky (or a compression artefact's cyan edge) is as bright as the lamp but far less saturated,
 and on the `hard` preset it outvoted a red lamp of a few pixels. Their hues vote
@@ -111,8 +114,10 @@ def light_state(bgr: np.ndarray, box_px: tuple[float, float, float, float]) -> s
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2].astype(np.float32)
     coloured = ((sat >= MIN_LIT_SATURATION) & (val >= MIN_LIT_VALUE)
                 & ~_like_surroundings(hsv, ring))
-    strength = sat.astype(np.float32) * val
-    lit = coloured & (strength >= LIT_OF_BRIGHTEST * float(strength.max(initial=0, where=coloured)))
+    strength = np.where(coloured, sat.astype(np.float32) * val, 0.0)
+    least = min(LIT_OF_BRIGHTEST * float(strength.max()),
+                float(np.sort(strength, axis=None)[-MIN_LIT_PX]))
+    lit = coloured & (strength >= least)
     if int(lit.sum()) < MIN_LIT_PX:
         return _above_the_frame(box_px, x1 - x0, y1 - y0)
     votes = np.bincount(_hue_state(hue[lit].astype(np.int32)), minlength=4)[:3]

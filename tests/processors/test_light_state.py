@@ -41,6 +41,19 @@ def test_a_white_washed_lamp_is_placed_by_its_position():
     assert light_state(frame, box) == "green"  # its place at the bottom does
 
 
+def test_a_lamp_of_a_few_pixels_with_one_standing_out_is_read():
+    """A 12 x 28 px head under glare (simulator `hard` seed 10101): the video's halved colour
+    resolution leaves its green lamp one pixel far stronger than the rest (saturation x
+    brightness 19100 against 15900 and below), alone within 85% of the strongest: too few
+    to read, `unknown`. The two strongest of the box's coloured pixels are always lit."""
+    frame = np.full((300, 400, 3), 150, np.uint8)
+    frame[50:78, 100:112] = DARK_BGR
+    for (y, x), (sat, val) in {(70, 105): (147, 130), (70, 106): (129, 123),
+                               (71, 105): (97, 163), (71, 106): (81, 139)}.items():
+        frame[y, x] = cv2.cvtColor(np.uint8([[[65, sat, val]]]), cv2.COLOR_HSV2BGR)[0, 0]
+    assert light_state(frame, (100.0, 50.0, 112.0, 78.0)) == "green"
+
+
 def test_a_dark_or_tiny_head_is_unknown():
     frame, box = _head(None)
     assert light_state(frame, box) == "unknown"
