@@ -134,8 +134,28 @@ def unique_vehicle_counts(truth: Iterable[Mapping[str, Any]],
         n_tracked = sum(1 for t in tracks if t["drive_id"] == drive and t["kind"] == "vehicle"
                         and t["last_frame"] >= a and t["first_frame"] <= b
                         and t["max_height_px"] * scale >= COUNTABLE_HEIGHT_PX)
-        pairs.append({"visit_id": w["visit_id"], "truth": n_truth, "tracked": n_tracked})
+        pairs.append({"visit_id": w["visit_id"], "drive_id": drive, "truth": n_truth,
+                      "tracked": n_tracked})
     n = len(pairs)
     diffs = [abs(p["truth"] - p["tracked"]) for p in pairs]
     return {"n_visits": n, "within_one": sum(d <= 1 for d in diffs) / n if n else None,
             "mean_abs_diff": sum(diffs) / n if n else None, "visits": pairs}
+
+
+def light_of_drives(drives: Iterable[Mapping[str, Any]]) -> dict[str, str]:
+    """Per truth drive (`drive_id`, `lighting`, `glare`): its light, `day`, `dusk` or `night`,
+    with ` + glare` where the sun's veil lay on the windscreen."""
+    return {d["drive_id"]: f"{d['lighting']}{' + glare' if (d['glare'] or 0) > 0 else ''}"
+            for d in drives}
+
+
+def counts_by_light(visits: Iterable[Mapping[str, Any]],
+                    light_of: Mapping[str, str]) -> dict[str, dict[str, Any]]:
+    """`unique_vehicle_counts`' per-visit pairs grouped by their drive's light: per light, the
+    visits and the share within +-1 (drives without a light left out)."""
+    groups: dict[str, list[int]] = {}
+    for v in visits:
+        if (light := light_of.get(v["drive_id"])) is not None:
+            groups.setdefault(light, []).append(abs(v["truth"] - v["tracked"]))
+    return {light: {"n_visits": len(d), "within_one": sum(x <= 1 for x in d) / len(d)}
+            for light, d in sorted(groups.items())}

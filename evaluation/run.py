@@ -27,6 +27,8 @@ from drivelake.evaluation.measures import (
     spurious_bounds,
 )
 from drivelake.evaluation.objects import (
+    counts_by_light,
+    light_of_drives,
     light_state_agreement,
     object_recall,
     unique_vehicle_counts,
@@ -37,6 +39,7 @@ from drivelake.evaluation.truth import (
     MANEUVERS,
     SIGNAGE,
     load_beside,
+    load_drive_light,
     load_signage_boxes,
     load_stoplines,
     load_truth,
@@ -282,6 +285,9 @@ def evaluate(lake: Lake, truth_path: str | Path,
                          "WHERE drive_id IN (SELECT drive_id FROM runs WHERE step = 'objects' "
                          "AND status = 'ok')"),
             dict(con.execute("SELECT drive_id, scene_height_px FROM drives").fetchall()), fps_of)
+        if (drives := load_drive_light(truth_path)) is not None:
+            report["vehicle_counts"]["by_light"] = counts_by_light(
+                report["vehicle_counts"]["visits"], light_of_drives(drives))
     if (truth_headpose := load_beside(truth_path, "headpose")) is not None:
         report["headpose"] = _headpose(con, truth_headpose)
     if (truth_scans := load_beside(truth_path, "scans")) is not None:
@@ -348,7 +354,9 @@ def step_lines(report: dict[str, Any]) -> list[str]:
     if (vc := report.get("vehicle_counts")) is not None and vc["n_visits"]:
         lines.append(f"unique vehicles per visit (tracked vs truth): within +-1 on "
                      f"{_pct(vc['within_one'])} of {vc['n_visits']} visits, mean abs difference "
-                     f"{_num(vc['mean_abs_diff'])}")
+                     f"{_num(vc['mean_abs_diff'])}"
+                     + "".join(f"; {light} {_pct(g['within_one'])} of {g['n_visits']}"
+                               for light, g in vc.get("by_light", {}).items()))
     if (ls := report.get("light_state")) is not None and ls["n_boxes"]:
         native = report.get("light_state_native") or {"n_boxes": 0}
         lines.append(f"traffic-light state: {_pct(ls['agreement'])} of {ls['n_boxes']} detected "

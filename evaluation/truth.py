@@ -46,6 +46,12 @@ Optionally also `headpose.parquet` or `.csv`: the true head yaw per cabin frame 
 bin and the share of frames with a pose. And `scans.parquet` or `.csv`: the true head scans
 (`drive_id`, `direction`, `start_frame`, `peak_frame`, `end_frame` in cabin frames,
 `peak_yaw_deg`); the report gains `scans`, recall, precision and peak error per zone.
+
+Optionally also `road_users.parquet` or `.csv` (every frame's cars and pedestrians with a
+`user_id`; `visible_share` where known): the report gains `vehicle_counts`, tracked unique
+vehicles per visit against the truth's. Where a `drives.parquet` or `.csv` beside it says each
+drive's `lighting` (and optionally `glare`, the sun's veil, 0 for none), those counts are also
+given by the drive's light.
 """
 
 from __future__ import annotations
@@ -159,3 +165,17 @@ def load_beside(path: str | Path, stem: str) -> pa.Table | None:
     checked for its columns; None where there is none."""
     found = _beside(path, stem)
     return None if found is None else _read(found, BESIDE_COLUMNS[stem])
+
+
+def load_drive_light(path: str | Path) -> list[dict[str, object]] | None:
+    """(`drive_id`, `lighting`, `glare`) per drive from the `drives` table beside the visits
+    file; None where there is none or it does not say the light (it is only a breakdown)."""
+    found = _beside(path, "drives")
+    if found is None:
+        return None
+    table = _read(found, ("drive_id",))
+    if "lighting" not in table.column_names:
+        return None
+    glare = table["glare"].to_pylist() if "glare" in table.column_names else [0.0] * len(table)
+    return [{"drive_id": d, "lighting": light, "glare": g} for d, light, g in
+            zip(table["drive_id"].to_pylist(), table["lighting"].to_pylist(), glare, strict=True)]

@@ -89,8 +89,37 @@ def test_unique_vehicle_counts_per_visit_window():
     windows = [{"drive_id": "d", "visit_id": "v1", "start_frame": 0, "end_frame": 100},
                {"drive_id": "d", "visit_id": "v2", "start_frame": 400, "end_frame": 700}]
     report = unique_vehicle_counts(truth, tracks, windows, {"d": 540}, {"d": 30.0})
-    assert report["visits"] == [{"visit_id": "v1", "truth": 1, "tracked": 1},
-                                {"visit_id": "v2", "truth": 0, "tracked": 1}]
+    assert report["visits"] == [{"visit_id": "v1", "drive_id": "d", "truth": 1, "tracked": 1},
+                                {"visit_id": "v2", "drive_id": "d", "truth": 0, "tracked": 1}]
     at_15_fps = unique_vehicle_counts(truth, tracks, windows, {"d": 540}, {"d": 15.0})
-    assert at_15_fps["visits"][0] == {"visit_id": "v1", "truth": 2, "tracked": 1}  # b: 7 >= 5
+    assert at_15_fps["visits"][0] == {"visit_id": "v1", "drive_id": "d", "truth": 2,
+                                      "tracked": 1}  # b: 7 >= 5
     assert report["within_one"] == 1.0 and report["mean_abs_diff"] == 0.5
+
+
+def test_vehicle_counts_by_the_drives_light():
+    from drivelake.evaluation.objects import counts_by_light, light_of_drives
+
+    light_of = light_of_drives([{"drive_id": "a", "lighting": "dusk", "glare": 0.6},
+                                {"drive_id": "b", "lighting": "dusk", "glare": 0.0},
+                                {"drive_id": "c", "lighting": "night", "glare": None}])
+    assert light_of == {"a": "dusk + glare", "b": "dusk", "c": "night"}
+    visits = [{"drive_id": "a", "truth": 3, "tracked": 0}, {"drive_id": "a", "truth": 3,
+                                                             "tracked": 2},
+              {"drive_id": "b", "truth": 2, "tracked": 2}, {"drive_id": "x", "truth": 1,
+                                                             "tracked": 9}]
+    assert counts_by_light(visits, light_of) == {
+        "dusk": {"n_visits": 1, "within_one": 1.0},
+        "dusk + glare": {"n_visits": 2, "within_one": 0.5}}
+
+
+def test_the_drives_light_is_read_where_the_truth_drives_table_gives_it(tmp_path):
+    from drivelake.evaluation.truth import load_drive_light
+
+    (tmp_path / "visits.csv").write_text("drive_id,mark_id,signage,maneuver,entry_frame,"
+                                         "exit_frame\n")
+    assert load_drive_light(tmp_path) is None  # no drives table
+    (tmp_path / "drives.csv").write_text("drive_id,camera\nd1,garmin\n")
+    assert load_drive_light(tmp_path) is None  # it does not say the light
+    (tmp_path / "drives.csv").write_text("drive_id,lighting\nd1,night\n")
+    assert load_drive_light(tmp_path) == [{"drive_id": "d1", "lighting": "night", "glare": 0.0}]
