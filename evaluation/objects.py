@@ -144,9 +144,10 @@ def unique_vehicle_counts(truth: Iterable[Mapping[str, Any]],
 
 def light_of_drives(drives: Iterable[Mapping[str, Any]]) -> dict[str, str]:
     """Per truth drive (`drive_id`, `lighting`, `glare`): its light, `day`, `dusk` or `night`,
-    with ` + glare` where the sun's veil lay on the windscreen."""
+    with ` + glare` where the sun's veil lay on the windscreen; drives of no known light left
+    out."""
     return {d["drive_id"]: f"{d['lighting']}{' + glare' if (d['glare'] or 0) > 0 else ''}"
-            for d in drives}
+            for d in drives if d["lighting"]}
 
 
 def counts_by_light(visits: Iterable[Mapping[str, Any]],

@@ -102,7 +102,8 @@ def test_vehicle_counts_by_the_drives_light():
 
     light_of = light_of_drives([{"drive_id": "a", "lighting": "dusk", "glare": 0.6},
                                 {"drive_id": "b", "lighting": "dusk", "glare": 0.0},
-                                {"drive_id": "c", "lighting": "night", "glare": None}])
+                                {"drive_id": "c", "lighting": "night", "glare": None},
+                                {"drive_id": "e", "lighting": None, "glare": 0.0}])
     assert light_of == {"a": "dusk + glare", "b": "dusk", "c": "night"}
     visits = [{"drive_id": "a", "truth": 3, "tracked": 0}, {"drive_id": "a", "truth": 3,
                                                              "tracked": 2},
