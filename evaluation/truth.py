@@ -173,8 +173,8 @@ def load_drive_light(path: str | Path) -> list[dict[str, object]] | None:
     found = _beside(path, "drives")
     if found is None:
         return None
-    table = _read(found, ("drive_id",))
-    if "lighting" not in table.column_names:
+    table = _read(found, ())
+    if not {"drive_id", "lighting"} <= set(table.column_names):
         return None
     glare = table["glare"].to_pylist() if "glare" in table.column_names else [0.0] * len(table)
     return [{"drive_id": d, "lighting": light, "glare": g} for d, light, g in

@@ -122,5 +122,7 @@ def test_the_drives_light_is_read_where_the_truth_drives_table_gives_it(tmp_path
     assert load_drive_light(tmp_path) is None  # no drives table
     (tmp_path / "drives.csv").write_text("drive_id,camera\nd1,garmin\n")
     assert load_drive_light(tmp_path) is None  # it does not say the light
+    (tmp_path / "drives.csv").write_text("name,lighting\nd1,night\n")
+    assert load_drive_light(tmp_path) is None  # nor which drive
     (tmp_path / "drives.csv").write_text("drive_id,lighting\nd1,night\n")
     assert load_drive_light(tmp_path) == [{"drive_id": "d1", "lighting": "night", "glare": 0.0}]
