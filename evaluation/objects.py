@@ -102,7 +102,7 @@ def light_state_agreement(truth: Iterable[Mapping[str, Any]],
 
 
 COUNTABLE_HEIGHT_PX: Final = 20.0  # at 1080 rows: smaller road users are not counted either side
-COUNTABLE_SHARE: Final = 0.5  # of its box showing (not behind a building or a nearer car)
+COUNTABLE_SHARE: Final = 0.5  # of it showing (in the frame, not behind a building or a nearer car)
 COUNTABLE_MIN_S: Final = 1 / 3  # shown this long in the window (10 frames at 30 fps)
 
 
@@ -113,7 +113,7 @@ def unique_vehicle_counts(truth: Iterable[Mapping[str, Any]],
                           fps_of: Mapping[str, float]) -> dict[str, Any]:
     """Per usable visit window (`drive_id`, `visit_id`, `start_frame`, `end_frame`): the truth's
     distinct cars (`road_users` rows of kind car, at least COUNTABLE_HEIGHT_PX tall at 1080 rows
-    with COUNTABLE_SHARE of the box showing, where the truth says (`visible_share`), on
+    with COUNTABLE_SHARE of it showing, where the truth says (`visible_share`), on
     COUNTABLE_MIN_S worth of frames of the window) against the vehicle tracks overlapping it
     that reach that height. Returns the share of visits within +-1, the mean absolute
     difference and the per-visit pairs."""

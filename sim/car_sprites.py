@@ -62,22 +62,40 @@ def coloured(colour_bgr: tuple[int, int, int]) -> np.ndarray:
     return light
 
 
-def paste(frame: np.ndarray, box: tuple[float, float, float, float], car: np.ndarray,
-          mirrored: bool, shown_columns: np.ndarray | None = None) -> None:
-    """Blend `car` (BGRA float) over `frame` stretched to `box` (x0, y0, x1, y1 in pixels,
-    may reach past the frame), only in the frame columns where `shown_columns` (bool per
-    column; None: all) is true."""
+SHOWN_ALPHA: Final = 0.25  # a sprite pixel at least this opaque shows the car
+
+
+def placed(box: tuple[float, float, float, float], car: np.ndarray, mirrored: bool,
+           frame_hw: tuple[int, int]) -> tuple[tuple[int, int, int, int], np.ndarray] | None:
+    """Where `car` (BGRA float) stretched to `box` (x0, y0, x1, y1 in pixels, may reach past
+    the frame) lands in a frame of `frame_hw` rows and columns: the region (x0, y0, x1, y1)
+    it covers and its pixels there; None where it is off the frame or under 2 px."""
     x0, y0, x1, y1 = (int(round(v)) for v in box)
     if x1 - x0 < 2 or y1 - y0 < 2:
-        return
-    h, w = frame.shape[:2]
+        return None
+    h, w = frame_hw
     cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
     if cx1 <= cx0 or cy1 <= cy0:
-        return
+        return None
     shrink = x1 - x0 < car.shape[1]
     scaled = cv2.resize(car[:, ::-1] if mirrored else car, (x1 - x0, y1 - y0),
                         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-    part = scaled[cy0 - y0:cy1 - y0, cx0 - x0:cx1 - x0]
+    return (cx0, cy0, cx1, cy1), scaled[cy0 - y0:cy1 - y0, cx0 - x0:cx1 - x0]
+
+
+def opaque_share(car: np.ndarray) -> float:
+    """The share of the photograph's rectangle that shows the car (its corners are clear)."""
+    return float((car[..., 3] >= SHOWN_ALPHA).mean())
+
+
+def paste(frame: np.ndarray, box: tuple[float, float, float, float], car: np.ndarray,
+          mirrored: bool, shown_columns: np.ndarray | None = None) -> None:
+    """Blend `car` (BGRA float) over `frame` stretched to `box` (see `placed`), only in the
+    frame columns where `shown_columns` (bool per column; None: all) is true."""
+    at = placed(box, car, mirrored, frame.shape[:2])
+    if at is None:
+        return
+    (cx0, cy0, cx1, cy1), part = at
     alpha = part[..., 3:4]
     if shown_columns is not None:
         alpha = alpha * shown_columns[cx0:cx1, None]

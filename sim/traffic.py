@@ -290,9 +290,14 @@ def draw_car(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: flo
     box = _drawn_box(camera, pose, _car_parts(cx, cy, heading))
     if box is None:
         return
-    right_of_car = ((pose[0] - cx) * math.sin(heading) - (pose[1] - cy) * math.cos(heading)) > 0
     car_sprites.paste(frame, _car_box(box, colour), car_sprites.coloured(colour),
-                      mirrored=right_of_car, shown_columns=shown_columns)
+                      mirrored=_seen_from_right(pose, cx, cy, heading),
+                      shown_columns=shown_columns)
+
+
+def _seen_from_right(pose, cx: float, cy: float, heading: float) -> bool:
+    """Whether the camera is on the car's right (its photograph is then drawn mirrored)."""
+    return ((pose[0] - cx) * math.sin(heading) - (pose[1] - cy) * math.cos(heading)) > 0
 
 
 def draw_pedestrian(frame: np.ndarray, camera, pose, cx: float, cy: float, heading: float,
@@ -377,31 +382,46 @@ def draw_traffic(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, 
             draw_pedestrian(frame, camera, pose, u.x_m, u.y_m, u.heading_rad, u.colour_bgr)
 
 
+def _drawn_pixels(camera, pose, u: Seen) -> tuple[np.ndarray, float]:
+    """The pixels above the hood a road user is drawn on (bool, rows to the hood row), and
+    how many pixels the whole of it would cover in an unbounded image: a car's photograph is
+    drawn where it is opaque and no building stands in front (`Seen.shown`), a pedestrian's
+    box whole."""
+    h, w = camera.hood_row_px, camera.width_px
+    mask = np.zeros((h, w), bool)
+    x0, y0, x1, y1 = u.box
+    if u.kind != "car":
+        c0, c1 = _columns(u.box, w)
+        mask[max(0, int(math.floor(y0))):min(h, int(math.ceil(y1))), c0:c1] = True
+        return mask, (x1 - x0) * (y1 - y0)
+    photo = car_sprites.coloured(u.colour_bgr)
+    at = car_sprites.placed(u.box, photo, _seen_from_right(pose, u.x_m, u.y_m, u.heading_rad),
+                            (h, w))
+    if at is not None:
+        (cx0, cy0, cx1, cy1), part = at
+        mask[cy0:cy1, cx0:cx1] = ((part[..., 3] >= car_sprites.SHOWN_ALPHA)
+                                  & u.shown[None, cx0:cx1])
+    return mask, car_sprites.opaque_share(photo) * (x1 - x0) * (y1 - y0)
+
+
 def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float,
                     wall_depth: np.ndarray | None = None
                     ) -> list[tuple[str, str, tuple[float, float, float, float], float]]:
-    """(user id, kind, box, visible share) of each road user drawn at `t_s`. The box bounds its
-    drawn pixels: the parts' box (a part is drawn only when wholly in front of the camera)
-    clipped to the frame above the hood and to the columns no building hides. The visible
-    share is the part of that clipped box (before the building cut) that neither a building
-    nor a nearer road user's box covers: a car behind a nearer one counts as seen only as far
-    as it shows."""
+    """(user id, kind, box, visible share) of each road user drawn at `t_s`. The box bounds the
+    pixels it is drawn on above the hood (`_drawn_pixels`: a car's opaque photograph, in the
+    columns no building hides). The visible share is the part of the whole road user that
+    shows: drawn in the frame and not behind a nearer road user. A car passing beside the
+    camera, of which the frame holds a corner, shows a small share; so does one behind
+    another or mostly under the hood."""
     covered = np.zeros((camera.hood_row_px, camera.width_px), bool)
     out = []
     for u in reversed(_seen(camera, pose, traffic, path, t_s, wall_depth)):  # near to far
-        c0, c1 = _columns(u.box, camera.width_px)
-        r0 = max(0, int(math.floor(u.box[1])))
-        r1 = min(camera.hood_row_px, int(math.ceil(u.box[3])))
-        shown = np.flatnonzero(u.shown[c0:c1]) + c0
-        if r1 <= r0 or not shown.size:
+        drawn, whole_px = _drawn_pixels(camera, pose, u)
+        rows, cols = np.nonzero(drawn)
+        if not rows.size or whole_px <= 0:
             continue
-        x0, x1 = max(float(shown[0]), u.box[0]), min(float(shown[-1] + 1), u.box[2])
-        y0, y1 = max(0.0, u.box[1]), min(float(camera.hood_row_px), u.box[3])
-        if x1 - x0 < 1 or y1 - y0 < 1:
-            continue
-        mask = np.broadcast_to(u.shown[c0:c1][None, :], (r1 - r0, c1 - c0))
-        region = covered[r0:r1, c0:c1]
-        share = float((mask & ~region).mean())
-        region |= mask
-        out.append((u.uid, u.kind, (x0, y0, x1, y1), share))
+        share = min(1.0, float((drawn & ~covered).sum()) / whole_px)
+        covered |= drawn
+        out.append((u.uid, u.kind, (float(cols.min()), float(rows.min()), float(cols.max() + 1),
+                                    float(rows.max() + 1)), share))
     return out

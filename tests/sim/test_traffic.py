@@ -70,10 +70,10 @@ def test_the_lead_car_pulls_away_before_the_ego_moves():
 
 
 def test_road_user_truth_boxes_bound_what_is_drawn(drive_with_traffic):
-    """Rendered with and without the other road users, the pixels that differ lie inside the
-    union of the truth boxes (give or take 2 px of antialiased edge), and each box holds drawn
-    pixels unless it is a sliver of a few rows (above the hood, a photograph's transparent top
-    corner may be all that is left in the frame)."""
+    """Rendered with and without the other road users, the pixels that differ visibly (by more
+    than 8 of 255: a photograph's faint, mostly clear rim is not the car) lie inside the union
+    of the truth boxes (give or take 2 px of antialiased edge), and each box holds drawn
+    pixels: it bounds the opaque pixels of the photograph, not its rectangle."""
     from drivelake.sim.scene import SceneCamera, SceneRenderer
 
     motion, traffic = drive_with_traffic
@@ -84,12 +84,13 @@ def test_road_user_truth_boxes_bound_what_is_drawn(drive_with_traffic):
     for k in range(0, motion.n_frames, 37):
         odo, t_s = float(motion.odometer_m[k]), float(motion.t_s[k])
         boxes = with_users.road_users(odo, t_s)
-        changed = np.any(with_users.render(odo, t_s=t_s) != without.render(odo, t_s=t_s), axis=2)
+        difference = np.abs(with_users.render(odo, t_s=t_s).astype(np.int16)
+                            - without.render(odo, t_s=t_s)).max(axis=2)
+        changed = difference > 8
         inside = np.zeros_like(changed)
         for _uid, _kind, (x0, y0, x1, y1), _share in boxes:
             inside[max(0, int(y0) - 2):int(y1) + 3, max(0, int(x0) - 2):int(x1) + 3] = True
-            drawn = changed[int(y0):int(np.ceil(y1)) + 1, int(x0):int(np.ceil(x1)) + 1]
-            assert drawn.any() or (x1 - x0) * (y1 - y0) < 4 or y1 - y0 < 6
+            assert (difference[int(y0):int(y1), int(x0):int(x1)] > 0).any()
         assert not (changed & ~inside).any(), k
         checked += len(boxes)
     assert checked > 0
@@ -152,3 +153,19 @@ def test_a_car_seen_from_the_side_keeps_near_its_photographs_aspect():
     photo = car_sprites.coloured((200, 200, 205))
     assert (x1 - x0) / (y1 - y0) == pytest.approx(
         MAX_STRETCH * photo.shape[1] / photo.shape[0], rel=0.02)
+
+
+def test_a_car_beside_the_camera_of_which_the_frame_holds_a_corner_shows_a_small_share():
+    """A parked car 4 m ahead and 2.6 m to the right: its photograph reaches far past the
+    frame's right edge and under the hood, so the frame holds only its upper-left part. The
+    truth says how much of the car shows (the share a counting rule can use), and its box
+    bounds what is drawn, inside the frame; the same car 15 m ahead shows whole."""
+    from drivelake.evaluation.objects import COUNTABLE_SHARE
+    from drivelake.sim.traffic import road_user_boxes
+
+    for ahead_m, least, most in ((4.0, 0.05, COUNTABLE_SHARE), (15.0, 0.95, 1.0)):
+        camera, renderer, pose, traffic = _street_with([(ahead_m, -2.6)])
+        (_uid, _kind, (x0, y0, x1, y1), share), = road_user_boxes(camera, pose, traffic,
+                                                                  renderer.path, 0.0)
+        assert least <= share <= most, (ahead_m, share)
+        assert 0 <= x0 < x1 <= camera.width_px and 0 <= y0 < y1 <= camera.hood_row_px
