@@ -8,7 +8,9 @@ drives at 30 fps, one per seed (their overlay ignored). Each video's image motio
 once; then, per trial, a drive log of the same speed is drawn with a random lead (5-30 s
 before the video), a random sample phase and noise, in four kinds: 1 Hz with Doppler speed
 (0.3 m/s noise), 0.5 Hz with speed, 0.5 Hz positions only (2.5 m noise), and that last one
-cut to lie inside the video.
+cut to lie inside the video; for the simulated drives, whose truth gives the camera's true
+positions, a fifth: 1 Hz with Doppler speed and the course over ground (1 deg noise), which
+adds the turn measure against the course's rate (`ingest.align.course_rate`).
 
 Each video's motion is measured both ways `ingest.motion_signal` knows: over the whole frame,
 and on the road ahead with the horizon and hood `calibrate` finds (where it finds a horizon);
@@ -38,8 +40,8 @@ import numpy as np
 
 from drivelake.ingest.align import box_smoothed
 from drivelake.ingest.calibrate import calibrate
-from drivelake.ingest.drive_clock import alignments, best_alignment, log_arrays
-from drivelake.ingest.drivelog import read_drive_log
+from drivelake.ingest.drive_clock import alignments, best_alignment, log_arrays, log_turn_arrays
+from drivelake.ingest.drivelog import WGS84_GEOD, read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.media.video import iter_frames
 from drivelake.sim.cohort import simulate
@@ -47,8 +49,11 @@ from drivelake.sim.motion_clips import drive_log_csv, retimed_clip, scrolling_ro
 
 UDACITY = (Path(__file__).resolve().parents[2] / "shared" / "realdata" / "udacity-lanelines"
            / "test_videos" / "solidWhiteRight.mp4")
-LOG_KINDS = {"1 Hz + speed": (1.0, True, False), "0.5 Hz + speed": (2.0, True, False),
-             "0.5 Hz positions": (2.0, False, False), "positions, inside": (2.0, False, True)}
+LOG_KINDS = {"1 Hz + speed": (1.0, True, False, False),
+             "1 Hz speed+course": (1.0, True, False, True),
+             "0.5 Hz + speed": (2.0, True, False, False),
+             "0.5 Hz positions": (2.0, False, False, False),
+             "positions, inside": (2.0, False, True, False)}
 T0 = dt.datetime(2026, 5, 4, 12, tzinfo=dt.UTC)
 
 
@@ -89,32 +94,47 @@ def udacity_rate(t: np.ndarray) -> np.ndarray:
     return slow
 
 
-def videos(root: Path, sim_seconds: float, sim_seeds: list[int]) -> dict[str, tuple[Path, object]]:
-    """name -> (video, speed over the video's own time)."""
+def true_course_deg(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    """Per frame, the azimuth from the frame's true position to the next (held while the car
+    stands), unwrapped."""
+    azimuth, _, step_m = WGS84_GEOD.inv(lon_deg[:-1], lat_deg[:-1], lon_deg[1:], lat_deg[1:])
+    course = np.asarray(azimuth, float)
+    moving = np.flatnonzero(np.asarray(step_m) > 1e-3)
+    held = course[moving[np.clip(np.searchsorted(moving, np.arange(len(course)), "right") - 1,
+                                 0, None)]]
+    return np.degrees(np.unwrap(np.radians(np.append(held, held[-1]))))
+
+
+def videos(root: Path, sim_seconds: float,
+           sim_seeds: list[int]) -> dict[str, tuple[Path, object, object]]:
+    """name -> (video, speed over the video's own time, course over it or None)."""
     out = {}
     scrolling_road(root / "synthetic.mp4", stop_and_go_mps, 40.0, 30.0, 15)
-    out["synthetic"] = (root / "synthetic.mp4", lambda t: stop_and_go_mps(40.0 + t))
+    out["synthetic"] = (root / "synthetic.mp4", lambda t: stop_and_go_mps(40.0 + t), None)
     if UDACITY.exists():
         retimed_clip(UDACITY, root / "udacity.mp4", udacity_rate)
-        out["udacity"] = (root / "udacity.mp4", lambda t: 25.0 * udacity_rate(t))
+        out["udacity"] = (root / "udacity.mp4", lambda t: 25.0 * udacity_rate(t), None)
     for seed in sim_seeds:
         cohort = root / f"sim{seed}"
         simulate(cohort, participants=1, drives=1, seed=seed, size=(480, 270), fps=30,
                  duration_s=sim_seconds)
-        truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps FROM "
+        truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps, lat_deg, lon_deg FROM "
                            f"'{cohort / 'truth' / 'frames.parquet'}' WHERE camera = 'scene' "
                            f"ORDER BY frame").fetchnumpy()
+        course = true_course_deg(truth["lat_deg"], truth["lon_deg"])
         out[f"sim city {seed}"] = (cohort / "P01" / "drive_01" / "scene.mp4",
                                    lambda t, tr=truth: np.interp(t, tr["t"] - tr["t"][0],
-                                                                 tr["speed_mps"]))
+                                                                 tr["speed_mps"]),
+                                   lambda t, tr=truth, c=course: np.interp(
+                                       t, tr["t"] - tr["t"][0], c))
     return out
 
 
-def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
+def trial(root: Path, speed, course, duration_s: float, kind: tuple[float, bool, bool, bool],
           motion: MotionSignal, rng: np.random.Generator) -> dict[str, tuple[float, bool]]:
     """Per measure (and `chosen`: the one ingest takes), (offset error in s, accepted) for one
-    random log."""
-    every_s, with_speed, inside = kind
+    random log; with a course, its heading is held outside the video."""
+    every_s, with_speed, inside, with_course = kind
     lead_s = float(rng.uniform(5.0, 30.0))
     phase_s = float(rng.uniform(0.0, every_s))
     other = float(rng.uniform(0.0, 100.0))
@@ -126,15 +146,18 @@ def trial(root: Path, speed, duration_s: float, kind: tuple[float, bool, bool],
 
     path = root / "log.csv"
     start = T0 + dt.timedelta(seconds=phase_s)
+    heading = (None if not with_course else
+               lambda t: course(np.clip(t + phase_s - lead_s, 0, duration_s)))
     drive_log_csv(path, lambda t: logged(t + phase_s), start, lead_s + duration_s + 20.0,
                   every_s, with_speed, gps_noise_m=0.0 if with_speed else 2.5,
-                  seed=int(rng.integers(1 << 30)))
-    t, v, _ = log_arrays(read_drive_log(path))
+                  seed=int(rng.integers(1 << 30)), course=heading)
+    log = read_drive_log(path)
+    t, v, _ = log_arrays(log)
     if inside:
         start_s = T0.timestamp() + lead_s
         keep = (t > start_s + 1.5) & (t < start_s + duration_s - 2.0)
         t, v = t[keep], v[keep]
-    found = alignments(motion, t, v)
+    found = alignments(motion, t, v, log_turn_arrays(log))
     found["chosen"] = best_alignment(found)[0]
     return {m: (np.nan, False) if a is None else (a.offset_s - (T0.timestamp() + lead_s), a.ok)
             for m, a in found.items()}
@@ -148,31 +171,40 @@ def main() -> None:
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="drivelake_align_"))
     rng = np.random.default_rng(0)
-    print(f"{'video':16s} {'motion':6s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} "
-          f"{'ok<0.2s':>8s} "
-          f"{'ok>1s':>6s}")
-    for name, (path, speed) in videos(root, args.sim_seconds,
-                                        [int(x) for x in args.sim_seeds.split(",")]).items():
+    print(f"{'video':16s} {'motion':18s} {'log':18s} {'median':>7s} {'p90':>6s} {'ok':>6s} "
+          f"{'ok<0.2s':>8s} {'ok>1s':>6s}")
+    chosen: dict[str, np.ndarray] = {}
+    seeds = [int(x) for x in args.sim_seeds.split(",")]
+    for name, (path, speed, course) in videos(root, args.sim_seconds, seeds).items():
         motion, with_motion_s, decode_s = motion_of(path)
         duration_s = float(motion.times_s()[-1])
-        floors = (f"{m} {lag:+.2f} s (r {r:.3f})" for m in motion.measures
+        floors = (f"{m} {lag:+.2f} s (r {r:.3f})" for m in motion.measures if m != "turn"
                   for lag, r in [floor_lag(motion, m, speed)])
         print(f"{name[:16]:16s} floor: best lag against the true speed: {', '.join(floors)}")
         align_s = []
         for label, kind in LOG_KINDS.items():
+            if kind[3] and course is None:
+                continue
             results = []
             for _ in range(args.trials):
                 t0 = time.perf_counter()
-                results.append(trial(root, speed, duration_s, kind, motion, rng))
+                results.append(trial(root, speed, course, duration_s, kind, motion, rng))
                 align_s.append(time.perf_counter() - t0)
-            for measure in [*motion.measures, "chosen"]:
+            for measure in [m for m in results[0] if m != "chosen"] + ["chosen"]:
                 e = np.array([abs(r[measure][0]) for r in results])
                 ok = np.array([r[measure][1] for r in results])
-                print(f"{name[:16]:16s} {measure[:6]:6s} {label:18s} {np.nanmedian(e):7.3f} "
-                      f"{np.nanquantile(e, 0.9):6.3f} {ok.sum():3d}/{len(ok):<2d} "
-                      f"{np.sum(ok & (e < 0.2)):5d}/{ok.sum():<2d} {np.sum(ok & (e > 1.0)):6d}")
+                counts = np.array([len(ok), ok.sum(), np.sum(ok & (e < 0.2)),
+                                   np.sum(ok & (e > 1.0))])
+                if measure == "chosen":
+                    chosen[label] = chosen.get(label, 0) + counts
+                print(f"{name[:16]:16s} {measure[:18]:18s} {label:18s} {np.nanmedian(e):7.3f} "
+                      f"{np.nanquantile(e, 0.9):6.3f} {counts[1]:3d}/{counts[0]:<2d} "
+                      f"{counts[2]:5d}/{counts[1]:<2d} {counts[3]:6d}")
         print(f"{'':23s} decode {decode_s:.2f} s, decode + motion {with_motion_s:.2f} s "
               f"(ratio {decode_s / with_motion_s:.2f}); one trial {np.median(align_s):.2f} s")
+    for label, (n, ok, close, wrong) in chosen.items():
+        print(f"all videos, chosen, {label:18s}: {ok}/{n} accepted, {close} within 0.2 s, "
+              f"{wrong} more than 1 s off")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from typing import Final
 
 import numpy as np
 
-from drivelake.ingest.align import Alignment, align_video_to_log, log_speed
+from drivelake.ingest.align import Alignment, Pairing, align_pairings, course_rate, log_speed
 from drivelake.ingest.clock import ClockFit
 from drivelake.ingest.drivelog import DriveLog
 from drivelake.ingest.logformats import parse_time
@@ -93,14 +93,34 @@ def _start_utc_file(folder: Path) -> dt.datetime | None:
                                f"2026-05-04T12:00:00Z") from None
 
 
+def _usable_fixes(log: DriveLog) -> tuple[np.ndarray, ...]:
+    """(times in Unix s, lat, lon, logged speed, logged course; NaN where not logged) of the
+    log's usable fixes."""
+    usable = [w for w in log.waypoints if w.usable]
+    return (np.array([w.ts_utc.timestamp() for w in usable]),
+            np.array([w.lat_deg for w in usable]), np.array([w.lon_deg for w in usable]),
+            np.array([np.nan if w.log_speed_mps is None else w.log_speed_mps for w in usable]),
+            np.array([np.nan if w.log_course_deg is None else w.log_course_deg for w in usable]))
+
+
 def log_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray, str]:
     """(times in Unix s, speeds, source) of the usable fixes: logged or from positions."""
-    usable = [w for w in log.waypoints if w.usable]
-    t = np.array([w.ts_utc.timestamp() for w in usable])
-    speed = np.array([np.nan if w.log_speed_mps is None else w.log_speed_mps for w in usable])
-    lat = np.array([w.lat_deg for w in usable])
-    lon = np.array([w.lon_deg for w in usable])
+    t, lat, lon, speed, _ = _usable_fixes(log)
     return log_speed(t, lat, lon, speed)
+
+
+def log_turn_arrays(log: DriveLog) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times in Unix s, heading rates in deg/s) from the log's course over ground
+    (`align.course_rate`), at each fix's logged speed or else the speed from its positions;
+    None where the log has no course (a rate from noisy positions only hurts the placement)."""
+    t, lat, lon, speed, course = _usable_fixes(log)
+    if not np.isfinite(course).any():
+        return None
+    speed_t, speed_v, _ = log_speed(t, lat, lon, speed)
+    if not len(speed_t):
+        return None
+    at_fix = np.where(np.isfinite(speed), speed, np.interp(t, speed_t, speed_v))
+    return course_rate(t, course, at_fix)
 
 
 def _creation_start(creation_time: str, video: Path,
@@ -171,11 +191,20 @@ def image_sequence_clock(files: list[Path], profile: Profile) -> tuple[ClockFit,
                                            f"their names ({pattern!r}, {profile.time_zone})", None)
 
 
-def alignments(motion: MotionSignal, log_t_s: np.ndarray, log_speed_mps: np.ndarray
-               ) -> dict[str, Alignment | None]:
-    """The video placed in the log by each image motion measure it has."""
-    return {measure: align_video_to_log(motion.times_s(), motion.values(measure), log_t_s,
-                                        log_speed_mps) for measure in motion.measures}
+def alignments(motion: MotionSignal, log_t_s: np.ndarray, log_speed_mps: np.ndarray,
+               turn: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Alignment | None]:
+    """The video placed in the log by each image motion measure of speed against the logged
+    speed, and, given the heading rate of the log's course (`turn`: times, deg/s), by each of
+    them together with the turn measure against it (named e.g. 'ground + turn')."""
+    t_s = motion.times_s()
+    speed = {m: Pairing(t_s, motion.values(m), log_t_s, log_speed_mps)
+             for m in motion.measures if m != "turn"}
+    found = {m: align_pairings([p]) for m, p in speed.items()}
+    if turn is not None and "turn" in motion.measures:
+        heading = Pairing(t_s, motion.values("turn"), *turn)
+        found |= {f"{m} + turn": align_pairings([p, heading], "log speed and course")
+                  for m, p in speed.items()}
+    return found
 
 
 def best_alignment(found: dict[str, Alignment | None]) -> tuple[Alignment | None, str]:
@@ -195,7 +224,7 @@ def clock_without_overlay(pts_s: np.ndarray, motion: MotionSignal, log: DriveLog
     alignment: Alignment | None = None
     if log is not None and profile.clock.source in ("auto", "log"):
         t, v, _ = log_arrays(log)
-        alignment, measure = best_alignment(alignments(motion, t, v))
+        alignment, measure = best_alignment(alignments(motion, t, v, log_turn_arrays(log)))
         evidence = (f"{alignment.evidence()} (image motion: {measure})" if alignment
                     else "the log and the video cannot overlap")
         if alignment is not None and (alignment.ok or profile.clock.source == "log"):

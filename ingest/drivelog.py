@@ -36,6 +36,7 @@ class Waypoint:
     log_speed_mps: float | None = None
     flag: str = "ok"
     usable: bool = True
+    log_course_deg: float | None = None  # course over ground as logged, clockwise from north
 
 
 @dataclass
@@ -112,6 +113,7 @@ def read_drive_log(path: str | Path, max_speed_mps: float = 70.0) -> DriveLog:
     log = DriveLog(str(path), [], rejected, log_format)
     if not points:
         raise DriveLogError(f"{path}: no parseable waypoints ({log.rejected_summary()})")
-    log.waypoints = _flag([Waypoint(i, p.ts_utc, p.lat_deg, p.lon_deg, p.speed_mps)
+    log.waypoints = _flag([Waypoint(i, p.ts_utc, p.lat_deg, p.lon_deg, p.speed_mps,
+                                    log_course_deg=p.course_deg)
                            for i, p in enumerate(points)], max_speed_mps)
     return log

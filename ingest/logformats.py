@@ -9,7 +9,10 @@ CSV: the header row is the first of the opening lines that names a time, a latit
 longitude column; lines above it (a logger's preamble such as `RawGPS`) are skipped. Names
 are matched case-blind with units in brackets or as a suffix (`Speed (km/h)`, `speed_kmh`,
 `Time (UTC)`, `GPS Time`, `Lat`/`Long`). Times are ISO 8601 (a zone suffix, else UTC), Unix
-seconds or Unix milliseconds; a separate date column is joined to a time-of-day column.
+seconds or Unix milliseconds; a separate date column is joined to a time-of-day column. A
+course over ground (degrees clockwise from north, as receivers derive it from Doppler) is read
+where the log has one: a CSV `course`/`heading`/`bearing` column, RMC's track angle, GPX 1.0's
+`<course>`; an empty or unreadable course is None, never a rejected line.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import io
+import math
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -36,6 +40,10 @@ SPEED_NAMES: Final = ("speed", "gps_speed", "velocity", "ground_speed", "speed_o
 SPEED_UNITS_MPS: Final = {"m/s": 1.0, "mps": 1.0, "ms": 1.0, "km/h": 1 / 3.6, "kmh": 1 / 3.6,
                           "kph": 1 / 3.6, "mph": 0.44704, "kn": 0.514444, "knots": 0.514444,
                           "kt": 0.514444, "kts": 0.514444}
+COURSE_NAMES: Final = ("course", "heading", "bearing", "course_over_ground", "cog",
+                       "true_course", "track_angle", "gps_course", "gps_heading", "gps_bearing",
+                       "course_deg", "heading_deg", "bearing_deg")
+COURSE_UNITS: Final = (None, "deg", "degree", "degrees", "°")
 KNOT_MPS: Final = 0.514444
 _UNIT_SUFFIX_RE: Final = re.compile(r"^(?P<name>.+?)_(?P<unit>mps|ms|kmh|kph|mph|kn|knots|kts)$")
 _BRACKET_RE: Final = re.compile(r"[(\[]([^)\]]*)[)\]]")
@@ -55,6 +63,7 @@ class RawPoint:
     lat_deg: float
     lon_deg: float
     speed_mps: float | None
+    course_deg: float | None = None  # clockwise from north, 0-360
 
 
 Rejected = tuple[int, str]  # (line number, reason)
@@ -125,6 +134,7 @@ class _Columns:
     date: int | None
     speed: int | None
     speed_scale: float
+    course: int | None
 
 
 def _find(keys: list[tuple[str, str | None]], names: tuple[str, ...]) -> int | None:
@@ -152,7 +162,11 @@ def _columns(row: list[str]) -> _Columns | None:
     if time_unit is None and keys[t][0].endswith("_ms"):
         time_unit = "ms"
     date = _find(keys, DATE_NAMES)
-    return _Columns(t, time_unit, lat, lon, date if date != t else None, speed, scale)
+    course = _find(keys, COURSE_NAMES)
+    if course is not None and keys[course][1] not in COURSE_UNITS:
+        raise LogFormatError(f"course column {row[course]!r} has unit {keys[course][1]!r}; "
+                             f"a course is read in degrees clockwise from north")
+    return _Columns(t, time_unit, lat, lon, date if date != t else None, speed, scale, course)
 
 
 def _delimiter(lines: list[str]) -> str:
@@ -163,7 +177,8 @@ def _delimiter(lines: list[str]) -> str:
 def accepted_names() -> str:
     return (f"time: {', '.join(TIME_NAMES)}; latitude: {', '.join(LAT_NAMES)}; "
             f"longitude: {', '.join(LON_NAMES)}; optional speed: {', '.join(SPEED_NAMES)} "
-            f"with a unit in brackets or as a suffix")
+            f"with a unit in brackets or as a suffix; optional course (degrees): "
+            f"{', '.join(COURSE_NAMES)}")
 
 
 def read_csv(text: str) -> tuple[list[RawPoint], list[Rejected]]:
@@ -196,10 +211,21 @@ def read_csv(text: str) -> tuple[list[RawPoint], list[Rejected]]:
             speed = None
             if cols.speed is not None and cols.speed < len(row) and row[cols.speed].strip():
                 speed = _number(row[cols.speed], decimal_comma) * cols.speed_scale
-            points.append(RawPoint(line_no, ts, lat, lon, speed))
+            course = (_course(row[cols.course], decimal_comma)
+                      if cols.course is not None and cols.course < len(row) else None)
+            points.append(RawPoint(line_no, ts, lat, lon, speed, course))
         except (ValueError, OverflowError) as exc:
             rejected.append((line_no, str(exc)))
     return points, rejected
+
+
+def _course(text: str, decimal_comma: bool = False) -> float | None:
+    """A course in degrees folded into 0-360, or None where the field is empty or no number."""
+    try:
+        value = _number(text, decimal_comma)
+    except ValueError:
+        return None
+    return value % 360.0 if math.isfinite(value) else None
 
 
 def _nmea_checksum_ok(sentence: str) -> bool:
@@ -217,7 +243,7 @@ def _nmea_angle(value: str, hemisphere: str, degree_digits: int) -> float:
     return -degrees if hemisphere.upper() in ("S", "W") else degrees
 
 
-def _rmc(sentence: str) -> tuple[dt.datetime, float, float, float | None]:
+def _rmc(sentence: str) -> tuple[dt.datetime, float, float, float | None, float | None]:
     if not _nmea_checksum_ok(sentence):
         raise ValueError("NMEA checksum mismatch")
     f = sentence.split("*")[0].split(",")
@@ -232,7 +258,7 @@ def _rmc(sentence: str) -> tuple[dt.datetime, float, float, float | None]:
     lat = _nmea_angle(f[3], f[4], 2)
     lon = _nmea_angle(f[5], f[6], 3)
     speed = float(f[7]) * KNOT_MPS if f[7] else None
-    return ts, lat, lon, speed
+    return ts, lat, lon, speed, _course(f[8])
 
 
 def read_nmea(text: str) -> tuple[list[RawPoint], list[Rejected]]:
@@ -246,9 +272,9 @@ def read_nmea(text: str) -> tuple[list[RawPoint], list[Rejected]]:
             continue
         n_rmc += 1
         try:
-            ts, lat, lon, speed = _rmc(line)
+            ts, lat, lon, speed, course = _rmc(line)
             lat, lon = _position(lat, lon)
-            points.append(RawPoint(line_no, ts, lat, lon, speed))
+            points.append(RawPoint(line_no, ts, lat, lon, speed, course))
         except (ValueError, IndexError) as exc:
             rejected.append((line_no, str(exc)))
     if not n_rmc:
@@ -262,7 +288,8 @@ def _child(element: ET.Element, name: str) -> ET.Element | None:
 
 
 def read_gpx(text: str) -> tuple[list[RawPoint], list[Rejected]]:
-    """Track and route points; `speed` (m/s, GPX 1.0 or an extension) where present."""
+    """Track and route points; `speed` (m/s) and `course` (degrees; GPX 1.0 or an extension)
+    where present."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -277,7 +304,9 @@ def read_gpx(text: str) -> tuple[list[RawPoint], list[Rejected]]:
             lat, lon = _position(float(point.get("lat", "nan")), float(point.get("lon", "nan")))
             speed_el = _child(point, "speed")
             speed = float(speed_el.text) if speed_el is not None and speed_el.text else None
-            points.append(RawPoint(n, parse_time(time_el.text), lat, lon, speed))
+            course_el = _child(point, "course")
+            course = _course(course_el.text or "") if course_el is not None else None
+            points.append(RawPoint(n, parse_time(time_el.text), lat, lon, speed, course))
         except ValueError as exc:
             rejected.append((n, str(exc)))
     return points, rejected

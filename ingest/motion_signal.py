@@ -17,7 +17,17 @@ small copy of the frame, measured two ways:
   over `r**2` estimates `speed / (focal * height)` (1 / (pixel s)) whatever stands beside the
   road; the median over rows is the value. It needs texture on the road at the copy's width.
 
-Both drop to the noise floor when the car stands.
+Both drop to the noise floor when the car stands. A third measure follows the heading:
+
+- **turn** (always): the sideways flow of the distant scenery, which a turn shifts as a whole
+  (to the left in the image as the car turns right) while driving straight streams it apart
+  symmetrically. The median horizontal flow above the horizon (the band's upper half where
+  the horizon is unknown), negated, in frame widths a second: it grows with the heading rate,
+  the sign included, and is tied to the rate of the log's course (`ingest.align.course_rate`).
+  The median is over every pixel of the band, the plain sky included (the flow carries the
+  motion into it): on three simulated drives with turns it followed the true heading rate with
+  r 0.88-0.96, where the median of the textured pixels alone (0.49-0.93) was taken by a car
+  crossing before a waiting ego, or a wiper.
 """
 
 from __future__ import annotations
@@ -51,14 +61,15 @@ class MotionSignal:
         self._horizon, self._hood = ground_px or (None, 0)
         self._last: dict[str, np.ndarray] = {}
         self._last_t: float | None = None
-        self._out: dict[str, list[float]] = {"whole frame": []}
+        self._out: dict[str, list[float]] = {"whole frame": [], "turn": []}
         self._times: list[float] = []
         self._band_rows: np.ndarray | None = None  # ground: each copy row's depth below horizon
         self._ground_scale = 1.0  # ground: copy pixels per video pixel
 
     @property
     def measures(self) -> list[str]:
-        """'whole frame', and 'ground' where a road band lies between horizon and hood."""
+        """'whole frame' and 'turn', and 'ground' where a road band lies between horizon and
+        hood."""
         return list(self._out)
 
     def _ground_band(self, gray: np.ndarray) -> np.ndarray | None:
@@ -90,10 +101,22 @@ class MotionSignal:
         down_px = np.median(lane, axis=1) / self._ground_scale
         return float(np.median(down_px / self._band_rows ** 2))
 
-    @staticmethod
-    def _fast_scenery(before: np.ndarray, after: np.ndarray) -> float:
+    def _distant_rows(self, band_rows: int, gray_rows: int) -> int:
+        """How many of the whole band's top rows show the distant scenery: down to the
+        horizon where it is known, else the upper half."""
+        top, bottom = self._rows or (0, gray_rows)
+        if self._horizon is None or not top <= self._horizon < bottom:
+            return max(2, band_rows // 2)
+        return max(2, round((self._horizon - top) / (bottom - top) * band_rows))
+
+    def _whole_frame(self, before: np.ndarray, after: np.ndarray,
+                     gray_rows: int) -> tuple[float, float]:
+        """(fast-scenery flow in copy pixels, the distant scenery's sideways shift in frame
+        widths, + when the scene moves left: a turn to the right) between two band copies."""
         flow = cv2.calcOpticalFlowFarneback(before, after, None, 0.5, 3, 9, 3, 5, 1.1, 0)
-        return float(np.quantile(np.hypot(flow[..., 0], flow[..., 1]), FAST_QUANTILE))
+        fast = float(np.quantile(np.hypot(flow[..., 0], flow[..., 1]), FAST_QUANTILE))
+        rows = self._distant_rows(before.shape[0], gray_rows)
+        return fast, -float(np.median(flow[:rows, :, 0])) / before.shape[1]
 
     def push(self, gray: np.ndarray, pts_s: float) -> None:
         bands = {"whole frame": self._whole_band(gray)}
@@ -105,11 +128,15 @@ class MotionSignal:
                 bands["ground"] = ground
                 self._out.setdefault("ground", [])
         moved = self._last_t is not None and pts_s > self._last_t
-        for name, band in bands.items():
-            value = np.nan
-            if moved and name in self._last:
-                measure = self._ground_speed if name == "ground" else self._fast_scenery
-                value = measure(self._last[name], band) / (pts_s - self._last_t)
+        values = dict.fromkeys(self._out, np.nan)
+        if moved:
+            dt_s = pts_s - self._last_t
+            fast, turn = self._whole_frame(self._last["whole frame"], bands["whole frame"],
+                                           gray.shape[0])
+            values["whole frame"], values["turn"] = fast / dt_s, turn / dt_s
+            if "ground" in bands and "ground" in self._last:
+                values["ground"] = self._ground_speed(self._last["ground"], bands["ground"]) / dt_s
+        for name, value in values.items():
             self._out[name].append(value)
         self._times.append(pts_s if self._last_t is None else 0.5 * (pts_s + self._last_t))
         self._last, self._last_t = bands, pts_s

@@ -262,11 +262,13 @@ def _waypoints_table(log: DriveLog | None, keys: dict[str, str],
         private |= private_fixes(lat, lon, found.of(keys["participant_id"]))
     source = OVERLAY_SOURCE if log is not None and log.log_format == OVERLAY_SOURCE else "log"
     rows = [{**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": w.lat_deg,
-             "lon_deg": w.lon_deg, "log_speed_mps": w.log_speed_mps, "flag": w.flag,
-             "usable": w.usable, "source": source}
+             "lon_deg": w.lon_deg, "log_speed_mps": w.log_speed_mps,
+             "log_course_deg": w.log_course_deg, "flag": w.flag, "usable": w.usable,
+             "source": source}
             if not hidden else
             {**keys, "seq": w.seq, "ts_utc": w.ts_utc, "lat_deg": None, "lon_deg": None,
-             "log_speed_mps": None, "flag": PRIVATE_FLAG, "usable": False, "source": source}
+             "log_speed_mps": None, "log_course_deg": None, "flag": PRIVATE_FLAG,
+             "usable": False, "source": source}
             for w, hidden in zip(waypoints, private.tolist(), strict=True)]
     if not rows:
         return WAYPOINTS.schema.empty_table()

@@ -215,6 +215,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
     speeds = shown_speeds(motion, spec)
     positions = shown_positions(motion, spec)
     keys = {"participant_id": spec.participant_id, "drive_id": spec.drive_id}
+    x_m, y_m, _ = motion.pose()
+    true_lat_deg, true_lon_deg = spec.route.lat_lon(x_m, y_m)  # the camera's own place
     frames: list[dict[str, object]] = []
     road_users: list[dict[str, object]] = []
     scene_w = _SegmentedWriter(folder, "scene", spec, spec.scene_size)
@@ -245,6 +247,8 @@ def write_drive(out: Path, spec: DriveSpec) -> dict[str, list[dict[str, object]]
                                "shown_lon_deg": None if position is None else position[1],
                                "speed_mps": float(motion.speed_mps[k]),
                                "odometer_m": float(motion.odometer_m[k]),
+                               "lat_deg": float(true_lat_deg[k]),
+                               "lon_deg": float(true_lon_deg[k]),
                                "yaw_deg": float(motion.yaw_deg[k]) if cam == "cabin" else None,
                                "pitch_deg": float(pitch_deg[k]) if cam == "cabin" else None})
     finally:

@@ -70,13 +70,18 @@ def retimed_clip(src: Path, out: Path, rate: SpeedFn) -> float:
 
 def drive_log_csv(path: Path, speed: SpeedFn, start_utc: dt.datetime, duration_s: float,
                   every_s: float = 1.0, with_speed: bool = True, speed_noise_mps: float = 0.3,
-                  gps_noise_m: float = 0.0, seed: int = 0) -> None:
+                  gps_noise_m: float = 0.0, seed: int = 0,
+                  course: Callable[[np.ndarray], np.ndarray] | None = None,
+                  course_noise_deg: float = 1.0) -> None:
     """A log heading north at `speed(t)`, t in seconds since `start_utc`; km/h speed column
-    (`Speed (km/h)`, noisy like Doppler speed) unless `with_speed` is False."""
+    (`Speed (km/h)`, noisy like Doppler speed) unless `with_speed` is False; with `course`
+    (degrees clockwise from north at t), a `Course (deg)` column as noisy as a receiver's
+    Doppler course (the positions still run north: only speed and course are of use)."""
     rng = np.random.default_rng(seed)
     fine_s = np.arange(0.0, duration_s + every_s, 0.01)
     north_m = np.cumsum(speed(fine_s)) * 0.01
-    lines = ["Time (UTC),Lat,Long" + (",Speed (km/h)" if with_speed else "")]
+    lines = ["Time (UTC),Lat,Long" + (",Speed (km/h)" if with_speed else "")
+             + (",Course (deg)" if course is not None else "")]
     for t in np.arange(0.0, duration_s, every_s):
         north = float(np.interp(t, fine_s, north_m)) + rng.normal(0.0, gps_noise_m)
         stamp = (start_utc + dt.timedelta(seconds=float(t))).isoformat()
@@ -85,5 +90,8 @@ def drive_log_csv(path: Path, speed: SpeedFn, start_utc: dt.datetime, duration_s
         if with_speed:
             shown = max(0.0, float(speed(np.array([t]))[0]) + rng.normal(0.0, speed_noise_mps))
             row += f",{shown * 3.6:.1f}"
+        if course is not None:
+            heading = float(course(np.array([t]))[0]) + rng.normal(0.0, course_noise_deg)
+            row += f",{heading % 360.0:.1f}"
         lines.append(row)
     path.write_text("\n".join(lines) + "\n")

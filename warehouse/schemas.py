@@ -81,7 +81,7 @@ DRIVES = TableSpec(
 
 WAYPOINTS = TableSpec(
     name="waypoints",
-    version=2,
+    version=3,  # 3: log_course_deg
     sort_keys=DRIVE_KEYS + ("seq",),
     schema=_fields(
         ("participant_id", pa.string()),
@@ -91,6 +91,7 @@ WAYPOINTS = TableSpec(
         ("lat_deg", pa.float64()),
         ("lon_deg", pa.float64()),
         ("log_speed_mps", pa.float32()),
+        ("log_course_deg", pa.float32()),  # course over ground as logged (NULL: none logged)
         # ok | duplicate | out_of_order | jump | private (in a home zone: position masked)
         ("flag", pa.string()),
         ("usable", pa.bool_()),

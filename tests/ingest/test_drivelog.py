@@ -135,17 +135,33 @@ def test_nmea_rmc_sentences(tmp_path):
         ("2026-05-04T12:00:00+00:00", 42.0, -71.0),
         ("2026-05-04T12:00:02.500000+00:00", 42.0001, -71.0)]
     assert log.waypoints[0].log_speed_mps == pytest.approx(10.0, abs=1e-3)
+    assert [w.log_course_deg for w in log.waypoints] == [90.0, 90.0]  # RMC's track angle
     assert [n for n, _ in log.rejected] == [4, 5]
     assert "no valid fix" in log.problems()[0] and "checksum mismatch" in log.problems()[0]
 
 
 def test_gpx_speed_read_where_present(tmp_path):
     gpx = """<gpx version="1.0"><trk><trkseg>
-      <trkpt lat="51.5" lon="-0.12"><time>2026-05-04T12:00:00Z</time><speed>4.2</speed></trkpt>
+      <trkpt lat="51.5" lon="-0.12"><time>2026-05-04T12:00:00Z</time><speed>4.2</speed>
+        <course>271.5</course></trkpt>
       <trkpt lat="51.5001" lon="-0.12"><time>2026-05-04T12:00:02Z</time></trkpt>
       <trkpt lat="51.5002" lon="-0.12"></trkpt>
       </trkseg></trk></gpx>"""
     log = read_drive_log(_write(tmp_path, gpx, "track.gpx"))
     assert [w.log_speed_mps for w in log.waypoints] == [4.2, None]
+    assert [w.log_course_deg for w in log.waypoints] == [271.5, None]
     assert log.problems() == [
         f"{tmp_path / 'track.gpx'}: 1 point(s) rejected: point 3 (point without <time>)"]
+
+
+def test_a_course_column_is_read_in_degrees_and_a_blank_or_bad_one_is_none(tmp_path):
+    log = read_drive_log(_write(tmp_path, "ts_utc,lat,lon,Speed (km/h),Course (deg)\n"
+                                          "2026-05-04T12:00:00Z,42.0,-71.0,36,359.5\n"
+                                          "2026-05-04T12:00:01Z,42.0001,-71.0,36,361\n"
+                                          "2026-05-04T12:00:02Z,42.0002,-71.0,36,\n"
+                                          "2026-05-04T12:00:03Z,42.0003,-71.0,36,n/a\n"))
+    assert [w.log_course_deg for w in log.waypoints] == [359.5, 1.0, None, None]
+    assert log.rejected == []
+    with pytest.raises(DriveLogError, match="course column 'Heading \\(rad\\)' has unit 'rad'"):
+        read_drive_log(_write(tmp_path, "ts_utc,lat,lon,Heading (rad)\n"
+                                        "2026-05-04T12:00:00Z,42.0,-71.0,1.2\n", "rad.csv"))

@@ -53,7 +53,7 @@ def test_the_ground_measure_reads_speed_over_focal_times_height(ramp_drive):
     signal = MotionSignal(None, (HORIZON_PX, ROWS_PX))
     for t, frame in zip(t_s, frames, strict=True):
         signal.push(frame, t)
-    assert signal.measures == ["whole frame", "ground"]
+    assert signal.measures == ["whole frame", "turn", "ground"]
     got = signal.values("ground")[1:]
     mid = 0.5 * (speed[1:] + speed[:-1])
     want = mid / (FOCAL_PX * HEIGHT_M)
@@ -70,7 +70,7 @@ def test_without_a_horizon_the_whole_frame_measure_still_grows_with_speed(ramp_d
     signal = MotionSignal()
     for t, frame in zip(t_s, frames, strict=True):
         signal.push(frame, t)
-    assert signal.measures == ["whole frame"]
+    assert signal.measures == ["whole frame", "turn"]
     assert np.corrcoef(signal.values()[1:], speed[1:])[0, 1] > 0.9
 
 
@@ -79,4 +79,37 @@ def test_a_horizon_with_no_road_below_it_falls_back_to_the_whole_frame(ramp_driv
     signal = MotionSignal(None, (ROWS_PX - 2, ROWS_PX))  # the hood right under the horizon
     for t, frame in zip(t_s[:3], frames[:3], strict=True):
         signal.push(frame, t)
-    assert signal.measures == ["whole frame"] and np.isfinite(signal.values()[1:]).all()
+    assert signal.measures == ["whole frame", "turn"] and np.isfinite(signal.values()[1:]).all()
+
+
+def test_the_turn_measure_follows_the_heading_rate_with_its_sign():
+    """Distant scenery (a panorama band above the horizon) over a straight textured road,
+    the camera yawing right at 20 deg/s for 1 s, holding, then left at 10 deg/s: the scene
+    shifts by focal * rate, so the turn measure is focal * rate / width frame widths a second,
+    + to the right; standing still or driving straight it is ~0."""
+    texture = _road_texture()
+    rng = np.random.default_rng(7)
+    import cv2
+
+    panorama = cv2.resize(rng.normal(128, 40, (HORIZON_PX // 4, 4000 // 4)).astype(np.float32),
+                          (4000, HORIZON_PX + 1), interpolation=cv2.INTER_LINEAR)
+    panorama = np.clip(panorama, 0, 255).astype(np.uint8)
+    t_s = np.arange(int(3 * FPS)) / FPS
+    rate_deg_s = np.select([t_s < 1.0, t_s < 2.0], [20.0, 0.0], -10.0)
+    yaw_rad = np.radians(np.concatenate([[0.0], np.cumsum(rate_deg_s[:-1] / FPS)]))
+    signal = MotionSignal(None, (HORIZON_PX, ROWS_PX))
+    for t, yaw, d in zip(t_s, yaw_rad, 5.0 * t_s, strict=True):
+        frame = _frame(texture, d, np.zeros((ROWS_PX, WIDTH_PX), np.uint8))
+        columns = (1000 + np.arange(WIDTH_PX) + FOCAL_PX * yaw).astype(np.float32)
+        frame[:HORIZON_PX + 1] = cv2.remap(
+            panorama, np.broadcast_to(columns, (HORIZON_PX + 1, WIDTH_PX)).copy(),
+            np.broadcast_to(np.arange(HORIZON_PX + 1, dtype=np.float32)[:, None],
+                            (HORIZON_PX + 1, WIDTH_PX)).copy(), cv2.INTER_LINEAR)
+        signal.push(frame, t)
+    got = signal.values("turn")[1:]
+    want = FOCAL_PX * np.radians(rate_deg_s[:-1]) / WIDTH_PX
+    settled = np.abs(np.diff(rate_deg_s)) == 0  # not the frame the rate changes on
+    right, straight, left = (settled & (rate_deg_s[:-1] == r) for r in (20.0, 0.0, -10.0))
+    assert np.median(got[right]) == pytest.approx(want[right][0], rel=0.15)
+    assert np.median(got[left]) == pytest.approx(want[left][0], rel=0.15)
+    assert np.all(np.abs(got[straight]) < 0.1 * want[right][0])

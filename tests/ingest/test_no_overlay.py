@@ -255,6 +255,74 @@ def test_a_simulated_30_fps_drive_with_two_stops_is_placed_within_0_2_s(tmp_path
     assert source == "log" and abs(error_s) < 0.2 and "image motion: ground" in evidence
 
 
+def _true_course(cohort: Path) -> dict[str, np.ndarray]:
+    """Per scene frame of the simulated drive: time, speed and the camera's true course
+    (azimuth between neighbouring true positions, held while the car stands)."""
+    import duckdb
+
+    from drivelake.ingest.drivelog import WGS84_GEOD
+
+    truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps, lat_deg, lon_deg FROM "
+                       f"'{cohort}/truth/frames.parquet' WHERE camera = 'scene' ORDER BY frame"
+                       ).fetchnumpy()
+    lat, lon = truth["lat_deg"], truth["lon_deg"]
+    azimuth, _, step_m = WGS84_GEOD.inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
+    course = np.full(len(lat), np.nan)
+    course[1:] = np.where(np.asarray(step_m) > 1e-3, azimuth, np.nan)
+    for k in range(len(course)):  # standing: the course held
+        if np.isnan(course[k]):
+            course[k] = course[k - 1] if k else np.nan
+    course[0] = course[1] if np.isnan(course[0]) else course[0]
+    return {"t": truth["t"], "speed_mps": truth["speed_mps"],
+            "course_deg": np.degrees(np.unwrap(np.radians(course)))}
+
+
+def test_a_course_in_the_log_places_a_drive_its_speed_alone_leaves_open(tmp_path):
+    """Seed 408, a 60 s city drive at 30 fps with one short stop: its 1 Hz log (Doppler speed
+    with 0.3 m/s noise and the course over ground with 1 deg noise, the video 20 s inside)
+    places the video within 0.2 s once the course's turns are matched to the video's turn
+    measure (offsets within +-0.41 s fit as well when written). Without the course column the
+    same log is declined: its speed fits offsets within +-0.76 s as well. Seed 408 is one of
+    the eight drives the pooling was measured on (docs/performance.md), not tuned on: nothing
+    was fitted to it."""
+    import shutil
+
+    from drivelake.ingest.calibrate import calibrate
+
+    cohort = _simulated_without_overlay(tmp_path / "sim", 30, 408, duration_s=60.0)
+    found, _ = calibrate(next((cohort / "P01" / "drive_01").glob("scene*.mp4")))
+    profile = cohort / "P01" / "profile.toml"
+    profile.write_text(profile.read_text().replace(
+        "[scene.camera]\n", f"[scene.camera]\nhorizon_row_px = {found.horizon_row_px:.0f}\n"))
+    truth = _true_course(cohort)
+    t0 = float(truth["t"][0])
+    lead_s = 20.0
+    log_start = dt.datetime.fromtimestamp(t0 - lead_s, dt.UTC)
+
+    def at(t, values):  # log time (s since log_start) -> the value, held outside the video
+        return np.interp(t - lead_s, truth["t"] - t0, values)
+
+    results = {}
+    for label, course in (("course", lambda t: at(t, truth["course_deg"])), ("speed", None)):
+        src = tmp_path / label
+        shutil.copytree(cohort, src)
+        drive_log_csv(src / "P01" / "drive_01" / "drive_log.csv",
+                      lambda t: at(t, truth["speed_mps"]), log_start, 60.0 + 2 * lead_s, 1.0,
+                      seed=5, course=course)
+        lake = Lake(tmp_path / f"lake_{label}")
+        ingested, lines = _ingest(src, lake)
+        start = (connect(lake).execute("SELECT epoch(start_utc), clock_evidence FROM drives"
+                                       ).fetchone() if ingested else (None, lines))
+        results[label] = start
+        print(label, start)
+    start, evidence = results["course"]
+    assert abs(start - t0) < 0.2
+    assert "log speed and course vs image motion" in evidence and "+ turn)" in evidence
+    speed_start, lines = results["speed"]
+    assert speed_start is None
+    assert any("could not be placed in the log by its speed" in line for line in lines)
+
+
 def test_a_sparse_noisy_position_log_declines_to_place_the_video(sim_drive_without_overlay,
                                                                   tmp_path):
     """The simulator's own log (0.5 Hz, 2.5 m position noise, no speed column) over a 40 s drive
