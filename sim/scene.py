@@ -20,7 +20,7 @@ import numpy as np
 from drivelake.sim.layout import Layout, signal_stations, stop_sign_xy
 from drivelake.sim.network import EGO_LATERAL_M, ROAD_HALF_WIDTH_M
 from drivelake.sim.path import Path, Piece
-from drivelake.sim.traffic import Traffic, draw_traffic, road_user_boxes
+from drivelake.sim.traffic import Traffic, draw_car_lamps, draw_traffic, road_user_boxes
 from drivelake.sim.world import STRAIGHT_ROUTE, Intersection
 
 LANE_LINE_HALF_WIDTH_M: Final = 0.06
@@ -248,6 +248,8 @@ class SceneRenderer:
         frame[cam.hood_row_px:] = self._hood
         if self.lighting is not None:
             frame = self.lighting.apply(frame, cam, odometer_m, self._noise_rng)
+            if not self.lighting.is_day and self.traffic is not None:  # cars drive lit
+                draw_car_lamps(frame, cam, pose, self.traffic, self.path, t_s, wall_depth)
             if not self.lighting.is_day:  # the sign faces return the headlights' light
                 for x in near:
                     if x.control == "stop_sign":

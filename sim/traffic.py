@@ -14,6 +14,7 @@ corner buildings); the truth says how much of each box shows.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Final
 
@@ -267,6 +268,11 @@ def _drawn_box(camera, pose, parts: list[Part]) -> tuple[float, float, float, fl
 
 
 MAX_STRETCH: Final = 1.3  # a photograph is widened at most this much past its own aspect
+LAMP_ROW: Final = 0.5  # of a car photograph's height from its top: where its lamps sit
+LAMP_INSET: Final = 0.14  # of its width, from either side: the lamps' centres
+LAMP_RADIUS: Final = 0.05  # of its width
+HEAD_LAMP_BGR: Final = (235, 245, 255)
+TAIL_LAMP_BGR: Final = (40, 40, 235)
 
 
 def _car_box(parts_box: tuple[float, float, float, float], colour: tuple[int, int, int]
@@ -404,6 +410,18 @@ def _drawn_pixels(camera, pose, u: Seen) -> tuple[np.ndarray, float]:
     return mask, car_sprites.opaque_share(photo) * (x1 - x0) * (y1 - y0)
 
 
+def _visible_users(camera, pose, traffic: Traffic, path: Path, t_s: float,
+                   wall_depth: np.ndarray | None
+                   ) -> Iterator[tuple[Seen, np.ndarray, np.ndarray, float]]:
+    """Near to far, each road user drawn at `t_s`: the pixels above the hood it is drawn on,
+    those of them no nearer road user covers, and its whole size in pixels (`_drawn_pixels`)."""
+    covered = np.zeros((camera.hood_row_px, camera.width_px), bool)
+    for u in reversed(_seen(camera, pose, traffic, path, t_s, wall_depth)):
+        drawn, whole_px = _drawn_pixels(camera, pose, u)
+        yield u, drawn, drawn & ~covered, whole_px
+        covered |= drawn
+
+
 def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float,
                     wall_depth: np.ndarray | None = None
                     ) -> list[tuple[str, str, tuple[float, float, float, float], float]]:
@@ -413,15 +431,38 @@ def road_user_boxes(camera, pose, traffic: Traffic, path: Path, t_s: float,
     shows: drawn in the frame and not behind a nearer road user. A car passing beside the
     camera, of which the frame holds a corner, shows a small share; so does one behind
     another or mostly under the hood."""
-    covered = np.zeros((camera.hood_row_px, camera.width_px), bool)
     out = []
-    for u in reversed(_seen(camera, pose, traffic, path, t_s, wall_depth)):  # near to far
-        drawn, whole_px = _drawn_pixels(camera, pose, u)
+    for u, drawn, visible, whole_px in _visible_users(camera, pose, traffic, path, t_s,
+                                                      wall_depth):
         rows, cols = np.nonzero(drawn)
         if not rows.size or whole_px <= 0:
             continue
-        share = min(1.0, float((drawn & ~covered).sum()) / whole_px)
-        covered |= drawn
+        share = min(1.0, float(visible.sum()) / whole_px)
         out.append((u.uid, u.kind, (float(cols.min()), float(rows.min()), float(cols.max() + 1),
                                     float(rows.max() + 1)), share))
     return out
+
+
+def draw_car_lamps(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path, t_s: float,
+                   wall_depth: np.ndarray | None = None) -> None:
+    """The lit lamps of the cars on the move, as drivers have them at dusk and night (parked
+    cars stay dark): two white headlamps where the camera sees a car's front, two red tail
+    lamps where it sees its back, at the photograph's lamp row, drawn over the car's visible
+    pixels only. Called after the scene's lighting: a lamp gives its own light."""
+    for u, _drawn, visible, _whole in _visible_users(camera, pose, traffic, path, t_s,
+                                                     wall_depth):
+        if u.kind != "car" or u.uid.startswith("parked-") or not visible.any():
+            continue
+        x0, y0, x1, y1 = u.box
+        width = x1 - x0
+        facing = ((pose[0] - u.x_m) * math.cos(u.heading_rad)
+                  + (pose[1] - u.y_m) * math.sin(u.heading_rad)) > 0
+        lamps = np.zeros(visible.shape, np.uint8)
+        row = int(round(y0 + LAMP_ROW * (y1 - y0)))
+        for centre in (x0 + LAMP_INSET * width, x1 - LAMP_INSET * width):
+            cv2.circle(lamps, (int(round(centre)), row), max(1, round(LAMP_RADIUS * width)),
+                       255, -1, cv2.LINE_AA)
+        alpha = (lamps * visible).astype(np.float32)[..., None] / 255.0
+        lit = np.array(HEAD_LAMP_BGR if facing else TAIL_LAMP_BGR, np.float32)
+        region = frame[:camera.hood_row_px]
+        region[:] = (region * (1.0 - alpha) + lit * alpha).astype(np.uint8)

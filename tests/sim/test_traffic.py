@@ -169,3 +169,32 @@ def test_a_car_beside_the_camera_of_which_the_frame_holds_a_corner_shows_a_small
                                                                   renderer.path, 0.0)
         assert least <= share <= most, (ahead_m, share)
         assert 0 <= x0 < x1 <= camera.width_px and 0 <= y0 < y1 <= camera.hood_row_px
+
+
+def test_at_night_cars_on_the_move_show_lit_lamps_and_parked_ones_stay_dark():
+    """An oncoming car 25 m ahead shows two white headlamps and a car parked 20 m ahead none;
+    the lamps lie on the oncoming car's drawn pixels, inside its truth box."""
+    from drivelake.sim.traffic import (
+        HEAD_LAMP_BGR,
+        Oncoming,
+        Traffic,
+        draw_car_lamps,
+        road_user_boxes,
+    )
+
+    camera, renderer, pose, parked = _street_with([(20.0, -2.6)])
+    traffic = Traffic(parked.parked, [], [Oncoming(25.0, 0.0, 0.0, (40, 40, 40))])
+    frame = np.zeros((camera.height_px, camera.width_px, 3), np.uint8)
+    draw_car_lamps(frame, camera, pose, traffic, renderer.path, 0.0)
+    lit = np.all(np.abs(frame.astype(int) - HEAD_LAMP_BGR) < 40, axis=2)
+    boxes = {uid: box for uid, _k, box, _s in road_user_boxes(camera, pose, traffic,
+                                                              renderer.path, 0.0)}
+    assert set(boxes) == {"parked-0", "oncoming-0"}
+    rows, cols = np.nonzero(lit)
+    x0, y0, x1, y1 = boxes["oncoming-0"]
+    assert rows.size > 4 and x0 <= cols.min() and cols.max() < x1 and y0 <= rows.min()
+    assert rows.max() < y1
+    middle = (x0 + x1) / 2  # one lamp either side of the car's middle
+    assert (cols < middle).any() and (cols > middle).any()
+    px0, _, px1, _ = boxes["parked-0"]
+    assert not frame[:, int(px0):int(px1)].any()
