@@ -55,6 +55,9 @@ MIN_TRACKED_SCORE: Final = 0.1
 # to 112 deg lost the face for 1.2 s
 SIDE_DEG: Final = 20.0
 SIDE_RUN_MAX_S: Final = 2.0
+# ... and the face readings around it lie at least this far on their side: nearer the front
+# a reading's side is within its own noise (a dusk driver looking ahead read -5..+8 deg)
+SIDE_FACE_DEG: Final = 10.0
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
@@ -189,7 +192,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 8
+    version: ClassVar[int] = 9
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -253,16 +256,19 @@ def driver_yaw_deg(rows: list[dict[str, Any]], t_s: np.ndarray, offset_deg: floa
 
 def same_side_as_faces(t_s: np.ndarray, yaw_deg: np.ndarray, face: np.ndarray) -> np.ndarray:
     """False for the head-square readings (the face lost) that lie beyond SIDE_DEG on the other
-    side of the front from the face readings just before and after them, both beyond SIDE_DEG
-    on one side and at most SIDE_RUN_MAX_S apart: a head that turned across would have shown
-    its face at the front. With the face lost at -67 deg, a right scan to -86 was read +61, +6,
-    +86 and back at -56 a quarter of a second later, which split it in two (seed 10404)."""
+    side of the front from the face readings just before and after them, both beyond
+    SIDE_FACE_DEG on one side and at most SIDE_RUN_MAX_S apart: a head that turned across would
+    have shown its face at the front. With the face lost at -67 deg, a right scan to -86 was
+    read +61, +6, +86 and back at -56 a quarter of a second later, which split it in two (seed
+    10404); at dusk, with the face lost at -14, a right scan to -93 was read +34..+102 for a
+    second until the face came back at -21 (seed 11011; until headpose v9 face readings had to
+    lie beyond SIDE_DEG too, and that one stood)."""
     keep = np.ones(len(yaw_deg), bool)
     faces = np.flatnonzero(face & np.isfinite(yaw_deg))
     for a, b in zip(faces[:-1], faces[1:], strict=True):
         side = np.sign(yaw_deg[a])
         if (b - a < 2 or t_s[b] - t_s[a] > SIDE_RUN_MAX_S or side != np.sign(yaw_deg[b])
-                or min(abs(yaw_deg[a]), abs(yaw_deg[b])) < SIDE_DEG):
+                or min(abs(yaw_deg[a]), abs(yaw_deg[b])) < SIDE_FACE_DEG):
             continue
         run = yaw_deg[a + 1:b]
         keep[a + 1:b] = (np.sign(run) != -side) | (np.abs(run) <= SIDE_DEG)

@@ -388,12 +388,30 @@ def test_a_misread_in_two_parts_goes_part_by_part():
     assert np.all(np.isnan(out[3:12])) and np.all(np.isfinite(out[[0, 1, 2, 12, 13, 14]]))
 
 
+def test_a_dusk_scan_read_on_the_other_side_between_faces_nearer_the_front_is_dropped():
+    """Seed 11011, a dusk drive at 15 Hz (yaw less the forward offset): the face was read at
+    -13.8 deg, lost, and the head square followed a right scan to -32 before reading +10 ..
+    +102 for a second (the truth: -59 .. -93), then -19 and -27, until the face came back at
+    -20.8. Both face readings lie beyond SIDE_FACE_DEG on the right: the left readings beyond
+    SIDE_DEG go; those within it (+10.5, +19.8) stay, as do the right ones."""
+    from drivelake.processors.headpose import same_side_as_faces
+
+    yaw = np.array([-13.8, -15.1, -19.4, -23.4, -21.7, -25.4, -32.1, 10.5, 102.2, 61.2, 19.8,
+                    43.8, 65.3, 91.7, 62.6, 50.0, 55.5, 58.9, 33.7, 46.4, 39.5, 63.2, 97.0,
+                    -19.0, -27.2, -27.1, -20.8])
+    face = np.zeros(len(yaw), bool)
+    face[[0, -1]] = True
+    kept = same_side_as_faces(np.arange(120, 174, 2) / 30.0, yaw, face)
+    assert kept.tolist() == [not (y > 20.0) for y in yaw]
+
+
 def test_a_head_square_read_across_the_front_between_two_face_readings_on_one_side_is_dropped():
     """Seed 10404, a right scan to -86 deg at 15 Hz with the face lost after -67: the head square
     was read +61, +6 and +86, then -56 and -52, before the face came back at -42. A head that
     crossed the front would have shown its face there: the two readings beyond +20 go, +6
     (inside +-20) and the right-side ones stay. Where the face readings lie on two sides, or
-    more than SIDE_RUN_MAX_S apart, or one of them near the front, nothing goes."""
+    more than SIDE_RUN_MAX_S apart, or one of them within SIDE_FACE_DEG of the front, nothing
+    goes."""
     from drivelake.processors.headpose import SIDE_RUN_MAX_S, same_side_as_faces
 
     yaw = np.array([-58.0, -62.7, -67.5, 60.8, 6.5, 86.0, -56.2, -51.9, -41.6, -39.2])
@@ -405,7 +423,7 @@ def test_a_head_square_read_across_the_front_between_two_face_readings_on_one_si
     other_side[8] = 41.6
     assert same_side_as_faces(t_s, other_side, face).all()
     near_front = yaw.copy()
-    near_front[8] = -12.0
+    near_front[8] = -6.0
     assert same_side_as_faces(t_s, near_front, face).all()
     slow = np.r_[t_s[:8], t_s[8:] + SIDE_RUN_MAX_S]
     assert same_side_as_faces(slow, yaw, face).all()
