@@ -25,8 +25,8 @@ pairing into one correlation (`align_pairings`: each pairing standardised on its
 log sample weighs the same, and the significance counts the samples of both). A turn pins the
 offset where the speed hardly changes. Measured on eight simulated 60 s city drives (1 Hz logs
 with Doppler speed and a course of 1 deg noise, 6 trials each; `benchmarks.clock_alignment`):
-placements accepted within 0.2 s went from 12 to 26 of 48, none accepted more than 0.5 s off.
-A heading rate from the positions instead (2.5 m noise at 1 Hz) made every pooled placement
+placements accepted within 0.2 s went from 14 to 29 of 48, none accepted 1 s off.
+A heading rate from the positions instead (2.5 m noise at 1 Hz) made the pooled placements
 worse (0 of 48 accepted), so a log without a course is placed by its speed alone.
 """
 
