@@ -41,11 +41,17 @@ import numpy as np
 from drivelake.ingest.align import box_smoothed
 from drivelake.ingest.calibrate import calibrate
 from drivelake.ingest.drive_clock import alignments, best_alignment, log_arrays, log_turn_arrays
-from drivelake.ingest.drivelog import WGS84_GEOD, read_drive_log
+from drivelake.ingest.drivelog import read_drive_log
 from drivelake.ingest.motion_signal import MotionSignal
 from drivelake.media.video import iter_frames
 from drivelake.sim.cohort import simulate
-from drivelake.sim.motion_clips import drive_log_csv, retimed_clip, scrolling_road, stop_and_go_mps
+from drivelake.sim.motion_clips import (
+    drive_log_csv,
+    retimed_clip,
+    scrolling_road,
+    stop_and_go_mps,
+    true_course_deg,
+)
 
 UDACITY = (Path(__file__).resolve().parents[2] / "shared" / "realdata" / "udacity-lanelines"
            / "test_videos" / "solidWhiteRight.mp4")
@@ -92,17 +98,6 @@ def udacity_rate(t: np.ndarray) -> np.ndarray:
     for stop_s, dwell_s in ((2.5, 1.5), (7.5, 2.0)):
         slow = np.minimum(slow, np.clip(np.maximum(stop_s - t, t - stop_s - dwell_s) / 2.0, 0, 1))
     return slow
-
-
-def true_course_deg(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
-    """Per frame, the azimuth from the frame's true position to the next (held while the car
-    stands), unwrapped."""
-    azimuth, _, step_m = WGS84_GEOD.inv(lon_deg[:-1], lat_deg[:-1], lon_deg[1:], lat_deg[1:])
-    course = np.asarray(azimuth, float)
-    moving = np.flatnonzero(np.asarray(step_m) > 1e-3)
-    held = course[moving[np.clip(np.searchsorted(moving, np.arange(len(course)), "right") - 1,
-                                 0, None)]]
-    return np.degrees(np.unwrap(np.radians(np.append(held, held[-1]))))
 
 
 def videos(root: Path, sim_seconds: float,

@@ -95,3 +95,15 @@ def drive_log_csv(path: Path, speed: SpeedFn, start_utc: dt.datetime, duration_s
             row += f",{heading % 360.0:.1f}"
         lines.append(row)
     path.write_text("\n".join(lines) + "\n")
+
+
+def true_course_deg(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    """Per position of a drive's true track (a simulated drive's truth frames), the azimuth
+    to the next one in degrees clockwise from north, held while the car stands (and the last
+    one repeated), unwrapped: the course a receiver's Doppler would give."""
+    azimuth, _, step_m = GEOD.inv(lon_deg[:-1], lat_deg[:-1], lon_deg[1:], lat_deg[1:])
+    course = np.asarray(azimuth, float)
+    moving = np.flatnonzero(np.asarray(step_m) > 1e-3)
+    held = course[moving[np.clip(np.searchsorted(moving, np.arange(len(course)), "right") - 1,
+                                 0, None)]]
+    return np.degrees(np.unwrap(np.radians(np.append(held, held[-1]))))

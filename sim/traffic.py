@@ -462,7 +462,11 @@ def draw_car_lamps(frame: np.ndarray, camera, pose, traffic: Traffic, path: Path
         for centre in (x0 + LAMP_INSET * width, x1 - LAMP_INSET * width):
             cv2.circle(lamps, (int(round(centre)), row), max(1, round(LAMP_RADIUS * width)),
                        255, -1, cv2.LINE_AA)
-        alpha = (lamps * visible).astype(np.float32)[..., None] / 255.0
+        lamps[~visible] = 0
+        rows, cols = np.nonzero(lamps)
+        if not rows.size:
+            continue
+        at = np.s_[rows.min():rows.max() + 1, cols.min():cols.max() + 1]  # blend there only
+        alpha = lamps[at].astype(np.float32)[..., None] / 255.0
         lit = np.array(HEAD_LAMP_BGR if facing else TAIL_LAMP_BGR, np.float32)
-        region = frame[:camera.hood_row_px]
-        region[:] = (region * (1.0 - alpha) + lit * alpha).astype(np.uint8)
+        frame[at] = (frame[at] * (1.0 - alpha) + lit * alpha).astype(np.uint8)

@@ -256,25 +256,16 @@ def test_a_simulated_30_fps_drive_with_two_stops_is_placed_within_0_2_s(tmp_path
 
 
 def _true_course(cohort: Path) -> dict[str, np.ndarray]:
-    """Per scene frame of the simulated drive: time, speed and the camera's true course
-    (azimuth between neighbouring true positions, held while the car stands)."""
+    """Per scene frame of the simulated drive: time, speed and the camera's true course."""
     import duckdb
 
-    from drivelake.ingest.drivelog import WGS84_GEOD
+    from drivelake.sim.motion_clips import true_course_deg
 
     truth = duckdb.sql(f"SELECT epoch(ts_utc) AS t, speed_mps, lat_deg, lon_deg FROM "
                        f"'{cohort}/truth/frames.parquet' WHERE camera = 'scene' ORDER BY frame"
                        ).fetchnumpy()
-    lat, lon = truth["lat_deg"], truth["lon_deg"]
-    azimuth, _, step_m = WGS84_GEOD.inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
-    course = np.full(len(lat), np.nan)
-    course[1:] = np.where(np.asarray(step_m) > 1e-3, azimuth, np.nan)
-    for k in range(len(course)):  # standing: the course held
-        if np.isnan(course[k]):
-            course[k] = course[k - 1] if k else np.nan
-    course[0] = course[1] if np.isnan(course[0]) else course[0]
     return {"t": truth["t"], "speed_mps": truth["speed_mps"],
-            "course_deg": np.degrees(np.unwrap(np.radians(course)))}
+            "course_deg": true_course_deg(truth["lat_deg"], truth["lon_deg"])}
 
 
 def test_a_course_in_the_log_places_a_drive_its_speed_alone_leaves_open(tmp_path):
