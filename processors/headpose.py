@@ -1,8 +1,9 @@
 """Driver head pose [paper 4.6]: head crop, CLAHE, face box tracking, wide-range pose model.
 
 Per cabin frame: the profile's `[cabin.head_crop]` box (the paper's 400x300 at 1280x720),
-CLAHE on the L channel of LAB (8x8 tiles, 256 bins; the paper's normalised clip limit 0.005 in
-OpenCV's units, which count in multiples of the mean bin: 1 + 0.005 * 255), a face detector
+brought up to full exposure where it is dim (`exposed`; ours, not the paper's), CLAHE on the L
+channel of LAB (8x8 tiles, 256 bins; the paper's normalised clip limit 0.005 in OpenCV's
+units, which count in multiples of the mean bin: 1 + 0.005 * 255), a face detector
 inside the crop, and the pose model on a loose square around the face box. The box is tracked
 by overlap; when the detector loses the face (the head turned away) the last box is carried,
 else the whole crop is used, so the pose model still sees the head.
@@ -58,11 +59,25 @@ SIDE_RUN_MAX_S: Final = 2.0
 # ... and the face readings around it lie at least this far on their side: nearer the front
 # a reading's side is within its own noise (a dusk driver looking ahead read -5..+8 deg)
 SIDE_FACE_DEG: Final = 10.0
+# a dim head crop (a dusk cabin without an infrared illuminator) is scaled up until this
+# percentile of its lightness reaches full scale, by at most `max_exposure_gain`: CLAHE at the
+# paper's clip limit leaves a dim face dim, and the pose model reads a dim face turned away as
+# nearer the camera (on a dusk cohort a head 27 deg from the camera read 17)
+EXPOSURE_PERCENTILE: Final = 99.0
+MAX_EXPOSURE_GAIN: Final = 8.0
 
 
-def enhance(bgr: np.ndarray, clahe: cv2.CLAHE) -> np.ndarray:
-    """CLAHE on the L channel of LAB, back to BGR."""
-    lab = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
+def exposed(bgr: np.ndarray, max_gain: float) -> np.ndarray:
+    """The crop scaled up so that its EXPOSURE_PERCENTILE-th lightness (L of LAB) reaches 255,
+    by at most `max_gain`; never scaled down (1 leaves it as it is)."""
+    lightness = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)[..., 0]
+    gain = min(255.0 / max(float(np.percentile(lightness, EXPOSURE_PERCENTILE)), 1.0), max_gain)
+    return cv2.convertScaleAbs(bgr, alpha=gain) if gain > 1.0 else bgr
+
+
+def enhance(bgr: np.ndarray, clahe: cv2.CLAHE, max_gain: float = 1.0) -> np.ndarray:
+    """Exposure (`exposed`), then CLAHE on the L channel of LAB, back to BGR."""
+    lab = cv2.cvtColor(exposed(bgr, max_gain), cv2.COLOR_BGR2LAB)
     lab[..., 0] = clahe.apply(np.ascontiguousarray(lab[..., 0]))
     return cv2.cvtColor(lab, cv2.COLOR_LAB2BGR)
 
@@ -149,6 +164,7 @@ class HeadposeEstimator:
         self.pose: PoseModel = build_pose_model(str(params["pose_backend"]),
                                                 str(params["pose_model_path"]) or None)
         self.box_scale = float(params["box_scale"])
+        self.max_exposure_gain = float(params["max_exposure_gain"])
         self.yaw_sign = float(params["yaw_sign"])
         self._frontal: list[tuple[int, int, int, int]] = []
         self._last_yaw_raw_deg: float | None = None
@@ -175,7 +191,7 @@ class HeadposeEstimator:
         """The pose, or no angle at all (`crop`: no face seen yet, e.g. an empty seat): a pose
         model shown a seat answers some angle, and that would be a fabricated one."""
         x0, y0, x1, y1 = self.crop
-        crop = enhance(bgr[y0:y1, x0:x1], self.clahe)
+        crop = enhance(bgr[y0:y1, x0:x1], self.clahe, self.max_exposure_gain)
         face, source = self.tracker.box(crop)
         bx0, by0, bx1, by1 = self._square(face, source, x1 - x0, y1 - y0)
         box = {"x0_px": float(x0 + bx0), "y0_px": float(y0 + by0),
@@ -192,7 +208,7 @@ class HeadposeEstimator:
 
 class Headpose(Processor):
     name: ClassVar[str] = "headpose"
-    version: ClassVar[int] = 9
+    version: ClassVar[int] = 10
     camera: ClassVar[str] = "cabin"
     tables: ClassVar[tuple[str, ...]] = ("headpose",)
     needs_colour: ClassVar[bool] = True
@@ -200,7 +216,8 @@ class Headpose(Processor):
         "pose_backend": "whenet", "pose_model_path": "", "face_backend": "centerface",
         "face_model_path": "", "face_class_id": 0,
         "face_max_side_px": FACE_MAX_SIDE_PX,
-        "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP, "box_scale": 1.5,
+        "min_face_score": 0.5, "clahe_clip_limit": CLAHE_CLIP,
+        "max_exposure_gain": MAX_EXPOSURE_GAIN, "box_scale": 1.5,
         "smooth_frames": 5, "max_yaw_deg": 135.0, "yaw_sign": 1.0, "every_n_frames": 1,
         "rate_hz": RATE_HZ, "offset_min_speed_mps": 8.0, "offset_min_frames": 30}
 

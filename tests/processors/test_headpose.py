@@ -13,9 +13,12 @@ from drivelake.processors.base import DriveContext
 from drivelake.processors.engine import cabin_windows
 from drivelake.processors.faces import FaceBox
 from drivelake.processors.headpose import (
+    EXPOSURE_PERCENTILE,
     Headpose,
+    HeadposeEstimator,
     HeadTracker,
     estimates_in,
+    exposed,
     forward_offset_deg,
     iou,
     pick_face,
@@ -237,6 +240,48 @@ def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
     assert [r["frame"] for r in rows] == [0, 2, 4] and {r["pose_source"] for r in rows} == {"crop"}
     assert all(r["yaw_deg"] is None and r["pitch_deg"] is None and not r["face_found"]
                for r in rows)
+
+
+def _lightness_at(bgr: np.ndarray, percentile: float) -> float:
+    return float(np.percentile(cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)[..., 0], percentile))
+
+
+def test_a_dim_head_crop_is_brought_to_full_exposure_and_a_bright_one_left_alone():
+    rng = np.random.default_rng(3)
+    dim = rng.integers(10, 40, (60, 80, 3), dtype=np.uint8)
+    lifted = exposed(dim, 8.0)
+    assert _lightness_at(lifted, EXPOSURE_PERCENTILE) == pytest.approx(255, abs=6)
+    # one gain for the whole crop: the order of the pixels' brightness is kept
+    assert np.corrcoef(dim.ravel(), lifted.ravel())[0, 1] > 0.999
+    np.testing.assert_array_equal(exposed(dim, 1.0), dim)  # 1: as it is, the paper's path
+    black = np.full((60, 80, 3), 4, np.uint8)
+    np.testing.assert_array_equal(exposed(black, 8.0), np.full_like(black, 32))  # capped at 8x
+    bright = np.repeat(np.repeat(np.linspace(0, 255, 80).astype(np.uint8)[None, :, None], 60, 0),
+                       3, 2)  # a grey ramp to white
+    assert _lightness_at(bright, EXPOSURE_PERCENTILE) > 250
+    np.testing.assert_array_equal(exposed(bright, 8.0), bright)  # never scaled down
+
+
+def test_a_dim_dusk_cabin_reads_each_turn_on_its_side_once_exposed():
+    """The darker-skinned simulated driver in a dim dusk cabin (half the dusk light), turning
+    60 deg to each side in 5 deg steps: read against the first frame, every turn of 30 deg or
+    more lies on its own side and within 20 deg. Without the exposure step (the paper's path)
+    the same frames read 7 of those turns on the other side, up to 216 deg off."""
+    need_models()
+    from drivelake.sim.cabin import CabinRenderer, head_crop_box
+    from drivelake.sim.head import Look
+
+    renderer = CabinRenderer(640, 360, np.random.default_rng(0), 25.0, 0.5, Look("driver"), 0.0,
+                             "dusk")
+    estimator = HeadposeEstimator(dict(Headpose.defaults),
+                                  tuple(int(v) for v in head_crop_box(640, 360)))
+    sweep_deg = np.r_[np.arange(0, -60, -5), np.arange(-60, 60, 5), np.arange(60, -1, -5)]
+    raw_deg = np.array([estimator.estimate(renderer.render(float(y)))["yaw_raw_deg"]
+                        for y in sweep_deg], dtype=float)
+    turned = np.abs(sweep_deg) >= 30
+    read_deg = (raw_deg - raw_deg[0])[turned]
+    assert np.all(np.sign(read_deg) == np.sign(sweep_deg[turned]))
+    assert np.max(np.abs(read_deg - sweep_deg[turned])) <= 20.0
 
 
 def test_the_median_track_outvotes_single_frame_flips_and_keeps_a_scan_and_its_gaps():
