@@ -258,26 +258,20 @@ def test_a_stop_sign_is_followed_past_the_height_limit_to_where_it_leaves_the_vi
                        ).fetchone() == (124, 140)
 
 
-def test_a_light_seen_past_the_junction_is_the_next_junctions(tmp_path):
-    """A signal head seen only 20-40 m past the closest approach belongs to the road beyond
-    (after a turn, the next junction's): it does not make this junction signalised, unless
-    signage_after_m reaches that far."""
+@pytest.mark.parametrize("rows, reach_m, signage", [
+    # a signal head seen only 20-40 m past the closest approach is the road beyond's (after a
+    # turn, the next junction's): it does not make this junction signalised
+    (_detections("traffic light", range(170, 191), 900, 100, 930, 170), 40, "traffic_light"),
+    # a back-to-back neighbour's sign, 50-80 m past
+    (_detections("stop sign", range(200, 230), 1500, 400, 1560, 460), 90, "stop_sign"),
+])
+def test_signs_and_lights_seen_past_the_junction_do_not_count(tmp_path, rows, reach_m, signage):
+    """... unless signage_after_m is set to reach that far."""
     lake = _lake(tmp_path)  # the mark at 150 m; frames are metres
     _ran(lake, "objects")
-    _write(lake, "objects", _detections("traffic light", range(170, 191), 900, 100, 930, 170))
+    _write(lake, "objects", rows)
     assert connect(lake).execute("SELECT signage FROM visit_signage").fetchone() == ("none",)
     path = tmp_path / "region.toml"
-    path.write_text("signage_after_m = 40\n")
+    path.write_text(f"signage_after_m = {reach_m}\n")
     assert connect(lake, params=path).execute("SELECT signage FROM visit_signage"
-                                              ).fetchone() == ("traffic_light",)
-
-
-def test_a_neighbours_sign_seen_after_the_closest_approach_does_not_count(tmp_path):
-    lake = _lake(tmp_path)  # the mark at 150 m; frames are metres
-    _ran(lake, "objects")
-    _write(lake, "objects", _detections("stop sign", range(200, 230), 1500, 400, 1560, 460))
-    assert connect(lake).execute("SELECT signage FROM visit_signage").fetchone() == ("none",)
-    path = tmp_path / "region.toml"
-    path.write_text("signage_after_m = 90\n")
-    assert connect(lake, params=path).execute("SELECT signage FROM visit_signage"
-                                              ).fetchone() == ("stop_sign",)
+                                              ).fetchone() == (signage,)
