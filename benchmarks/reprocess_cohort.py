@@ -6,7 +6,8 @@ print the per-step measures: a ~3 minute loop for processor work, against ~20 fo
 SRC is a `drivelake sim` output (a held-out run keeps one: `<tmp>/src`). LAKE is created, with
 the demo's profile settings, on the first call; later calls reuse its ingest and redo only the
 processors named. The baseline to compare with is the same command run from another commit
-(a `git worktree`, with PYTHONPATH pointing at it).
+(a `git worktree` with its own `pip install -e` in a second venv: an editable install's import
+hook maps `drivelake` to its own tree whatever PYTHONPATH says).
 """
 
 from __future__ import annotations
