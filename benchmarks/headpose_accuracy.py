@@ -99,7 +99,8 @@ def plot(results: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray, np.nd
         ax1.plot(truth, truth + err, ".", ms=2, alpha=0.5, label=f"{face}/{mount}/{light}")
     truth = np.concatenate([r[0] for r in results.values()])
     err = np.concatenate([r[1] for r in results.values()])
-    table = bin_table(truth, err)
+    measured = np.isfinite(err)  # as the printed table: a frame without an angle has no error
+    table = bin_table(truth[measured], err[measured])
     ax2.bar([t[0] + BIN_DEG / 2 for t in table], [t[2] for t in table], width=BIN_DEG * 0.8)
     ax1.plot([-LIMIT_DEG, LIMIT_DEG], [-LIMIT_DEG, LIMIT_DEG], "k--", lw=1)
     ax1.set(xlabel="true yaw (deg, + = driver's left)", ylabel="estimated yaw (deg)",
