@@ -1,7 +1,7 @@
 """Driver head pose [paper 4.6]: head crop, CLAHE, face box tracking, wide-range pose model.
 
 Per cabin frame: the profile's `[cabin.head_crop]` box (the paper's 400x300 at 1280x720),
-brought up to full exposure where it is dim (`exposed`; ours, not the paper's), CLAHE on the L
+brought up to full exposure where it is dim (`exposed_lab`; ours, not the paper's), CLAHE on the L
 channel of LAB (8x8 tiles, 256 bins; the paper's normalised clip limit 0.005 in OpenCV's
 units, which count in multiples of the mean bin: 1 + 0.005 * 255), a face detector
 inside the crop, and the pose model on a loose square around the face box. The box is tracked
@@ -67,17 +67,22 @@ EXPOSURE_PERCENTILE: Final = 99.0
 MAX_EXPOSURE_GAIN: Final = 8.0
 
 
-def exposed(bgr: np.ndarray, max_gain: float) -> np.ndarray:
-    """The crop scaled up so that its EXPOSURE_PERCENTILE-th lightness (L of LAB) reaches 255,
-    by at most `max_gain`; never scaled down (1 leaves it as it is)."""
-    lightness = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)[..., 0]
-    gain = min(255.0 / max(float(np.percentile(lightness, EXPOSURE_PERCENTILE)), 1.0), max_gain)
-    return cv2.convertScaleAbs(bgr, alpha=gain) if gain > 1.0 else bgr
+def exposed_lab(bgr: np.ndarray, max_gain: float) -> np.ndarray:
+    """LAB of the crop scaled up so that its EXPOSURE_PERCENTILE-th lightness (L) reaches 255,
+    by at most `max_gain`; never scaled down (1 leaves it as it is). The crop is converted a
+    second time only where it was scaled."""
+    lab = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
+    if max_gain <= 1.0:
+        return lab
+    high = float(np.percentile(lab[..., 0], EXPOSURE_PERCENTILE))
+    gain = min(255.0 / max(high, 1.0), max_gain)
+    return cv2.cvtColor(cv2.convertScaleAbs(bgr, alpha=gain), cv2.COLOR_BGR2LAB) \
+        if gain > 1.0 else lab
 
 
 def enhance(bgr: np.ndarray, clahe: cv2.CLAHE, max_gain: float = 1.0) -> np.ndarray:
-    """Exposure (`exposed`), then CLAHE on the L channel of LAB, back to BGR."""
-    lab = cv2.cvtColor(exposed(bgr, max_gain), cv2.COLOR_BGR2LAB)
+    """Exposure (`exposed_lab`), then CLAHE on the L channel of LAB, back to BGR."""
+    lab = exposed_lab(bgr, max_gain)
     lab[..., 0] = clahe.apply(np.ascontiguousarray(lab[..., 0]))
     return cv2.cvtColor(lab, cv2.COLOR_LAB2BGR)
 

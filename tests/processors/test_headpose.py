@@ -18,7 +18,7 @@ from drivelake.processors.headpose import (
     HeadposeEstimator,
     HeadTracker,
     estimates_in,
-    exposed,
+    exposed_lab,
     forward_offset_deg,
     iou,
     pick_face,
@@ -242,24 +242,26 @@ def test_an_empty_seat_gives_no_angle_never_a_fabricated_one():
                for r in rows)
 
 
-def _lightness_at(bgr: np.ndarray, percentile: float) -> float:
-    return float(np.percentile(cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)[..., 0], percentile))
+def _lab(bgr: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
 
 
 def test_a_dim_head_crop_is_brought_to_full_exposure_and_a_bright_one_left_alone():
     rng = np.random.default_rng(3)
     dim = rng.integers(10, 40, (60, 80, 3), dtype=np.uint8)
-    lifted = exposed(dim, 8.0)
-    assert _lightness_at(lifted, EXPOSURE_PERCENTILE) == pytest.approx(255, abs=6)
-    # one gain for the whole crop: the order of the pixels' brightness is kept
-    assert np.corrcoef(dim.ravel(), lifted.ravel())[0, 1] > 0.999
-    np.testing.assert_array_equal(exposed(dim, 1.0), dim)  # 1: as it is, the paper's path
+    lifted = exposed_lab(dim, 8.0)
+    assert np.percentile(lifted[..., 0], EXPOSURE_PERCENTILE) == pytest.approx(255, abs=6)
+    # one gain for the whole crop: back in BGR the pixels keep their proportions
+    back = cv2.cvtColor(lifted, cv2.COLOR_LAB2BGR)
+    assert np.corrcoef(dim.ravel(), back.ravel())[0, 1] > 0.999
+    np.testing.assert_array_equal(exposed_lab(dim, 1.0), _lab(dim))  # 1: the paper's path
     black = np.full((60, 80, 3), 4, np.uint8)
-    np.testing.assert_array_equal(exposed(black, 8.0), np.full_like(black, 32))  # capped at 8x
+    np.testing.assert_array_equal(exposed_lab(black, 8.0),
+                                  _lab(np.full_like(black, 32)))  # capped at 8x
     bright = np.repeat(np.repeat(np.linspace(0, 255, 80).astype(np.uint8)[None, :, None], 60, 0),
                        3, 2)  # a grey ramp to white
-    assert _lightness_at(bright, EXPOSURE_PERCENTILE) > 250
-    np.testing.assert_array_equal(exposed(bright, 8.0), bright)  # never scaled down
+    assert np.percentile(_lab(bright)[..., 0], EXPOSURE_PERCENTILE) > 250
+    np.testing.assert_array_equal(exposed_lab(bright, 8.0), _lab(bright))  # never scaled down
 
 
 def test_a_dim_dusk_cabin_reads_each_turn_on_its_side_once_exposed():
